@@ -35,11 +35,14 @@ class ExprWriter:
     for a delay and 0.0 for a held value (no history exists yet).
     """
 
-    def __init__(self, plan: Plan, *, batch: bool, held: bool, memory: str = "ctx"):
+    def __init__(self, plan: Plan, *, batch: bool, held: bool, memory: str = "ctx", kinds: bool = False):
         self.plan = plan
         self.batch = batch
         self.held = held
         self.memory = memory
+        # Batch FSW with held modes: `kinds` (the right-hand side) reads the summary of
+        # the modes (`below` and `kind`, runtime.Modes), else the masks `below` and `even`.
+        self.kinds = kinds
         self.pre: list[str] = []  # lines to emit before the current statement (DLY arguments)
         self.uses_mode_masks = False  # batch FSW with held modes reads `below` and `even`
         # Scalar code reads library functions as default arguments (locals, no global or
@@ -218,10 +221,15 @@ class ExprWriter:
             if self.held and switch is not None:
                 self.uses_mode_masks = True
                 k = switch.crossings[0].index
+                special = f"_fsw(below[{k}], True, {mode}, {self._lam(switch)}, {ca}, {cb}, {cc})"
+                if self.kinds:
+                    # Every run on one side (the usual case within a step): that branch
+                    # alone, the other one not even computed; both sides: one np.where.
+                    return (f"({ca} if kind[{k}] == -1 else {cc} if kind[{k}] == 1 else "
+                            f"np.where(below[{k}], {ca}, {cc}) if kind[{k}] == 0 else {special})"), ATOM
                 # The usual case (no run of this crossing on the surface or sliding) inline:
                 # one np.where, without the call of the helper.
-                return (f"(np.where(below[{k}], {ca}, {cc}) if not even[{k}] else "
-                        f"_fsw(below[{k}], True, {mode}, {self._lam(switch)}, {ca}, {cb}, {cc}))"), ATOM
+                return f"(np.where(below[{k}], {ca}, {cc}) if not even[{k}] else {special})", ATOM
             return f"_fsw({mode} < 0, True, {mode}, 0.0, {ca}, {cb}, {cc})", ATOM
         if not (self.held and switch is not None):
             return f"({ca} if {mode} < 0 else ({cc} if {mode} > 0 else {cb}))", ATOM
@@ -388,10 +396,11 @@ def _mode_masks(w: ExprWriter, indent: str) -> list[str]:
 
 
 def rhs_function(plan: Plan, batch: bool) -> str:
-    """``rhs_scalar`` or ``rhs_batch``: derivatives and crossing values, needed statements only."""
+    """``rhs_scalar`` or ``rhs_batch`` (with ``rhs_modes``): derivatives and crossing
+    values, needed statements only."""
     name = "rhs_batch" if batch else "rhs_scalar"
-    w = ExprWriter(plan, batch=batch, held=True)
-    body_indent = "        "
+    w = ExprWriter(plan, batch=batch, held=True, kinds=batch)
+    body_indent = "    " if batch else "        "
     wanted = [s.derivative for s in plan.states] + list(plan.crossing_exprs)
     lcvs = [s.statement.lcv for s in plan.states if s.statement.lcv]
     body: list[str] = []
@@ -412,39 +421,50 @@ def rhs_function(plan: Plan, batch: bool) -> str:
     doc = "numpy over a batch of runs" if batch else "pure-Python floats, one run"
     if batch:
         # Parameters arrive as given (Python floats are faster than numpy scalars); the
-        # one operation that raises on floats, a parameter-only x/0.0, is retried in numpy.
+        # one operation that raises on floats, a parameter-only x/0.0, is retried in numpy
+        # (and with every FSW through np.where, so that no branch stays a Python float).
         lines = [
             "def rhs_batch(t, y, p, m, lam, ctx):",
             f'    """d/dT of the states and the crossing values ({doc})."""',
+            "    with np.errstate(all='ignore'):",
+            "        return rhs_modes(t, y, p, _modes(m), lam, ctx)",
+            "",
+            "",
+            "def rhs_modes(t, y, p, modes, lam, ctx, dy=None, want_g=True):",
+            '    """d/dT as rhs_batch, the modes summarised once for the stages of a step',
+            "    (modes = _modes(m)); dy written in place when given, g None unless want_g.",
+            '    The caller sets np.errstate."""',
             "    try:",
-            "        return _rhs_batch(t, y, p, m, lam, ctx)",
+            "        return _rhs_batch(t, y, p, modes, lam, ctx, dy, want_g)",
             "    except _ARITH:  # x/0.0 in Python floats: again with IEEE numpy scalars",
-            "        return _rhs_batch(t, y, _prep(p), m, lam, ctx)",
+            "        return _rhs_batch(t, y, _prep(p), modes.general(), lam, ctx, dy, want_g)",
             "",
             "",
-            "def _rhs_batch(t, y, p, m, lam, ctx):",
-            '    """The body of rhs_batch."""',
+            "def _rhs_batch(t, y, p, modes, lam, ctx, dy, want_g):",
+            '    """The body of rhs_modes."""',
         ]
         lines += _unpack([variable(n) for n in plan.state_names], "y", "    ")
         lines += _unpack([variable(n) for n in plan.param_names], "p", "    ")
+        lines.append("    m = modes.m")
         lines += _unpack([f"m{k}" for k in range(len(plan.crossing_exprs))], "m", "    ")
+        if w.uses_mode_masks:
+            lines.append("    below, kind = modes.below, modes.kind")
+        # The batch shape comes from y (t may be one float shared by every run).
+        shape = "np.shape(y)[1:]" if plan.states else "np.shape(t)"
+        lines.append(f"    shape = {shape}")
+        lines += body
+        lines += ["    if dy is None:", f"        dy = np.empty(({n},) + shape)"]
+        lines += [f"    dy[{i}] = {c}  # d({plan.state_names[i]})/dT" for i, c in enumerate(derivs)]
+        lines += ["    if not want_g:", "        return dy, None"]
+        lines.append(f"    g = np.empty(({m},) + shape)")
+        lines += [f"    g[{j}] = {c}" for j, c in enumerate(crossings)]
+        lines.append("    return dy, g")
     else:
         bound = "".join(f", {alias}={qualified}" for alias, qualified in sorted(w.local_functions.items()))
         signature = f"def {name}(t, y, p, m, lam, ctx{', *' + bound if bound else ''}):"
         lines = [signature, f'    """d/dT of the states and the crossing values ({doc})."""']
         lines += _header(plan, batch, "    ")
-    lines += _mode_masks(w, "    ")
-    if batch:
-        # The batch shape comes from y (t may be one float shared by every run).
-        shape = "np.shape(y)[1:]" if plan.states else "np.shape(t)"
-        lines += [f"    shape = {shape}", "    with np.errstate(all='ignore'):"]
-        lines += body
-        lines.append(f"        dy = np.empty(({n},) + shape)")
-        lines += [f"        dy[{i}] = {c}  # d({plan.state_names[i]})/dT" for i, c in enumerate(derivs)]
-        lines.append(f"        g = np.empty(({m},) + shape)")
-        lines += [f"        g[{j}] = {c}" for j, c in enumerate(crossings)]
-        lines.append("    return dy, g")
-    else:
+        lines += _mode_masks(w, "    ")
         lines.append("    try:")
         lines += body
         lines.append(f"        return {_tuple(derivs)}, {_tuple(crossings)}")

@@ -61,6 +61,7 @@ class CompiledSystem:
         exec(code, namespace)  # the text holds only mangled names and float literals
         self.rhs_scalar = namespace["rhs_scalar"]
         self.rhs_batch = namespace["rhs_batch"]
+        self.rhs_modes = namespace["rhs_modes"]  # rhs_batch for the stages of a step (runtime.Modes)
         self._outputs = namespace["outputs"]
         self._static = namespace["static_values"]
         self._memory = namespace.get("memory_values")

@@ -24,6 +24,8 @@ import time
 
 import numpy as np
 
+from mimic.compile import runtime
+from mimic.compile.runtime import Modes
 from mimic.integrate import control, events as ev, scalar as sc, sliding as sl
 from mimic.integrate.dense import dense_batch
 from mimic.integrate.result import RunResult
@@ -104,6 +106,7 @@ def run_batch(system, y0, p, settings) -> list[RunResult]:
     p_runs = [[float(v) if np.ndim(v) == 0 else float(v[r]) for v in p] for r in range(R)]
     state_rows = np.array([fl.index for fl in flags if not fl.time_only], dtype=int)
     time_rows = np.array([fl.index for fl in flags if fl.time_only], dtype=int)
+    all_state_rows = state_rows.size == M
     # Hot-path counters, one entry per run.
     steps = np.zeros(R, dtype=np.int64)
     rejected = np.zeros(R, dtype=np.int64)
@@ -118,7 +121,15 @@ def run_batch(system, y0, p, settings) -> list[RunResult]:
     m = np.ones((M, R), dtype=int)
     lam = np.zeros((M, R))
     bad_start = np.zeros(R, dtype=bool)
-    if M:  # initial modes per run: the g == 0 rule needs each run's direction of motion
+    settled = False
+    if M and not has_memory:  # initial modes per run: the g == 0 rule needs each run's direction of motion
+        try:
+            m, lam, nf = ev.settle_initial_batch(rhs, t, y, p, flags)
+            nfev += nf
+            settled = True
+        except sc._NUMERIC_FAULTS:  # a hand-written system that raises: run by run below
+            m, lam = np.ones((M, R), dtype=int), np.zeros((M, R))
+    if M and not settled:
         for r in range(R):
             try:
                 m_r, lam_r, _, nf = ev.settle_modes_scalar(rhs_s, t[r], y[:, r].tolist(), p_runs[r], [1] * M,
@@ -130,7 +141,7 @@ def run_batch(system, y0, p, settings) -> list[RunResult]:
             nfev[r] += nf
     if has_memory:
         system.accept(ctx, np.arange(R), t, y, p, m, lam)
-    field = _field(rhs, p, m, lam, ctx)
+    field = _field(system, p, m, lam, ctx)
     with np.errstate(all="ignore"):
         f0, g0 = field(t, y)
     f0, g0 = np.array(f0, dtype=float), np.array(g0, dtype=float).reshape(M, R)
@@ -235,13 +246,15 @@ def run_batch(system, y0, p, settings) -> list[RunResult]:
             t_new = np.where(land_s, sched_t[S], t_new)
             clipped = clipped | land_s
         mA, lamA = m[:, S], lam[:, S]
-        if gone is not None and M:
+        modesA = Modes(mA)  # once for the ~7 evaluations of this step
+        if gone is not None and modesA.sliding:
             stuck = (mA == sl.MODE_SLIDING) & gone
             if stuck.any():  # a run done while sliding must not make the others' field a sliding one
                 mA = np.where(stuck, 1, mA)
-        sliding_cols = np.any(mA == sl.MODE_SLIDING, axis=0) if M else np.zeros(A.size, dtype=bool)
-        sliding_any = bool(sliding_cols.any())
-        fieldA = _field(rhs, p_A, mA, lamA, view(ctx, A), sliding_any)
+                modesA = Modes(mA)
+        sliding_any = modesA.sliding
+        sliding_cols = np.any(mA == sl.MODE_SLIDING, axis=0) if sliding_any else None
+        fieldA = _field(system, p_A, mA, lamA, view(ctx, A), sliding_any, modesA)
         yA, f0A, g0A = y[:, S], f0[:, S], g0[:, S]
         with np.errstate(all="ignore"):
             y_new, f_new, g_new, K, err = step_batch(fieldA, tA, t_new, yA, f0A, tab)
@@ -290,7 +303,9 @@ def run_batch(system, y0, p, settings) -> list[RunResult]:
         if state_rows.size and ok.any():
             raw = fieldA.raw if sliding_any else None
             landing_cols = np.flatnonzero(pending_t[S] == t_new)
-            fire_mat = _fired_matrix(mA, g_new, raw, state_rows, landing_cols, [pending_j[A[c]] for c in landing_cols])
+            odd = all_state_rows and raw is None and runtime.SPECIAL not in modesA.kind
+            fire_mat = _fired_matrix(mA, g_new, raw, state_rows, landing_cols, [pending_j[A[c]] for c in landing_cols],
+                                     odd)
             fired = ok & fire_mat.any(axis=0)
             if fired.any():
                 ix = np.flatnonzero(fired)
@@ -430,10 +445,36 @@ def view(ctx, ids):
     return None if ctx is None else ctx.view(ids)
 
 
-def _field(rhs, p, m, lam, ctx, sliding=None):
-    if sliding if sliding is not None else (m.size and np.any(m == sl.MODE_SLIDING)):
-        return sl.SlidingFieldBatch(rhs, p, m, lam, ctx)
-    return lambda t, y: rhs(t, y, p, m, lam, ctx)
+class _HeldField:
+    """The vector field of a batch under held modes ``m`` (those of one iteration):
+    ``f(t, y) -> (dy, g)``, and ``into(t, y, out, want_g)`` for the stages of a step
+    (:func:`mimic.integrate.step.step_batch`). The modes are summarised once
+    (``runtime.Modes``) for the ~7 evaluations of the step, not at every call."""
+
+    __slots__ = ("_rhs", "_p", "_modes", "_lam", "_ctx")
+
+    def __init__(self, rhs_modes, p, modes, lam, ctx):
+        self._rhs, self._p, self._modes, self._lam, self._ctx = rhs_modes, p, modes, lam, ctx
+
+    def __call__(self, t, y):
+        with np.errstate(all="ignore"):
+            return self._rhs(t, y, self._p, self._modes, self._lam, self._ctx)
+
+    def into(self, t, y, out, want_g):
+        return self._rhs(t, y, self._p, self._modes, self._lam, self._ctx, out, want_g)[1]
+
+
+def _field(system, p, m, lam, ctx, sliding=None, modes=None):
+    """The batch vector field under the modes ``m`` (``modes``: their summary, if made)."""
+    if modes is None:
+        modes = Modes(m)
+    if modes.sliding if sliding is None else sliding:
+        return sl.SlidingFieldBatch(system.rhs_batch, p, m, lam, ctx)
+    rhs_modes = getattr(system, "rhs_modes", None)
+    if rhs_modes is None:  # a hand-written system (tests): rhs_batch alone
+        rhs = system.rhs_batch
+        return lambda t, y: rhs(t, y, p, m, lam, ctx)
+    return _HeldField(rhs_modes, p, modes, lam, ctx)
 
 
 def _fault(t, y, p_runs, m, lam, r):
@@ -444,17 +485,20 @@ def _fail(run, message, fault):
     run.status, run.message, run.fault = "failed", message, fault
 
 
-def _fired_matrix(mA, g_new, raw, state_rows, landing_cols, landing_js):
+def _fired_matrix(mA, g_new, raw, state_rows, landing_cols, landing_js, odd=False):
     """``(M, R)``: crossing j of run r disagrees with its mode at the step end (the
     crossings a re-taken step lands on, ``landing_js`` of columns ``landing_cols``,
-    excepted)."""
-    fire = np.zeros(mA.shape, dtype=bool)
-    ms, gs = mA[state_rows], g_new[state_rows]
-    f = ((ms == 1) & (gs < 0)) | ((ms == -1) & (gs > 0)) | ((ms == 0) & (gs != 0))
-    if raw is not None:
-        rs = raw[state_rows]
-        f |= (ms == sl.MODE_SLIDING) & ((rs < 0) | (rs > 1))
-    fire[state_rows] = f
+    excepted). ``odd``: every mode is -1 or +1 and every crossing a state crossing."""
+    if odd:  # mode * g < 0 is the rule below for modes -1/+1 (NaN and -0.0 do not fire)
+        fire = (mA * g_new) < 0.0
+    else:
+        fire = np.zeros(mA.shape, dtype=bool)
+        ms, gs = mA[state_rows], g_new[state_rows]
+        f = ((ms == 1) & (gs < 0)) | ((ms == -1) & (gs > 0)) | ((ms == 0) & (gs != 0))
+        if raw is not None:
+            rs = raw[state_rows]
+            f |= (ms == sl.MODE_SLIDING) & ((rs < 0) | (rs > 1))
+        fire[state_rows] = f
     for c, js in zip(landing_cols, landing_js):
         fire[js, c] = False
     return fire
@@ -498,7 +542,7 @@ def _handle_fired(system, idx, A, fire_mat, raw_all, tab, tA, t_new, yA, y_new, 
         cols = A[pi]
         p_sub = sl.take_params(p, cols)
         m_sub, lam_sub = mA[:, pi].copy(), lamA[:, pi].copy()
-        sub_field = _field(rhs, p_sub, m_sub, lam_sub, view(ctx, cols))
+        sub_field = _field(system, p_sub, m_sub, lam_sub, view(ctx, cols))
         exits = m_sub[pj, np.arange(pi.size)] == sl.MODE_SLIDING
         if np.any(exits):
             raw_end = raw_all[pj, pi]
@@ -773,6 +817,23 @@ def _events_vectorised(system, rs, jss, runs, t, y, f0, g0, m, lam, p, p_runs, f
             return
         mR[:, k], lamR[:, k] = m_list, lam_list
 
+    def flip_all(ks, j, new):
+        """:func:`flip` for the columns ``ks`` of one crossing ``j`` at once: the modes in
+        numpy, the event logs and chattering guards run by run (the same records)."""
+        old = mR[j, ks]
+        mR[j, ks] = new
+        lamR[j, ks] = np.where(new == sl.MODE_SLIDING, lamR[j, ks], 0.0)
+        for k, o, nw in zip(ks.tolist(), old.tolist(), new.tolist()):
+            run = runs[int(rs[k])]
+            t_k = float(tR[k])
+            run.events.append((t_k, j, o, nw))
+            if run.guard.add(j, t_k):
+                r = int(rs[k])
+                _fail(run, sc.chatter_message(flags[j], run.guard, t_k),
+                      (t_k, yR[:, k].copy(), p_runs[r], mR[:, k].tolist(), lamR[:, k].tolist()))
+                active[r] = False
+                alive[k] = False
+
     # ---- the crossings of each run's event, in their order: the new mode of each
     depth = max(len(js) for js in jss)
     for q in range(depth):
@@ -803,8 +864,7 @@ def _events_vectorised(system, rs, jss, runs, t, y, f0, g0, m, lam, p, p_runs, f
                         k = int(ks[kt[i]])
                         lamR[j, k] = sl.clip_unit(sl.sliding_lambda(float(rm[i]), float(rp[i])))
                         new[kt[i]] = sl.MODE_SLIDING
-            for i, k in enumerate(ks.tolist()):
-                flip(k, j, int(new[i]))
+            flip_all(ks, j, new)
     # ---- settle the other state crossings (a switch may move another one across zero)
     others = np.array([fl.index for fl in flags if not fl.time_only], dtype=int)
     m_set = mR.copy()

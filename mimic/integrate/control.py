@@ -34,7 +34,9 @@ def error_norm_batch(err, y, y_new, rtol, atol):
     if err.shape[0] == 0:  # a deck without states
         return np.zeros(err.shape[1:])
     scale = atol + rtol * np.maximum(np.abs(y), np.abs(y_new))
-    return np.sqrt(np.mean((err / scale) ** 2, axis=0))
+    q = err / scale
+    # np.mean's own arithmetic (a sum down the columns, then / N) without its wrapper.
+    return np.sqrt(np.add.reduce(q * q, axis=0) / err.shape[0])
 
 
 def step_factor(err_norm, error_order: int, rejected: bool):
@@ -43,10 +45,9 @@ def step_factor(err_norm, error_order: int, rejected: bool):
     After a rejection the step never grows (Hairer's recommendation, II.4).
     """
     exponent = -1.0 / (error_order + 1)
-    with np.errstate(divide="ignore"):
-        raw = SAFETY * np.power(np.maximum(err_norm, 1e-300), exponent)
+    raw = SAFETY * np.power(np.maximum(err_norm, 1e-300), exponent)  # no 0 ** negative: floored
     upper = 1.0 if rejected else MAX_FACTOR
-    out = np.clip(raw, MIN_FACTOR, upper)
+    out = np.minimum(np.maximum(raw, MIN_FACTOR), upper)  # np.clip, without its wrapper
     return float(out) if np.ndim(out) == 0 else out
 
 

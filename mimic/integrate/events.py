@@ -251,6 +251,63 @@ def settle_modes_scalar(rhs, t, y, p, m, lam, ctx, flags, decide_zero: bool):
     return m, lam, changed, nfev
 
 
+def modes_at_zero_batch(rate_minus, rate_plus, can_slide: bool):
+    """Vectorised :func:`mode_at_zero`: arrays of rates -> an int array of modes."""
+    attracting = (rate_minus > 0.0) & (rate_plus < 0.0) if can_slide else np.zeros(rate_minus.shape, dtype=bool)
+    return np.where(attracting, sl.MODE_SLIDING, np.where(rate_plus > 0.0, 1, np.where(rate_minus < 0.0, -1, 0)))
+
+
+def settle_initial_batch(rhs, t, y, p, flags):
+    """Vectorised :func:`settle_modes_scalar` from modes +1 with ``decide_zero`` (the
+    initial modes at t0, no memory) over the columns of ``y (N, R)``.
+
+    Each column follows the scalar rules in the same order (a crossing's branch rates
+    see the modes already settled in the same pass), on the batch right-hand side.
+    Returns ``(m (M, R), lam (M, R), n_evaluations (R,))``.
+    """
+    R = np.shape(t)[0]
+    M = len(flags)
+    m = np.ones((M, R), dtype=int)
+    lam = np.zeros((M, R))
+    nfev = np.zeros(R, dtype=np.int64)
+    moving = np.ones(R, dtype=bool)
+    decide_zero = True
+    for _ in range(2 * M + 2):
+        ks = np.flatnonzero(moving)
+        if ks.size == 0:
+            break
+        with np.errstate(all="ignore"):
+            _, g = rhs(t[ks], y[:, ks], sl.take_params(p, ks), m[:, ks], lam[:, ks], None)
+        g = np.asarray(g, dtype=float).reshape(M, ks.size)
+        nfev[ks] += 1
+        moved = np.zeros(ks.size, dtype=bool)
+        for fl in flags:
+            j = fl.index
+            mj, gj = m[j, ks], g[j]
+            new = np.where(gj > 0.0, 1, -1)  # NaN: -1, as the scalar rule gives
+            zero = (gj == 0.0) & (mj != sl.MODE_SLIDING)
+            if decide_zero and zero.any():
+                iz = np.flatnonzero(zero)
+                kz = ks[iz]
+                with np.errstate(all="ignore"):
+                    _, rm, rp = sl.branch_rates_batch(rhs, t[kz], y[:, kz], sl.take_params(p, kz), m[:, kz],
+                                                      lam[:, kz], None, j)
+                nfev[kz] += 4
+                mz = modes_at_zero_batch(rm, rp, fl.can_slide and not fl.time_only)
+                new[iz] = mz
+                slide = mz == sl.MODE_SLIDING
+                if slide.any():
+                    lam[j, kz[slide]] = np.clip(sl.sliding_lambda_batch(rm[slide], rp[slide]), 0.0, 1.0)
+            elif not decide_zero:
+                new = np.where(gj == 0.0, mj, new)
+            new = np.where(mj == sl.MODE_SLIDING, mj, new)
+            moved |= new != mj
+            m[j, ks] = new
+        decide_zero = False
+        moving[ks] = moved
+    return m, lam, nfev
+
+
 def settle_jumps_scalar(rhs, t, y, p, m, lam, ctx, flags, g_before):
     """After a switch at ``(t, y)``: flip the crossings that the switch itself moved across
     zero (``g`` changed sign between the old modes, ``g_before``, and the new ones).

@@ -426,11 +426,13 @@ def _apply_flip(j, new, t, m, lam, event_log, guard, flags, stats):
         lam[j] = 0.0
     event_log.append((t, j, old, new))
     if guard.add(j, t):
-        raise _Failure(
-            f"chattering: {ev.CHATTER_EVENTS} switchings of {flags[j].describe()} within "
-            f"{guard.span:.3g} s up to T={t:.9g}; the switch cannot be resolved",
-            (t, None, None, list(m), list(lam)),
-        )
+        raise _Failure(chatter_message(flags[j], guard, t), (t, None, None, list(m), list(lam)))
+
+
+def chatter_message(flag, guard, t) -> str:
+    """The message of a run stopped for chattering of crossing ``flag`` at ``t``."""
+    return (f"chattering: {ev.CHATTER_EVENTS} switchings of {flag.describe()} within "
+            f"{guard.span:.3g} s up to T={t:.9g}; the switch cannot be resolved")
 
 
 def _mode_after_event(rhs, t, y, p, m, lam, ctx, fl, old, stats) -> int:

@@ -103,9 +103,14 @@ def unrolled_step_scalar(tab: Tableau):
 def step_batch(f, t, t_new, y, f0, tab: Tableau):
     """Advance R runs, each from ``t[r]`` to ``t_new[r]``; arrays as in the module doc.
 
-    Returns ``(y_new, f_new, g_new, K, err)`` with ``K (S+1, N, R)`` and ``err (N, R)``
-    (or ``None``).
+    A field with an ``into(t, y, out, want_g)`` method (derivatives written into ``out``,
+    the crossing values returned only if ``want_g``) is evaluated through it: the stages
+    write straight into ``K`` and skip the crossings, which only the step end needs.
+
+    Returns ``(y_new, f_new, g_new, K, err)`` with ``K (S+1, N, R)`` (``f_new`` is
+    ``K[S]``) and ``err (N, R)`` (or ``None``).
     """
+    into = getattr(f, "into", None) or _writer(f)
     h = t_new - t
     n_stages = tab.n_stages
     K = np.empty((n_stages + 1,) + y.shape)
@@ -113,23 +118,34 @@ def step_batch(f, t, t_new, y, f0, tab: Tableau):
     K[0] = f0
     buf = np.empty(y.shape)
     flat_buf = buf.reshape(-1)
-    for s in range(1, n_stages):
-        _combine(tab.A[s, :s], flat[:s], flat_buf)
-        buf *= h
-        buf += y
-        K[s] = f(t + tab.C[s] * h, buf)[0]
-    y_new = np.empty(y.shape)
-    _combine(tab.B, flat[:n_stages], y_new.reshape(-1))
-    y_new *= h
-    y_new += y
-    f_new, g_new = f(t_new, y_new)
-    K[n_stages] = f_new
-    err = None
-    if tab.E is not None:
-        err = np.empty(y.shape)
-        _combine(tab.E, flat, err.reshape(-1))
-        err *= h
-    return y_new, f_new, g_new, K, err
+    with np.errstate(all="ignore"):
+        for s in range(1, n_stages):
+            _combine(tab.A[s, :s], flat[:s], flat_buf)
+            buf *= h
+            buf += y
+            into(t + tab.C[s] * h, buf, K[s], False)
+        y_new = np.empty(y.shape)
+        _combine(tab.B, flat[:n_stages], y_new.reshape(-1))
+        y_new *= h
+        y_new += y
+        g_new = into(t_new, y_new, K[n_stages], True)
+        err = None
+        if tab.E is not None:
+            err = np.empty(y.shape)
+            _combine(tab.E, flat, err.reshape(-1))
+            err *= h
+    return y_new, K[n_stages], g_new, K, err
+
+
+def _writer(f):
+    """``into(t, y, out, want_g)`` for a plain field ``f(t, y) -> (dy, g)``."""
+
+    def into(t, y, out, want_g):
+        dy, g = f(t, y)
+        out[...] = dy
+        return g
+
+    return into
 
 
 def _combine(weights, rows, out):

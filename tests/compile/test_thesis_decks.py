@@ -103,3 +103,39 @@ def test_outputs_every_variable_for_runs_by_output_times(thesis):
     assert all(v.shape == (r, k) for v in out.values())
     np.testing.assert_allclose(out["XD1"], y[5] - 5.0 * t)
     np.testing.assert_allclose(out["FD1"], kmc[:, None] * (5.0 * t - y[1]) + 0.53 * (5.0 - y[0]))
+
+
+def test_one_sided_switches_give_the_np_where_values_bit_for_bit(thesis):
+    """rhs_modes takes an FSW's branch without np.where when every run is on one side
+    (runtime.Modes): the numbers are those of the np.where path, to the last bit, with
+    the derivatives written in place and the crossings skipped on request."""
+    from mimic.compile.runtime import ALL_ABOVE, ALL_BELOW, MIXED, Modes
+
+    model, system = thesis
+    rng = np.random.default_rng(11)
+    r = 16
+    t = rng.uniform(0.0, 0.4, r)
+    y = _random_states(rng, r)
+    base = deck_parameters(model, system)
+    p = [np.full(r, v) if n == "KMC" else v for n, v in zip(system.param_names, base)]
+    p[-1] = rng.uniform(2000.0, 50000.0, r)
+    lam = np.zeros((system.n_crossings, r))
+    for trial in range(8):
+        sides = rng.choice([-1, 1, 0], size=system.n_crossings)  # 0: both sides in the batch
+        m = np.where(sides[:, None] == 0, rng.choice([-1, 1], size=(system.n_crossings, r)), sides[:, None])
+        modes = Modes(m)
+        assert modes.kind == [ALL_BELOW if s == -1 else ALL_ABOVE if s == 1 else
+                              (MIXED if len(set(row)) > 1 else (ALL_BELOW if row[0] == -1 else ALL_ABOVE))
+                              for s, row in zip(sides, m.tolist())]
+        with np.errstate(all="ignore"):
+            dy_fast, g_fast = system.rhs_modes(t, y, p, modes, lam, None)
+            dy_where, g_where = system.rhs_modes(t, y, p, modes.general(), lam, None)
+            out = np.full((system.n_states, r), np.nan)
+            dy_in, g_none = system.rhs_modes(t, y, p, modes, lam, None, out, False)
+        np.testing.assert_array_equal(dy_fast, dy_where)
+        np.testing.assert_array_equal(g_fast, g_where)
+        assert dy_in is out and g_none is None
+        np.testing.assert_array_equal(out, dy_fast)
+        dy_b, g_b = system.rhs_batch(t, y, p, m, lam, None)
+        np.testing.assert_array_equal(dy_b, dy_fast)
+        np.testing.assert_array_equal(g_b, g_fast)
