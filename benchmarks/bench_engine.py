@@ -118,14 +118,22 @@ def main(argv=None):
     print()
 
     n = 200 if args.quick else 1000
-    print(f"4. Target: {n}-run sweep, KMC log-spaced 2000..50000, CF = 0.05")
+    print(f"4. Target: {n}-run sweep, KMC log-spaced 2000..50000, CF = 0.05 (medians of {repeat})")
     kmcs = np.logspace(np.log10(2000.0), np.log10(50000.0), n)
-    t0 = time.perf_counter()
-    runs = poly.simulate(KMC=kmcs, CF=0.05, rtol=RTOL, atol=ATOL)
-    wall = time.perf_counter() - t0
+    walls, cpus = [], []
+    for _ in range(repeat):
+        c0, t0 = time.process_time(), time.perf_counter()
+        runs = poly.simulate(KMC=kmcs, CF=0.05, rtol=RTOL, atol=ATOL)
+        walls.append(time.perf_counter() - t0)
+        cpus.append(time.process_time() - c0)
     failed = sum(not r.ok for r in runs)
     steps = [r.stats["steps"] for r in runs]
-    print(f"   wall {wall:.2f} s (target <= 5 s for 1000 runs); runs failed: {failed}; steps per run min/median/max {min(steps)}/{int(np.median(steps))}/{max(steps)}")
+    attempts = [r.stats["steps"] + r.stats["rejected"] + r.stats["event_retakes"] for r in runs]
+    print(f"   wall {statistics.median(walls):.2f} s (min {min(walls):.2f}; target <= 5 s for 1000 runs), "
+          f"CPU {statistics.median(cpus):.2f} s (wall above CPU: time the VM gave to others); runs failed: {failed}")
+    print(f"   steps per run min/median/max {min(steps)}/{int(np.median(steps))}/{max(steps)}; "
+          f"lock-step iterations >= the most attempts of a run: {max(attempts)}; "
+          f"events {sum(r.stats['events'] for r in runs)}")
     # Batch accuracy: a few runs against the same runs done alone.
     worst = 0.0
     for i in (0, n // 2, n - 1):

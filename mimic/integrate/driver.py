@@ -35,7 +35,9 @@ BATCH_MIN_RUNS = 32
 # of the whole (a batch iteration has a large fixed cost, paid by both halves), so on this
 # 2-vCPU machine two processes gained 10-25% of the wall time when the second vCPU was
 # free (3.7-4.5 s against 4.0-5.1 s) and lost 20-35% when it was not (8.5-9.1 s against
-# 6.6-7.1 s), for ~1.8x the CPU either way.
+# 6.6-7.1 s), for ~1.8x the CPU either way. Measured again after the mode summaries
+# (runtime.Modes): two 500-run halves run at once took 5.8 s wall for 4.2 s CPU each (each
+# process at ~72% of a core), against 5.4-5.7 s CPU for the whole batch in one.
 SPLIT_MIN_RUNS = 256
 MAX_PROCESSES = 1
 ENGINES = ("auto", "batch", "scalar")
