@@ -8,7 +8,7 @@ def register(subparsers) -> None:
         "compile",
         help="print the Python source generated for a deck",
         description="Parse, sort and compile DECK, then print the generated Python module: "
-        "rhs_scalar (one run, pure floats), rhs_batch and rhs_modes (numpy over runs), outputs, static_values.",
+        "rhs_scalar (one run, pure floats), rhs_batch with rhs_parameters and rhs_modes (numpy over runs), outputs, static_values.",
     )
     parser.add_argument("deck", help="the deck file")
     parser.add_argument(
@@ -21,7 +21,7 @@ def register(subparsers) -> None:
 
 def _only(source: str, name: str) -> str:
     """The text of one top-level function of the generated module (with its private body)."""
-    names = (name, "rhs_modes") if name == "rhs_batch" else (name,)  # rhs_batch calls rhs_modes
+    names = (name, "rhs_parameters", "rhs_modes") if name == "rhs_batch" else (name,)  # what rhs_batch calls
     blocks = [b for b in source.split("\n\n\n") if b.startswith(tuple(f"def {p}{n}(" for n in names for p in ("", "_")))]
     return "\n\n\n".join(blocks) + "\n" if blocks else ""
 

@@ -22,6 +22,8 @@ COND, ADD, MUL, UNARY, POW, ATOM = 0, 3, 4, 5, 6, 7
 _COMPARE_RULE = {"GT": "> 0", "GE": ">= 0", "LT": "< 0", "LE": "<= 0", "EQ": "== 0", "NE": "!= 0"}
 _SCALAR_FUNCS = {"ABS": "abs", "SQR": "math.sqrt", "EXP": "math.exp", "LOG": "math.log",
                  "SIN": "math.sin", "COS": "math.cos"}
+# Functions of their arguments alone (no mode, no memory): a call of parameters is hoisted.
+_PURE_CALLS = frozenset({"ABS", "SQR", "EXP", "LOG", "SIN", "COS", "ATN", "MAX", "MIN"})
 _BATCH_FUNCS = {"ABS": "np.abs", "SQR": "np.sqrt", "EXP": "np.exp", "LOG": "np.log",
                 "SIN": "np.sin", "COS": "np.cos"}
 
@@ -51,6 +53,12 @@ class ExprWriter:
         # Batch code: powers of a variable built once per call and shared by every product
         # that repeats the variable (A*A*A*A*A*A): variable code -> highest power defined.
         self.powers: dict[str, int] = {}
+        # The batch right-hand side: parameter-only subexpressions are computed once per
+        # batch (rhs_parameters) and read as c0, c1, ...; `varying` names what depends on
+        # T, the states, modes or memory (None: no hoisting).
+        self.varying: set[str] | None = None
+        self.hoisted: dict[str, str] = {}  # code over the parameters -> its name cK
+        self.hoisted_code: list[tuple[str, list[str], str]] = []  # (cK, lines before, code)
 
     # ----------------------------------------------------------------- helpers
     def code(self, e: ir.Expr) -> str:
@@ -91,10 +99,33 @@ class ExprWriter:
         return f"{self.operand(x, ADD)} - {self.operand(y, ADD + 1)}"
 
     # ----------------------------------------------------------------- values
+    def invariant(self, e: ir.Expr) -> bool:
+        """``e`` depends on the parameters only (not on T, a state, a mode or memory)."""
+        if self.varying is None:
+            return False
+        for node in ir.walk(e):
+            if isinstance(node, ir.Name) and (node.name == "T" or node.name in self.varying):
+                return False
+            if isinstance(node, ir.Compare) or (isinstance(node, ir.Call) and node.func not in _PURE_CALLS):
+                return False
+        return True
+
+    def _hoist(self, e: ir.Expr) -> str:
+        """The name of a parameter-only subexpression, its code kept for rhs_parameters."""
+        plain = ExprWriter(self.plan, batch=True, held=True)  # its own powers, in rhs_parameters
+        code = plain.code(e)
+        known = self.hoisted.get(code)
+        if known is None:
+            known = self.hoisted[code] = f"c{len(self.hoisted)}"
+            self.hoisted_code.append((known, plain.pre, code))
+        return known
+
     def _expr(self, e: ir.Expr) -> tuple[str, int]:
         value = fold(e, self.plan.constants)  # None for anything holding a variable or a switch
         if value is not None:
             return number(value), ATOM
+        if not isinstance(e, ir.Name) and self.invariant(e):
+            return self._hoist(e), ATOM
         if isinstance(e, ir.Name):
             return ("t" if e.name == "T" else variable(e.name)), ATOM
         if isinstance(e, ir.Unary):
@@ -404,9 +435,21 @@ def rhs_function(plan: Plan, batch: bool) -> str:
     wanted = [s.derivative for s in plan.states] + list(plan.crossing_exprs)
     lcvs = [s.statement.lcv for s in plan.states if s.statement.lcv]
     body: list[str] = []
+    fixed: list[str] = []  # batch: the parameter-only statements, for rhs_parameters
+    fixed_names: list[str] = []
+    if batch:
+        w.varying = set(plan.state_names)
     for stmt in plan.needed_for(wanted, lcvs):
         if stmt.target in plan.constants:
             continue  # inlined as a literal wherever it is used
+        if batch and not stmt.lcv and w.invariant(stmt.expr):
+            plain = ExprWriter(plan, batch=True, held=True)
+            fixed.append(f"        # {_comment(stmt)}")
+            fixed += statement_lines(plain, stmt, "        ")
+            fixed_names.append(variable(stmt.target))
+            continue
+        if batch:
+            w.varying.add(stmt.target)
         body.append(f"{body_indent}# {_comment(stmt)}")
         body += statement_lines(w, stmt, body_indent)
     derivs = []
@@ -420,31 +463,44 @@ def rhs_function(plan: Plan, batch: bool) -> str:
     n, m = len(derivs), len(crossings)
     doc = "numpy over a batch of runs" if batch else "pure-Python floats, one run"
     if batch:
-        # Parameters arrive as given (Python floats are faster than numpy scalars); the
-        # one operation that raises on floats, a parameter-only x/0.0, is retried in numpy
-        # (and with every FSW through np.where, so that no branch stays a Python float).
+        params = [variable(n) for n in plan.param_names]
+        pack = params + fixed_names + [name for name, _, _ in w.hoisted_code]
         lines = [
             "def rhs_batch(t, y, p, m, lam, ctx):",
             f'    """d/dT of the states and the crossing values ({doc})."""',
             "    with np.errstate(all='ignore'):",
-            "        return rhs_modes(t, y, p, _modes(m), lam, ctx)",
+            "        return rhs_modes(t, y, rhs_parameters(p), _modes(m), lam, ctx)",
+            "",
+            "",
+            "def rhs_parameters(p):",
+            '    """The parameters as rhs_modes reads them (once per batch): each one an array,',
+            "    0-d when every run shares it (numpy's fast path: a Python float operand costs",
+            '    more), then the parameter-only statements and subexpressions (c0, c1...)."""',
+        ]
+        lines += _unpack(params, "_prep(p)", "    ")
+        lines.append("    with np.errstate(all='ignore'):")
+        lines += fixed
+        for name, before, code in w.hoisted_code:
+            lines += [f"        {line}" for line in before] + [f"        {name} = {code}"]
+        lines.append(f"        return _arrays({_tuple(pack)})")
+        lines += [
             "",
             "",
             "def rhs_modes(t, y, p, modes, lam, ctx, dy=None, want_g=True):",
-            '    """d/dT as rhs_batch, the modes summarised once for the stages of a step',
-            "    (modes = _modes(m)); dy written in place when given, g None unless want_g.",
-            '    The caller sets np.errstate."""',
+            '    """d/dT as rhs_batch, from p = rhs_parameters(p) and the modes summarised once',
+            "    for the stages of a step (modes = _modes(m)); dy written in place when given,",
+            '    g None unless want_g. The caller sets np.errstate."""',
             "    try:",
             "        return _rhs_batch(t, y, p, modes, lam, ctx, dy, want_g)",
-            "    except _ARITH:  # x/0.0 in Python floats: again with IEEE numpy scalars",
-            "        return _rhs_batch(t, y, _prep(p), modes.general(), lam, ctx, dy, want_g)",
+            "    except _ARITH:  # x/0.0 of a Python-float branch: again with every FSW through np.where",
+            "        return _rhs_batch(t, y, p, modes.general(), lam, ctx, dy, want_g)",
             "",
             "",
             "def _rhs_batch(t, y, p, modes, lam, ctx, dy, want_g):",
             '    """The body of rhs_modes."""',
         ]
         lines += _unpack([variable(n) for n in plan.state_names], "y", "    ")
-        lines += _unpack([variable(n) for n in plan.param_names], "p", "    ")
+        lines += _unpack(pack, "p", "    ")
         lines.append("    m = modes.m")
         lines += _unpack([f"m{k}" for k in range(len(plan.crossing_exprs))], "m", "    ")
         if w.uses_mode_masks:

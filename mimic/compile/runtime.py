@@ -97,6 +97,11 @@ class Modes:
         return Modes(self.m, uniform=False)
 
 
+def arrays(values) -> tuple:
+    """Every value as a float array (a float becomes a 0-d array)."""
+    return tuple(np.asarray(v, dtype=float) for v in values)
+
+
 def prepared(p):
     """Parameters for the batch code: Python floats become ``np.float64`` so that every
     operation follows IEEE rules (``x/0.0`` -> inf) as the arrays do."""
@@ -299,6 +304,7 @@ def namespace(tables: dict[str, Table]) -> dict:
         "_fsw": fsw_batch,
         "_even": even_modes,
         "_modes": Modes,
+        "_arrays": arrays,
         "_prep": prepared,
     }
     for name, tab in tables.items():

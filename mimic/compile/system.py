@@ -62,6 +62,7 @@ class CompiledSystem:
         self.rhs_scalar = namespace["rhs_scalar"]
         self.rhs_batch = namespace["rhs_batch"]
         self.rhs_modes = namespace["rhs_modes"]  # rhs_batch for the stages of a step (runtime.Modes)
+        self.rhs_parameters = namespace["rhs_parameters"]  # the p of rhs_modes
         self._outputs = namespace["outputs"]
         self._static = namespace["static_values"]
         self._memory = namespace.get("memory_values")

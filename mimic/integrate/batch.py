@@ -103,7 +103,8 @@ def run_batch(system, y0, p, settings) -> list[RunResult]:
     error_order = tab.error_order or tab.order
     max_steps = np.array([c.max_steps for c in settings])
     progress = settings[0].progress
-    p_runs = [[float(v) if np.ndim(v) == 0 else float(v[r]) for v in p] for r in range(R)]
+    p_cols = [[float(v)] * R if np.ndim(v) == 0 else np.asarray(v, dtype=float).tolist() for v in p]
+    p_runs = [list(row) for row in zip(*p_cols)] if p_cols else [[] for _ in range(R)]
     state_rows = np.array([fl.index for fl in flags if not fl.time_only], dtype=int)
     time_rows = np.array([fl.index for fl in flags if fl.time_only], dtype=int)
     all_state_rows = state_rows.size == M
@@ -169,7 +170,7 @@ def run_batch(system, y0, p, settings) -> list[RunResult]:
     sched_j = [[] for _ in range(R)]
     time_checked = t0.copy()
     loops = 0
-    A_key, p_A = None, None
+    A_key, p_A, pack_A = None, None, None
     # Runs whose trial step crossed a switch wait (a few iterations at most) to have their
     # roots located together: one location costs ~6 batch evaluations whatever the
     # number of runs in it. A waiting run's state does not move, and its own data of
@@ -219,6 +220,7 @@ def run_batch(system, y0, p, settings) -> list[RunResult]:
                 deferred = []
         if A_key is None or A_key.size != A.size:  # the active set only ever shrinks
             A_key, p_A = A, sl.take_params(p, A)
+            pack_A = _parameters(system, p_A)
         tA = t[S]
         if fixed:
             t_new = t0[S] + (np.floor((tA - t0[S]) / h[S] + 1e-7) + 1) * h[S]
@@ -254,7 +256,7 @@ def run_batch(system, y0, p, settings) -> list[RunResult]:
                 modesA = Modes(mA)
         sliding_any = modesA.sliding
         sliding_cols = np.any(mA == sl.MODE_SLIDING, axis=0) if sliding_any else None
-        fieldA = _field(system, p_A, mA, lamA, view(ctx, A), sliding_any, modesA)
+        fieldA = _field(system, p_A, mA, lamA, view(ctx, A), sliding_any, modesA, pack_A)
         yA, f0A, g0A = y[:, S], f0[:, S], g0[:, S]
         with np.errstate(all="ignore"):
             y_new, f_new, g_new, K, err = step_batch(fieldA, tA, t_new, yA, f0A, tab)
@@ -453,8 +455,8 @@ class _HeldField:
 
     __slots__ = ("_rhs", "_p", "_modes", "_lam", "_ctx")
 
-    def __init__(self, rhs_modes, p, modes, lam, ctx):
-        self._rhs, self._p, self._modes, self._lam, self._ctx = rhs_modes, p, modes, lam, ctx
+    def __init__(self, rhs_modes, pack, modes, lam, ctx):
+        self._rhs, self._p, self._modes, self._lam, self._ctx = rhs_modes, pack, modes, lam, ctx
 
     def __call__(self, t, y):
         with np.errstate(all="ignore"):
@@ -464,8 +466,15 @@ class _HeldField:
         return self._rhs(t, y, self._p, self._modes, self._lam, self._ctx, out, want_g)[1]
 
 
-def _field(system, p, m, lam, ctx, sliding=None, modes=None):
-    """The batch vector field under the modes ``m`` (``modes``: their summary, if made)."""
+def _parameters(system, p):
+    """``system.rhs_parameters(p)`` (None for a hand-written system without it)."""
+    prepare = getattr(system, "rhs_parameters", None)
+    return prepare(p) if prepare is not None else None
+
+
+def _field(system, p, m, lam, ctx, sliding=None, modes=None, pack=None):
+    """The batch vector field under the modes ``m`` (``modes``: their summary, and
+    ``pack``: ``system.rhs_parameters(p)``, if already made)."""
     if modes is None:
         modes = Modes(m)
     if modes.sliding if sliding is None else sliding:
@@ -474,7 +483,7 @@ def _field(system, p, m, lam, ctx, sliding=None, modes=None):
     if rhs_modes is None:  # a hand-written system (tests): rhs_batch alone
         rhs = system.rhs_batch
         return lambda t, y: rhs(t, y, p, m, lam, ctx)
-    return _HeldField(rhs_modes, p, modes, lam, ctx)
+    return _HeldField(rhs_modes, pack if pack is not None else system.rhs_parameters(p), modes, lam, ctx)
 
 
 def _fault(t, y, p_runs, m, lam, r):

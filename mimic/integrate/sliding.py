@@ -115,7 +115,7 @@ class SlidingFieldScalar:
 
 def take_params(p, idx):
     """The parameter list restricted to the runs ``idx`` (floats stay floats)."""
-    return [v if np.ndim(v) == 0 else v[idx] for v in p]
+    return [v[idx] if isinstance(v, np.ndarray) and v.ndim else v for v in p]
 
 
 def branch_rates_batch(rhs, t, y, p, m, lam, ctx, j):

@@ -107,8 +107,9 @@ def test_outputs_every_variable_for_runs_by_output_times(thesis):
 
 def test_one_sided_switches_give_the_np_where_values_bit_for_bit(thesis):
     """rhs_modes takes an FSW's branch without np.where when every run is on one side
-    (runtime.Modes): the numbers are those of the np.where path, to the last bit, with
-    the derivatives written in place and the crossings skipped on request."""
+    (runtime.Modes) and reads the parameter-only parts from rhs_parameters: the numbers
+    are those of the np.where path, to the last bit, with the derivatives written in place
+    and the crossings skipped on request."""
     from mimic.compile.runtime import ALL_ABOVE, ALL_BELOW, MIXED, Modes
 
     model, system = thesis
@@ -127,11 +128,12 @@ def test_one_sided_switches_give_the_np_where_values_bit_for_bit(thesis):
         assert modes.kind == [ALL_BELOW if s == -1 else ALL_ABOVE if s == 1 else
                               (MIXED if len(set(row)) > 1 else (ALL_BELOW if row[0] == -1 else ALL_ABOVE))
                               for s, row in zip(sides, m.tolist())]
+        pack = system.rhs_parameters(p)
         with np.errstate(all="ignore"):
-            dy_fast, g_fast = system.rhs_modes(t, y, p, modes, lam, None)
-            dy_where, g_where = system.rhs_modes(t, y, p, modes.general(), lam, None)
+            dy_fast, g_fast = system.rhs_modes(t, y, pack, modes, lam, None)
+            dy_where, g_where = system.rhs_modes(t, y, pack, modes.general(), lam, None)
             out = np.full((system.n_states, r), np.nan)
-            dy_in, g_none = system.rhs_modes(t, y, p, modes, lam, None, out, False)
+            dy_in, g_none = system.rhs_modes(t, y, pack, modes, lam, None, out, False)
         np.testing.assert_array_equal(dy_fast, dy_where)
         np.testing.assert_array_equal(g_fast, g_where)
         assert dy_in is out and g_none is None
