@@ -77,7 +77,9 @@ class _Outputs:
         i = rs * self.y.shape[1] + k
         self._y_rows[i] = values.T
         self._m_rows[i] = m.take(rs, axis=1).T
-        self._lam_rows[i] = lam.take(rs, axis=1).T
+        lam_cols = lam.take(rs, axis=1)
+        if lam_cols.any():  # the rows start at 0 and are written once: zeros need no write
+            self._lam_rows[i] = lam_cols.T
         self.k[rs] = k + 1
         self.next[rs] = self.times[rs, k + 1]
 
