@@ -37,6 +37,7 @@ LOCATE_MIN_RUNS = 32  # ... unless this many runs (or this fraction of the activ
 LOCATE_FRACTION = 0.5  # (measured on the 1000-run polynomial sweep: 755 locations -> 101, -18% time)
 # Apply the events landed on in one iteration together (_events_vectorised).
 VECTOR_EVENTS = True
+IDLE_FRACTION = 0.5  # runs done ride along as idle columns while at least this fraction is active
 
 
 class _Run:
@@ -190,7 +191,7 @@ def run_batch(system, y0, p, settings) -> list[RunResult]:
         gone = None  # finished or failed runs kept as idle columns of the full batch
         if n_act == R:
             A, S = all_cols, slice(None)  # views, not copies, while every run is active
-        elif 2 * n_act >= R and not has_memory:
+        elif n_act >= IDLE_FRACTION * R and not has_memory:
             # Most runs still active: keep the full arrays (views, in-place writes) and let
             # the runs that are done ride along as idle columns whose steps are discarded.
             A, S, gone = all_cols, slice(None), ~active
@@ -341,8 +342,7 @@ def run_batch(system, y0, p, settings) -> list[RunResult]:
             for r in landed.tolist():
                 js = pending_j[r]
                 pending_t[r], pending_j[r] = np.inf, []
-                if VECTOR_EVENTS and not has_memory and _vector_event_ok(js, m[:, r], flags) and not (
-                        runs[r].events and runs[r].events[-1][0] == t[r]):
+                if not has_memory and _vectorisable(js, r, m, t, runs, flags, ctx):
                     vec_rs.append(r)
                     vec_js.append(js)
                     continue
@@ -623,6 +623,7 @@ def _handle_fired(system, idx, A, fire_mat, raw_all, tab, tA, t_new, yA, y_new, 
                 pending_t[r] = tf
                 pending_j[r] = js_of[g_k]
                 st["event_retakes"] += 1
+    vec_rs, vec_js = [], []
     for i, (kind, js) in immediate.items():
         r = A[i]
         pending_t[r] = np.inf
@@ -639,9 +640,20 @@ def _handle_fired(system, idx, A, fire_mat, raw_all, tab, tA, t_new, yA, y_new, 
                     active[r] = False
             if active[r]:
                 _refresh(system, r, t, y, f0, g0, m, lam, p_runs, ctx, runs, active)
+        elif _vectorisable(js, r, m, t, runs, flags, ctx):
+            vec_rs.append(int(r))
+            vec_js.append(js)
         else:
             raw = {j: float(raw_all[j, i]) for j in js} if np.any(mA[:, i] == sl.MODE_SLIDING) else {}
             _event_run(system, r, js, runs, t, y, f0, g0, m, lam, p_runs, ctx, flags, raw, active)
+    if vec_rs:
+        _events_vectorised(system, vec_rs, vec_js, runs, t, y, f0, g0, m, lam, p, p_runs, flags, active)
+
+
+def _vectorisable(js, r, m, t, runs, flags, ctx) -> bool:
+    """May run ``r``'s events of crossings ``js`` at ``t[r]`` go through :func:`_events_vectorised`?"""
+    return (VECTOR_EVENTS and ctx is None and _vector_event_ok(js, m[:, r], flags)
+            and not (runs[r].events and runs[r].events[-1][0] == t[r]))
 
 
 
