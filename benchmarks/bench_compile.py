@@ -56,6 +56,12 @@ def main() -> None:
     lb = np.zeros((6, r))
     pb = p[:-1] + [np.geomspace(2000.0, 50000.0, r)]
     batch = per_call(lambda: system.rhs_batch(tb, yb, pb, mb, lb, None))
+    # The engine's stage call: parameters prepared and modes summarised once per step.
+    from mimic.compile.runtime import Modes
+
+    pack, modes, dyb = system.rhs_parameters(pb), Modes(mb), np.empty((system.n_states, r))
+    with np.errstate(all="ignore"):
+        stage = per_call(lambda: system.rhs_modes(tb, yb, pack, modes, lb, None, dyb, False))
     mb_slide = mb.copy()
     mb_slide[5, ::2] = 2  # half the runs sticking (lens friction sliding)
     batch_slide = per_call(lambda: system.rhs_batch(tb, yb, pb, mb_slide, lb + 0.5, None))
@@ -72,6 +78,7 @@ def main() -> None:
     print(f"compile               {1e3 * (t2 - t1):8.2f} ms")
     print(f"rhs_scalar            {1e6 * scalar:8.2f} us per call")
     print(f"rhs_batch  R={r:<6d}  {1e6 * batch:8.1f} us per call  ({1e9 * batch / r:6.1f} ns per run)")
+    print(f"rhs_modes  R={r:<6d}  {1e6 * stage:8.1f} us per call  (a stage of a step: derivatives only)")
     print(f"  half the runs sliding {1e6 * batch_slide:6.1f} us per call")
     print(f"outputs    R={r} x {k} points  {1e3 * out:8.1f} ms")
     print(f"interpreter (reference) {1e6 * interp:6.1f} us per point")
