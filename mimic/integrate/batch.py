@@ -414,7 +414,7 @@ def _accept_full(acc, tA, yA, t_new, y_new, f_new, g_new, h_step, K, t, y, f0, g
     due = acc & (out.next <= t_new)
     if due.any():
         ks = np.flatnonzero(due)
-        t_old_k, y_old_k = tA[ks].copy(), yA[:, ks].copy()
+        t_old_k, y_old_k = tA[ks], yA[:, ks]  # fancy indexing: copies (tA, yA are t, y, written below)
     np.copyto(t, t_new, where=acc)
     np.copyto(y, y_new, where=acc)
     np.copyto(f0, f_new, where=acc)
