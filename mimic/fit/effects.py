@@ -13,7 +13,24 @@ drive_variation     a motion of T only (XM)       amplitude, frequency (Hz), pha
 coulomb_friction    a body's acceleration (2DXD)  force
 viscous_damping     a body's acceleration         damping (force per unit velocity)
 backlash            a spring-damper force (FD2)   clearance (half-play)
+hysteresis          a spring-damper force         loss_factor (dimensionless)
+spring_surge        a drive spring-damper (FD1)   frequency (Hz)
 ==================  ============================  =====================================
+
+Hysteresis is structural damping in the coupling's spring: a force opposing the relative
+velocity, proportional to the spring force, ``(pi/2)*ETA*ABS(K*(P1-P2))*FSW(V1-V2, -1, 0, 1)``.
+The factor pi/2 makes ``ETA`` the loss factor of a complex stiffness ``K*(1+i*ETA)``: over
+one cycle of an oscillation about zero deflection it dissipates ``pi*ETA*K*X**2``. About a
+preloaded deflection it acts as friction proportional to the load.
+
+Spring surge is the first internal mode of a spring from a prescribed motion to a body (a
+drive shaft): the spring's mass lumped at its middle ``Y`` between two halves of stiffness
+``2K`` and damping ``2D`` (two new states), ``Y'' = W**2*(M-Y + D/K*(M'-Y'))`` with ``M`` the
+midpoint of the ends and ``W = 2*pi*frequency`` the mode with both ends held (lumped mass
+``4K/W**2``; its damping ratio ``W*D/(2K)`` comes from the deck's own damper). The body
+end then feels ``K*(P1-P2+S) + D*(V1-V2+S')``, ``S = +-2*(Y-M)`` the extra stretch of its
+half. Only couplings with a prescribed end qualify: their one force statement is then the
+body end's force alone (the prescribed end's reaction enters no force balance).
 
 Sinusoids are fitted as ``A*SIN(K*X) + B*COS(K*X)`` (nearly linear in A, B), reported
 as amplitude ``hypot(A, B)`` and phase ``atan2(B, A)`` of ``amplitude*SIN(K*X + phase)``.
@@ -27,17 +44,22 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from mimic import ir
-from mimic.fit.exprs import add, call, card, div, mul, name, num, number_text, render, replace, sub
+from mimic.errors import UsageError
+from mimic.fit.exprs import add, additive_terms, call, card, div, mul, name, num, number_text, render, replace, sub
 from mimic.fit.structure import Structure
 
-KINDS = ("surface_error", "drive_variation", "coulomb_friction", "viscous_damping", "backlash")
+KINDS = ("surface_error", "drive_variation", "coulomb_friction", "viscous_damping", "backlash", "hysteresis", "spring_surge")
 _CODE = {
     "surface_error": "SRF",
     "drive_variation": "DRV",
     "coulomb_friction": "FRC",
     "viscous_damping": "DMP",
     "backlash": "BKL",
+    "hysteresis": "HYS",
+    "spring_surge": "SRG",
 }
+#: Reported name of the one parameter of the single-parameter kinds.
+_SINGLE = {"coulomb_friction": "force", "viscous_damping": "damping", "backlash": "clearance", "hysteresis": "loss_factor"}
 INF = math.inf
 
 
@@ -59,7 +81,7 @@ class Effect:
     # ------------------------------------------------------------- parameters
     @property
     def roles(self) -> tuple[str, ...]:
-        return {"surface_error": ("A", "B", "K"), "drive_variation": ("A", "B", "W")}.get(self.kind, ("C",))
+        return {"surface_error": ("A", "B", "K"), "drive_variation": ("A", "B", "W"), "spring_surge": ("W",)}.get(self.kind, ("C",))
 
     @property
     def param_names(self) -> tuple[str, ...]:
@@ -72,11 +94,25 @@ class Effect:
         return ((0.0, INF),)
 
     def absent(self) -> dict[str, float]:
-        """Parameter values at which the effect is not there (its frequency kept at 1, harmless)."""
+        """Parameter values at which the effect is not there (its frequency kept at 1, harmless).
+
+        A spring surge vanishes only at infinite frequency: in the working deck its
+        gate ``G`` (0 or 1) switches it off, and its frequency idles at 1 rad/s.
+        """
         values = {n: 0.0 for n in self.param_names}
         if self.kind in ("surface_error", "drive_variation"):
             values[self.param_names[2]] = 1.0
+        if self.kind == "spring_surge":
+            values = {self.slot + "W": 1.0, self.slot + "G": 0.0}
         return values
+
+    def present(self) -> dict[str, float]:
+        """Working-deck values that switch the effect on (the spring surge's gate)."""
+        return {self.slot + "G": 1.0} if self.kind == "spring_surge" else {}
+
+    def constant_names(self, working: bool = False) -> tuple[str, ...]:
+        """The CON names the effect adds to a deck (the working deck also holds the gate)."""
+        return self.param_names + (tuple(self.present()) if working else ())
 
     def label(self) -> str:
         on = f" on {self.target}"
@@ -105,7 +141,10 @@ class Effect:
                 pc = jac @ cov @ jac.T
                 unc = {n: float(math.sqrt(max(pc[i, i], 0.0))) for i, n in enumerate(names)}
             return params, unc
-        key = {"coulomb_friction": "force", "viscous_damping": "damping", "backlash": "clearance"}[self.kind]
+        if self.kind == "spring_surge":
+            unc = {"frequency": float(math.sqrt(max(cov[0, 0], 0.0))) / (2 * math.pi)} if cov is not None else {}
+            return {"frequency": v[0] / (2 * math.pi)}, unc
+        key = _SINGLE[self.kind]
         unc = {key: float(math.sqrt(max(cov[0, 0], 0.0)))} if cov is not None else {}
         return {key: v[0]}, unc
 
@@ -120,7 +159,14 @@ class Effect:
                 k = 2 * math.pi * float(public["frequency"])
             a, b, kk = self.param_names
             return {a: amp * math.cos(phase), b: amp * math.sin(phase), kk: k}
-        key = {"coulomb_friction": "force", "viscous_damping": "damping", "backlash": "clearance"}[self.kind]
+        if self.kind == "spring_surge":
+            f = float(public["frequency"])
+            if not f > 0:
+                raise UsageError(f"spring_surge: frequency must be positive (Hz), not {f:g}")
+            return {self.param_names[0]: 2 * math.pi * f}
+        key = _SINGLE[self.kind]
+        if self.kind == "hysteresis" and float(public[key]) < 0:
+            raise UsageError(f"hysteresis: loss_factor must not be negative (a negative one feeds energy in), not {float(public[key]):g}")
         return {self.param_names[0]: float(public[key])}
 
     @property
@@ -128,23 +174,28 @@ class Effect:
         return {
             "surface_error": ("amplitude", "wavenumber", "phase"),
             "drive_variation": ("amplitude", "frequency", "phase"),
-            "coulomb_friction": ("force",),
-            "viscous_damping": ("damping",),
-            "backlash": ("clearance",),
-        }[self.kind]
+            "spring_surge": ("frequency",),
+        }.get(self.kind) or (_SINGLE[self.kind],)
 
     def strength(self, values: dict[str, float], cov: np.ndarray | None) -> float:
         """How many standard deviations the effect's size stands away from 'absent'."""
         params, unc = self.public(values, cov)
         key = self.public_names[0]
+        if self.kind == "spring_surge":
+            # the surge's size is its mass, 1/frequency**2: sigma(1/f**2)/(1/f**2) = 2 sigma(f)/f
+            sigma = unc.get(key, 0.0)
+            return params[key] / (2 * sigma) if sigma else math.inf
         sigma = unc.get(key, 0.0)
         if not sigma:
             return math.inf if params[key] else 0.0
         return abs(params[key]) / sigma
 
     # ------------------------------------------------------------- statements
-    def statements(self, struct: Structure) -> tuple[list[tuple[str, ir.Expr]], list[tuple[str, ir.Expr]]]:
-        """(new statements, rewritten statements) as (target, expression) pairs."""
+    def statements(self, struct: Structure, working: bool = False) -> tuple[list[tuple[str, ir.Expr]], list[tuple[str, ir.Expr]]]:
+        """(new statements, rewritten statements) as (target, expression) pairs.
+
+        ``working``: the form of the fit's working deck (a spring surge behind its gate).
+        """
         exprs = struct.expressions
         p = {r: name(self.slot + r) for r in self.roles}
         s = self.slot
@@ -169,7 +220,7 @@ class Effect:
             v = name(self.info["velocity"])
             c = p["C"]
             if self.kind == "coulomb_friction":
-                force = call("FSW", v, c, num(0.0), ir.Unary("-", c))
+                force = call("FSW", mul(c, v) if working else v, c, num(0.0), ir.Unary("-", c))
                 new = [(s, force)]
             else:
                 new = [(s, mul(c, v))]
@@ -186,7 +237,50 @@ class Effect:
             zone = call("DZN", diff, ir.Unary("-", c), c)
             new = [(s, zone)]
             return new, [(self.target, replace(exprs[self.target], diff, name(s)))]
+        if self.kind == "hysteresis":
+            v1, v2 = self.info["velocities"]
+            size = mul(mul(num(math.pi / 2), p["C"]), call("ABS", self.info["spring"]))
+            # In the working deck the switch reads C*V, the same sign for C > 0 but no
+            # crossings (no event searches) while the effect is absent, C = 0.
+            switch = mul(p["C"], name(s + "V")) if working else name(s + "V")
+            sign = call("FSW", switch, ir.Unary("-", name(s + "F")), num(0.0), name(s + "F"))
+            new = [(s + "F", size), (s + "V", sub(name(v1), name(v2))), (s, sign)]
+            return new, [(self.target, add(exprs[self.target], name(s)))]
+        if self.kind == "spring_surge":
+            return self._surge(struct, working)
         raise ValueError(f"unknown effect kind {self.kind!r}")
+
+
+    def _surge(self, struct: Structure, working: bool):
+        """The spring's mass lumped at its middle ``Y`` between two halves of stiffness 2K
+        and damping 2D; the force on the body end is the deck's plus K*S + D*Q, where
+        S = 2*(Y - midpoint) (signed towards the body end) is the extra stretch."""
+        c = self.info["coupling"]
+        s, p = self.slot, {r: name(self.slot + r) for r in self.roles}
+        p1, p2 = c.positions
+        v1, v2 = c.velocities[p1], c.velocities[p2]
+        ic = self.info["initial"]
+        half = num(0.5)
+        w2 = mul(p["W"], p["W"])
+        ratio = div(c.damping, c.stiffness)
+        accel = mul(w2, add(sub(name(s + "M"), name(s + "Y")), mul(ratio, sub(name(s + "U"), name(s + "V")))))
+        toward = (lambda a, b: sub(a, b)) if self.info["body"] == p2 else (lambda a, b: sub(b, a))
+        force = add(mul(c.stiffness, name(s + "S")), mul(c.damping, name(s + "Q")))
+        if self.info["sign"] < 0:
+            force = ir.Unary("-", force)
+        if working:
+            force = mul(name(s + "G"), force)
+        new = [
+            (s + "M", mul(half, add(name(p1), name(p2)))),
+            (s + "U", mul(half, add(name(v1), name(v2)))),
+            (s + "A", accel),
+            (s + "V", call("INT", name(s + "A"), mul(half, add(ic[v1], ic[v2])))),
+            (s + "Y", call("INT", name(s + "V"), mul(half, add(ic[p1], ic[p2])))),
+            (s + "S", mul(num(2.0), toward(name(s + "Y"), name(s + "M")))),
+            (s + "Q", mul(num(2.0), toward(name(s + "V"), name(s + "U")))),
+            (s + "F", force),
+        ]
+        return new, [(self.target, add(struct.expressions[self.target], name(s + "F")))]
 
 
 def _polar_jacobian(a: float, b: float, amp: float, scale_k: float) -> np.ndarray:
@@ -227,7 +321,7 @@ def discover(struct: Structure, taken: set[str] | None = None) -> list[Effect]:
     def make(kind, target, along, info):
         slot = _free_slot(kind, names, counter[kind])
         counter[kind] = int(slot[len(_CODE[kind]):]) + 1
-        names.update(slot + r for r in ("A", "B", "K", "W", "C", "D", "V", ""))
+        names.update(slot + r for r in ("A", "B", "K", "W", "C", "D", "V", "F", "G", "M", "U", "Y", "S", "Q", ""))
         out.append(Effect(kind, target, along, slot, info))
 
     for profile, travel in struct.profiles:
@@ -251,9 +345,48 @@ def discover(struct: Structure, taken: set[str] | None = None) -> list[Effect]:
         if profile_names.intersection(c.positions):
             continue  # a profile contact is a contact, not a gear train
         make("backlash", c.target, None, {"difference": c.difference, "positions": c.positions})
+    for c in struct.couplings:
+        v1, v2 = (c.velocities.get(p) or struct.velocity_of(p) for p in c.positions)
+        if v1 and v2:
+            make("hysteresis", c.target, None, {"spring": c.spring, "velocities": (v1, v2), "positions": c.positions})
+    for c in struct.couplings:
+        surge = _surge_place(struct, c)
+        if surge:
+            make("spring_surge", c.target, None, surge)
     for body in struct.bodies:
         make("viscous_damping", body.acceleration, None, {"velocity": body.velocity, "mass": body.mass})
     return out
+
+
+def _surge_place(struct: Structure, c) -> dict | None:
+    """Where a spring surge fits in coupling ``c``: a damped spring from a prescribed motion
+    to a body, so the force statement is the body end's force alone (the prescribed end's
+    reaction enters no force balance); with the ends' initial values, as the lumped mass
+    starts at their midpoint (an initial value may not read a state)."""
+    if c.damper is None or len(c.velocities) != 2:
+        return None
+    bodies = {b.position: b for b in struct.bodies}
+    ends = [p for p in c.positions if p in bodies]
+    drives = [p for p in c.positions if p in struct.prescribed]
+    if len(ends) != 1 or len(drives) != 1:
+        return None
+    body, drive = ends[0], drives[0]
+    if c.velocities[body] != bodies[body].velocity:
+        return None
+    v_drive = c.velocities[drive]
+    if v_drive in struct.state_names or not struct.sources.get(v_drive, frozenset()) <= {"T"}:
+        return None
+    initial = {
+        drive: name(drive),
+        v_drive: name(v_drive),
+        body: struct.statements[body].expr.args[1],
+        bodies[body].velocity: struct.statements[bodies[body].velocity].expr.args[1],
+    }
+    sign = next((sg for sg, t in additive_terms(struct.expressions[c.target]) if t is c.spring), 1)
+    damper_sign = next((sg for sg, t in additive_terms(struct.expressions[c.target]) if t is c.damper), 1)
+    if sign != damper_sign:
+        return None
+    return {"coupling": c, "body": body, "initial": initial, "sign": sign}
 
 
 def find(effects: list[Effect], kind: str, target: str | None) -> Effect | None:
@@ -279,14 +412,24 @@ def _data_card_lines(deck: ir.Deck) -> list[int]:
     return out
 
 
-def rewrite(deck: ir.Deck, effects: list[Effect], struct: Structure, values: dict[str, float], constants: dict[str, float] | None = None) -> str:
+def rewrite(
+    deck: ir.Deck,
+    effects: list[Effect],
+    struct: Structure,
+    values: dict[str, float],
+    constants: dict[str, float] | None = None,
+    parameters: dict[str, float] | None = None,
+    run: dict[str, float] | None = None,
+    working: bool = False,
+) -> str:
     """The deck's text with ``effects`` added, marked by comment cards.
 
     Each effect's parameters become one new CON card (after the deck's last CON) and
     its data card (after the last CON data card), holding ``values``; its statements are
     added, and the statements it changes are rewritten in place, each preceded by a
     ``*FIT:`` comment card. ``constants`` replaces values on existing CON data cards
-    (refitted ``--vary`` names).
+    and ``parameters`` on the PAR data cards of the run whose PAR values are ``run``
+    (refitted ``--vary`` names). ``working`` writes the fit's working deck (gated effects).
     """
     lines = list(deck.lines)
     before: dict[int, list[str]] = {}  # 0-based line -> cards to insert before it
@@ -302,7 +445,7 @@ def rewrite(deck: ir.Deck, effects: list[Effect], struct: Structure, values: dic
     data_anchor = data[len(cons) - 1] if cons and len(data) >= len(cons) else None
     for effect in effects:
         view = _Overlay(struct, current)
-        new, changed = effect.statements(view)
+        new, changed = effect.statements(view, working)
         tag = f"*FIT: {effect.label()} (added by mimic fit)"
         anchor = min(assigns[t].card.line - 1 for t, _ in changed)
         cards = [tag] + [card(t, render(e)) for t, e in new]
@@ -315,8 +458,9 @@ def rewrite(deck: ir.Deck, effects: list[Effect], struct: Structure, values: dic
             lcv = f"{stmt.lcv:<9}" if stmt.lcv else ""
             body = card(t, text) if not lcv else lcv + card(t, text)[9:]
             replaced[stmt.card.line - 1] = [f"*FIT: {t} rewritten for {effect.kind} ({effect.slot})", body]
-        con_card = f"{'':18}CON(" + ",".join(effect.param_names) + ")"
-        value_card = "  ".join(f"{number_text_signed(values[n]):<14}" for n in effect.param_names).rstrip()
+        names = effect.constant_names(working)
+        con_card = f"{'':18}CON(" + ",".join(names) + ")"
+        value_card = "  ".join(f"{number_text_signed(values[n]):<14}" for n in names).rstrip()
         if con_anchor is not None:
             after.setdefault(con_anchor, []).append(con_card)
         else:
@@ -329,6 +473,8 @@ def rewrite(deck: ir.Deck, effects: list[Effect], struct: Structure, values: dic
             after.setdefault(len(lines) - 1, []).append(value_card)
     if constants:
         _replace_constants(deck, data, constants, replaced, lines)
+    if parameters:
+        _replace_parameters(deck, data, parameters, run or {}, replaced, before)
     out: list[str] = []
     for i, line in enumerate(lines):
         out.extend(before.get(i, []))
@@ -353,6 +499,39 @@ def _replace_constants(deck: ir.Deck, data: list[int], values: dict[str, float],
         for n in hit:
             fields[con.names.index(n)] = values[n]
         replaced[row] = [
+            f"*FIT: refitted {', '.join(hit)} (mimic fit --vary)",
+            "  ".join(f"{number_text_signed(v):<14}" for v in fields).rstrip(),
+        ]
+
+
+def _replace_parameters(deck: ir.Deck, data: list[int], values: dict[str, float], run: dict[str, float], replaced: dict, before: dict) -> None:
+    """Put refitted PAR values on the PAR data cards of the fitted run.
+
+    The PAR cards follow the CON cards and one card per CFN table; each repetition of
+    them is one run. The fitted run is the set whose values are ``run`` (the deck's only
+    set when it has one); when no set matches, a comment card gives the values instead.
+    """
+    pars = deck.of_type(ir.Par)
+    sets = deck.parameter_sets
+    first = len(deck.of_type(ir.Con)) + sum(len(c.names) for c in deck.of_type(ir.Cfn))
+    shown = ", ".join(f"{n} = {number_text_signed(v)}" for n, v in values.items())
+    if not pars or first >= len(data):
+        return
+    if len(sets) == 1:
+        j = 0
+    else:
+        matches = [i for i, ps in enumerate(sets) if all(n in run and float(run[n]) == v for n, v in ps.items())]
+        if not matches:
+            before.setdefault(data[first], []).append(f"*FIT: refitted {shown} (mimic fit --vary; no PAR set of the deck holds the fitted run)")
+            return
+        j = matches[0]
+    for k, par in enumerate(pars):
+        row = first + j * len(pars) + k
+        hit = [n for n in par.names if n in values]
+        if not hit or row >= len(data):
+            continue
+        fields = [values.get(n, sets[j].get(n, 0.0)) for n in par.names]
+        replaced[data[row]] = [
             f"*FIT: refitted {', '.join(hit)} (mimic fit --vary)",
             "  ".join(f"{number_text_signed(v):<14}" for v in fields).rstrip(),
         ]

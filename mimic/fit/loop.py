@@ -5,9 +5,9 @@ the deck's structure admits is placed in one working deck at its "absent" values
 (new CON names for its parameters), compiled once. Each round screens every
 remaining candidate with one batched run (its *signature*, the change of the outputs
 per unit of its parameters, projected on the residual: the share of the residual it
-can explain), scans the wavenumber of a sinusoidal candidate from the residual's
-spectral peaks, and refits the strongest few by least squares. An effect is
-accepted only when
+can explain), scans the wavenumber of a sinusoidal candidate and the frequency of a
+spring surge from the residual's spectral peaks, and refits the strongest few by least
+squares. An effect is accepted only when
 
 * the Bayesian information criterion on the effective sample size improves,
 * the held-out blocks of the record improve by more than the added parameters could
@@ -231,6 +231,10 @@ def _scales(effect: Effect, signals_at: dict, span_t: float, fixed_out: dict) ->
     elif effect.kind == "backlash":
         d = fixed_out.get("__difference__" + effect.slot)
         out[effect.param_names[0]] = 0.01 * (signals.rms(d) if d is not None and signals.rms(d) > 0 else size)
+    elif effect.kind == "spring_surge":
+        pass  # its finite-difference step follows the frequency found by the scan
+    elif effect.kind == "hysteresis":
+        out[effect.param_names[0]] = 0.01  # a loss factor: 1.6 % of the spring force
     else:
         v = signals_at.get(effect.info["velocity"])
         v_rms = signals.rms(v) if v is not None and signals.rms(v) > 0 else 1.0
@@ -260,6 +264,9 @@ def probes(effect: Effect, values: dict, scales: dict, ks: list[float]) -> tuple
     wavenumber ``ks``; the others one column each.
     """
     base = {**values, **effect.absent()}
+    if effect.kind == "spring_surge":
+        (w,) = effect.param_names
+        return [{**base, **effect.present(), w: k} for k in ks], list(ks)
     if effect.kind in ("surface_error", "drive_variation"):
         a, b, kname = effect.param_names
         sets, plan = [], []
@@ -283,6 +290,18 @@ def screen_gain(problem: Problem, r0: np.ndarray, effect: Effect, outs: list, sc
             gain, d = _linear_gain(r0, cols, [False, False])
             if gain > best[0]:
                 best = (gain, {a: float(d[0]), b: float(d[1]), kname: k})
+        return best
+    if effect.kind == "spring_surge":
+        # full-size probes: the signature's coefficient c says how far off the trial is; in
+        # the quasi-static range the surge's effect goes as 1/frequency**2
+        (w,) = effect.param_names
+        best = (0.0, {})
+        for o, k in zip(outs, plan):
+            if o is None:
+                continue
+            gain, d = _linear_gain(r0, [problem.weighted(o) - r0], [True])
+            if gain > best[0]:
+                best = (gain, {w: k / math.sqrt(min(max(float(d[0]), 1 / 64), 64.0))})
         return best
     (c,) = effect.param_names
     if outs[0] is None:
@@ -315,6 +334,41 @@ def refine_wavenumber(problem: Problem, r0: np.ndarray, effect: Effect, values: 
             vertex = screen_gain(problem, r0, effect, problem.simulate(sets), scales, plan2)
             if vertex[0] >= best[0]:
                 best = vertex
+    return best
+
+
+def surge_trials(tr: dict, t: np.ndarray, limit: int = 2) -> list[float]:
+    """Trial surge frequencies (rad/s): the residual's strongest time peaks below half the
+    Nyquist frequency, and four times the highest of them (a surge well above the record's
+    modes shows as added mass) unless above Nyquist (that would only make the runs stiff)."""
+    nyquist = 0.5 / float(np.mean(np.diff(t)))
+    span_t = float(t[-1] - t[0])
+    found = sorted(((p["prominence"], p["where"]) for e in tr["channels"].values() for p in e["time_peaks_hz"]), reverse=True)
+    hz: list[float] = []
+    for _, f in found:
+        if 2.0 / span_t < f < 0.5 * nyquist and all(abs(f - o) > 0.05 * o for o in hz):
+            hz.append(f)
+        if len(hz) >= limit:
+            break
+    if hz:
+        hz += [m * max(hz) for m in (4,) if m * max(hz) <= nyquist]
+    return [2 * math.pi * f for f in hz]
+
+
+def refine_surge(problem: Problem, r0: np.ndarray, effect: Effect, values: dict, w0: float) -> tuple[float, dict]:
+    """Scan the surge frequency on a ratio-2**(1/4) grid around ``w0`` by the true cost (one batch)."""
+    (w,) = effect.param_names
+    ks = [w0 * 2 ** (j / 4) for j in range(-4, 5)]
+    sets, _ = probes(effect, values, {}, ks)
+    total = float(r0 @ r0) or 1e-300
+    best = (0.0, {})
+    for o, k in zip(problem.simulate(sets), ks):
+        if o is None:
+            continue
+        r = problem.weighted(o)
+        gain = 1.0 - float(r @ r) / total
+        if gain > best[0]:
+            best = (gain, {w: k})
     return best
 
 
@@ -409,6 +463,8 @@ def fit(model, record: Record, overrides: dict[str, float] | None = None, option
         for cand in tried:
             cand.scales = _scales(cand.effect, current_signals, span_t, _probe_context(cand.effect, current_out, known_values))
             ks = _wavenumbers(cand.effect, tr, current_signals, record.t, limit=3) if len(cand.effect.roles) == 3 else []
+            if cand.effect.kind == "spring_surge":
+                ks = surge_trials(tr, record.t)
             extra, plan = probes(cand.effect, values, cand.scales, ks)
             plans.append((len(sets), len(extra), plan))
             sets += extra
@@ -436,11 +492,19 @@ def fit(model, record: Record, overrides: dict[str, float] | None = None, option
                 gain, start = refine_wavenumber(problem, r0, e, values, cand.scales, cand.start[e.param_names[2]], length)
                 if gain > cand.screen:
                     cand.screen, cand.start = gain, start
+            if e.kind == "spring_surge":
+                say(f"round {round_no}: scanning the frequency of {e.label()}")
+                gain, start = refine_surge(problem, r0, e, values, cand.start[e.param_names[0]])
+                if start:
+                    cand.start = start
+                cand.scales = {e.param_names[0]: 1e-3 * cand.start[e.param_names[0]]}
+            on = e.present()
             names = list(e.param_names) + [n for a in accepted for n in a.param_names] + vary
             bounds = {n: bd for a in accepted + [e] for n, bd in zip(a.param_names, a.bounds)}
             problem.progress = lambda m, lab=e.label(): say(f"round {round_no}: fitting {lab}: {m}")
             cand.solution = least_squares(
-                problem, names, {**values, **cand.start}, bounds, {**scales, **cand.scales}, base=values, max_iterations=options.max_iterations
+                problem, names, {**values, **on, **cand.start}, bounds, {**scales, **cand.scales},
+                base={**values, **on}, max_iterations=options.max_iterations,
             )
             cand.fitted = True
             if cand.solution.outputs is None:
@@ -477,7 +541,15 @@ def fit(model, record: Record, overrides: dict[str, float] | None = None, option
     if cov is not None:
         par_unc = {n: float(math.sqrt(max(cov[cov_names.index(n), cov_names.index(n)], 0.0))) for n in vary if n in cov_names}
     written_values = {n: values[n] for e in accepted for n in e.param_names}
-    deck_text = rewrite(model.deck, accepted, struct, written_values, constants={n: values[n] for n in vary if n in model.constants})
+    deck_text = rewrite(
+        model.deck,
+        accepted,
+        struct,
+        written_values,
+        constants={n: values[n] for n in vary if n in model.constants},
+        parameters={n: values[n] for n in vary if n in model.parameter_names},
+        run={n: fixed[n] for n in model.parameter_names},
+    )
     if not accepted:
         evidence.append("no missing effect found; strongest unexplained signature: " + _strongest(trace_first or {}))
     unexplained = {c: signals.rms(after[c][fit_mask]) for c in channels if signals.rms(after[c][fit_mask]) > UNEXPLAINED * sigma[c]}
@@ -514,12 +586,12 @@ def _working_problem(model, struct, effects, record, sigma, fit_mask, fixed, var
     """
     from mimic.model import loads
 
-    smooth = [e for e in effects if e.kind in ("surface_error", "drive_variation", "viscous_damping")]
+    smooth = [e for e in effects if e.kind in ("surface_error", "drive_variation", "viscous_damping", "spring_surge")]
     for chosen in (effects, smooth):
         absent: dict[str, float] = {}
         for e in chosen:
             absent.update(e.absent())
-        working = loads(rewrite(model.deck, chosen, struct, absent), path=model.path)
+        working = loads(rewrite(model.deck, chosen, struct, absent, working=True), path=model.path)
         problem = Problem(working, record.t, record.channels, sigma, fit_mask, fixed, options.rtol, options.atol)
         values = {**absent, **{n: known_values[n] for n in vary}}
         first = problem.simulate([values], extra=watch)[0]
@@ -570,7 +642,7 @@ def _evidence(e: Effect, tr: dict, values: dict, channel: str, before: dict, aft
     if e.kind == "surface_error" and entry["travel"].get(e.along, {}).get("peaks_rad_per_unit"):
         k = entry["travel"][e.along]["peaks_rad_per_unit"][0]["where"]
         parts.append(f"periodic in {e.along} at {k:.4g} rad/unit")
-    if e.kind in ("coulomb_friction", "viscous_damping", "backlash"):
+    if e.kind in ("coulomb_friction", "viscous_damping", "backlash", "hysteresis"):
         kinks = entry["kinks_at_sign_changes"]
         if kinks:
             name, ratio = max(kinks.items(), key=lambda kv: kv[1])

@@ -38,7 +38,7 @@ class Coupling:
 
     ``spring`` is the ``K*(P1-P2)`` term node and ``difference`` its ``(P1-P2)`` node
     (both by identity, for rewriting); ``velocities`` maps P1/P2 to V1/V2 when a damper
-    term pairs them.
+    term pairs them, ``damper`` is then that ``D*(V1-V2)`` term node.
     """
 
     target: str
@@ -46,6 +46,21 @@ class Coupling:
     difference: ir.Binary
     positions: tuple[str, str]
     velocities: dict
+    damper: ir.Expr | None = None
+
+    @property
+    def stiffness(self) -> ir.Expr:
+        """The spring term's coefficient ``K``."""
+        return _coefficient(self.spring, self.difference)
+
+    @property
+    def damper_difference(self) -> ir.Binary | None:
+        return _scaled_difference(self.damper) if self.damper is not None else None
+
+    @property
+    def damping(self) -> ir.Expr | None:
+        """The damper term's coefficient ``D`` (None without a damper term)."""
+        return _coefficient(self.damper, self.damper_difference) if self.damper is not None else None
 
 
 @dataclass(frozen=True)
@@ -129,12 +144,12 @@ class Structure:
                 p1, p2 = d.left.name, d.right.name
                 if id(d) in dampers or not (p1 in self.state_names or p2 in self.state_names):
                     continue
-                velocities = {}
-                for _, od in diffs:
+                velocities, damper = {}, None
+                for term, od in diffs:
                     if id(od) in dampers and (self.rate_of.get(p2) == od.right.name or self.rate_of.get(p1) == od.left.name):
-                        velocities = {p1: od.left.name, p2: od.right.name}
+                        velocities, damper = {p1: od.left.name, p2: od.right.name}, term
                         break
-                out.append(Coupling(target, spring, d, (p1, p2), velocities))
+                out.append(Coupling(target, spring, d, (p1, p2), velocities, damper))
         return tuple(out)
 
     def velocity_of(self, position: str) -> str | None:
@@ -177,3 +192,8 @@ def _scaled_difference(term: ir.Expr) -> ir.Binary | None:
         ):
             return side
     return None
+
+
+def _coefficient(term: ir.Binary, difference: ir.Binary) -> ir.Expr:
+    """The factor of ``term`` (``K*(P1-P2)`` or ``(P1-P2)*K``) that is not ``difference``."""
+    return term.left if term.right is difference else term.right

@@ -42,6 +42,9 @@ def test_thesis_polynomial_deck():
     assert ("coulomb_friction", "2DXD", None) not in found
     assert {("backlash", "FD1", None), ("backlash", "FD2", None)} <= found
     assert ("backlash", "FD4", None) not in found  # the profile contact is not a gear train
+    assert {("hysteresis", t, None) for t in ("FD1", "FD2", "FD4")} <= found
+    # a surge needs a prescribed end: the drive shaft FD1, not FD2 between two bodies
+    assert ("spring_surge", "FD1", None) in found and ("spring_surge", "FD2", None) not in found
 
 
 def test_own_decks_of_other_names():
@@ -75,7 +78,11 @@ def test_every_effect_rewrites_into_a_deck_that_parses_and_sorts(deck):
     for n, v in original.constants.items():
         assert again.constants[n] == v
     assert again.parameter_sets == original.parameter_sets
-    assert len(sorted_again.states) == len(s.sorted.states)
+    # a spring surge adds its lumped mass: two states
+    assert len(sorted_again.states) == len(s.sorted.states) + 2 * sum(e.kind == "spring_surge" for e in effects)
+    # the fit's working deck (gated effects, gates as constants) parses and sorts too
+    working = parse_deck(rewrite(original, effects, s, {**values, **{n: 1.0 for e in effects for n in e.present()}}, working=True), deck)
+    assert len(sort_deck(working).states) == len(sorted_again.states)
 
 
 def test_refitted_constant_lands_on_its_data_card():
