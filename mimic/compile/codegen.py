@@ -510,7 +510,7 @@ def rhs_function(plan: Plan, batch: bool) -> str:
         lines.append(f"    shape = {shape}")
         lines += body
         lines += ["    if dy is None:", f"        dy = np.empty(({n},) + shape)"]
-        lines += [f"    dy[{i}] = {c}  # d({plan.state_names[i]})/dT" for i, c in enumerate(derivs)]
+        lines += _derivative_lines(plan, derivs)
         lines += ["    if not want_g:", "        return dy, None"]
         lines.append(f"    g = np.empty(({m},) + shape)")
         lines += [f"    g[{j}] = {c}" for j, c in enumerate(crossings)]
@@ -527,6 +527,28 @@ def rhs_function(plan: Plan, batch: bool) -> str:
         lines.append("    except _ARITH:  # x/0.0, log(0.0), exp overflow: NaN derivatives, a fault")
         lines.append("        return _NAN_DY, _NAN_G")
     return "\n".join(lines)
+
+
+def _derivative_lines(plan: Plan, derivs: list[str]) -> list[str]:
+    """``dy[i] = ...`` of the batch code; the derivatives that are states themselves
+    (``d(XC)/dT = 1DXC``) copied by one strided slice when their rows are evenly spaced
+    (one array operation instead of one per state)."""
+    rows = {variable(n): j for j, n in enumerate(plan.state_names)}
+    copies = [(i, rows[c]) for i, c in enumerate(derivs) if c in rows]
+    if len(copies) > 1:
+        di, dj = copies[1][0] - copies[0][0], copies[1][1] - copies[0][1]
+        even = all(b[0] - a[0] == di and b[1] - a[1] == dj for a, b in zip(copies, copies[1:]))
+        if not (even and di > 0 and dj > 0):
+            copies = []
+    else:
+        copies = []
+    done = {i for i, _ in copies}
+    lines = [f"    dy[{i}] = {c}  # d({plan.state_names[i]})/dT" for i, c in enumerate(derivs) if i not in done]
+    if copies:
+        (i0, j0), (i1, j1) = copies[0], copies[-1]
+        names = ", ".join(plan.state_names[i] for i, _ in copies)
+        lines.append(f"    dy[{i0}:{i1 + 1}:{di}] = y[{j0}:{j1 + 1}:{dj}]  # d({names})/dT")
+    return lines
 
 
 def outputs_function(plan: Plan) -> str:

@@ -70,19 +70,21 @@ class _Outputs:
         self._y_rows = self.y.reshape(R * K, N)  # views of the same storage
         self._m_rows = self.m.reshape(R * K, M)
         self._lam_rows = self.lam.reshape(R * K, M)
+        self._times_flat = self.times.reshape(-1)
 
     def store(self, rs, values, m, lam):
         """Store ``values (N, len(rs))`` at each run's next output time and advance."""
         k = self.k[rs]
         # One flat row index into (R*K, N) views: cheaper than indexing with (rs, k).
         i = rs * self.y.shape[1] + k
+        next_i = i + rs + 1  # (rs, k + 1) in the (R, K + 1) times
         self._y_rows[i] = values.T
         self._m_rows[i] = m.take(rs, axis=1).T
         lam_cols = lam.take(rs, axis=1)
         if lam_cols.any():  # the rows start at 0 and are written once: zeros need no write
             self._lam_rows[i] = lam_cols.T
         self.k[rs] = k + 1
-        self.next[rs] = self.times[rs, k + 1]
+        self.next[rs] = self._times_flat[next_i]
 
 
 def run_batch(system, y0, p, settings) -> list[RunResult]:
@@ -430,9 +432,15 @@ def _accept_full(acc, tA, yA, t_new, y_new, f_new, g_new, h_step, K, t, y, f0, g
         while ks.size:
             tk = out.next[ks]
             t_acc_k = t[ks]
-            vals = dense_batch(tab, t_old_k, t_acc_k, y_old_k, y[:, ks], K[:, :, ks], tk)
-            out.store(ks, np.where(tk == t_acc_k, y[:, ks], vals), m, lam)
+            y_end = y[:, ks] if tab.P is None else None  # only the Hermite interpolant reads it
+            vals = dense_batch(tab, t_old_k, t_acc_k, y_old_k, y_end, K[:, :, ks], tk)
+            at_end = tk == t_acc_k
+            if at_end.any():  # an output time at the step end: the step's own state
+                vals[:, at_end] = y[:, ks[at_end]]
+            out.store(ks, vals, m, lam)
             more = out.next[ks] <= t_acc_k
+            if not more.any():
+                break
             ks, t_old_k, y_old_k = ks[more], t_old_k[more], y_old_k[:, more]
     if en is not None:
         grow = control.step_factor(en, error_order, rejected=False)

@@ -78,17 +78,31 @@ def _p_rows(tab: Tableau):
     return rows
 
 
+def _p_columns(tab: Tableau):
+    """The columns of ``tab.P`` as ``(S+1, 1)`` arrays (made once per tableau)."""
+    cols = _P_COLUMNS.get(tab.name)
+    if cols is None:
+        cols = _P_COLUMNS[tab.name] = tuple(np.ascontiguousarray(tab.P[:, k:k + 1]) for k in range(tab.P.shape[1]))
+    return cols
+
+
+_P_COLUMNS: dict = {}
+
+
 def dense_batch(tab: Tableau, t0, t1, y0, y1, K, t):
     """Batch dense output: run r at its own time ``t[r]``; ``K (S+1, N, R)`` -> ``(N, R)``."""
     h = t1 - t0
-    theta = np.where(h != 0.0, (t - t0) / np.where(h != 0.0, h, 1.0), 0.0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        theta = (t - t0) / h
+    if not h.all():  # a step of no length: its start
+        theta = np.where(h != 0.0, theta, 0.0)
     if tab.P is not None:
         # Element by element, in a fixed order: a run's dense output does not depend on
         # the other runs evaluated with it (BLAS and einsum order their sums by the shape).
         # numpy sums over a leading axis row after row, whatever the number of columns.
         t2 = theta * theta
-        P = tab.P
-        Q = P[:, 0:1] * theta + P[:, 1:2] * t2 + P[:, 2:3] * (t2 * theta) + P[:, 3:4] * (t2 * t2)  # (S+1, R)
+        p1, p2, p3, p4 = _p_columns(tab)
+        Q = p1 * theta + p2 * t2 + p3 * (t2 * theta) + p4 * (t2 * t2)  # (S+1, R)
         return y0 + h * (K * Q[:, None, :]).sum(axis=0)
     w0, w1, wf0, wf1 = hermite_weights(theta)
     return w0 * y0 + w1 * y1 + h * (wf0 * K[0] + wf1 * K[-1])

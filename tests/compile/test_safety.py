@@ -114,7 +114,7 @@ def test_generated_code_holds_only_mangled_names_numbers_and_its_own_words(which
                                                               "d/dT as rhs_batch", "The parameters as rhs_modes")), text
         elif tok.type == tokenize.COMMENT:
             # Comments are rebuilt from the IR: 'line N: NAME = deck expression' or fixed words.
-            assert re.fullmatch(r"# (line \d+: [A-Z0-9_.:=+\-*/(), ]+|d\([A-Z0-9_]+\)/dT|x/0\.0.*|"
+            assert re.fullmatch(r"# (line \d+: [A-Z0-9_.:=+\-*/(), ]+|d\([A-Z0-9_]+(, [A-Z0-9_]+)*\)/dT|x/0\.0.*|"
                                 r"(y\[i\], dy\[i\]|p\[k\]):( \d+:[A-Z0-9_]+)*|"
                                 r"m\[\d+\], g\[\d+\]: [A-Z]+ at line \d+, g = [A-Z0-9_.:=+\-*/(), ]+)",
                                 tok.string), tok.string
