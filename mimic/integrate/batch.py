@@ -198,7 +198,7 @@ def run_batch(system, y0, p, settings) -> list[RunResult]:
             # the runs that are done ride along as idle columns whose steps are discarded.
             A, S, gone = all_cols, slice(None), ~active
         else:
-            A = np.flatnonzero(active)
+            A = active.nonzero()[0]
             S = A
         if gone is None:
             iterations[S] += 1
@@ -282,7 +282,7 @@ def run_batch(system, y0, p, settings) -> list[RunResult]:
             nfev[A[wA]] -= tab.n_stages
         # ---- rejected runs
         if reject.any():
-            ir = np.flatnonzero(reject)
+            ir = reject.nonzero()[0]
             rr = A[ir]
             rejected[rr] += 1
             pending_t[rr] = np.inf
@@ -309,13 +309,13 @@ def run_batch(system, y0, p, settings) -> list[RunResult]:
         fired = np.zeros(A.size, dtype=bool)
         if state_rows.size and ok.any():
             raw = fieldA.raw if sliding_any else None
-            landing_cols = np.flatnonzero(pending_t[S] == t_new)
+            landing_cols = (pending_t[S] == t_new).nonzero()[0]
             odd = all_state_rows and raw is None and runtime.SPECIAL not in modesA.kind
             fire_mat = _fired_matrix(mA, g_new, raw, state_rows, landing_cols, [pending_j[A[c]] for c in landing_cols],
                                      odd)
             fired = ok & fire_mat.any(axis=0)
             if fired.any():
-                ix = np.flatnonzero(fired)
+                ix = fired.nonzero()[0]
                 deferred.append((A[ix], fire_mat[:, ix], raw[:, ix] if raw is not None else lamA[:, ix], tA[ix],
                                  t_new[ix], yA[:, ix], y_new[:, ix], K[:, :, ix], g0A[:, ix], g_new[:, ix],
                                  mA[:, ix], lamA[:, ix], loops))
@@ -372,7 +372,7 @@ def _accept_some(acc, A, R, tA, yA, t_new, y_new, f_new, g_new, h_step, K, t, y,
                  dtmax, has_memory, system, ctx, p):
     """Accept the runs ``acc`` (columns of the active runs ``A``): state, counters,
     outputs, next step. Returns their run ids and times."""
-    ia = ia_arr = np.flatnonzero(acc)
+    ia = ia_arr = acc.nonzero()[0]
     ra = A[ia]
     RA = slice(None) if ia.size == R else ra
     if ia.size == A.size:
@@ -395,7 +395,7 @@ def _accept_some(acc, A, R, tA, yA, t_new, y_new, f_new, g_new, h_step, K, t, y,
         sliding_time[ra] += np.where(sliding_cols[ia], hs, 0.0)
     due = out.next[ra] <= t_acc
     while due.any():
-        ks = np.flatnonzero(due)
+        ks = due.nonzero()[0]
         rs = ra[ks]
         tk = out.next[rs]
         vals = dense_batch(tab, t_old[ks], t_acc[ks], y_old[:, ks], y[:, rs], K[:, :, ia_arr[ks]], tk)
@@ -415,7 +415,7 @@ def _accept_full(acc, tA, yA, t_new, y_new, f_new, g_new, h_step, K, t, y, f0, g
     """:func:`_accept_some` when every run is active (``tA``, ``yA`` are ``t``, ``y``)."""
     due = acc & (out.next <= t_new)
     if due.any():
-        ks = np.flatnonzero(due)
+        ks = due.nonzero()[0]
         t_old_k, y_old_k = tA[ks], yA[:, ks]  # fancy indexing: copies (tA, yA are t, y, written below)
     np.copyto(t, t_new, where=acc)
     np.copyto(y, y_new, where=acc)
@@ -446,7 +446,7 @@ def _accept_full(acc, tA, yA, t_new, y_new, f_new, g_new, h_step, K, t, y, f0, g
         grow = control.step_factor(en, error_order, rejected=False)
         np.copyto(h, h_step * grow, where=acc & ~clipped)
     np.minimum(h, dtmax, out=h)
-    return np.flatnonzero(acc)
+    return acc.nonzero()[0]
 
 
 # ----------------------------------------------------------------------------- helpers

@@ -148,9 +148,15 @@ def _writer(f):
     return into
 
 
+try:  # np.einsum's own C loop, without its Python wrapper (~2 us a call, 6 calls a step)
+    from numpy._core.multiarray import c_einsum as _einsum
+except ImportError:  # another numpy layout: the public function, same loop
+    _einsum = np.einsum
+
+
 def _combine(weights, rows, out):
     """``weights @ rows`` computed element by element (``einsum``'s own loop, not BLAS):
     a column's result does not depend on where it sits in the batch, so a run's numbers
     are the same whatever runs it is integrated with (BLAS kernels round the columns of
     an unaligned tail differently)."""
-    return np.einsum("s,sx->x", weights, rows, out=out)
+    return _einsum("s,sx->x", weights, rows, out=out)
