@@ -83,9 +83,14 @@ class ExprWriter:
     def _mode(self, switch: ir.Switch | None, j: int, fallback: ir.Expr) -> str:
         """The mode code of crossing ``j`` of ``switch`` (or of ``fallback``'s sign)."""
         if self.held and switch is not None and j < len(switch.crossings):
-            return f"m{switch.crossings[j].index}"
+            return self._held_mode(switch.crossings[j].index)
         expr = switch.crossings[j].expr if switch is not None and j < len(switch.crossings) else fallback
         return f"{'np.sign' if self.batch else '_sgn'}({self.code(expr)})"
+
+    def _held_mode(self, k: int) -> str:
+        """The held mode of crossing ``k``: ``m[k]`` read where used in the right-hand side
+        (most branches read the mode summary instead), the unpacked ``mk`` elsewhere."""
+        return f"m[{k}]" if self.kinds else f"m{k}"
 
     def _lam(self, switch: ir.Switch) -> str:
         return f"lam[{switch.crossings[0].index}]"
@@ -314,13 +319,13 @@ class ExprWriter:
             return self._where(self.truth(e.args[0], e), self.truth(e.args[1], e), self.truth(e.args[2], e))[0]
         k = self.plan.logical_crossing(parent, e) if parent is not None else None
         if self.held and k is not None:
-            return f"(m{k} > 0)"
+            return f"({self._held_mode(k)} > 0)"
         return f"({self.operand(e, ADD)} > 0.0)"
 
     def lcv_truth(self, stmt: ir.Assign) -> str:
         k = self.plan.lcv_crossing.get(stmt.target)
         if self.held and k is not None:
-            return f"(m{k} > 0)"
+            return f"({self._held_mode(k)} > 0)"
         return f"({self.operand(ir.Name(stmt.lcv), ADD)} > 0.0)"
 
 
@@ -502,7 +507,6 @@ def rhs_function(plan: Plan, batch: bool) -> str:
         lines += _unpack([variable(n) for n in plan.state_names], "y", "    ")
         lines += _unpack(pack, "p", "    ")
         lines.append("    m = modes.m")
-        lines += _unpack([f"m{k}" for k in range(len(plan.crossing_exprs))], "m", "    ")
         if w.uses_mode_masks:
             lines.append("    below, kind = modes.below, modes.kind")
         # The batch shape comes from y (t may be one float shared by every run).
