@@ -107,6 +107,8 @@ def run_batch(system, y0, p, settings) -> list[RunResult]:
     adaptive = tab.adaptive and not fixed
     error_order = tab.error_order or tab.order
     max_steps = np.array([c.max_steps for c in settings])
+    fewest_max_steps = int(max_steps.min()) if R else 0
+    end_tolerance = 1e-12 * np.abs(t_end)  # a step ending this close to the end ends there
     progress = settings[0].progress
     p_cols = [[float(v)] * R if np.ndim(v) == 0 else np.asarray(v, dtype=float).tolist() for v in p]
     p_runs = [list(row) for row in zip(*p_cols)] if p_cols else [[] for _ in range(R)]
@@ -204,7 +206,7 @@ def run_batch(system, y0, p, settings) -> list[RunResult]:
             iterations[S] += 1
         else:
             iterations += active
-        over = A[iterations[S] > max_steps[S]]
+        over = A[iterations[S] > max_steps[S]] if loops > fewest_max_steps else A[:0]  # no run has more than `loops`
         if gone is not None:
             over = over[active[over]]
         if over.size:
@@ -232,7 +234,7 @@ def run_batch(system, y0, p, settings) -> list[RunResult]:
         else:
             t_new = tA + h[S]
         teA = t_end[S]
-        at_end = (t_new >= teA) | (teA - t_new < 1e-12 * np.abs(teA))
+        at_end = (t_new >= teA) | (teA - t_new < end_tolerance[S])
         t_new = np.where(at_end, teA, t_new)
         clipped = at_end
         land = pending_t[S] < t_new
