@@ -12,6 +12,7 @@ from operator import mul
 
 import numpy as np
 
+from mimic.integrate.step import _einsum
 from mimic.integrate.tableau import Tableau
 
 
@@ -92,17 +93,19 @@ _P_COLUMNS: dict = {}
 def dense_batch(tab: Tableau, t0, t1, y0, y1, K, t):
     """Batch dense output: run r at its own time ``t[r]``; ``K (S+1, N, R)`` -> ``(N, R)``."""
     h = t1 - t0
-    with np.errstate(divide="ignore", invalid="ignore"):
+    if h.all():
         theta = (t - t0) / h
-    if not h.all():  # a step of no length: its start
-        theta = np.where(h != 0.0, theta, 0.0)
+    else:  # a step of no length: its start
+        with np.errstate(divide="ignore", invalid="ignore"):
+            theta = np.where(h != 0.0, (t - t0) / h, 0.0)
     if tab.P is not None:
         # Element by element, in a fixed order: a run's dense output does not depend on
-        # the other runs evaluated with it (BLAS and einsum order their sums by the shape).
-        # numpy sums over a leading axis row after row, whatever the number of columns.
+        # the other runs evaluated with it (no BLAS, whose kernels round the columns of an
+        # unaligned tail differently; einsum's own loop sums over the stages column by
+        # column, as in mimic.integrate.step._combine).
         t2 = theta * theta
         p1, p2, p3, p4 = _p_columns(tab)
         Q = p1 * theta + p2 * t2 + p3 * (t2 * theta) + p4 * (t2 * t2)  # (S+1, R)
-        return y0 + h * (K * Q[:, None, :]).sum(axis=0)
+        return y0 + h * _einsum("snr,sr->nr", K, Q)
     w0, w1, wf0, wf1 = hermite_weights(theta)
     return w0 * y0 + w1 * y1 + h * (wf0 * K[0] + wf1 * K[-1])

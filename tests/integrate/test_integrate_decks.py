@@ -137,3 +137,28 @@ def test_grazing_reversal_after_a_landed_event_is_not_chattering(deck, kmc, engi
         assert run.stats["events"] < 100
     if engine == "batch":
         np.testing.assert_array_equal(runs[0].y, runs[1].y)
+
+
+def test_a_runs_numbers_do_not_depend_on_the_other_runs_of_its_batch():
+    # Every array operation of the batch engine works column by column (no BLAS, whose
+    # kernels round an unaligned tail differently), so a run gives the same bits at any
+    # place in any batch: 37 runs together, and five of them in another order.
+    model = mimic.load(ROOT / "decks" / "polynomial.deck")
+    system = model.system
+    base = model.run_parameters()[0]
+    kmcs = np.geomspace(2000.0, 50000.0, 37)
+
+    def run(values):
+        p = [np.asarray(values) if n == "KMC" else (0.05 if n == "CF" else base[n]) for n in system.param_names]
+        return integrate(system, p, t_end=0.1, dt_out=1e-3, engine="batch")
+
+    whole = run(kmcs)
+    picked = [36, 3, 17, 0, 22]
+    part = run(kmcs[picked])
+    for i, b in zip(picked, part):
+        a = whole[i]
+        assert a.ok and b.ok
+        np.testing.assert_array_equal(a.t, b.t)
+        np.testing.assert_array_equal(a.y, b.y)
+        np.testing.assert_array_equal(a.m, b.m)
+        assert a.events == b.events and a.stats["steps"] == b.stats["steps"]
