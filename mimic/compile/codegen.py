@@ -42,8 +42,9 @@ class ExprWriter:
         self.batch = batch
         self.held = held
         self.memory = memory
-        # Batch FSW with held modes: `kinds` (the right-hand side) reads the summary of
-        # the modes (`below` and `kind`, runtime.Modes), else the masks `below` and `even`.
+        # Batch code with held modes: `kinds` (the right-hand side) reads the summary of
+        # the modes (`below` and `kind`, runtime.Modes; a mode row as m[k] where used),
+        # else the masks `below` and `even` and the unpacked rows m0, m1, ...
         self.kinds = kinds
         self.pre: list[str] = []  # lines to emit before the current statement (DLY arguments)
         self.uses_mode_masks = False  # batch FSW with held modes reads `below` and `even`
