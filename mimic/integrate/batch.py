@@ -547,7 +547,6 @@ def _locate_deferred(system, deferred, tab, p, p_runs, ctx, flags, runs, t, y, f
 def _handle_fired(system, idx, A, fire_mat, raw_all, tab, tA, t_new, yA, y_new, K, g0A, g_new, mA, lamA, p, p_runs, ctx,
                   flags, runs, t, y, f0, g0, m, lam, pending_t, pending_j, active):
     """Locate the earliest root of every fired run (all pairs at once) and schedule the re-take."""
-    rhs = system.rhs_batch
     immediate = {}
     idx = np.asarray(idx)
     fire_sub = fire_mat[:, idx]
