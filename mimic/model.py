@@ -241,8 +241,8 @@ class Model:
         runs_params = self.run_parameters(**overrides)
         system = self.system
         n = len(runs_params)
-        # A value shared by every run stays a float: the batch right-hand side then does
-        # scalar-by-array arithmetic instead of array-by-array (measurably faster).
+        # A value shared by every run stays one float, not an array of R equal values: the
+        # batch right-hand side reads it as a 0-d array (system.rhs_parameters).
         p = [_shared_or_array([rp[name] for rp in runs_params]) for name in system.param_names]
         specials = [system.specials([rp[name] for name in system.param_names]) for rp in runs_params]
 

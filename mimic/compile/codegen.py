@@ -470,7 +470,7 @@ def rhs_function(plan: Plan, batch: bool) -> str:
     doc = "numpy over a batch of runs" if batch else "pure-Python floats, one run"
     if batch:
         params = [variable(n) for n in plan.param_names]
-        pack = params + fixed_names + [name for name, _, _ in w.hoisted_code]
+        pack = params + fixed_names + [hoisted for hoisted, _, _ in w.hoisted_code]
         lines = [
             "def rhs_batch(t, y, p, m, lam, ctx):",
             f'    """d/dT of the states and the crossing values ({doc})."""',
@@ -486,8 +486,8 @@ def rhs_function(plan: Plan, batch: bool) -> str:
         lines += _unpack(params, "_prep(p)", "    ")
         lines.append("    with np.errstate(all='ignore'):")
         lines += fixed
-        for name, before, code in w.hoisted_code:
-            lines += [f"        {line}" for line in before] + [f"        {name} = {code}"]
+        for hoisted, before, code in w.hoisted_code:
+            lines += [f"        {line}" for line in before] + [f"        {hoisted} = {code}"]
         lines.append(f"        return _arrays({_tuple(pack)})")
         lines += [
             "",
@@ -525,7 +525,6 @@ def rhs_function(plan: Plan, batch: bool) -> str:
         signature = f"def {name}(t, y, p, m, lam, ctx{', *' + bound if bound else ''}):"
         lines = [signature, f'    """d/dT of the states and the crossing values ({doc})."""']
         lines += _header(plan, batch, "    ")
-        lines += _mode_masks(w, "    ")
         lines.append("    try:")
         lines += body
         lines.append(f"        return {_tuple(derivs)}, {_tuple(crossings)}")

@@ -24,8 +24,7 @@ import time
 
 import numpy as np
 
-from mimic.compile import runtime
-from mimic.compile.runtime import Modes
+from mimic.compile.runtime import SPECIAL, Modes
 from mimic.integrate import control, events as ev, scalar as sc, sliding as sl
 from mimic.integrate.dense import dense_batch
 from mimic.integrate.result import RunResult
@@ -312,7 +311,7 @@ def run_batch(system, y0, p, settings) -> list[RunResult]:
         if state_rows.size and ok.any():
             raw = fieldA.raw if sliding_any else None
             landing_cols = (pending_t[S] == t_new).nonzero()[0]
-            odd = all_state_rows and raw is None and runtime.SPECIAL not in modesA.kind
+            odd = all_state_rows and raw is None and SPECIAL not in modesA.kind
             fire_mat = _fired_matrix(mA, g_new, raw, state_rows, landing_cols, [pending_j[A[c]] for c in landing_cols],
                                      odd)
             fired = ok & fire_mat.any(axis=0)
@@ -346,7 +345,7 @@ def run_batch(system, y0, p, settings) -> list[RunResult]:
             for r in landed.tolist():
                 js = pending_j[r]
                 pending_t[r], pending_j[r] = np.inf, []
-                if not has_memory and _vectorisable(js, r, m, t, runs, flags, ctx):
+                if _vectorisable(js, r, m, t, runs, flags, ctx):
                     vec_rs.append(r)
                     vec_js.append(js)
                     continue
@@ -395,14 +394,10 @@ def _accept_some(acc, A, R, tA, yA, t_new, y_new, f_new, g_new, h_step, K, t, y,
         lam_acc[sl_rows] = np.clip(fieldA.raw[:, ia][sl_rows], 0.0, 1.0)
         lam[:, ra] = lam_acc
         sliding_time[ra] += np.where(sliding_cols[ia], hs, 0.0)
-    due = out.next[ra] <= t_acc
-    while due.any():
-        ks = due.nonzero()[0]
+    ks = (out.next[ra] <= t_acc).nonzero()[0]
+    if ks.size:
         rs = ra[ks]
-        tk = out.next[rs]
-        vals = dense_batch(tab, t_old[ks], t_acc[ks], y_old[:, ks], y[:, rs], K[:, :, ia_arr[ks]], tk)
-        out.store(rs, np.where(tk == t_acc[ks], y[:, rs], vals), m, lam)
-        due = out.next[ra] <= t_acc
+        _write_outputs(out, tab, rs, t_old[ks], t_acc[ks], y_old[:, ks], y[:, rs], K[:, :, ia_arr[ks]], m, lam)
     if has_memory:
         system.accept(ctx, ra, t[ra], y[:, ra], sl.take_params(p, ra), m[:, ra], lam[:, ra])
     if en is not None:
@@ -431,24 +426,31 @@ def _accept_full(acc, tA, yA, t_new, y_new, f_new, g_new, h_step, K, t, y, f0, g
         lam[sl_rows] = np.clip(fieldA.raw[sl_rows], 0.0, 1.0)
         sliding_time += np.where(sliding_cols & acc, h_step, 0.0)
     if due.any():
-        while ks.size:
-            tk = out.next[ks]
-            t_acc_k = t[ks]
-            y_end = y[:, ks] if tab.P is None else None  # only the Hermite interpolant reads it
-            vals = dense_batch(tab, t_old_k, t_acc_k, y_old_k, y_end, K[:, :, ks], tk)
-            at_end = tk == t_acc_k
-            if at_end.any():  # an output time at the step end: the step's own state
-                vals[:, at_end] = y[:, ks[at_end]]
-            out.store(ks, vals, m, lam)
-            more = out.next[ks] <= t_acc_k
-            if not more.any():
-                break
-            ks, t_old_k, y_old_k = ks[more], t_old_k[more], y_old_k[:, more]
+        _write_outputs(out, tab, ks, t_old_k, t[ks], y_old_k, y[:, ks], K[:, :, ks], m, lam)
     if en is not None:
         grow = control.step_factor(en, error_order, rejected=False)
         np.copyto(h, h_step * grow, where=acc & ~clipped)
     np.minimum(h, dtmax, out=h)
     return acc.nonzero()[0]
+
+
+def _write_outputs(out, tab, rs, t_old, t_end, y_old, y_end, K_cols, m, lam):
+    """Store every output time of the runs ``rs`` inside their accepted steps
+    ``(t_old, t_end]`` from the steps' dense output (``y_old``, ``y_end``, ``K_cols``: the
+    steps' states and stages, columns aligned with ``rs``). An output time at a step end
+    takes the step's own state."""
+    while True:
+        tk = out.next[rs]
+        vals = dense_batch(tab, t_old, t_end, y_old, y_end, K_cols, tk)
+        at_end = tk == t_end
+        if at_end.any():
+            vals[:, at_end] = y_end[:, at_end]
+        out.store(rs, vals, m, lam)
+        more = out.next[rs] <= t_end  # a step longer than the output interval
+        if not more.any():
+            return
+        rs, t_old, t_end = rs[more], t_old[more], t_end[more]
+        y_old, y_end, K_cols = y_old[:, more], y_end[:, more], K_cols[:, :, more]
 
 
 # ----------------------------------------------------------------------------- helpers
@@ -794,22 +796,6 @@ def _vector_event_ok(js, m_col, flags) -> bool:
     return True
 
 
-def _branch_rate_cols(rhs, t, y, p, m, lam, j, side):
-    """:func:`mimic.integrate.sliding.branch_rate_scalar` for every column at once:
-    ``g'_j`` under the branch ``side (R,)`` of crossing ``j``."""
-    mode = m.copy()
-    mode[j] = side
-    dy, g = rhs(t, y, p, mode, lam, None)
-    f_big = np.max(np.abs(dy), axis=0) if dy.shape[0] else np.zeros(t.shape)
-    y_big = np.max(np.abs(y), axis=0) if y.shape[0] else np.zeros(t.shape)
-    floor = sl.FD_TIME_FLOOR * (1.0 + np.abs(t))
-    with np.errstate(all="ignore"):
-        e = np.where(f_big == 0.0, np.maximum(floor, 1e-9 * (1.0 + np.abs(t))),
-                     np.maximum(floor, sl.FD_PERTURBATION * (1.0 + y_big) / np.where(f_big == 0.0, 1.0, f_big)))
-        g_e = rhs(t + e, y + e * dy, p, mode, lam, None)[1]
-        return (np.asarray(g_e, dtype=float).reshape(m.shape)[j] - np.asarray(g, dtype=float).reshape(m.shape)[j]) / e
-
-
 def _events_vectorised(system, rs, jss, runs, t, y, f0, g0, m, lam, p, p_runs, flags, active):
     """:func:`_event_run` for several runs at once (no memory, no terminal crossing, no
     crossing of ``jss`` sliding): the single-run rules of
@@ -834,24 +820,10 @@ def _events_vectorised(system, rs, jss, runs, t, y, f0, g0, m, lam, p, p_runs, f
     for k, js in enumerate(jss):
         in_js[js, k] = True
 
-    def flip(k, j, new):
-        """:func:`mimic.integrate.scalar._apply_flip` for column ``k``; False on chattering."""
-        r = int(rs[k])
-        run = runs[r]
-        m_list, lam_list = mR[:, k].tolist(), lamR[:, k].tolist()
-        try:
-            sc._apply_flip(j, new, float(tR[k]), m_list, lam_list, run.events, run.guard, flags, run.stats)
-        except sc._Failure as failure:
-            _fail(run, failure.message, (float(tR[k]), yR[:, k].copy(), p_runs[r], failure.fault[3],
-                                         failure.fault[4]))
-            active[r] = False
-            alive[k] = False
-            return
-        mR[:, k], lamR[:, k] = m_list, lam_list
-
     def flip_all(ks, j, new):
-        """:func:`flip` for the columns ``ks`` of one crossing ``j`` at once: the modes in
-        numpy, the event logs and chattering guards run by run (the same records)."""
+        """:func:`mimic.integrate.scalar._apply_flip` for the columns ``ks`` of one crossing
+        ``j`` at once: the modes in numpy, the event logs and chattering guards run by run
+        (the same records); a run that chatters fails and leaves the group."""
         old = mR[j, ks]
         mR[j, ks] = new
         lamR[j, ks] = np.where(new == sl.MODE_SLIDING, lamR[j, ks], 0.0)
@@ -880,13 +852,13 @@ def _events_vectorised(system, rs, jss, runs, t, y, f0, g0, m, lam, p, p_runs, f
             new = np.where((old == 1) | (old == -1), -old, 1)
             if fl.can_slide and not fl.time_only:
                 sub = (tR[ks], yR[:, ks], sl.take_params(pR, ks), mR[:, ks], lamR[:, ks])
-                rate_new = _branch_rate_cols(rhs, *sub, j, new)
+                rate_new = sl.branch_rate_batch(rhs, *sub, None, j, new)
                 nf[ks] += 2
                 toward = rate_new * new < 0.0
                 if toward.any():
                     kt = np.flatnonzero(toward)
                     sub_t = (sub[0][kt], sub[1][:, kt], sl.take_params(sub[2], kt), sub[3][:, kt], sub[4][:, kt])
-                    rate_old = _branch_rate_cols(rhs, *sub_t, j, -new[kt])
+                    rate_old = sl.branch_rate_batch(rhs, *sub_t, None, j, -new[kt])
                     nf[ks[kt]] += 2
                     nt = new[kt]
                     rm = np.where(nt == 1, rate_old, rate_new[kt])
@@ -929,10 +901,10 @@ def _events_vectorised(system, rs, jss, runs, t, y, f0, g0, m, lam, p, p_runs, f
         ch[:, ks] |= jump
         changed[others] = ch
         moving[ks] = jump.any(axis=0)
-    for k in np.flatnonzero(changed.any(axis=0) & alive):
-        for jj in np.flatnonzero(changed[:, k]):
-            if alive[k] and m_set[jj, k] != mR[jj, k]:
-                flip(int(k), int(jj), int(m_set[jj, k]))
+    for jj in range(M):  # crossing by crossing: each run's events still in crossing order
+        ks = np.flatnonzero(changed[jj] & alive & (m_set[jj] != mR[jj]))
+        if ks.size:
+            flip_all(ks, jj, m_set[jj, ks])
     # ---- the derivatives under the new modes (a sliding run's field needs its lam)
     f_out, g_out = last_dy, last_g
     sliding_cols = np.flatnonzero(alive & np.any(mR == sl.MODE_SLIDING, axis=0)) if M else np.zeros(0, dtype=int)

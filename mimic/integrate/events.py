@@ -290,7 +290,7 @@ def settle_initial_batch(rhs, t, y, p, flags):
                 iz = np.flatnonzero(zero)
                 kz = ks[iz]
                 with np.errstate(all="ignore"):
-                    _, rm, rp = sl.branch_rates_batch(rhs, t[kz], y[:, kz], sl.take_params(p, kz), m[:, kz],
+                    rm, rp = sl.branch_rates_batch(rhs, t[kz], y[:, kz], sl.take_params(p, kz), m[:, kz],
                                                       lam[:, kz], None, j)
                 nfev[kz] += 4
                 mz = modes_at_zero_batch(rm, rp, fl.can_slide and not fl.time_only)

@@ -118,24 +118,26 @@ def take_params(p, idx):
     return [v[idx] if isinstance(v, np.ndarray) and v.ndim else v for v in p]
 
 
+def branch_rate_batch(rhs, t, y, p, m, lam, ctx, j, side):
+    """Vectorised :func:`branch_rate_scalar` over runs: ``g'_j`` under the branch ``side``
+    (-1/+1, or one per run) of crossing ``j``, ``(R,)``; two evaluations."""
+    mode = m.copy()
+    mode[j] = side
+    dy, g = rhs(t, y, p, mode, lam, ctx)
+    f_big = np.max(np.abs(dy), axis=0) if dy.shape[0] else np.zeros(np.shape(t))
+    y_big = np.max(np.abs(y), axis=0) if y.shape[0] else np.zeros(np.shape(t))
+    floor = FD_TIME_FLOOR * (1.0 + np.abs(t))
+    with np.errstate(divide="ignore"):
+        e = np.where(f_big > 0.0, FD_PERTURBATION * (1.0 + y_big) / np.where(f_big > 0, f_big, 1.0), 1e-9 * (1.0 + np.abs(t)))
+    e = np.maximum(e, floor)
+    g_e = rhs(t + e, y + e * dy, p, mode, lam, ctx)[1]
+    shape = np.shape(m)
+    return (np.asarray(g_e, dtype=float).reshape(shape)[j] - np.asarray(g, dtype=float).reshape(shape)[j]) / e
+
+
 def branch_rates_batch(rhs, t, y, p, m, lam, ctx, j):
-    """Vectorised :func:`branch_rates_scalar` over runs: ``(g_j, g'_-, g'_+)`` each ``(R,)``."""
-    rates = []
-    g_j = None
-    for side in (-1, 1):
-        mode = m.copy()
-        mode[j] = side
-        dy, g = rhs(t, y, p, mode, lam, ctx)
-        f_big = np.max(np.abs(dy), axis=0)
-        y_big = np.max(np.abs(y), axis=0)
-        floor = FD_TIME_FLOOR * (1.0 + np.abs(t))
-        with np.errstate(divide="ignore"):
-            e = np.where(f_big > 0.0, FD_PERTURBATION * (1.0 + y_big) / np.where(f_big > 0, f_big, 1.0), 1e-9 * (1.0 + np.abs(t)))
-        e = np.maximum(e, floor)
-        g_e = rhs(t + e, y + e * dy, p, mode, lam, ctx)[1]
-        rates.append((g_e[j] - g[j]) / e)
-        g_j = g[j]
-    return g_j, rates[0], rates[1]
+    """Vectorised :func:`branch_rates_scalar` over runs: ``(g'_-, g'_+)``, each ``(R,)``."""
+    return (branch_rate_batch(rhs, t, y, p, m, lam, ctx, j, -1), branch_rate_batch(rhs, t, y, p, m, lam, ctx, j, 1))
 
 
 def sliding_lambda_batch(rate_minus, rate_plus):
@@ -167,7 +169,7 @@ class SlidingFieldBatch:
     def __call__(self, t, y):
         lam = self.lam
         for j, cols, p_sub, ctx_sub in self.groups:
-            _, rm, rp = branch_rates_batch(self.rhs, t[cols], y[:, cols], p_sub, self.m[:, cols], lam[:, cols], ctx_sub, j)
+            rm, rp = branch_rates_batch(self.rhs, t[cols], y[:, cols], p_sub, self.m[:, cols], lam[:, cols], ctx_sub, j)
             raw = sliding_lambda_batch(rm, rp)
             self.raw[j, cols] = raw
             lam[j, cols] = np.clip(raw, 0.0, 1.0)
