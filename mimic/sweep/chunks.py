@@ -123,17 +123,6 @@ def chunk_rows(settings: Settings, index) -> dict[str, list]:
     return rows_of(settings, index, runs, values)
 
 
-def bytes_per_run(runs) -> float:
-    """What a run's output holds while its chunk is reduced: states, modes, sliding weights at every output time.
-
-    (The variables computed from them are held for one run at a time.)
-    """
-    if not runs:
-        return 0.0
-    run = runs[0]
-    return float(run.states.nbytes + run.modes.nbytes + run.lam.nbytes + run.t.nbytes)
-
-
 def run_chunk(job: ChunkJob) -> ChunkDone:
     """Make, reduce and write one chunk (the task a worker runs)."""
     began = time.perf_counter()

@@ -26,68 +26,50 @@ from mimic.sweep import dataset
 from mimic.sweep.chunks import ChunkDone, ChunkJob, Settings, run_chunk
 from mimic.sweep.progress import SweepProgress
 
-TARGET_CHUNK_S = 3.0  # s of work a chunk should take: long against Dask's ms per task, short against a lost worker
-FIXED_SHARE = 0.2  # at most this share of a chunk's time may be the batch's cost per step, whatever its size
-PROBES = (32, 128)  # two spread batches (32 is the batch engine's smallest: fewer runs go one by one on floats)
-PROBE_BELOW = 2000  # runs per worker under which no probe is made: one chunk a worker is then the best split
-MIN_CHUNK = 32
+MIN_CHUNK = 32  # the batch engine's smallest batch (fewer runs go one by one on floats)
+MAX_CHUNK = 20_000  # runs: past this the batch's cost per step is amortised, and a lost worker loses little
+ONE_EACH_BELOW = 2000  # runs per worker under which every worker gets one chunk
+CHUNKS_PER_WORKER = 2  # at least, above that: a slow chunk does not idle the other workers
 MEMORY_PER_CHUNK = 1e9  # bytes of run output a chunk may hold at once (a worker holds one chunk)
-CHUNKS_PER_WORKER = 2  # at least, once the sweep is large enough to probe
 RETRIES = 3
 
 
-@dataclass(frozen=True)
-class Probe:
-    """A batch's cost ``fixed + per_run * R`` seconds, and a run's output in bytes."""
+def output_bytes(settings: Settings, samples: int = 64) -> float:
+    """What a run's output holds while its chunk is reduced, at most over ``samples`` runs
+    spread over the design: time, states, modes and sliding weights at every output time
+    (8 bytes each). Read from the deck's FIN and DT per run, without integrating."""
+    from mimic.integrate.result import output_count
+    from mimic.sweep.chunks import model_for
 
-    fixed: float
-    per_run: float
-    bytes_per_run: float
-
-
-def probe(settings: Settings, sizes=PROBES) -> Probe:
-    """Time two batches spread over the design, made here (the driver), and fit ``fixed + per_run * R``.
-
-    The batch engine integrates all runs of a batch together, so a batch costs a part
-    per step (Python, the same for 1 run or 1000) and a part per run and step (numpy).
-    """
-    from mimic.sweep.chunks import bytes_per_run, make_runs
-
+    model = model_for(settings.deck)
+    system = model.system
     total = settings.design.total
-    times, counts, size = [], [], 0.0
-    for n in sizes:
-        index = np.unique(np.linspace(0, total - 1, min(n, total)).round().astype(np.int64))
-        began = time.perf_counter()
-        runs, _ = make_runs(settings, index)
-        times.append(time.perf_counter() - began)
-        counts.append(len(index))
-        size = max(size, bytes_per_run(runs))
-        del runs
-    if counts[-1] > counts[0]:
-        per_run = max((times[-1] - times[0]) / (counts[-1] - counts[0]), times[-1] / counts[-1] * 0.01)
-    else:
-        per_run = times[-1] / counts[-1]
-    return Probe(max(times[0] - per_run * counts[0], 0.0), per_run, size)
+    index = np.unique(np.linspace(0, total - 1, min(samples, total)).round().astype(np.int64))
+    values = settings.design.values_at(index)
+    most = 1.0
+    for j in range(index.size):
+        for run in model.run_parameters(**{name: float(column[j]) for name, column in values.items()}):
+            sp = system.specials([run[n] for n in system.param_names])
+            if sp.get("TFIN") is not None and sp.get("DT"):
+                most = max(most, output_count(0.0, sp["TFIN"], sp["DT"]) + 2)
+    return most * 8.0 * (1 + system.n_states + 2 * system.n_crossings)
 
 
-def choose_chunk(total: int, workers: int, measured: Probe | None, target_s: float = TARGET_CHUNK_S) -> int:
+def choose_chunk(total: int, workers: int, bytes_per_run: float = 0.0) -> int:
     """Runs per chunk (see docs/sweep.md, 'Chunks').
 
-    Without a probe (a sweep of fewer than :data:`PROBE_BELOW` runs a worker) every worker
-    gets one chunk. Otherwise a chunk is about ``target_s`` of work, yet long enough that
-    the per-step cost is at most :data:`FIXED_SHARE` of it, short enough for
-    :data:`CHUNKS_PER_WORKER` chunks a worker and :data:`MEMORY_PER_CHUNK` of output.
+    The batch engine integrates a chunk's runs together: part of its cost is per step
+    (the same for 32 runs or 20,000), so a run costs less the larger its chunk. A chunk is
+    therefore as large as the parallelism allows: one a worker for a sweep of at most
+    :data:`ONE_EACH_BELOW` runs a worker, else :data:`CHUNKS_PER_WORKER` a worker, within
+    :data:`MAX_CHUNK` runs and :data:`MEMORY_PER_CHUNK` bytes of output.
     """
     workers = max(workers, 1)
-    one_each = math.ceil(total / workers)
-    if measured is None:
-        return max(1, one_each)
-    by_time = (target_s - measured.fixed) / measured.per_run if target_s > measured.fixed else 0.0
-    amortised = measured.fixed * (1 - FIXED_SHARE) / FIXED_SHARE / measured.per_run
-    chunk = max(by_time, amortised)
-    chunk = min(chunk, math.ceil(total / (CHUNKS_PER_WORKER * workers)))
-    if measured.bytes_per_run > 0:
-        chunk = min(chunk, MEMORY_PER_CHUNK / measured.bytes_per_run)
+    if total <= ONE_EACH_BELOW * workers:
+        return max(1, math.ceil(total / workers))
+    chunk = min(math.ceil(total / (CHUNKS_PER_WORKER * workers)), MAX_CHUNK)
+    if bytes_per_run > 0:
+        chunk = min(chunk, int(MEMORY_PER_CHUNK // bytes_per_run))
     return int(max(MIN_CHUNK, min(chunk, total)))
 
 
@@ -162,8 +144,7 @@ def execute(settings: Settings, folder: str | Path, manifest: dict, *, client=No
     with connect(client, workers, scheduler) as (c, n_workers):
         manifest = dict(manifest, total=total)
         if chunk is None and not (resume and (folder / dataset.MANIFEST).exists()):
-            measured = probe(settings) if total > PROBE_BELOW * n_workers else None
-            chunk = choose_chunk(total, n_workers, measured)
+            chunk = choose_chunk(total, n_workers, output_bytes(settings))
         manifest = dataset.prepare(folder, dict(manifest, chunk=chunk), resume, overwrite)
         chunk = int(manifest["chunk"])
         n_chunks = math.ceil(total / chunk)

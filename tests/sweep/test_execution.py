@@ -85,16 +85,24 @@ def test_the_command_line_runs_on_an_existing_scheduler(client, friction_deck, t
     assert dataset.read(out)[["K", "FF"]].values.tolist() == [[10, 0], [10, 0.5], [20, 0], [20, 0.5]]
 
 
-def test_a_small_sweep_gets_one_chunk_a_worker_and_a_large_one_chunks_of_a_few_seconds():
-    assert execution.choose_chunk(1000, 2, None) == 500
-    probe = execution.Probe(fixed=0.5, per_run=0.002, bytes_per_run=1e5)
-    # (3 s - 0.5 s) / 2 ms = 1250 runs; the fixed cost is then 0.5 / 3 = 17 % of a chunk
-    assert execution.choose_chunk(1_000_000, 2, probe) == 1250
-    slow_steps = execution.Probe(fixed=4.0, per_run=0.002, bytes_per_run=1e5)
-    assert execution.choose_chunk(1_000_000, 2, slow_steps) == 8000  # fixed cost 20 % of 4 + 16 s
-    assert execution.choose_chunk(10_000, 2, slow_steps) == 2500  # still two chunks a worker
-    big_runs = execution.Probe(fixed=0.5, per_run=0.002, bytes_per_run=4e6)
-    assert execution.choose_chunk(1_000_000, 2, big_runs) == 250  # 1 GB of output a chunk at most
+def test_a_small_sweep_gets_one_chunk_a_worker_and_a_large_one_two_chunks_a_worker_within_the_caps():
+    assert execution.choose_chunk(1000, 2) == 500
+    assert execution.choose_chunk(4000, 2) == 2000  # still one a worker
+    assert execution.choose_chunk(20_000, 1) == 10_000  # two a worker
+    assert execution.choose_chunk(20_000, 2) == 5000
+    assert execution.choose_chunk(1_000_000, 2) == execution.MAX_CHUNK
+    assert execution.choose_chunk(1_000_000, 2, bytes_per_run=4e6) == 250  # 1 GB of output a chunk at most
+    assert execution.choose_chunk(1_000_000, 2, bytes_per_run=1e9) == execution.MIN_CHUNK
+
+
+def test_the_output_estimate_bounds_what_a_run_holds(friction_deck):
+    from mimic.sweep.chunks import make_runs
+
+    settings, _ = plan(friction_deck, ["K=10,20", "FF=0,0.5"], ["pp=pp:X"])
+    estimate = execution.output_bytes(settings)
+    runs, _ = make_runs(settings, [0, 1, 2, 3])
+    held = max(r.states.nbytes + r.modes.nbytes + r.lam.nbytes + r.t.nbytes for r in runs)
+    assert held <= estimate <= 3 * held
 
 
 def test_a_chunk_that_keeps_failing_stops_the_sweep_with_its_error_after_the_retries(client, friction_deck, tmp_path):
