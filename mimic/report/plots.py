@@ -78,19 +78,20 @@ def decimate_minmax(x, y, max_points: int = MAX_POINTS_PER_LINE):
     if n <= max_points or max_points < 4:
         return x, y
     buckets = max_points // 2
-    edges = np.linspace(0, n, buckets + 1).astype(int)
-    keep = {0, n - 1}
-    for lo, hi in zip(edges[:-1], edges[1:]):
-        if hi <= lo:
-            continue
-        segment = y[lo:hi]
-        finite = np.isfinite(segment)
-        if not finite.any():
-            keep.add(lo)
-            continue
-        keep.add(lo + int(np.nanargmin(np.where(finite, segment, np.nan))))
-        keep.add(lo + int(np.nanargmax(np.where(finite, segment, np.nan))))
-    index = np.array(sorted(keep))
+    edges = np.unique(np.linspace(0, n, buckets + 1).astype(int))
+    lo = edges[:-1]
+    # each bucket's extremes at once: sort by (bucket, value); NaN and Inf-free values only
+    bucket = np.repeat(np.arange(lo.size), np.diff(edges))
+    finite = np.isfinite(y)
+    value = np.where(finite, y, 0.0)
+    has = np.bincount(bucket[finite], minlength=lo.size) > 0
+    starts = np.searchsorted(bucket, np.arange(lo.size))[has]
+    # a stable sort by (bucket, non-finite last, value): each bucket's first entry is its
+    # least value (its first occurrence), and by -value its greatest
+    low = np.lexsort((value, ~finite, bucket))[starts]
+    high = np.lexsort((-value, ~finite, bucket))[starts]
+    keep = np.concatenate(([0, n - 1], low, high, lo[~has]))
+    index = np.unique(keep)
     return x[index], y[index]
 
 

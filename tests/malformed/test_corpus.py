@@ -16,7 +16,6 @@ the fragment, and no traceback; the code is checked in-process on the same diagn
 import re
 import subprocess
 import sys
-from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import pytest
@@ -51,13 +50,6 @@ def check(path: Path, *extra: str) -> subprocess.CompletedProcess:
     )  # fmt: skip
 
 
-@pytest.fixture(scope="module")
-def results() -> dict:
-    """All decks checked once, a few at a time (the test set stays fast)."""
-    with ThreadPoolExecutor(max_workers=4) as pool:
-        return dict(zip((p.name for p in DECKS), pool.map(check, DECKS)))
-
-
 def diagnostics_of(path: Path) -> list:
     """What `mimic check` reports: the sort's diagnostics, then whether each implicit loop
     can be solved at the first time."""
@@ -74,9 +66,9 @@ def test_the_corpus_is_large_and_covers_every_code():
 
 
 @pytest.mark.parametrize("path", DECKS, ids=lambda p: p.stem)
-def test_text_report(path, results):
+def test_text_report(path):
     exit_code, code, line, fragment = expectation(path)
-    result = results[path.name]
+    result = check(path)
     output = result.stdout + result.stderr
     assert result.returncode == exit_code, output
     assert "Traceback" not in output

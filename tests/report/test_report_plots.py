@@ -61,3 +61,23 @@ def test_png_file_has_the_signature_and_the_figure_size(tmp_path):
     data = path.read_bytes()
     assert png_size(data) == (800, 450)
     assert 5_000 < len(data) < 500_000
+
+
+def test_thinning_keeps_the_first_least_and_greatest_finite_value_of_every_bucket():
+    rng = np.random.default_rng(4)
+    n, max_points = 10_007, 300
+    y = np.round(rng.normal(size=n), 1)  # ties in every bucket
+    y[rng.integers(0, n, 800)] = np.nan
+    y[100:200] = np.inf
+    y[2000:2100] = np.nan  # a bucket with no finite value keeps its first point
+    x = np.arange(n, dtype=float)
+    edges = np.unique(np.linspace(0, n, max_points // 2 + 1).astype(int))
+    expected = {0, n - 1}
+    for lo, hi in zip(edges[:-1], edges[1:]):
+        seg = np.where(np.isfinite(y[lo:hi]), y[lo:hi], np.nan)
+        if np.isnan(seg).all():
+            expected.add(lo)
+        else:
+            expected |= {lo + int(np.nanargmin(seg)), lo + int(np.nanargmax(seg))}
+    xs, _ = decimate_minmax(x, y, max_points)
+    assert xs.tolist() == sorted(float(i) for i in expected)
