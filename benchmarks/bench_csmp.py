@@ -6,7 +6,6 @@ translated to CSMP, and a large synthetic CSMP deck; run time of each twin pair.
 
 from __future__ import annotations
 
-import time
 from pathlib import Path
 
 import mimic
@@ -15,15 +14,7 @@ from mimic.parse import parse_deck, parse_file
 from mimic.sort import sort_deck
 
 ROOT = Path(__file__).resolve().parents[1]
-
-
-def best_of(n: int, action) -> float:
-    times = []
-    for _ in range(n):
-        start = time.perf_counter()
-        action()
-        times.append(time.perf_counter() - start)
-    return min(times)
+from timing import best_of  # noqa: E402
 
 
 def synthetic(n: int) -> str:
@@ -41,18 +32,18 @@ def main() -> None:
         for suffix in ("csmp", "deck"):
             path = ROOT / "decks" / "csmp" / f"{stem}.{suffix}"
             text = path.read_text()
-            parse = best_of(20, lambda: sort_deck(parse_deck(text, str(path))))
+            parse = best_of(20, lambda: sort_deck(parse_deck(text, str(path))))[0]
             model = mimic.load(path)
-            run = best_of(5, lambda: model.simulate())
+            run = best_of(5, lambda: model.simulate())[0]
             print(f"{path.name:18s} parse+sort {1e3 * parse:6.2f} ms   simulate {1e3 * run:6.2f} ms")
     thesis = parse_file(ROOT / "decks" / "polynomial.deck")
     csmp_text, _ = translated_text(thesis, "csmp")
     mimic_text = (ROOT / "decks" / "polynomial.deck").read_text()
-    a = best_of(10, lambda: sort_deck(parse_deck(mimic_text, "polynomial.deck")))
-    b = best_of(10, lambda: sort_deck(parse_deck(csmp_text, "polynomial.csmp")))
+    a = best_of(10, lambda: sort_deck(parse_deck(mimic_text, "polynomial.deck")))[0]
+    b = best_of(10, lambda: sort_deck(parse_deck(csmp_text, "polynomial.csmp")))[0]
     print(f"polynomial deck parse+sort: MIMIC {1e3 * a:6.2f} ms, as CSMP {1e3 * b:6.2f} ms (ratio {b / a:.2f})")
     big = synthetic(2000)
-    c = best_of(3, lambda: sort_deck(parse_deck(big, "big.csmp")))
+    c = best_of(3, lambda: sort_deck(parse_deck(big, "big.csmp")))[0]
     print(f"synthetic CSMP deck, 2000 statements: parse+sort {1e3 * c:7.1f} ms")
 
 

@@ -25,21 +25,13 @@ import numpy as np
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
+from timing import median_time  # noqa: E402
 sys.path.insert(0, str(HERE))
 
 import mimic  # noqa: E402
 from polynomial_by_hand import initial_state, make_rhs  # noqa: E402
 
 RTOL, ATOL = 1e-6, 1e-9
-
-
-def median_time(fn, repeat):
-    times = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        out = fn()
-        times.append(time.perf_counter() - t0)
-    return statistics.median(times), out
 
 
 def reference(model, **kw):

@@ -13,15 +13,7 @@ from mimic.parse.build import _parser
 from mimic.sort import sort_deck
 
 ROOT = Path(__file__).resolve().parents[1]
-
-
-def best_of(n: int, action) -> float:
-    times = []
-    for _ in range(n):
-        start = time.perf_counter()
-        action()
-        times.append(time.perf_counter() - start)
-    return min(times)
+from timing import best_of  # noqa: E402
 
 
 def synthetic_deck(n: int) -> str:
@@ -40,15 +32,15 @@ def main() -> None:
     print(f"grammar load (LALR tables, cached): {1e3 * (time.perf_counter() - start):7.1f} ms")
     for name in ("polynomial", "cycloidal", "surface_error"):
         text = (ROOT / "decks" / f"{name}.deck").read_text()
-        parse = best_of(5, lambda: parse_deck(text))
+        parse = best_of(5, lambda: parse_deck(text))[0]
         deck = parse_deck(text)
-        sort = best_of(5, lambda: sort_deck(deck))
+        sort = best_of(5, lambda: sort_deck(deck))[0]
         print(f"{name:>14}: parse {1e3 * parse:6.1f} ms, sort {1e3 * sort:6.1f} ms ({len(deck.statements)} statements)")
     for n in (1000, 5000):
         text = synthetic_deck(n)
-        parse = best_of(2, lambda: parse_deck(text))
+        parse = best_of(2, lambda: parse_deck(text))[0]
         deck = parse_deck(text)
-        sort = best_of(2, lambda: sort_deck(deck))
+        sort = best_of(2, lambda: sort_deck(deck))[0]
         model = sort_deck(deck)
         print(f"{'chain ' + str(n):>14}: parse {1e3 * parse:6.1f} ms, sort {1e3 * sort:6.1f} ms "
               f"({len(model.levels)} levels, {len(model.switches)} switches)")  # fmt: skip

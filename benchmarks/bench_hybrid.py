@@ -8,8 +8,6 @@ nothing. Times are medians of a few repeats in this process; quote ratios, not s
 from __future__ import annotations
 
 import argparse
-import statistics
-import time
 from pathlib import Path
 
 import numpy as np
@@ -18,21 +16,13 @@ from numpy.polynomial import Polynomial
 import mimic
 
 ROOT = Path(__file__).resolve().parents[1]
+from timing import median_time  # noqa: E402
 DDE = """/ X' = -2*X(T-0.5), X0 = 1 before T = 0.5
          X        INT(-2.0*XD, 1.0)
          XD       DLY(X, 0.5, 1.0)
                   FIN(T, 3.0)
                   END
 """
-
-
-def median_time(fn, repeat=3):
-    times = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        out = fn()
-        times.append(time.perf_counter() - t0)
-    return statistics.median(times), out
 
 
 def method_of_steps(a=-2.0, tau=0.5, history=1.0, x0=1.0, t_end=3.0):

@@ -15,23 +15,14 @@ import math
 import os
 import pathlib
 import sys
-import time
 
 import numpy as np
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
+from timing import best_of  # noqa: E402
 sys.path.insert(0, str(ROOT / "tests" / "integrate"))
 
 from mimic.integrate import integrate  # noqa: E402
-
-
-def best_of(n, fn):
-    best, out = math.inf, None
-    for _ in range(n):
-        t0 = time.perf_counter()
-        out = fn()
-        best = min(best, time.perf_counter() - t0)
-    return best, out
 
 
 def hand_systems(batch: bool):
