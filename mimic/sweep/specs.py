@@ -29,7 +29,7 @@ from __future__ import annotations
 import math
 import re
 from dataclasses import dataclass
-from typing import ClassVar, Protocol, Sequence
+from typing import Callable, ClassVar, Protocol, Sequence
 
 import numpy as np
 
@@ -66,45 +66,50 @@ class Listed:
 
 
 @dataclass(frozen=True)
-class LinearGrid:
-    """``lin:A:B:N``: N values evenly spaced from A to B inclusive."""
+class Grid:
+    """``KIND:A:B:N``: N values from A to B inclusive, spaced by the subclass's ``space``."""
 
-    kind: ClassVar[str] = "lin"
+    kind: ClassVar[str]
+    space: ClassVar[Callable]
     name: str
     start: float
     stop: float
     count: int
 
     @classmethod
-    def parse(cls, name: str, fields: list[str], text: str) -> "LinearGrid":
+    def parse(cls, name: str, fields: list[str], text: str) -> "Grid":
         start, stop, count = _grid_fields(fields, text, cls.kind)
+        cls.check_ends(start, stop, text)
         return cls(name, start, stop, count)
+
+    @classmethod
+    def check_ends(cls, start: float, stop: float, text: str) -> None:
+        """Any ends will do (subclasses refuse what their spacing cannot take)."""
 
     @property
     def points(self) -> tuple[float, ...]:
-        return tuple(float(v) for v in np.linspace(self.start, self.stop, self.count))
+        return tuple(float(v) for v in type(self).space(self.start, self.stop, self.count))
 
 
 @dataclass(frozen=True)
-class GeometricGrid:
+class LinearGrid(Grid):
+    """``lin:A:B:N``: N values evenly spaced from A to B inclusive."""
+
+    kind: ClassVar[str] = "lin"
+    space: ClassVar[Callable] = np.linspace
+
+
+@dataclass(frozen=True)
+class GeometricGrid(Grid):
     """``geom:A:B:N``: N values in geometric progression from A to B inclusive (A, B > 0)."""
 
     kind: ClassVar[str] = "geom"
-    name: str
-    start: float
-    stop: float
-    count: int
+    space: ClassVar[Callable] = np.geomspace
 
     @classmethod
-    def parse(cls, name: str, fields: list[str], text: str) -> "GeometricGrid":
-        start, stop, count = _grid_fields(fields, text, cls.kind)
+    def check_ends(cls, start: float, stop: float, text: str) -> None:
         if start <= 0 or stop <= 0:
             raise UsageError(f"{text}: a geometric grid needs positive ends (got {start:g} and {stop:g}); use lin: otherwise")
-        return cls(name, start, stop, count)
-
-    @property
-    def points(self) -> tuple[float, ...]:
-        return tuple(float(v) for v in np.geomspace(self.start, self.stop, self.count))
 
 
 def _grid_fields(fields: list[str], text: str, kind: str) -> tuple[float, float, int]:
