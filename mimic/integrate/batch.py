@@ -427,7 +427,8 @@ def _iteration(b: _Batch, s: BatchState, c: Counters, monitor, loops, n_act):
         _landed(b, s, tr, landed)
     if b.time_rows.size:
         for r in ra[s.sched_t[ra] == t_acc]:
-            _scheduled_run(b, s, r, s.sched_j[r])
+            if s.active[r]:
+                _scheduled_run(b, s, r, s.sched_j[r])
             s.sched_t[r] = np.inf
             s.sched_j[r] = []
     for r in restart:  # a delayed value jumps here: the next step starts from the right of it
@@ -670,14 +671,18 @@ def _restart_run(b: _Batch, s: BatchState, r):
     run = b.runs[r]
     m_r, lam_r = s.m[:, r].tolist(), s.lam[:, r].tolist()
     t_r = float(s.t[r])
+    y_r = s.y[:, r].tolist()
     try:
-        _, f0, g0 = sw.restart_at_break(b.system, run.log, t_r, s.y[:, r].tolist(), b.p_runs[r], m_r, lam_r,
-                                        view(b.ctx, [r]), s.g0[:, r].tolist())
+        outcome = sw.restart_at_break(b.system, run.log, t_r, y_r, b.p_runs[r], m_r, lam_r, view(b.ctx, [r]),
+                                      s.g0[:, r].tolist())
     except sw.RunFailure as failure:
         b.stop(s, r, failure.message, (t_r, s.y[:, r].copy(), b.p_runs[r], m_r, lam_r))
         return
+    if outcome.y is not y_r:  # a WHEN fired at the jump: its resets, as after an event
+        _take_outcome(b, s, r, outcome, m_r, lam_r, [])
+        return
     s.m[:, r], s.lam[:, r] = m_r, lam_r
-    s.f0[:, r], s.g0[:, r] = f0, g0
+    s.f0[:, r], s.g0[:, r] = outcome.f0, outcome.g0
 
 
 def _landed(b: _Batch, s: BatchState, tr: Trial, landed):
@@ -698,10 +703,16 @@ def _landed(b: _Batch, s: BatchState, tr: Trial, landed):
 
 
 def _events_together(b: _Batch, s: BatchState, rs, jss):
+    finished = []
     failures = sw.apply_events_batch(b.system, np.asarray(rs, dtype=int), jss, [run.log for run in b.runs], s.t, s.y,
-                                     s.f0, s.g0, s.m, s.lam, b.p, b.p_runs)
+                                     s.f0, s.g0, s.m, s.lam, b.p, b.p_runs, finished)
     for r, message, fault in failures:
         b.stop(s, r, message, fault)
+    for r in finished:  # a WHEN's reset, fired by a jump, reached a FIN
+        run = b.runs[r]
+        run.message = sw.fin_message(b.flags, jss[list(rs).index(r)], float(s.t[r]), run.log.events)
+        run.fin_time = float(s.t[r])
+        s.active[r] = False
 
 
 # ----------------------------------------------------------------------------- helpers
@@ -917,9 +928,16 @@ def _event_run(b: _Batch, s: BatchState, r, js, raw):
     except sw.RunFailure as failure:
         b.stop(s, r, failure.message, (t_r, s.y[:, r].copy(), b.p_runs[r], failure.fault[3], failure.fault[4]))
         return
+    _take_outcome(b, s, r, outcome, m_r, lam_r, js)
+
+
+def _take_outcome(b: _Batch, s: BatchState, r, outcome: sw.EventOutcome, m_r, lam_r, js):
+    """Run ``r`` goes on from an event's outcome (modes ``m_r``, ``lam_r``), or ends at a FIN."""
+    run = b.runs[r]
+    t_r = float(s.t[r])
     s.y[:, r] = outcome.y  # a WHEN event's resets (also when they reached a FIN)
     if outcome.finished:
-        run.message = sw.fin_message(b.flags, js, t_r, run.log.events)
+        run.message = sw.fin_message(b.flags, js or [e[1] for e in run.log.events[-1:]], t_r, run.log.events)
         run.fin_time = t_r
         s.active[r] = False
         return
@@ -932,11 +950,15 @@ def _scheduled_run(b: _Batch, s: BatchState, r, js):
     """The scheduled zero of time-only crossings ``js`` of run ``r``, landed on."""
     run = b.runs[r]
     m_r, lam_r = s.m[:, r].tolist(), s.lam[:, r].tolist()
+    y_r = s.y[:, r].tolist()
     try:
-        sw.apply_scheduled(b.system, run.log, js, float(s.t[r]), s.y[:, r].tolist(), b.p_runs[r], m_r, lam_r,
-                           view(b.ctx, [r]), s.g0[:, r].tolist())
+        outcome = sw.apply_scheduled(b.system, run.log, js, float(s.t[r]), y_r, b.p_runs[r], m_r, lam_r,
+                                     view(b.ctx, [r]), s.g0[:, r].tolist())
     except sw.RunFailure as failure:
         b.stop(s, r, failure.message, (float(s.t[r]), s.y[:, r].copy(), b.p_runs[r], m_r, lam_r))
+        return
+    if outcome.y is not y_r:  # a WHEN fired at the scheduled zero: its resets
+        _take_outcome(b, s, r, outcome, m_r, lam_r, js)
         return
     s.m[:, r], s.lam[:, r] = m_r, lam_r
     _refresh(b, s, r)

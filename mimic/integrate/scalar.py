@@ -306,12 +306,16 @@ def _iteration(run: _Run, s: RunState, out: _Outputs) -> bool:
     if s.scheduled is not None and s.t == s.scheduled[0]:
         js = s.scheduled[1]
         s.scheduled = None
-        s.field, s.f0, s.g0 = sw.apply_scheduled(run.system, run.log, js, s.t, s.y, run.p, s.m, s.lam, run.ctx, s.g0)
-        run.seed_breaks(s, s.t)
+        outcome = sw.apply_scheduled(run.system, run.log, js, s.t, s.y, run.p, s.m, s.lam, run.ctx, s.g0)
+        if _take(run, s, outcome, js):
+            return True
     if s.at_break:
         # A delayed value jumps here: the next step starts from the right of the jump.
         s.at_break = False
-        s.field, s.f0, s.g0 = sw.restart_at_break(run.system, run.log, s.t, s.y, run.p, s.m, s.lam, run.ctx, s.g0)
+        outcome = sw.restart_at_break(run.system, run.log, s.t, s.y, run.p, s.m, s.lam, run.ctx, s.g0)
+        if outcome.y is not s.y and _take(run, s, outcome, []):
+            return True
+        s.field, s.f0, s.g0 = outcome.field, outcome.f0, outcome.g0
     return False
 
 
@@ -384,9 +388,15 @@ def _accept(run: _Run, s: RunState, out: _Outputs, t_new, y_new, f_new, g_new, K
 def _event(run: _Run, s: RunState, js) -> bool:
     """The events of crossings ``js`` at the current point; True when one was FIN."""
     outcome = sw.apply_event(run.system, run.log, js, s.t, s.y, run.p, s.m, s.lam, run.ctx, sw.raw_of(s.field), s.g0)
+    return _take(run, s, outcome, js)
+
+
+def _take(run: _Run, s: RunState, outcome: sw.EventOutcome, js) -> bool:
+    """The run goes on from an event's outcome (its field, the state after its resets);
+    True when it reached a FIN crossing."""
     s.y = outcome.y  # a WHEN event's resets (also when they reached a FIN)
     if outcome.finished:
-        run.fin = sw.fin_message(run.cfg.flags, js, s.t, run.log.events)
+        run.fin = sw.fin_message(run.cfg.flags, js or [e[1] for e in run.log.events[-1:]], s.t, run.log.events)
         return True
     s.field, s.f0, s.g0 = outcome.field, outcome.f0, outcome.g0
     run.seed_breaks(s, s.t)

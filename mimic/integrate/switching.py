@@ -391,12 +391,40 @@ def mode_after_event(rhs, t, y, p, m, lam, ctx, flag, log: RunLog) -> int:
 def settle_after_event(log: RunLog, rhs, t, y, p, m, lam, ctx, subset, g_before):
     """Re-read the signs of the crossings ``subset`` after a switch (a switch's value may
     move another crossing across zero) and flip those it moved; returns
-    ``(n_evaluations, (dy, g))``, the last evaluation made under the final modes."""
+    ``(n_evaluations, (dy, g), flipped)``, the last evaluation made under the final modes,
+    ``flipped`` the crossings moved (for :func:`jumped_resets`)."""
     m_new, changed, nf, last = ev.settle_jumps_scalar(rhs, t, y, p, m, lam, ctx, subset, g_before)
+    flipped = []
     for k in sorted(set(changed)):
         if m_new[k] != m[k]:
             flip(log, k, m_new[k], t, m, lam)
-    return nf, last
+            flipped.append(k)
+    return nf, last, flipped
+
+
+def jumped_resets(log: RunLog, flipped, m) -> list:
+    """The WHEN events whose crossing among ``flipped`` a jump moved to its firing side.
+
+    The one rule for a WHEN condition that reads a value which jumps (a switch's output,
+    a STEP, another event's reset, a delayed value at its breaking point): the condition
+    crosses zero at that instant without a root between steps, so the settle pass, not
+    the root finder, finds it; the event fires there all the same. ``flipped``: crossings
+    moved across zero by a settle pass at one instant; ``m`` the modes after it. In deck
+    order (the event index), as simultaneous events."""
+    acts = log.actions
+    fired = [acts[j] for j in set(flipped) if isinstance(acts.get(j), StateReset) and acts[j].fires(m[j])]
+    return sorted(fired, key=lambda a: a.event)
+
+
+def fire_jumped(system, log: RunLog, flipped, t, y, p, m, lam, ctx, g_now, field_ctx=None) -> EventOutcome | None:
+    """:func:`apply_resets` of the :func:`jumped_resets` of ``flipped`` at ``(t, y)``, the
+    modes ``m`` (after the jump) held for their values; None when no WHEN jumped to its
+    firing side. ``g_now``: the crossings at ``(t, y)`` under ``m``."""
+    resets = jumped_resets(log, flipped, m)
+    if not resets:
+        return None
+    own = [system.event_info[a.event].crossing for a in resets]
+    return apply_resets(system, log, resets, own, t, y, p, list(m), m, lam, ctx, field_ctx, g_now)
 
 
 def terminal_of(flags, js, events=()):
@@ -437,15 +465,19 @@ def apply_event(system, log: RunLog, js, t, y, p, m, lam, ctx, raw, g_before) ->
             if isinstance(action, StateReset) and action.fires(m[j]):
                 resets.append(action)
         if resets:
-            return apply_resets(system, log, resets, list(js), t, y, p, m_before, m, lam, ctx)
+            return apply_resets(system, log, resets, list(js), t, y, p, m_before, m, lam, ctx, g_before=g_before)
         if log.actions:
             for j in js:
                 action = log.actions.get(j)
                 if action is not None and not isinstance(action, StateReset):
                     y = [float(v) for v in action(t, y, p, m, lam, ctx)]
         others = [fl for fl in flags if fl.index not in js and not fl.time_only]
-        nf, last = settle_after_event(log, rhs, t, y, p, m, lam, ctx, others, g_before)
+        nf, last, flipped = settle_after_event(log, rhs, t, y, p, m, lam, ctx, others, g_before)
         log.stats["nfev"] += nf - 1  # the evaluation below is counted once
+        jumped = fire_jumped(system, log, flipped, t, y, p, m, lam, ctx, last[1])
+        if jumped is not None:
+            log.stats["nfev"] += 1  # the settle's last evaluation, not counted above
+            return jumped
         field = held_field(rhs, p, m, lam, ctx)
         # The settling pass already evaluated the new modes; a sliding field needs its lam.
         f0, g0 = last if not isinstance(field, sl.SlidingFieldScalar) else field(t, y)
@@ -465,12 +497,75 @@ def apply_event(system, log: RunLog, js, t, y, p, m, lam, ctx, raw, g_before) ->
 RESET_LOOKAHEAD_TOLS = 64.0
 
 
-def apply_resets(system, log: RunLog, resets, own, t, y, p, m_before, m, lam, ctx) -> EventOutcome:
+#: A cascade of WHEN events at one instant (a reset moving another event's condition across
+#: zero, which fires at once: :func:`jumped_resets`) that goes on for more than this many
+#: rounds per event of the deck never ends: each round fires at least one event, and a
+#: finite cascade fires each at most once in its direction.
+CASCADE_ROUNDS_PER_EVENT = 2
+
+
+def cascade_message(reset: StateReset, t, count: int) -> str:
+    return (f"Zeno behaviour: the event {reset.describe} fired {count} times at the one instant T={t:.9g}: "
+            f"its resets and those of the events they trigger move its condition across zero again and again "
+            f"(a cascade of events that never ends), so the run cannot go on: make one of the resets leave "
+            f"the other's condition unchanged")
+
+
+def apply_resets(system, log: RunLog, resets, own, t, y, p, m_before, m, lam, ctx, field_ctx=None,
+                 g_before=None) -> EventOutcome:
     """The :class:`StateReset` actions ``resets`` at ``t`` (all from the state just before,
     with the modes ``m_before`` held there; a state reset twice takes the later value),
     then the modes of every state crossing from its sign at the new state (the events'
     own crossings ``own``: the side the motion goes to); a FIN crossing moved across zero
-    ends the run."""
+    ends the run.
+
+    A WHEN crossing the new state moves to its firing side fires in turn, at the same
+    instant (:func:`jumped_resets`), round after round, each round's values read after the
+    last; a cascade that does not end fails the run (:data:`CASCADE_ROUNDS_PER_EVENT`).
+    ``ctx`` is the memory the event is evaluated with, ``field_ctx`` (default ``ctx``) the
+    one of the returned field (a delay's breaking point reads the right of its jump);
+    ``g_before``: the crossings just before (default: evaluated), against which a jump is
+    told from a rounding error."""
+    rhs = system.rhs_scalar
+    flags = log.flags
+    fired = {a.event: 1 for a in resets}
+    limit = CASCADE_ROUNDS_PER_EVENT * len(system.event_info)
+    rounds = 0
+    if g_before is None:
+        g_before = rhs(t, y, p, m, lam, ctx)[1]
+        log.stats["nfev"] += 1
+    while True:
+        y, flipped, finished, g_before = _reset_round(system, log, resets, own, t, y, p, m_before, m, lam, ctx,
+                                                      g_before)
+        if finished:
+            return EventOutcome(None, None, None, y, True)
+        last, resets = resets, jumped_resets(log, flipped, m)
+        if not resets:
+            break
+        rounds += 1
+        for a in resets:
+            fired[a.event] = fired.get(a.event, 0) + 1
+        if rounds > limit:
+            worst = max(resets, key=lambda a: (fired[a.event], -a.event))
+            raise RunFailure(cascade_message(worst, t, fired[worst.event]), (t, list(y), p, list(m), list(lam)))
+        own = [system.event_info[a.event].crossing for a in resets]
+        m_before = list(m)
+    field = held_field(rhs, p, m, lam, ctx)
+    f0, g0 = safe_eval(field, t, y)
+    if field_ctx is not None:
+        field = held_field(rhs, p, m, lam, field_ctx)
+    log.stats["nfev"] += 1
+    if f0 is None:
+        raise RunFailure(f"a derivative is not finite (NaN or Inf) at T={t:.9g} after the reset of "
+                         f"{last[0].describe}", (t, list(y), p, list(m), list(lam)))
+    return EventOutcome(field, f0, g0, y, False)
+
+
+def _reset_round(system, log: RunLog, resets, own, t, y, p, m_before, m, lam, ctx, g_before):
+    """One round of :func:`apply_resets`: ``(y, flipped, finished, g)``, the new state, the
+    crossings whose mode the resets moved (a jump: ``g`` changed sign from ``g_before``;
+    a crossing a rounding error off zero that only takes the motion's side is not one),
+    whether a FIN crossing ended the run, and the crossings at the new state."""
     rhs = system.rhs_scalar
     flags = log.flags
     before = list(y)
@@ -482,18 +577,21 @@ def apply_resets(system, log: RunLog, resets, own, t, y, p, m_before, m, lam, ct
     if not finite(y):
         raise RunFailure(f"a reset value is not finite (NaN or Inf) at T={t:.9g}: {resets[0].describe}",
                          (t, before, p, list(m_before), list(lam)))
+    # The other crossings the new state moved across zero take their new side (a reset
+    # may switch an FSW, start another event, reach a FIN); one merely a rounding error
+    # off its side (the step landed a root tolerance short of its root) is left alone.
     others = [fl for fl in flags if not fl.time_only and fl.index not in own]
-    m_new, lam_new, changed, nf = ev.settle_modes_scalar(rhs, t, y, p, m, lam, ctx, others, decide_zero=True)
-    dy, _ = rhs(t, y, p, m_new, lam_new, ctx)
+    m_new, changed, nf, (dy, g_new) = ev.settle_jumps_scalar(rhs, t, y, p, m, lam, ctx, others, g_before)
     delta = RESET_LOOKAHEAD_TOLS * float(ev.root_tolerance(t, 0.0)) + 1e-300
-    _, g_ahead = rhs(t + delta, [a + delta * b for a, b in zip(y, dy)], p, m_new, lam_new, ctx)
-    log.stats["nfev"] += nf + 2
+    _, g_ahead = rhs(t + delta, [a + delta * b for a, b in zip(y, dy)], p, m_new, lam, ctx)
+    log.stats["nfev"] += nf + 1
     for j in own:
         side = ev.sign_mode(g_ahead[j])
         if side != 0 and side != m_new[j]:
             m_new[j] = side
             changed.append(j)
     finished = False
+    flipped = []
     for j in sorted(set(changed)):
         if m_new[j] == m[j]:
             continue
@@ -502,49 +600,48 @@ def apply_resets(system, log: RunLog, resets, own, t, y, p, m_before, m, lam, ct
             finished = True
             continue
         flip(log, j, m_new[j], t, m, lam)
-        if m_new[j] == sl.MODE_SLIDING:
-            lam[j] = lam_new[j]
-    if finished:
-        return EventOutcome(None, None, None, y, True)
-    field = held_field(rhs, p, m, lam, ctx)
-    f0, g0 = safe_eval(field, t, y)
-    log.stats["nfev"] += 1
-    if f0 is None:
-        raise RunFailure(f"a derivative is not finite (NaN or Inf) at T={t:.9g} after the reset of "
-                         f"{resets[0].describe}", (t, list(y), p, list(m), list(lam)))
-    return EventOutcome(field, f0, g0, y, False)
+        if g_new[j] != 0.0 and (g_new[j] > 0) != (g_before[j] > 0):
+            flipped.append(j)
+    return y, flipped, finished, g_new
 
 
-def restart_at_break(system, log: RunLog, t, y, p, m, lam, ctx, g_before):
+def restart_at_break(system, log: RunLog, t, y, p, m, lam, ctx, g_before) -> EventOutcome:
     """The fresh evaluation that starts the step after a delay's breaking point: the
     delayed values from the right of the jump (``ctx.view(.., right=True)``), crossings
-    they moved across zero flipped as after a switch. Returns ``(field, f0, g0)``."""
+    they moved across zero flipped as after a switch (a WHEN among them fires,
+    :func:`fire_jumped`). ``outcome.y`` is the state after any such resets."""
     rhs = system.rhs_scalar
     right = ctx.view(ctx.ids, right=True)
     state_flags = [fl for fl in log.flags if not fl.time_only]
-    nf, last = settle_after_event(log, rhs, t, y, p, m, lam, right, state_flags, g_before)
+    nf, last, flipped = settle_after_event(log, rhs, t, y, p, m, lam, right, state_flags, g_before)
     log.stats["nfev"] += nf
+    jumped = fire_jumped(system, log, flipped, t, y, p, m, lam, right, last[1], field_ctx=ctx)
+    if jumped is not None:
+        return jumped
     field = held_field(rhs, p, m, lam, ctx)
     f0, g0 = last if not isinstance(field, sl.SlidingFieldScalar) else held_field(rhs, p, m, lam, right)(t, y)
     if not (finite(f0) and finite(g0)):
         raise RunFailure(f"a derivative is not finite (NaN or Inf) at T={t:.9g} (a breaking point of DLY)",
                          (t, list(y), p, list(m), list(lam)))
-    return field, f0, g0
+    return EventOutcome(field, f0, g0, y, False)
 
 
-def apply_scheduled(system, log: RunLog, js, t, y, p, m, lam, ctx, g0):
+def apply_scheduled(system, log: RunLog, js, t, y, p, m, lam, ctx, g0) -> EventOutcome:
     """The zero of the time-only crossings ``js`` landed on at ``t``: flip them, settle the
-    state crossings; returns ``(field, f0, g0)`` under the new modes."""
+    state crossings (a WHEN among them fires, :func:`fire_jumped`); the field under the
+    new modes and the state after any resets."""
     rhs = system.rhs_scalar
     for j in js:
         flip(log, j, toggled(m[j]), t, m, lam)
     state_flags = [fl for fl in log.flags if not fl.time_only]
-    nf, last = settle_after_event(log, rhs, t, y, p, m, lam, ctx, state_flags, g0)
+    nf, last, flipped = settle_after_event(log, rhs, t, y, p, m, lam, ctx, state_flags, g0)
     log.stats["nfev"] += nf
+    jumped = fire_jumped(system, log, flipped, t, y, p, m, lam, ctx, last[1])
+    if jumped is not None:
+        return jumped
     field = held_field(rhs, p, m, lam, ctx)
     f0, g0 = last if not isinstance(field, sl.SlidingFieldScalar) else field(t, y)
-    return field, f0, g0
-
+    return EventOutcome(field, f0, g0, y, False)
 
 
 # ----------------------------------------------------------------------------- batch fast path
@@ -568,12 +665,15 @@ def vectorisable(log: RunLog, js, m_col, t, ctx=None) -> bool:
 VECTOR_EVENTS = True
 
 
-def apply_events_batch(system, rs, jss, logs, t, y, f0, g0, m, lam, p, p_runs) -> list:
+def apply_events_batch(system, rs, jss, logs, t, y, f0, g0, m, lam, p, p_runs, finished=None) -> list:
     """:func:`apply_event` for several runs of a batch at once (each :func:`vectorisable`;
     no memory): the same rules, each batch evaluation column by column, so that a run's
     result does not depend on the other runs of the group. ``logs[r]`` is run ``r``'s
     :class:`RunLog`; ``m``, ``lam``, ``f0``, ``g0`` (columns = runs) are updated in place.
-    Returns the runs that failed: ``[(r, message, fault)]``.
+    Returns the runs that failed: ``[(r, message, fault)]``. A run whose settle moved a
+    WHEN crossing to its firing side goes on through the single-run rules
+    (:func:`fire_jumped`): its state ``y`` is updated, and ``r`` appended to ``finished``
+    when its resets reached a FIN.
 
     Its numbers are those of ``rhs_batch``, which rounds differently from ``rhs_scalar``
     (last bits), so trajectories move by ~1e-5 relative against the run-by-run path (as
@@ -675,10 +775,16 @@ def apply_events_batch(system, rs, jss, logs, t, y, f0, g0, m, lam, p, p_runs) -
         ch[:, ks] |= jump
         changed[others] = ch
         moving[ks] = jump.any(axis=0)
+    moved = changed & (m_set != mR)
     for jj in range(M):  # crossing by crossing: each run's events still in crossing order
-        ks = np.flatnonzero(changed[jj] & alive & (m_set[jj] != mR[jj]))
+        ks = np.flatnonzero(moved[jj] & alive)
         if ks.size:
             flip_all(ks, jj, m_set[jj, ks])
+    jumped = {}  # runs whose settle moved a WHEN to its firing side: the single-run rules from here
+    for k in np.flatnonzero(moved.any(axis=0) & alive).tolist():
+        log = logs[int(rs[k])]
+        if log.actions and jumped_resets(log, np.flatnonzero(moved[:, k]).tolist(), mR[:, k].tolist()):
+            jumped[k] = np.flatnonzero(moved[:, k]).tolist()
     # ---- the derivatives under the new modes (a sliding run's field needs its lam)
     f_out, g_out = last_dy, last_g
     sliding_cols = np.flatnonzero(alive & np.any(mR == sl.MODE_SLIDING, axis=0)) if M else np.zeros(0, dtype=int)
@@ -688,6 +794,26 @@ def apply_events_batch(system, rs, jss, logs, t, y, f0, g0, m, lam, p, p_runs) -
         with np.errstate(all="ignore"):
             dy, g = field(tR[ks], yR[:, ks])
         f_out[:, ks], g_out[:, ks] = dy, np.asarray(g, dtype=float).reshape(M, ks.size)
+    for k, flipped in jumped.items():
+        r = int(rs[k])
+        m_k, lam_k, y_k = mR[:, k].tolist(), lamR[:, k].tolist(), yR[:, k].tolist()
+        try:
+            outcome = fire_jumped(system, logs[r], flipped, float(tR[k]), y_k, p_runs[r], m_k, lam_k, None,
+                                  last_g[:, k].tolist())
+        except RunFailure as failure:
+            failures.append((r, failure.message, (float(tR[k]), yR[:, k].copy(), p_runs[r], failure.fault[3],
+                                                  failure.fault[4])))
+            alive[k] = False
+            continue
+        y[:, r] = outcome.y
+        if outcome.finished:
+            m[:, r], lam[:, r] = m_k, lam_k
+            if finished is not None:
+                finished.append(r)
+            alive[k] = False
+            continue
+        mR[:, k], lamR[:, k] = m_k, lam_k
+        f_out[:, k], g_out[:, k] = outcome.f0, outcome.g0
     finite = np.isfinite(f_out).all(axis=0) & np.isfinite(g_out).all(axis=0)
     for k in range(n):
         r = int(rs[k])
