@@ -239,6 +239,9 @@ class When:
     resets: tuple[Reset, ...]
     card: Card
     loc: Loc = NOWHERE
+    #: Also fire at the first time when the relation is already true there (CSMP's PULSE,
+    #: which starts at the first positive trigger); a deck's own WHEN cards never do.
+    at_start: bool = False
 
     @property
     def direction(self) -> int:
@@ -384,6 +387,11 @@ class Event:
     @property
     def statement(self) -> When:
         return self.statements[0]
+
+    @property
+    def at_start(self) -> bool:
+        """The event fires at the first time when its relation holds there (:attr:`When.at_start`)."""
+        return any(w.at_start for w in self.statements)
 
 
 @dataclass(frozen=True)

@@ -28,7 +28,8 @@ class CrossingInfo(Protocol):
 class EventInfo(Protocol):
     """One WHEN event (``System.event_info[k]``): the crossing whose sign change in
     ``direction`` (-1 falling, +1 rising, 0 either) triggers it, and the states
-    (indices) its resets assign."""
+    (indices) its resets assign; ``at_start``: it also fires at the first time when its
+    relation already holds there (CSMP's PULSE)."""
 
     index: int
     crossing: int
@@ -36,6 +37,7 @@ class EventInfo(Protocol):
     targets: tuple
     card: str
     line: int
+    at_start: bool
 
 
 @runtime_checkable

@@ -50,7 +50,8 @@ class CrossingInfo:
 @dataclass(frozen=True)
 class EventInfo:
     """One WHEN event as the engine and the messages see it: its crossing, direction, the
-    states it resets (indices into y) and the first card's line and text."""
+    states it resets (indices into y), the first card's line and text, and whether it
+    fires at the first time when its relation holds there (``ir.When.at_start``)."""
 
     index: int
     crossing: int
@@ -58,6 +59,7 @@ class EventInfo:
     targets: tuple[int, ...]
     card: str
     line: int
+    at_start: bool = False
 
 
 @dataclass(frozen=True)
@@ -156,7 +158,7 @@ class Plan:
         self.event_info = tuple(
             EventInfo(e.index, e.crossing.index, e.direction,
                       tuple(dict.fromkeys(self.state_names.index(r.state) for r in e.resets)),
-                      e.statement.card.text.strip(), e.statement.card.line)
+                      e.statement.card.text.strip(), e.statement.card.line, e.at_start)
             for e in self.events
         )
         self.slots, self.delay_slot, self.hold_slot = self._memory()

@@ -318,6 +318,21 @@ def _start(b: _Batch, c: Counters, y0) -> BatchState:
                 continue
             m[:, r], lam[:, r] = m_r, lam_r
             c.nfev[r] += nf
+    if M and any(isinstance(a, sw.StateReset) and a.at_start for a in b.runs[0].log.actions.values()):
+        for r in np.flatnonzero(~bad_start).tolist():  # events that fire at the first time (CSMP's PULSE)
+            m_r, lam_r = m[:, r].tolist(), lam[:, r].tolist()
+            try:
+                start = sw.fire_at_start(system, b.runs[r].log, float(t[r]), y[:, r].tolist(), b.p_runs[r], m_r,
+                                         lam_r, view(b.ctx, [r]))
+            except sw.RunFailure as failure:
+                b.runs[r].fail(failure.message, (float(t[r]), y[:, r].copy(), b.p_runs[r], m_r, lam_r))
+                bad_start[r] = True
+                continue
+            except sw.NUMERIC_FAULTS:
+                bad_start[r] = True
+                continue
+            if start is not None:
+                y[:, r], m[:, r], lam[:, r] = start.y, m_r, lam_r
     if b.has_memory:
         system.accept(b.ctx, np.arange(R), t, y, p, m, lam)
     field = _field(system, p, m, lam, b.ctx)

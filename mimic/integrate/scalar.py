@@ -184,6 +184,9 @@ def _start(run: _Run, y, out: _Outputs) -> RunState:
         if M:
             m, lam, _, nf = ev.settle_modes_scalar(rhs, t, y, p, m, lam, ctx, cfg.flags, decide_zero=True)
             stats["nfev"] += nf
+            start = sw.fire_at_start(run.system, run.log, t, y, p, m, lam, ctx)
+            if start is not None:
+                y = start.y
         if ctx is not None:
             run.system.accept(ctx, [0], t, y, p, m, lam)  # the history starts at t0
     except _NUMERIC_FAULTS:

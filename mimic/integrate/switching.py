@@ -58,6 +58,7 @@ class StateReset:
     direction: int
     reset: Reset
     describe: str = ""
+    at_start: bool = False  # fires at the first time when its relation holds there
 
     def fires(self, new_mode: int) -> bool:
         return self.direction == 0 or new_mode == self.direction
@@ -71,7 +72,7 @@ def reset_actions(system) -> dict:
     actions = {}
     for info in system.event_info:
         actions[info.crossing] = StateReset(info.index, info.direction, partial(system.reset, info.index),
-                                            f"line {info.line}: {info.card}")
+                                            f"line {info.line}: {info.card}", bool(info.at_start))
     return actions
 
 
@@ -391,40 +392,71 @@ def mode_after_event(rhs, t, y, p, m, lam, ctx, flag, log: RunLog) -> int:
 def settle_after_event(log: RunLog, rhs, t, y, p, m, lam, ctx, subset, g_before):
     """Re-read the signs of the crossings ``subset`` after a switch (a switch's value may
     move another crossing across zero) and flip those it moved; returns
-    ``(n_evaluations, (dy, g), flipped)``, the last evaluation made under the final modes,
-    ``flipped`` the crossings moved (for :func:`jumped_resets`)."""
+    ``(n_evaluations, (dy, g))``, the last evaluation made under the final modes."""
     m_new, changed, nf, last = ev.settle_jumps_scalar(rhs, t, y, p, m, lam, ctx, subset, g_before)
-    flipped = []
     for k in sorted(set(changed)):
         if m_new[k] != m[k]:
             flip(log, k, m_new[k], t, m, lam)
-            flipped.append(k)
-    return nf, last, flipped
+    return nf, last
 
 
-def jumped_resets(log: RunLog, flipped, m) -> list:
-    """The WHEN events whose crossing among ``flipped`` a jump moved to its firing side.
+def jumped_resets(log: RunLog, g_before, g_after, exclude=()) -> list:
+    """The WHEN events whose relation a jump made true: their crossing went from the other
+    side, or from zero, to the firing side between ``g_before`` and ``g_after`` at one instant.
 
     The one rule for a WHEN condition that reads a value which jumps (a switch's output,
     a STEP, another event's reset, a delayed value at its breaking point): the condition
     crosses zero at that instant without a root between steps, so the settle pass, not
-    the root finder, finds it; the event fires there all the same. ``flipped``: crossings
-    moved across zero by a settle pass at one instant; ``m`` the modes after it. In deck
-    order (the event index), as simultaneous events."""
-    acts = log.actions
-    fired = [acts[j] for j in set(flipped) if isinstance(acts.get(j), StateReset) and acts[j].fires(m[j])]
+    the root finder, finds it; the event fires there all the same. A condition sitting
+    exactly on zero before (a comparator's output equal to R) counts as not true.
+    ``exclude``: the crossings whose own event is being applied. In deck order (the event
+    index), as simultaneous events."""
+    fired = []
+    for j, a in log.actions.items():
+        if not isinstance(a, StateReset) or j in exclude:
+            continue
+        gb, ga = g_before[j], g_after[j]
+        if ga != 0.0 and a.fires(1 if ga > 0 else -1) and (gb == 0.0 or (gb > 0) != (ga > 0)):
+            fired.append(a)
     return sorted(fired, key=lambda a: a.event)
 
 
-def fire_jumped(system, log: RunLog, flipped, t, y, p, m, lam, ctx, g_now, field_ctx=None) -> EventOutcome | None:
-    """:func:`apply_resets` of the :func:`jumped_resets` of ``flipped`` at ``(t, y)``, the
-    modes ``m`` (after the jump) held for their values; None when no WHEN jumped to its
-    firing side. ``g_now``: the crossings at ``(t, y)`` under ``m``."""
-    resets = jumped_resets(log, flipped, m)
+def fire_jumped(system, log: RunLog, g_before, g_now, exclude, t, y, p, m, lam, ctx,
+                field_ctx=None) -> EventOutcome | None:
+    """:func:`apply_resets` of the :func:`jumped_resets` between ``g_before`` and ``g_now``
+    (the crossings at ``(t, y)`` under ``m``, after the jump) at ``(t, y)``, the modes ``m``
+    held for their values; None when no WHEN's relation jumped to true."""
+    resets = jumped_resets(log, g_before, g_now, exclude) if log.actions else []
     if not resets:
         return None
     own = [system.event_info[a.event].crossing for a in resets]
+    for j in own:  # the firing side (a crossing that left zero may hold that mode already)
+        side = 1 if g_now[j] > 0 else -1
+        if m[j] != side:
+            flip(log, j, side, t, m, lam)
     return apply_resets(system, log, resets, own, t, y, p, list(m), m, lam, ctx, field_ctx, g_now)
+
+
+def fire_at_start(system, log: RunLog, t, y, p, m, lam, ctx) -> EventOutcome | None:
+    """The events marked ``at_start`` whose relation holds at the first time ``t`` (their
+    crossing's initial mode is the firing side) fire there, in deck order, as after a jump
+    (:func:`apply_resets`); None when none does. A deck's WHEN fires on the relation
+    *becoming* true only (Modelica's ``when``): none is marked."""
+    if not any(isinstance(a, StateReset) and a.at_start for a in log.actions.values()):
+        return None
+    _, g = system.rhs_scalar(t, y, p, m, lam, ctx)
+    log.stats["nfev"] += 1
+    resets = sorted((a for j, a in log.actions.items()
+                     if isinstance(a, StateReset) and a.at_start and g[j] != 0.0 and a.fires(1 if g[j] > 0 else -1)),
+                    key=lambda a: a.event)
+    if not resets:
+        return None
+    own = [system.event_info[a.event].crossing for a in resets]
+    for j in own:
+        side = 1 if g[j] > 0 else -1
+        if m[j] != side:
+            flip(log, j, side, t, m, lam)
+    return apply_resets(system, log, resets, own, t, y, p, list(m), m, lam, ctx, g_before=g)
 
 
 def terminal_of(flags, js, events=()):
@@ -472,9 +504,9 @@ def apply_event(system, log: RunLog, js, t, y, p, m, lam, ctx, raw, g_before) ->
                 if action is not None and not isinstance(action, StateReset):
                     y = [float(v) for v in action(t, y, p, m, lam, ctx)]
         others = [fl for fl in flags if fl.index not in js and not fl.time_only]
-        nf, last, flipped = settle_after_event(log, rhs, t, y, p, m, lam, ctx, others, g_before)
+        nf, last = settle_after_event(log, rhs, t, y, p, m, lam, ctx, others, g_before)
         log.stats["nfev"] += nf - 1  # the evaluation below is counted once
-        jumped = fire_jumped(system, log, flipped, t, y, p, m, lam, ctx, last[1])
+        jumped = fire_jumped(system, log, g_before, last[1], js, t, y, p, m, lam, ctx)
         if jumped is not None:
             log.stats["nfev"] += 1  # the settle's last evaluation, not counted above
             return jumped
@@ -535,11 +567,11 @@ def apply_resets(system, log: RunLog, resets, own, t, y, p, m_before, m, lam, ct
         g_before = rhs(t, y, p, m, lam, ctx)[1]
         log.stats["nfev"] += 1
     while True:
-        y, flipped, finished, g_before = _reset_round(system, log, resets, own, t, y, p, m_before, m, lam, ctx,
-                                                      g_before)
+        g_round = g_before
+        y, finished, g_before = _reset_round(system, log, resets, own, t, y, p, m_before, m, lam, ctx, g_before)
         if finished:
             return EventOutcome(None, None, None, y, True)
-        last, resets = resets, jumped_resets(log, flipped, m)
+        last, resets = resets, jumped_resets(log, g_round, g_before, own)
         if not resets:
             break
         rounds += 1
@@ -549,6 +581,10 @@ def apply_resets(system, log: RunLog, resets, own, t, y, p, m_before, m, lam, ct
             worst = max(resets, key=lambda a: (fired[a.event], -a.event))
             raise RunFailure(cascade_message(worst, t, fired[worst.event]), (t, list(y), p, list(m), list(lam)))
         own = [system.event_info[a.event].crossing for a in resets]
+        for j in own:  # the firing side (a crossing that left zero may hold that mode already)
+            side = 1 if g_before[j] > 0 else -1
+            if m[j] != side:
+                flip(log, j, side, t, m, lam)
         m_before = list(m)
     field = held_field(rhs, p, m, lam, ctx)
     f0, g0 = safe_eval(field, t, y)
@@ -562,10 +598,8 @@ def apply_resets(system, log: RunLog, resets, own, t, y, p, m_before, m, lam, ct
 
 
 def _reset_round(system, log: RunLog, resets, own, t, y, p, m_before, m, lam, ctx, g_before):
-    """One round of :func:`apply_resets`: ``(y, flipped, finished, g)``, the new state, the
-    crossings whose mode the resets moved (a jump: ``g`` changed sign from ``g_before``;
-    a crossing a rounding error off zero that only takes the motion's side is not one),
-    whether a FIN crossing ended the run, and the crossings at the new state."""
+    """One round of :func:`apply_resets`: ``(y, finished, g)``, the new state, whether a FIN
+    crossing ended the run, and the crossings at the new state (under its modes)."""
     rhs = system.rhs_scalar
     flags = log.flags
     before = list(y)
@@ -591,7 +625,6 @@ def _reset_round(system, log: RunLog, resets, own, t, y, p, m_before, m, lam, ct
             m_new[j] = side
             changed.append(j)
     finished = False
-    flipped = []
     for j in sorted(set(changed)):
         if m_new[j] == m[j]:
             continue
@@ -600,9 +633,7 @@ def _reset_round(system, log: RunLog, resets, own, t, y, p, m_before, m, lam, ct
             finished = True
             continue
         flip(log, j, m_new[j], t, m, lam)
-        if g_new[j] != 0.0 and (g_new[j] > 0) != (g_before[j] > 0):
-            flipped.append(j)
-    return y, flipped, finished, g_new
+    return y, finished, g_new
 
 
 def restart_at_break(system, log: RunLog, t, y, p, m, lam, ctx, g_before) -> EventOutcome:
@@ -613,9 +644,9 @@ def restart_at_break(system, log: RunLog, t, y, p, m, lam, ctx, g_before) -> Eve
     rhs = system.rhs_scalar
     right = ctx.view(ctx.ids, right=True)
     state_flags = [fl for fl in log.flags if not fl.time_only]
-    nf, last, flipped = settle_after_event(log, rhs, t, y, p, m, lam, right, state_flags, g_before)
+    nf, last = settle_after_event(log, rhs, t, y, p, m, lam, right, state_flags, g_before)
     log.stats["nfev"] += nf
-    jumped = fire_jumped(system, log, flipped, t, y, p, m, lam, right, last[1], field_ctx=ctx)
+    jumped = fire_jumped(system, log, g_before, last[1], (), t, y, p, m, lam, right, field_ctx=ctx)
     if jumped is not None:
         return jumped
     field = held_field(rhs, p, m, lam, ctx)
@@ -634,9 +665,9 @@ def apply_scheduled(system, log: RunLog, js, t, y, p, m, lam, ctx, g0) -> EventO
     for j in js:
         flip(log, j, toggled(m[j]), t, m, lam)
     state_flags = [fl for fl in log.flags if not fl.time_only]
-    nf, last, flipped = settle_after_event(log, rhs, t, y, p, m, lam, ctx, state_flags, g0)
+    nf, last = settle_after_event(log, rhs, t, y, p, m, lam, ctx, state_flags, g0)
     log.stats["nfev"] += nf
-    jumped = fire_jumped(system, log, flipped, t, y, p, m, lam, ctx, last[1])
+    jumped = fire_jumped(system, log, g0, last[1], (), t, y, p, m, lam, ctx)
     if jumped is not None:
         return jumped
     field = held_field(rhs, p, m, lam, ctx)
@@ -780,11 +811,11 @@ def apply_events_batch(system, rs, jss, logs, t, y, f0, g0, m, lam, p, p_runs, f
         ks = np.flatnonzero(moved[jj] & alive)
         if ks.size:
             flip_all(ks, jj, m_set[jj, ks])
-    jumped = {}  # runs whose settle moved a WHEN to its firing side: the single-run rules from here
-    for k in np.flatnonzero(moved.any(axis=0) & alive).tolist():
-        log = logs[int(rs[k])]
-        if log.actions and jumped_resets(log, np.flatnonzero(moved[:, k]).tolist(), mR[:, k].tolist()):
-            jumped[k] = np.flatnonzero(moved[:, k]).tolist()
+    jumped = []  # runs where a jump made a WHEN's relation true: the single-run rules from here
+    if logs[int(rs[0])].actions:
+        for k in np.flatnonzero(alive).tolist():
+            if jumped_resets(logs[int(rs[k])], g_before[:, k].tolist(), last_g[:, k].tolist(), jss[k]):
+                jumped.append(k)
     # ---- the derivatives under the new modes (a sliding run's field needs its lam)
     f_out, g_out = last_dy, last_g
     sliding_cols = np.flatnonzero(alive & np.any(mR == sl.MODE_SLIDING, axis=0)) if M else np.zeros(0, dtype=int)
@@ -794,12 +825,12 @@ def apply_events_batch(system, rs, jss, logs, t, y, f0, g0, m, lam, p, p_runs, f
         with np.errstate(all="ignore"):
             dy, g = field(tR[ks], yR[:, ks])
         f_out[:, ks], g_out[:, ks] = dy, np.asarray(g, dtype=float).reshape(M, ks.size)
-    for k, flipped in jumped.items():
+    for k in jumped:
         r = int(rs[k])
         m_k, lam_k, y_k = mR[:, k].tolist(), lamR[:, k].tolist(), yR[:, k].tolist()
         try:
-            outcome = fire_jumped(system, logs[r], flipped, float(tR[k]), y_k, p_runs[r], m_k, lam_k, None,
-                                  last_g[:, k].tolist())
+            outcome = fire_jumped(system, logs[r], g_before[:, k].tolist(), last_g[:, k].tolist(), jss[k],
+                                  float(tR[k]), y_k, p_runs[r], m_k, lam_k, None)
         except RunFailure as failure:
             failures.append((r, failure.message, (float(tR[k]), yR[:, k].copy(), p_runs[r], failure.fault[3],
                                                   failure.fault[4])))

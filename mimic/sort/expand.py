@@ -72,6 +72,11 @@ class Expander:
                     s = dataclasses.replace(s, expr=self.expand(s.expr))
                 elif isinstance(s, ir.Fin):
                     s = dataclasses.replace(s, limit=self.expand(s.limit))
+                elif isinstance(s, ir.When):  # its relation and reset values read library forms too
+                    c = s.condition
+                    condition = dataclasses.replace(c, left=self.expand(c.left), right=self.expand(c.right))
+                    resets = tuple(dataclasses.replace(r, expr=self.expand(r.expr)) for r in s.resets)
+                    s = dataclasses.replace(s, condition=condition, resets=resets)
             except NoDerivative as exc:
                 problems.append((s, exc))
             statements.append(s)

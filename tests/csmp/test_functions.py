@@ -252,3 +252,33 @@ def test_modint_integrates_resets_to_ic_and_holds_by_its_two_mode_controls():
     assert np.allclose(run["M"], np.where(t < np.pi / 4, 3 + t, 3 + second), rtol=0, atol=1e-7)
     assert np.allclose(run["N"], 1 + np.clip(t, 0, np.pi / 4) + second, rtol=0, atol=1e-7)
     assert mimic.loads("M = MODINT(3., 1., 1., 1.)\nTIMER FINTIM = 1.\nEND\n", "t.csmp").sorted.state_names == ("M",)
+
+
+def test_pulse_triggered_by_a_comparator_that_jumps_starts_at_each_rise_as_a_continuous_trigger():
+    # COMPAR(S, 0.5) jumps from 0 to 1 where S - 0.5 rises through 0: the same pulses.
+    run = run_of(TRIGGER + "Y = PULSE(0.15, COMPAR(S, 0.5))\nON = INTGRL(0., Y)", fintim=3.0, prdel=0.01)
+    starts = pulse_starts(0.15, 3.0)
+    assert run["ON"][-1] == pytest.approx(9 * 0.15, abs=1e-8)
+    assert run["PULSE1"][-1] == pytest.approx(starts[-1], abs=1e-8)
+
+
+def test_pulse_starts_at_time_zero_when_its_trigger_is_already_positive_there():
+    # X = 0.5 - SIN(6T) > 0 until pi/36: pulses of 0.05 start at 0 and 0.05 (CSMP's definition),
+    # none more before the next rise at 5 pi/36 > FINTIM.
+    run = run_of("S = INTGRL(0., 6.*COS(6.*TIME))\nY = PULSE(0.05, 0.5 - S)\nON = INTGRL(0., Y)", fintim=0.3,
+                 prdel=0.01)
+    assert run["Y"][0] == 1.0
+    assert run["ON"][-1] == pytest.approx(0.1, abs=1e-8)
+    assert run["PULSE1"][-1] == pytest.approx(0.05, abs=1e-8)
+
+
+def test_modint_resets_when_its_mode_control_is_a_switch_output_that_jumps():
+    # P1 = +1 while SIN(6T) >= 0, else -1 (a jump at each k pi/6): M integrates 1 from IC = 3, is
+    # reset to 3 as P1 drops to -1 and holds there while P1 < 0.
+    run = run_of(TRIGGER + "P1 = 2.*COMPAR(S, 0.) - 1.\nM = MODINT(3., P1, 1., 1.)", fintim=1.5, prdel=0.05)
+    t, half = run.t, np.pi / 6
+    phase = np.mod(t, 2 * half)
+    exact = np.where(phase < half, 3.0 + phase, 3.0)
+    away = np.min(np.abs(t[:, None] - half * np.arange(10)[None, :]), axis=1) > 1e-6
+    assert np.allclose(run["M"][away], exact[away], rtol=0, atol=1e-7)
+    assert run["M"][-1] == pytest.approx(3.0 + 1.5 - 2 * half, abs=1e-7)

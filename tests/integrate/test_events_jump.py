@@ -107,6 +107,14 @@ def test_an_event_reading_a_step_resets_at_the_step_time(engine):
     np.testing.assert_allclose(_final(model, runs, "Y"), 1.0 - ts, atol=1e-9)
 
 
+def test_a_step_and_a_ramp_written_in_the_when_card_itself_are_expanded_as_anywhere():
+    # The later reset of Y wins: Y = Y + RAMP(0.2) = 0.4 + 0.2 at T = 0.4, then Y' = 1.
+    model = _model(STEP_READ.replace("U = STEP(TS)\nWHEN(U .GT. 0.5) Y = 0.0",
+                                     "WHEN(STEP(TS) .GT. 0.5) Y = 0.0, Y = Y + RAMP(0.2)"))
+    run = model.simulate(**TOL)[0]
+    assert run["Y"][-1] == pytest.approx(1.2, abs=1e-9)
+
+
 CHAIN = """
 CON(XK)
 X = INT(1.0, 0.0)

@@ -239,7 +239,9 @@ def _pulse(lw, args, loc, top):
     start = ir.Name(name, loc)
     lw.emit(name, call("INT", ZERO, num(FAR_PAST), loc=loc), loc)
     age = sub(TIME, start)
-    lw.event(ir.Compare("GT", x, ZERO, loc), ((name, fsw(sub(age, width), start, TIME, TIME, loc)),), loc)
+    # CSMP starts a pulse at the first positive trigger, TIME = 0 included.
+    lw.event(ir.Compare("GT", x, ZERO, loc), ((name, fsw(sub(age, width), start, TIME, TIME, loc)),), loc,
+             at_start=True)
     lw.event(ir.Compare("GE", age, width, loc), ((name, fsw(x, start, start, TIME, loc)),), loc)
     return ir.Compare("LT", age, width, loc)
 

@@ -47,9 +47,12 @@ class Lowering:
     def emit(self, target: str, expr: ir.Expr, loc: ir.Loc, lcv: str | None = None) -> None:
         self._emitted.append(ir.Assign(target, expr, self.card(loc), loc, lcv))
 
-    def event(self, condition: ir.Compare, resets: tuple[tuple[str, ir.Expr], ...], loc: ir.Loc) -> None:
-        """A WHEN event: when ``condition`` becomes true, each (state, value) pair is reset."""
-        self.events.append(ir.When(condition, tuple(ir.Reset(s, e, loc) for s, e in resets), self.card(loc), loc))
+    def event(self, condition: ir.Compare, resets: tuple[tuple[str, ir.Expr], ...], loc: ir.Loc,
+              at_start: bool = False) -> None:
+        """A WHEN event: when ``condition`` becomes true, each (state, value) pair is reset
+        (``at_start``: also at the first time when it holds there)."""
+        self.events.append(ir.When(condition, tuple(ir.Reset(s, e, loc) for s, e in resets), self.card(loc), loc,
+                                   at_start))
 
     def integral(self, derivative, initial: ir.Expr, hint: str, top: bool, loc: ir.Loc) -> ir.Expr:
         """A state ``INT(derivative(Y), initial)``: the result itself when ``top``, else a
