@@ -316,7 +316,7 @@ FUNCTIONS: tuple[CsmpFunction, ...] = (
                  chosen="The reset is an event: Y becomes IC (its value at that instant) as MIN(-P1, P2) rises through "
                         "0, and holds it (integrand 0) while the mode lasts; an IC that changes during the reset is not "
                         "followed, and P1 = 0 exactly holds rather than resets. The event is located where P1 and P2 "
-                        "are continuous; a switch output (COMPAR, INSW, ...) that jumps across 0 does not fire it."),
+                        "are continuous, and fires at the jump where a switch output (COMPAR, INSW, ...) jumps across 0."),
     CsmpFunction("REALPL", ("IC", "P", "X"), "first-order lag: P*Y' + Y = X, Y(0) = IC.", "INT((X - Y)/P, IC)", _realpl),
     CsmpFunction("LEDLAG", ("IC", "P1", "P2", "X"), "lead-lag: P2*Y' + Y = P1*X' + X.",
                  "W = INT(((1 - P1/P2)*X - W)/P2, IC); W + (P1/P2)*X", _ledlag, min_args=3,
@@ -374,9 +374,8 @@ FUNCTIONS: tuple[CsmpFunction, ...] = (
                  "TS = INT(0, -1E30); WHEN(X .GT. 0) TS = FSW(T-TS-P1, TS, T, T); WHEN(T-TS .GE. P1) TS = FSW(X, TS, TS, T); "
                  "T-TS .LT. P1", _pulse,
                  chosen="TS (generated name PULSE1, ...) is the start time of the current pulse, a state reset at the "
-                        "events. A pulse needs X to rise through 0 after TIME = 0: a trigger already positive at TIME = 0 "
-                        "starts none until it rises again (CSMP started one at TIME = 0), and X must cross 0 where it is "
-                        "continuous: a switch output (COMPAR, INSW, ...) that jumps across 0 does not fire the event."),
+                        "events. A trigger already positive at TIME = 0 starts a pulse there, as in CSMP; a trigger that "
+                        "jumps across 0 (COMPAR, INSW, ...) starts one at the jump."),
     CsmpFunction("SINE", ("P1", "P2", "P3"), "sine wave: 0 for TIME < P1, SIN(P2*(TIME - P1) + P3) after "
                  "(P1 delay, P2 angular frequency in rad per unit TIME, P3 phase in rad).",
                  "FSW(T - P1, 0, SIN(P3), SIN(P2*(T - P1) + P3))", _sine),
