@@ -876,16 +876,20 @@ def _handle_fired(b: _Batch, s: BatchState, A, fire_mat, raw_all, tA, t_new, yA,
         s.pending_t[r] = np.inf
         log = runs[r].log
         if kind == "zero":
-            for j, new_mode in js:
-                try:
-                    # Leaving the surface value B (mode 0): the departure is at the step start.
-                    m_r, lam_r = s.m[:, r].tolist(), s.lam[:, r].tolist()
-                    sw.flip(log, j, new_mode, float(s.t[r]), m_r, lam_r)
-                    s.m[:, r], s.lam[:, r] = m_r, lam_r
-                except sw.RunFailure as failure:
-                    b.stop(s, r, failure.message)
-            if s.active[r]:
-                _refresh(b, s, r)
+            # Leaving the surface value B (mode 0): the departure is at the step start.
+            m_r, lam_r = s.m[:, r].tolist(), s.lam[:, r].tolist()
+            try:
+                outcome = sw.depart_zero(b.system, log, js, float(s.t[r]), s.y[:, r].tolist(), b.p_runs[r], m_r,
+                                         lam_r, view(b.ctx, [r]), s.g0[:, r].tolist())
+            except sw.RunFailure as failure:
+                s.m[:, r], s.lam[:, r] = m_r, lam_r
+                b.stop(s, r, failure.message)
+                continue
+            if outcome is not None:  # a WHEN's relation became true as it left zero
+                _take_outcome(b, s, r, outcome, m_r, lam_r, [j for j, _ in js])
+                continue
+            s.m[:, r], s.lam[:, r] = m_r, lam_r
+            _refresh(b, s, r)
         elif sw.vectorisable(log, js, s.m[:, r], s.t[r], b.ctx):
             vec_rs.append(int(r))
             vec_js.append(js)

@@ -316,8 +316,8 @@ def _iteration(run: _Run, s: RunState, out: _Outputs) -> bool:
         # A delayed value jumps here: the next step starts from the right of the jump.
         s.at_break = False
         outcome = sw.restart_at_break(run.system, run.log, s.t, s.y, run.p, s.m, s.lam, run.ctx, s.g0)
-        if outcome.y is not s.y and _take(run, s, outcome, []):
-            return True
+        if outcome.y is not s.y:  # a WHEN fired at the jump: its resets, as after an event
+            return _take(run, s, outcome, [])
         s.field, s.f0, s.g0 = outcome.field, outcome.f0, outcome.g0
     return False
 
@@ -330,8 +330,11 @@ def _fired(run: _Run, s: RunState, fired, t_new, y_new, g_new, K) -> bool:
     zero_mode = [j for j in fired if m[j] == 0]
     if zero_mode:
         # Leaving the surface value B: the departure is at the step start.
-        for j in zero_mode:
-            sw.flip(run.log, j, ev.sign_mode(g_new[j]), s.t, m, s.lam)
+        s.pending = None
+        outcome = sw.depart_zero(run.system, run.log, [(j, ev.sign_mode(g_new[j])) for j in zero_mode], s.t, s.y,
+                                 run.p, m, s.lam, run.ctx, s.g0)
+        if outcome is not None:  # a WHEN's relation became true as it left zero
+            return _take(run, s, outcome, zero_mode)
         s.field = sw.held_field(run.rhs, run.p, m, s.lam, run.ctx)
         s.f0, s.g0 = s.field(s.t, s.y)
         stats["nfev"] += 1

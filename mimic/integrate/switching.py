@@ -14,7 +14,11 @@ protocol'). After a trial step:
    crossings' *actions* (a state reset ``y <- r(t, y, p, m, lam, ctx)``, see
    :class:`EventOutcome`), **settles** the other crossings the switch moved across zero
    (:func:`settle_after_event`) and evaluates the field afresh under the new modes;
-   a terminal (FIN) crossing ends the run instead.
+   a terminal (FIN) crossing ends the run instead;
+4. **jump** -- after every settle (an event, a scheduled zero, a reset, a delay's
+   breaking point) a WHEN whose relation the jump made true fires at that instant
+   (:func:`jumped_resets`, :func:`fire_jumped`), in deck order, round after round as
+   its resets move others; a cascade without end fails the run.
 
 Time-only crossings are *scheduled* instead (:func:`probe_time_crossings`), and the
 step is clipped to land on their zero. :func:`apply_events_batch` is the vectorised fast
@@ -429,19 +433,42 @@ def fire_jumped(system, log: RunLog, g_before, g_now, exclude, t, y, p, m, lam, 
     resets = jumped_resets(log, g_before, g_now, exclude) if log.actions else []
     if not resets:
         return None
-    own = [system.event_info[a.event].crossing for a in resets]
-    for j in own:  # the firing side (a crossing that left zero may hold that mode already)
-        side = 1 if g_now[j] > 0 else -1
-        if m[j] != side:
-            flip(log, j, side, t, m, lam)
+    own = to_firing_side(system, log, resets, g_now, t, m, lam)
     return apply_resets(system, log, resets, own, t, y, p, list(m), m, lam, ctx, field_ctx, g_now)
 
 
+def to_firing_side(system, log: RunLog, resets, g, t, m, lam) -> list:
+    """The crossings of the events ``resets`` fired by a jump, each set to the side its
+    relation ``g`` is on (one that left zero may hold that mode already); returns them."""
+    own = [system.event_info[a.event].crossing for a in resets]
+    for j in own:
+        side = 1 if g[j] > 0 else -1
+        if m[j] != side:
+            flip(log, j, side, t, m, lam)
+    return own
+
+
+def depart_zero(system, log: RunLog, departures, t, y, p, m, lam, ctx, g0) -> EventOutcome | None:
+    """Crossings that held the surface value (mode 0, ``g == 0``) at ``t`` and leave it at
+    once: ``departures`` ``[(j, new_mode)]`` flipped; a WHEN among them leaving zero to its
+    firing side becomes true there and fires (:func:`apply_resets`, ``g0`` the crossings at
+    ``(t, y)``); None when none does (the caller evaluates the field afresh)."""
+    for j, new in departures:
+        flip(log, j, new, t, m, lam)
+    acts = log.actions
+    resets = sorted((acts[j] for j, new in departures if isinstance(acts.get(j), StateReset) and acts[j].fires(new)),
+                    key=lambda a: a.event)
+    if not resets:
+        return None
+    own = [system.event_info[a.event].crossing for a in resets]
+    return apply_resets(system, log, resets, own, t, y, p, list(m), m, lam, ctx, g_before=g0)
+
+
 def fire_at_start(system, log: RunLog, t, y, p, m, lam, ctx) -> EventOutcome | None:
-    """The events marked ``at_start`` whose relation holds at the first time ``t`` (their
-    crossing's initial mode is the firing side) fire there, in deck order, as after a jump
-    (:func:`apply_resets`); None when none does. A deck's WHEN fires on the relation
-    *becoming* true only (Modelica's ``when``): none is marked."""
+    """The events marked ``at_start`` whose relation holds at the first time ``t`` (strictly:
+    its crossing's value on the firing side, not zero) fire there, in deck order, as after
+    a jump (:func:`apply_resets`); None when none does. A deck's WHEN fires on the relation
+    *becoming* true only (Modelica's ``when``): only CSMP's PULSE is marked."""
     if not any(isinstance(a, StateReset) and a.at_start for a in log.actions.values()):
         return None
     _, g = system.rhs_scalar(t, y, p, m, lam, ctx)
@@ -451,11 +478,7 @@ def fire_at_start(system, log: RunLog, t, y, p, m, lam, ctx) -> EventOutcome | N
                     key=lambda a: a.event)
     if not resets:
         return None
-    own = [system.event_info[a.event].crossing for a in resets]
-    for j in own:
-        side = 1 if g[j] > 0 else -1
-        if m[j] != side:
-            flip(log, j, side, t, m, lam)
+    own = to_firing_side(system, log, resets, g, t, m, lam)
     return apply_resets(system, log, resets, own, t, y, p, list(m), m, lam, ctx, g_before=g)
 
 
@@ -546,10 +569,10 @@ def cascade_message(reset: StateReset, t, count: int) -> str:
 def apply_resets(system, log: RunLog, resets, own, t, y, p, m_before, m, lam, ctx, field_ctx=None,
                  g_before=None) -> EventOutcome:
     """The :class:`StateReset` actions ``resets`` at ``t`` (all from the state just before,
-    with the modes ``m_before`` held there; a state reset twice takes the later value),
-    then the modes of every state crossing from its sign at the new state (the events'
-    own crossings ``own``: the side the motion goes to); a FIN crossing moved across zero
-    ends the run.
+    with the modes ``m_before`` held there; a state reset twice takes the later value);
+    then every state crossing the new state moved across zero takes its new side (the
+    events' own crossings ``own``: the side the motion goes to); a FIN crossing moved
+    across zero ends the run.
 
     A WHEN crossing the new state moves to its firing side fires in turn, at the same
     instant (:func:`jumped_resets`), round after round, each round's values read after the
@@ -580,11 +603,7 @@ def apply_resets(system, log: RunLog, resets, own, t, y, p, m_before, m, lam, ct
         if rounds > limit:
             worst = max(resets, key=lambda a: (fired[a.event], -a.event))
             raise RunFailure(cascade_message(worst, t, fired[worst.event]), (t, list(y), p, list(m), list(lam)))
-        own = [system.event_info[a.event].crossing for a in resets]
-        for j in own:  # the firing side (a crossing that left zero may hold that mode already)
-            side = 1 if g_before[j] > 0 else -1
-            if m[j] != side:
-                flip(log, j, side, t, m, lam)
+        own = to_firing_side(system, log, resets, g_before, t, m, lam)
         m_before = list(m)
     field = held_field(rhs, p, m, lam, ctx)
     f0, g0 = safe_eval(field, t, y)
@@ -701,8 +720,8 @@ def apply_events_batch(system, rs, jss, logs, t, y, f0, g0, m, lam, p, p_runs, f
     no memory): the same rules, each batch evaluation column by column, so that a run's
     result does not depend on the other runs of the group. ``logs[r]`` is run ``r``'s
     :class:`RunLog`; ``m``, ``lam``, ``f0``, ``g0`` (columns = runs) are updated in place.
-    Returns the runs that failed: ``[(r, message, fault)]``. A run whose settle moved a
-    WHEN crossing to its firing side goes on through the single-run rules
+    Returns the runs that failed: ``[(r, message, fault)]``. A run where the switch made a
+    WHEN's relation true (:func:`jumped_resets`) goes on through the single-run rules
     (:func:`fire_jumped`): its state ``y`` is updated, and ``r`` appended to ``finished``
     when its resets reached a FIN.
 
@@ -806,9 +825,8 @@ def apply_events_batch(system, rs, jss, logs, t, y, f0, g0, m, lam, p, p_runs, f
         ch[:, ks] |= jump
         changed[others] = ch
         moving[ks] = jump.any(axis=0)
-    moved = changed & (m_set != mR)
     for jj in range(M):  # crossing by crossing: each run's events still in crossing order
-        ks = np.flatnonzero(moved[jj] & alive)
+        ks = np.flatnonzero(changed[jj] & alive & (m_set[jj] != mR[jj]))
         if ks.size:
             flip_all(ks, jj, m_set[jj, ks])
     jumped = []  # runs where a jump made a WHEN's relation true: the single-run rules from here

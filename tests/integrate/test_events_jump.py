@@ -183,3 +183,35 @@ def test_resets_that_trigger_each_other_without_end_stop_the_run_naming_the_even
         assert run.message.startswith("Zeno behaviour: the event line 5: WHEN(K .GT. 0.5) K = 0.0 fired")
         assert "at the one instant T=0.5" in run.message
         assert run.t[-1] <= 0.5 + 1e-9
+
+
+@pytest.mark.parametrize("engine", ["scalar", "batch"])
+def test_a_fin_on_a_state_that_a_jumped_event_resets_ends_the_run_at_the_jump(engine):
+    model = _model(CHAIN.replace("FIN(T, 1.0)", "FIN(N, 0.5)\nFIN(T, 1.0)"))
+    xk = np.linspace(0.1, 0.9, 32 if engine == "batch" else 2)
+    runs = integrate(model.system, [xk], t_end=1.0, dt_out=0.25, engine=engine, **TOL)
+    for run, x in zip(runs, xk):
+        assert run.ok and run.message.startswith("FIN reached: line 9: FIN(N, 0.5)")
+        assert run.t[-1] == pytest.approx(x, abs=1e-9)
+    np.testing.assert_array_equal(_final(model, runs, "N"), 1.0)
+
+
+FROM_ZERO = """
+CON(A)
+X = INT(V, 0.0)
+V = INT(A, 0.0)
+N = INT(0.0, 0.0)
+WHEN(X .GT. 0.0) N = N + 1.0
+FIN(T, 1.0)
+END
+1.0
+"""
+
+
+@pytest.mark.parametrize("engine", ["scalar", "batch"])
+def test_a_relation_on_zero_at_the_start_fires_as_it_leaves_zero_to_its_true_side(engine):
+    # X = A*T**2/2 sits on 0 at T = 0 (X' = 0 there) and is positive at once for A > 0 only.
+    model = _model(FROM_ZERO)
+    a = np.linspace(-1.0, 1.0, 32 if engine == "batch" else 2)
+    runs = integrate(model.system, [a], t_end=1.0, dt_out=0.25, engine=engine, **TOL)
+    np.testing.assert_array_equal(_final(model, runs, "N"), np.where(a > 0, 1.0, 0.0))
