@@ -318,6 +318,21 @@ def _start(b: _Batch, c: Counters, y0) -> BatchState:
                 continue
             m[:, r], lam[:, r] = m_r, lam_r
             c.nfev[r] += nf
+    if M and any(isinstance(a, sw.StateReset) and a.at_start for a in b.runs[0].log.actions.values()):
+        for r in np.flatnonzero(~bad_start).tolist():  # events that fire at the first time (CSMP's PULSE)
+            m_r, lam_r = m[:, r].tolist(), lam[:, r].tolist()
+            try:
+                start = sw.fire_at_start(system, b.runs[r].log, float(t[r]), y[:, r].tolist(), b.p_runs[r], m_r,
+                                         lam_r, view(b.ctx, [r]))
+            except sw.RunFailure as failure:
+                b.runs[r].fail(failure.message, (float(t[r]), y[:, r].copy(), b.p_runs[r], m_r, lam_r))
+                bad_start[r] = True
+                continue
+            except sw.NUMERIC_FAULTS:
+                bad_start[r] = True
+                continue
+            if start is not None:
+                y[:, r], m[:, r], lam[:, r] = start.y, m_r, lam_r
     if b.has_memory:
         system.accept(b.ctx, np.arange(R), t, y, p, m, lam)
     field = _field(system, p, m, lam, b.ctx)
@@ -427,7 +442,8 @@ def _iteration(b: _Batch, s: BatchState, c: Counters, monitor, loops, n_act):
         _landed(b, s, tr, landed)
     if b.time_rows.size:
         for r in ra[s.sched_t[ra] == t_acc]:
-            _scheduled_run(b, s, r, s.sched_j[r])
+            if s.active[r]:
+                _scheduled_run(b, s, r, s.sched_j[r])
             s.sched_t[r] = np.inf
             s.sched_j[r] = []
     for r in restart:  # a delayed value jumps here: the next step starts from the right of it
@@ -670,14 +686,18 @@ def _restart_run(b: _Batch, s: BatchState, r):
     run = b.runs[r]
     m_r, lam_r = s.m[:, r].tolist(), s.lam[:, r].tolist()
     t_r = float(s.t[r])
+    y_r = s.y[:, r].tolist()
     try:
-        _, f0, g0 = sw.restart_at_break(b.system, run.log, t_r, s.y[:, r].tolist(), b.p_runs[r], m_r, lam_r,
-                                        view(b.ctx, [r]), s.g0[:, r].tolist())
+        outcome = sw.restart_at_break(b.system, run.log, t_r, y_r, b.p_runs[r], m_r, lam_r, view(b.ctx, [r]),
+                                      s.g0[:, r].tolist())
     except sw.RunFailure as failure:
         b.stop(s, r, failure.message, (t_r, s.y[:, r].copy(), b.p_runs[r], m_r, lam_r))
         return
+    if outcome.y is not y_r:  # a WHEN fired at the jump: its resets, as after an event
+        _take_outcome(b, s, r, outcome, m_r, lam_r, [])
+        return
     s.m[:, r], s.lam[:, r] = m_r, lam_r
-    s.f0[:, r], s.g0[:, r] = f0, g0
+    s.f0[:, r], s.g0[:, r] = outcome.f0, outcome.g0
 
 
 def _landed(b: _Batch, s: BatchState, tr: Trial, landed):
@@ -698,10 +718,16 @@ def _landed(b: _Batch, s: BatchState, tr: Trial, landed):
 
 
 def _events_together(b: _Batch, s: BatchState, rs, jss):
+    finished = []
     failures = sw.apply_events_batch(b.system, np.asarray(rs, dtype=int), jss, [run.log for run in b.runs], s.t, s.y,
-                                     s.f0, s.g0, s.m, s.lam, b.p, b.p_runs)
+                                     s.f0, s.g0, s.m, s.lam, b.p, b.p_runs, finished)
     for r, message, fault in failures:
         b.stop(s, r, message, fault)
+    for r in finished:  # a WHEN's reset, fired by a jump, reached a FIN
+        run = b.runs[r]
+        run.message = sw.fin_message(b.flags, jss[list(rs).index(r)], float(s.t[r]), run.log.events)
+        run.fin_time = float(s.t[r])
+        s.active[r] = False
 
 
 # ----------------------------------------------------------------------------- helpers
@@ -850,16 +876,20 @@ def _handle_fired(b: _Batch, s: BatchState, A, fire_mat, raw_all, tA, t_new, yA,
         s.pending_t[r] = np.inf
         log = runs[r].log
         if kind == "zero":
-            for j, new_mode in js:
-                try:
-                    # Leaving the surface value B (mode 0): the departure is at the step start.
-                    m_r, lam_r = s.m[:, r].tolist(), s.lam[:, r].tolist()
-                    sw.flip(log, j, new_mode, float(s.t[r]), m_r, lam_r)
-                    s.m[:, r], s.lam[:, r] = m_r, lam_r
-                except sw.RunFailure as failure:
-                    b.stop(s, r, failure.message)
-            if s.active[r]:
-                _refresh(b, s, r)
+            # Leaving the surface value B (mode 0): the departure is at the step start.
+            m_r, lam_r = s.m[:, r].tolist(), s.lam[:, r].tolist()
+            try:
+                outcome = sw.depart_zero(b.system, log, js, float(s.t[r]), s.y[:, r].tolist(), b.p_runs[r], m_r,
+                                         lam_r, view(b.ctx, [r]), s.g0[:, r].tolist())
+            except sw.RunFailure as failure:
+                s.m[:, r], s.lam[:, r] = m_r, lam_r
+                b.stop(s, r, failure.message)
+                continue
+            if outcome is not None:  # a WHEN's relation became true as it left zero
+                _take_outcome(b, s, r, outcome, m_r, lam_r, [j for j, _ in js])
+                continue
+            s.m[:, r], s.lam[:, r] = m_r, lam_r
+            _refresh(b, s, r)
         elif sw.vectorisable(log, js, s.m[:, r], s.t[r], b.ctx):
             vec_rs.append(int(r))
             vec_js.append(js)
@@ -917,9 +947,16 @@ def _event_run(b: _Batch, s: BatchState, r, js, raw):
     except sw.RunFailure as failure:
         b.stop(s, r, failure.message, (t_r, s.y[:, r].copy(), b.p_runs[r], failure.fault[3], failure.fault[4]))
         return
+    _take_outcome(b, s, r, outcome, m_r, lam_r, js)
+
+
+def _take_outcome(b: _Batch, s: BatchState, r, outcome: sw.EventOutcome, m_r, lam_r, js):
+    """Run ``r`` goes on from an event's outcome (modes ``m_r``, ``lam_r``), or ends at a FIN."""
+    run = b.runs[r]
+    t_r = float(s.t[r])
     s.y[:, r] = outcome.y  # a WHEN event's resets (also when they reached a FIN)
     if outcome.finished:
-        run.message = sw.fin_message(b.flags, js, t_r, run.log.events)
+        run.message = sw.fin_message(b.flags, js or [e[1] for e in run.log.events[-1:]], t_r, run.log.events)
         run.fin_time = t_r
         s.active[r] = False
         return
@@ -932,11 +969,15 @@ def _scheduled_run(b: _Batch, s: BatchState, r, js):
     """The scheduled zero of time-only crossings ``js`` of run ``r``, landed on."""
     run = b.runs[r]
     m_r, lam_r = s.m[:, r].tolist(), s.lam[:, r].tolist()
+    y_r = s.y[:, r].tolist()
     try:
-        sw.apply_scheduled(b.system, run.log, js, float(s.t[r]), s.y[:, r].tolist(), b.p_runs[r], m_r, lam_r,
-                           view(b.ctx, [r]), s.g0[:, r].tolist())
+        outcome = sw.apply_scheduled(b.system, run.log, js, float(s.t[r]), y_r, b.p_runs[r], m_r, lam_r,
+                                     view(b.ctx, [r]), s.g0[:, r].tolist())
     except sw.RunFailure as failure:
         b.stop(s, r, failure.message, (float(s.t[r]), s.y[:, r].copy(), b.p_runs[r], m_r, lam_r))
+        return
+    if outcome.y is not y_r:  # a WHEN fired at the scheduled zero: its resets
+        _take_outcome(b, s, r, outcome, m_r, lam_r, js)
         return
     s.m[:, r], s.lam[:, r] = m_r, lam_r
     _refresh(b, s, r)

@@ -184,6 +184,9 @@ def _start(run: _Run, y, out: _Outputs) -> RunState:
         if M:
             m, lam, _, nf = ev.settle_modes_scalar(rhs, t, y, p, m, lam, ctx, cfg.flags, decide_zero=True)
             stats["nfev"] += nf
+            start = sw.fire_at_start(run.system, run.log, t, y, p, m, lam, ctx)
+            if start is not None:
+                y = start.y
         if ctx is not None:
             run.system.accept(ctx, [0], t, y, p, m, lam)  # the history starts at t0
     except _NUMERIC_FAULTS:
@@ -306,12 +309,16 @@ def _iteration(run: _Run, s: RunState, out: _Outputs) -> bool:
     if s.scheduled is not None and s.t == s.scheduled[0]:
         js = s.scheduled[1]
         s.scheduled = None
-        s.field, s.f0, s.g0 = sw.apply_scheduled(run.system, run.log, js, s.t, s.y, run.p, s.m, s.lam, run.ctx, s.g0)
-        run.seed_breaks(s, s.t)
+        outcome = sw.apply_scheduled(run.system, run.log, js, s.t, s.y, run.p, s.m, s.lam, run.ctx, s.g0)
+        if _take(run, s, outcome, js):
+            return True
     if s.at_break:
         # A delayed value jumps here: the next step starts from the right of the jump.
         s.at_break = False
-        s.field, s.f0, s.g0 = sw.restart_at_break(run.system, run.log, s.t, s.y, run.p, s.m, s.lam, run.ctx, s.g0)
+        outcome = sw.restart_at_break(run.system, run.log, s.t, s.y, run.p, s.m, s.lam, run.ctx, s.g0)
+        if outcome.y is not s.y:  # a WHEN fired at the jump: its resets, as after an event
+            return _take(run, s, outcome, [])
+        s.field, s.f0, s.g0 = outcome.field, outcome.f0, outcome.g0
     return False
 
 
@@ -323,8 +330,11 @@ def _fired(run: _Run, s: RunState, fired, t_new, y_new, g_new, K) -> bool:
     zero_mode = [j for j in fired if m[j] == 0]
     if zero_mode:
         # Leaving the surface value B: the departure is at the step start.
-        for j in zero_mode:
-            sw.flip(run.log, j, ev.sign_mode(g_new[j]), s.t, m, s.lam)
+        s.pending = None
+        outcome = sw.depart_zero(run.system, run.log, [(j, ev.sign_mode(g_new[j])) for j in zero_mode], s.t, s.y,
+                                 run.p, m, s.lam, run.ctx, s.g0)
+        if outcome is not None:  # a WHEN's relation became true as it left zero
+            return _take(run, s, outcome, zero_mode)
         s.field = sw.held_field(run.rhs, run.p, m, s.lam, run.ctx)
         s.f0, s.g0 = s.field(s.t, s.y)
         stats["nfev"] += 1
@@ -384,9 +394,15 @@ def _accept(run: _Run, s: RunState, out: _Outputs, t_new, y_new, f_new, g_new, K
 def _event(run: _Run, s: RunState, js) -> bool:
     """The events of crossings ``js`` at the current point; True when one was FIN."""
     outcome = sw.apply_event(run.system, run.log, js, s.t, s.y, run.p, s.m, s.lam, run.ctx, sw.raw_of(s.field), s.g0)
+    return _take(run, s, outcome, js)
+
+
+def _take(run: _Run, s: RunState, outcome: sw.EventOutcome, js) -> bool:
+    """The run goes on from an event's outcome (its field, the state after its resets);
+    True when it reached a FIN crossing."""
     s.y = outcome.y  # a WHEN event's resets (also when they reached a FIN)
     if outcome.finished:
-        run.fin = sw.fin_message(run.cfg.flags, js, s.t, run.log.events)
+        run.fin = sw.fin_message(run.cfg.flags, js or [e[1] for e in run.log.events[-1:]], s.t, run.log.events)
         return True
     s.field, s.f0, s.g0 = outcome.field, outcome.f0, outcome.g0
     run.seed_breaks(s, s.t)
