@@ -29,6 +29,7 @@ import numpy as np
 
 from mimic.errors import DeckError, Diagnostic, RunError, UsageError
 from mimic.fit import signals
+from mimic.fit.constancy import constancy
 from mimic.fit.data import Record, check_span
 from mimic.fit.effects import Effect, discover, rewrite
 from mimic.fit.exprs import render
@@ -342,6 +343,7 @@ def fit(model, record: Record, overrides: dict[str, float] | None = None, option
                 tried.append(group)
                 if group.note == "significant" and (best is None or group.delta_ic < best.delta_ic - TERM_MARGIN):
                     best = group
+        best = _steady_choice(problem, tried, best, scales, say)
         if best is not None:
             best.accepted = True
         candidates_report += [row for c in tried for row in _candidate_rows(c, round_no)]
@@ -407,6 +409,30 @@ def fit(model, record: Record, overrides: dict[str, float] | None = None, option
         runs=problem.runs,
         calls=problem.calls,
     )
+
+
+def _is_term_group(c: Candidate) -> bool:
+    return bool(c.group) and c.effect.kind == "missing_term"
+
+
+def _steady_choice(problem: Problem, tried: list[Candidate], best: Candidate | None, scales: dict, say) -> Candidate | None:
+    """The best significant candidate whose own parameters are the same in both halves of
+    the record (:mod:`mimic.fit.constancy`), in the order of the selection above (information
+    criterion; a group of missing terms behind a named effect by :data:`TERM_MARGIN`)."""
+    if best is None:
+        return None
+    order = sorted((c for c in tried if c.note == "significant" and c.solution is not None),
+                   key=lambda c: (c is not best, c.delta_ic + (TERM_MARGIN if _is_term_group(c) else 0.0)))
+    for cand in order:
+        members = cand.group or [cand.effect]
+        names = [n for e in members for n in e.param_names]
+        bounds = {n: bd for e in members for n, bd in zip(e.param_names, e.bounds)}
+        say(f"testing {cand.effect.label()} on each half of the record")
+        verdict = constancy(cand.problem or problem, names, cand.solution.values, cand.solution.outputs, bounds, {**scales, **cand.scales})
+        if verdict.steady:
+            return cand
+        cand.note = verdict.note()
+    return None
 
 
 def terms_max() -> int:
@@ -530,7 +556,7 @@ def _term_candidate(model, struct, problem, effects, accepted, values, scales, v
     except Exception:  # noqa: BLE001 - a term the grammar or the sorter refuses is no candidate
         return None
     tp = Problem(trial, problem.t, problem.data, problem.sigma, problem.fit_mask, problem.fixed, problem.rtol, problem.atol,
-                 chain=problem.chain, method=problem.method)
+                 chain=problem.chain, method=problem.method, max_steps=problem.max_steps)
     cand = _confirm_group(tp, group, accepted, values, scales, vary, fit_mask, hold, rss0, hold0, options, lambda m: say(f"round {round_no}: fitting {m}"))
     cand.problem = tp
     return cand

@@ -18,6 +18,11 @@ from mimic.errors import MimicError
 
 #: Weighted residual given to a failed run, so that a step into it is rejected.
 FAILED_RESIDUAL = 1e6
+#: A fit run may take this many times the steps of the problem's first run (the plain deck),
+#: and at least STEP_FLOOR: a trial value that makes the deck blow up or chatter then fails
+#: in bounded time instead of grinding to the engine's own limit.
+STEP_FACTOR = 20
+STEP_FLOOR = 5000
 
 
 @dataclass
@@ -40,6 +45,7 @@ class Problem:
     progress: Callable[[str], None] | None = None
     chain: list = field(default_factory=list)  # measurement-chain effects applied to the channels
     method: str = "auto"  # the integrator of every fit run (mimic.integrate)
+    max_steps: int | None = None  # per run; None: set from the first call (STEP_FACTOR)
     calls: int = field(default=0)
     runs: int = field(default=0)
 
@@ -66,9 +72,11 @@ class Problem:
         try:
             loose = rtol is not None and rtol > self.rtol
             runs = self.model.simulate(times=self.t, rtol=rtol if loose else self.rtol, atol=self.atol * (rtol / self.rtol if loose else 1.0),
-                                       method=self.method, **kwargs)
+                                       method=self.method, max_steps=self.max_steps, **kwargs)
         except MimicError:
             return [None] * len(param_sets)
+        if self.max_steps is None and all(run.ok for run in runs):
+            self.max_steps = max(STEP_FLOOR, STEP_FACTOR * max(int(run.stats.get("steps", 0)) for run in runs))
         if len(runs) == 1 and len(param_sets) > 1:
             runs = list(runs) * len(param_sets)  # the sets differ only in the measurement chain
         out: list[dict[str, np.ndarray] | None] = []
