@@ -819,9 +819,9 @@ def _surge_place(struct, c) -> dict | None:
     v_drive = c.velocities[drive]
     if v_drive in struct.state_names or not struct.sources.get(v_drive, frozenset()) <= {"T"}:
         return None
-    initial = {
-        drive: name(drive),
-        v_drive: name(v_drive),
+    initial = {  # the drive's own expressions of T (a drive motor makes XM read a state)
+        drive: struct.expressions[drive],
+        v_drive: struct.expressions[v_drive],
         body: struct.statements[body].expr.args[1],
         bodies[body].velocity: struct.statements[bodies[body].velocity].expr.args[1],
     }
@@ -1012,4 +1012,299 @@ def register(kind: Kind) -> Kind:
 
 
 for _kind in (SurfaceError(), DriveVariation(), CoulombFriction(), Backlash(), Hysteresis(), SpringSurge(), ViscousDamping(), MissingTerm(), TimeOffset(), SensorOffset(), SensorGain()):
+    register(_kind)
+
+
+# ============================================================================ Koster's effects
+#
+# Koster (1973), ch. 6 (the DYNACAM model) and 7 (the test mechanism), adds to a cam
+# mechanism's model what its measured follower motion needed: squeeze of the oil film
+# in a clearance (secs. 6.2.3, 7.4.6; App. 4) and an asynchronous motor of finite
+# inertia and slip instead of an imposed speed (secs. 6.2.5, 6.7; App. 5).
+
+#: Smallest film thickness of a squeeze film (deck units of length): keeps T/(T+G) finite.
+FILM_MIN = 1e-12
+#: Smallest slip time constant of a drive motor (s): a stiffer motor is an imposed speed.
+SLIP_MIN = 1e-6
+
+
+class SqueezeFilm(Kind):
+    """Squeeze-film damping of the oil film in a clearance (Koster 1973, App. 4).
+
+    Reynolds' equation for a viscous film squeezed between two surfaces (two-dimensional
+    steady flow, Koster's App. 4) gives a force opposing their approach
+    ``F = mu*b*L**3/h**3 * dh/dt``: a damping coefficient growing as ``1/h**3``. The film
+    is never squeezed out (the surfaces' roughness and the oil's pressure-viscosity keep
+    a film ``T`` at closure), so its thickness is ``h = T + G``, ``G = MAX(gap, 0)`` the
+    contact's opening, and ``C`` is the damping at closure::
+
+        SQZ1G = P2 - P1                        the gap (closed: negative)
+        SQZ1R = T/(T + (SQZ1G + ABS(SQZ1G))/2)  h(closure)/h, 1 while closed
+        SQZ1F = C*(V1 - V2)*SQZ1R**3             added to the contact's force statement
+
+    finite at contact (``C``), ``C*(T/G)**3`` far from it. Closed, it damps the contact
+    like a damper in parallel with the deck's; its signature is the damping that grows
+    as the follower lands (cushioned impacts, faster decay at closure), and ``T`` is
+    identifiable only where the record's contact opens by more than ``T``. Parameters:
+    ``damping`` C (force per unit velocity), ``film`` T (length).
+    """
+
+    name = "squeeze_film"
+    code = "SQZ"
+    roles = ("C", "T")
+    public_names = ("damping", "film")
+    smooth = True  # no switch: the opening is written with ABS
+    suffixes = ("C", "T", "G", "R", "F")
+
+    def places(self, struct):
+        for cl in struct.clearances:
+            yield cl.target, None, {"clearance": cl}
+
+    def bounds(self, effect):
+        return ((0.0, INF), (FILM_MIN, INF))
+
+    def absent(self, effect):
+        c, t = effect.param_names
+        return {c: 0.0, t: 1.0}  # the film idles at 1, harmless at zero damping
+
+    def public(self, effect, values, cov):
+        c, t = effect.param_names
+        params = {"damping": values[c], "film": values[t]}
+        unc = {n: float(math.sqrt(max(cov[i, i], 0.0))) for i, n in enumerate(params)} if cov is not None else {}
+        return params, unc
+
+    def internal(self, effect, public):
+        damping, film = float(public["damping"]), float(public["film"])
+        if damping < 0:
+            raise UsageError(f"squeeze_film: damping must not be negative, not {damping:g}")
+        if not film > 0:
+            raise UsageError(f"squeeze_film: film (the thickness left at closure) must be positive, not {film:g}")
+        c, t = effect.param_names
+        return {c: damping, t: film}
+
+    def statements(self, effect, struct, working):
+        cl = effect.info["clearance"]
+        s = effect.slot
+        c, t = (name(n) for n in effect.param_names)
+        p1, p2 = cl.positions
+        v1, v2 = cl.velocities
+        gap = sub(name(p2), name(p1)) if cl.closing > 0 else sub(name(p1), name(p2))
+        opening = mul(num(0.5), add(name(s + "G"), call("ABS", name(s + "G"))))
+        r = name(s + "R")
+        force = mul(mul(c, sub(name(v1), name(v2))), mul(mul(r, r), r))
+        new = [(s + "G", gap), (s + "R", div(t, add(t, opening))), (s + "F", force)]
+        old = struct.expressions[effect.target]
+        return new, [(effect.target, add(old, name(s + "F")) if cl.sign > 0 else sub(old, name(s + "F")))]
+
+    # ---------------------------------------------------------------- screening
+    def watch(self, effect):
+        cl = effect.info["clearance"]
+        return tuple(cl.positions) + tuple(cl.velocities)
+
+    def _gap(self, effect, scene) -> np.ndarray | None:
+        cl = effect.info["clearance"]
+        p1, p2 = cl.positions
+        if p1 not in scene.signals or p2 not in scene.signals:
+            return None
+        return cl.closing * (scene.signals[p2] - scene.signals[p1])
+
+    def scales(self, effect, scene):
+        c, t = effect.param_names
+        cl = effect.info["clearance"]
+        target = scene.context.get(effect.target)
+        size = float(np.ptp(target)) if target is not None and np.ptp(target) > 0 else 1.0
+        v1, v2 = (scene.signals.get(v) for v in cl.velocities)
+        v_rms = signals.rms(v1 - v2) if v1 is not None and v2 is not None and signals.rms(v1 - v2) > 0 else 1.0
+        gap = self._gap(effect, scene)
+        reach = float(np.ptp(gap)) if gap is not None and np.ptp(gap) > 0 else 1.0
+        return {c: 1e-3 * size / v_rms, t: 1e-3 * reach}
+
+    def trials(self, effect, scene):
+        """Film thicknesses: the record's largest opening and 1/4, 1/16, 1/64 of it; one
+        value (the compression's range) where the contact never opens, as the film's
+        thickness does not show then."""
+        gap = self._gap(effect, scene)
+        if gap is None:
+            return [1.0]
+        widest = float(np.max(gap))
+        if widest > 0:
+            return [widest * 4.0**-j for j in range(4)]
+        return [float(np.ptp(gap)) or 1.0]
+
+    def probes(self, effect, values, scales, trials):
+        base = {**values, **effect.absent()}
+        c, t = effect.param_names
+        return [{**base, c: scales[c], t: h} for h in trials], list(trials)
+
+    def _gains(self, problem, r0, effect, outs, scales, plan) -> tuple[float, dict]:
+        c, t = effect.param_names
+        best: tuple[float, dict] = (0.0, {})
+        for o, h in zip(outs, plan):
+            if o is None:
+                continue
+            gain, d = linear_gain(r0, [(problem.weighted(o) - r0) / scales[c]], [True])
+            if gain > best[0]:
+                best = (gain, {c: max(float(d[0]), 0.0), t: h})
+        return best
+
+    def screen(self, problem, r0, effect, outs, scales, plan):
+        return self._gains(problem, r0, effect, outs, scales, plan)
+
+    def refine(self, problem, r0, effect, values, scales, start, scene, say):
+        """Scan the film thickness on a ratio-sqrt(2) grid around the start (linear in C)."""
+        c, t = effect.param_names
+        gap = self._gap(effect, scene)
+        if gap is None or not float(np.max(gap)) > 0:
+            return None, start, scales  # a contact that never opens: the film does not show
+        say(f"scanning the film thickness of {effect.label()}")
+        hs = [start[t] * 2 ** (j / 2) for j in range(-2, 3)]
+        sets, plan = self.probes(effect, values, scales, hs)
+        gain, found = self._gains(problem, r0, effect, problem.simulate(sets), scales, plan)
+        start = found or start
+        return (gain if found else None), start, {**scales, t: 1e-3 * start[t]}
+
+    def evidence(self, effect, entry, params):
+        return [f"damping that grows as the clearance {effect.target} closes (film {params['film']:.3g})"]
+
+
+class DriveMotor(Kind):
+    """An asynchronous drive motor: finite inertia and slip instead of an imposed speed.
+
+    Koster (1973, sec. 6.7, App. 5) drives the cam by an induction motor whose speed
+    drops under load. Near its operating point Kloss's torque-slip curve is linear (the
+    motor 'considered as a first-order system', App. A.5.4.2): the torque is
+    ``M = M0 - S*(w - w0)``, ``S`` the slip stiffness (torque per unit speed) and ``w0``
+    the deck's imposed speed. With rotor inertia ``J`` and the load ``L`` the drive
+    delivers (the force of the couplings it drives, the cam's contact force through the
+    profile slope and the cam's inertia), the speed deviation ``U = w - w0`` obeys
+    ``J*U' = M0 - L - S*U``. Parametrised by the compliance ``Q = 1/J`` (0: an infinite
+    inertia, the plain deck), ``P = Q*M0`` and the slip time constant ``C = J/S``::
+
+        DMO1A = P - Q*L - DMO1U/C     DMO1U = INT(DMO1A, 0.)     DMO1E = INT(DMO1U, 0.)
+        XM    = (the deck's XM) + DMO1E      1DXM = (the deck's 1DXM) + DMO1U
+
+    The record starts at the operating point (no speed deviation). Reported: the
+    ``compliance`` Q (1/inertia, in the deck's units of 1/mass), ``slip_time`` C (s) and
+    the operating point's ``torque`` M0 = P/Q (the deck's force units); the inertia is
+    1/Q, the slip stiffness 1/(Q*C). Placed on constant-speed drives only
+    (:attr:`mimic.fit.structure.Structure.drives`).
+    """
+
+    name = "drive_motor"
+    code = "DMO"
+    roles = ("Q", "P", "C")
+    public_names = ("compliance", "slip_time", "torque")
+    smooth = True
+    suffixes = ("Q", "P", "C", "A", "U", "E")
+
+    def places(self, struct):
+        for d in struct.drives:
+            yield d.motion, None, {"drive": d}
+
+    def bounds(self, effect):
+        return ((0.0, INF), (-INF, INF), (SLIP_MIN, INF))
+
+    def absent(self, effect):
+        q, p, c = effect.param_names
+        return {q: 0.0, p: 0.0, c: 1.0}  # the slip time idles at 1 s: no deviation to decay
+
+    def public(self, effect, values, cov):
+        q, p, c = (values[n] for n in effect.param_names)
+        torque = p / q if q > 0 else 0.0
+        params = {"compliance": q, "slip_time": c, "torque": torque}
+        unc = {}
+        if cov is not None:
+            dt = [-p / q**2, 1 / q, 0.0] if q > 0 else [0.0, 0.0, 0.0]
+            jac = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], dt])
+            pc = jac @ cov @ jac.T
+            unc = {n: float(math.sqrt(max(pc[i, i], 0.0))) for i, n in enumerate(params)}
+        return params, unc
+
+    def internal(self, effect, public):
+        q, slip, torque = (float(public[n]) for n in ("compliance", "slip_time", "torque"))
+        if q < 0:
+            raise UsageError(f"drive_motor: compliance (1/inertia) must not be negative, not {q:g}")
+        if not slip >= SLIP_MIN:
+            raise UsageError(f"drive_motor: slip_time must be at least {SLIP_MIN:g} s, not {slip:g}")
+        qn, pn, cn = effect.param_names
+        return {qn: q, pn: q * torque, cn: slip}
+
+    def statements(self, effect, struct, working):
+        d = effect.info["drive"]
+        s = effect.slot
+        q, p, c = (name(n) for n in effect.param_names)
+        accel = p
+        for sign, target in d.loads:  # P - Q*L, L the signed sum of the drive's couplings
+            accel = sub(accel, mul(q, name(target))) if sign > 0 else add(accel, mul(q, name(target)))
+        accel = sub(accel, div(name(s + "U"), c))
+        new = [(s + "A", accel), (s + "U", call("INT", name(s + "A"), num(0.0))), (s + "E", call("INT", name(s + "U"), num(0.0)))]
+        exprs = struct.expressions
+        changed = [(d.motion, add(exprs[d.motion], name(s + "E"))), (d.velocity, add(exprs[d.velocity], name(s + "U")))]
+        return new, changed
+
+    # ---------------------------------------------------------------- screening
+    def watch(self, effect):
+        return (effect.target,) + tuple(t for _, t in effect.info["drive"].loads)
+
+    def _load(self, effect, scene) -> np.ndarray | None:
+        parts = [sign * scene.signals[t] for sign, t in effect.info["drive"].loads if t in scene.signals]
+        return sum(parts) if parts else None
+
+    def scales(self, effect, scene):
+        q, p, c = effect.param_names
+        motion = scene.signals.get(effect.target)
+        travel = float(np.ptp(motion)) if motion is not None and np.ptp(motion) > 0 else 1.0
+        load = self._load(effect, scene)
+        l_rms = signals.rms(load) if load is not None and signals.rms(load) > 0 else 1.0
+        span = max(scene.span, 1e-300)
+        # a probe that moves the drive by PROBE of its travel over the record
+        qs = PROBE * travel / (l_rms * span**2)
+        return {q: qs, p: qs * l_rms, c: 1e-3 * span}
+
+    def trials(self, effect, scene):
+        """Slip time constants from four times the record's span down to 1/256 of it."""
+        return [scene.span * 4.0 ** (1 - j) for j in range(6)]
+
+    def probes(self, effect, values, scales, trials):
+        base = {**values, **effect.absent()}
+        q, p, c = effect.param_names
+        sets = []
+        for tau in trials:
+            sets += [{**base, c: tau, q: scales[q]}, {**base, c: tau, p: scales[p]}]
+        return sets, list(trials)
+
+    def _gains(self, problem, r0, effect, outs, scales, plan) -> tuple[float, dict]:
+        q, p, c = effect.param_names
+        best: tuple[float, dict] = (0.0, {})
+        for i, tau in enumerate(plan):
+            oq, op = outs[2 * i], outs[2 * i + 1]
+            if oq is None or op is None:
+                continue
+            cols = [(problem.weighted(oq) - r0) / scales[q], (problem.weighted(op) - r0) / scales[p]]
+            gain, d = linear_gain(r0, cols, [True, False])
+            if gain > best[0]:
+                best = (gain, {q: float(d[0]), p: float(d[1]), c: tau})
+        return best
+
+    def screen(self, problem, r0, effect, outs, scales, plan):
+        return self._gains(problem, r0, effect, outs, scales, plan)
+
+    def refine(self, problem, r0, effect, values, scales, start, scene, say):
+        """Scan the slip time constant on a ratio-sqrt(2) grid around the start."""
+        q, p, c = effect.param_names
+        say(f"scanning the slip time of {effect.label()}")
+        taus = [max(start[c] * 2 ** (j / 2), SLIP_MIN) for j in range(-2, 3)]
+        sets, plan = self.probes(effect, values, scales, taus)
+        gain, found = self._gains(problem, r0, effect, problem.simulate(sets), scales, plan)
+        start = found or start
+        return (gain if found else None), start, {**scales, c: 1e-3 * start[c]}
+
+    def evidence(self, effect, entry, params):
+        q, tau = params["compliance"], params["slip_time"]
+        if not q > 0:
+            return []
+        return [f"a drive that slows under load: inertia {1 / q:.4g}, slip stiffness {1 / (q * tau):.4g}"]
+
+
+for _kind in (SqueezeFilm(), DriveMotor()):
     register(_kind)

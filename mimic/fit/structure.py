@@ -15,7 +15,13 @@ The effect library (:mod:`mimic.fit.effects`) asks these questions of any deck, 
   optionally with a damper ``D*V``: a force statement whose only terms of states are the
   body's displacement ``X`` and velocity ``V`` times coefficients of constants, the rest
   constant (a preload), and which enters that body's force balance as a restoring force
-  (the valve spring ``FD5 = XD*KDG+PL`` of the thesis decks).
+  (the valve spring ``FD5 = XD*KDG+PL`` of the thesis decks);
+* a **clearance** is a contact that can open: a coupling switched on its own stretch,
+  ``F = FSW(P1-P2, 0., 0., FC)`` (the cam-follower contact ``F4`` of the thesis decks) or
+  ``FSW(P1-P2, FC, 0., 0.)``, or a coupling between a profile and a body (a cam-follower
+  contact written without its switch); see :class:`Clearance`;
+* a **constant-speed drive** is a prescribed motion whose velocity is a constant (the motor
+  ``XM = 5.0*T``, ``1DXM = 5.0``), loaded by the couplings it drives; see :class:`Drive`.
 """
 
 from __future__ import annotations
@@ -86,6 +92,40 @@ class GroundedSpring:
     sign: int
     damper: ir.Expr | None = None
     damping: ir.Expr | None = None
+
+
+@dataclass(frozen=True)
+class Clearance:
+    """A contact between positions P1, P2 that opens: its force statement ``target``.
+
+    ``closing`` is +1 when the contact is closed for ``P1 - P2 > 0`` (its gap is then
+    ``P2 - P1``), -1 for the mirror case; ``velocities`` are V1, V2; ``sign`` is the
+    sign a damping force on the contact's relative velocity ``V1 - V2`` takes in
+    ``target`` (that of the coupling's damper, or of its spring without a damper).
+    ``coupling`` is the contact's spring-damper statement (``FD4``), which ``target``
+    (``F4``) switches, or ``target`` itself for an unswitched contact.
+    """
+
+    target: str
+    coupling: str
+    positions: tuple[str, str]
+    velocities: tuple[str, str]
+    closing: int
+    sign: int
+
+
+@dataclass(frozen=True)
+class Drive:
+    """A prescribed motion ``motion`` at the constant speed ``velocity`` (a motor shaft).
+
+    ``loads`` are the (sign, coupling statement) pairs whose signed sum is the force (or
+    torque) the drive delivers: ``+FD1`` for ``FD1 = KMC*(XM-XC) + ...``, which pulls the
+    driven body toward the drive and holds the drive back by as much.
+    """
+
+    motion: str
+    velocity: str
+    loads: tuple[tuple[int, str], ...]
 
 
 @dataclass(frozen=True)
@@ -219,6 +259,80 @@ class Structure:
             out.append(GroundedSpring(target, x, body.velocity, spring, stiffness, sign, *(damper[1:3] if damper else (None, None))))
         return tuple(out)
 
+    @cached_property
+    def clearances(self) -> tuple[Clearance, ...]:
+        """Contacts that can open (see the module docstring), in deck order.
+
+        A switched contact is placed at the switch's statement, whose value enters the
+        balances also while the contact is open; an unswitched cam-follower contact (a
+        coupling of a profile and a body, closed while its spring is compressed,
+        ``sign * (P1-P2) > 0``) at its own statement.
+        """
+        profile_names = {p for p, _ in self.profiles}
+        body_positions = {b.position for b in self.bodies}
+        by_target: dict[str, Coupling] = {}
+        for c in self.couplings:
+            by_target.setdefault(c.target, c)
+        out: list[Clearance] = []
+        switched: set[str] = set()
+        for target, expr in self.expressions.items():
+            if target in self.state_names or not (isinstance(expr, ir.Call) and expr.func == "FSW" and len(expr.args) == 4):
+                continue
+            x, below, at, above = expr.args
+            if not (isinstance(x, ir.Binary) and x.op == "-" and isinstance(x.left, ir.Name) and isinstance(x.right, ir.Name)):
+                continue
+            zero = [_is_zero(e) for e in (below, at, above)]
+            if zero == [True, True, False] and isinstance(above, ir.Name):
+                closing, force = 1, above.name
+            elif zero == [False, True, True] and isinstance(below, ir.Name):
+                closing, force = -1, below.name
+            else:
+                continue
+            c = by_target.get(force)
+            if c is None or set(c.positions) != {x.left.name, x.right.name}:
+                continue
+            found = self._clearance(target, c, (x.left.name, x.right.name), closing)
+            if found is not None:
+                out.append(found)
+                switched.add(force)
+        for target, c in by_target.items():
+            if target in switched or not (profile_names & set(c.positions)) or not (body_positions & set(c.positions)):
+                continue
+            spring_sign = next((sg for sg, t in additive_terms(self.expressions[target]) if t is c.spring), 1)
+            found = self._clearance(target, c, c.positions, spring_sign)
+            if found is not None:
+                out.append(found)
+        return tuple(out)
+
+    def _clearance(self, target: str, c: Coupling, positions: tuple[str, str], closing: int) -> Clearance | None:
+        velocities = tuple(c.velocities.get(p) or self.velocity_of(p) for p in positions)
+        if not all(velocities):
+            return None
+        terms = additive_terms(self.expressions[c.target])
+        node, diff = (c.damper, c.damper_difference) if c.damper is not None else (c.spring, c.difference)
+        sign = next((sg for sg, t in terms if t is node), 1)
+        if diff.left.name != positions[0] and c.velocities.get(positions[0]) != diff.left.name:
+            sign = -sign  # the term reads V2 - V1
+        return Clearance(target, c.target, positions, velocities, closing, sign)
+
+    @cached_property
+    def drives(self) -> tuple[Drive, ...]:
+        """Prescribed motions at a constant speed and the couplings they load (deck order)."""
+        out = []
+        for motion in self.prescribed:
+            v = self.velocity_of(motion)
+            if v is None or v in self.state_names or v not in self.expressions or self.sources.get(v, frozenset()):
+                continue  # no velocity, or one that varies: not a motor at one operating point
+            loads = []
+            for c in self.couplings:
+                if motion not in c.positions or any(t == c.target for _, t in loads):
+                    continue
+                spring_sign = next((sg for sg, t in additive_terms(self.expressions[c.target]) if t is c.spring), 1)
+                loads.append((spring_sign * (1 if c.difference.left.name == motion else -1), c.target))
+            if loads:
+                out.append(Drive(motion, v, tuple(loads)))
+        return tuple(out)
+
     def velocity_of(self, position: str) -> str | None:
         """The velocity partner of a displacement (a state's rate, or a coupling's pairing)."""
         if position in self.rate_of:
@@ -244,6 +358,10 @@ class Structure:
             if n in used and n not in self.state_names and len(src) == 1 and "T" not in src:
                 out.append((n, next(iter(src))))
         return tuple(out)
+
+
+def _is_zero(e: ir.Expr) -> bool:
+    return isinstance(e, ir.Num) and e.value == 0.0
 
 
 def _scaled_difference(term: ir.Expr) -> ir.Binary | None:
