@@ -112,8 +112,8 @@ def test_every_effect_rewrites_into_a_deck_that_parses_and_sorts(deck):
     for n, v in original.constants.items():
         assert again.constants[n] == v
     assert again.parameter_sets == original.parameter_sets
-    # a spring surge adds its lumped mass: two states
-    assert len(sorted_again.states) == len(s.sorted.states) + 2 * sum(e.kind == "spring_surge" for e in effects)
+    # a spring surge adds its lumped mass, a drive motor its speed and angle: two states each
+    assert len(sorted_again.states) == len(s.sorted.states) + 2 * sum(e.kind in ("spring_surge", "drive_motor") for e in effects)
     # the fit's working deck (gated effects, gates as constants) parses and sorts too
     working = parse_deck(rewrite(original, effects, s, {**values, **{n: 1.0 for e in effects for n in e.present()}}, working=True), deck)
     assert len(sort_deck(working).states) == len(sorted_again.states)
