@@ -16,6 +16,9 @@ backlash            a spring-damper force (FD2)   clearance (half-play)
 hysteresis          a spring-damper force         loss_factor (dimensionless)
 spring_surge        a drive spring-damper (FD1),  frequency (Hz)
                     or a grounded spring (FD5)
+squeeze_film        a clearance (F4, FD4)         damping (at closure), film (thickness)
+drive_motor         a constant-speed drive (XM)   compliance (1/inertia), slip_time (s),
+                                                  torque (at the operating point)
 ==================  ============================  =====================================
 
 Hysteresis is structural damping in the coupling's spring: a force opposing the relative
