@@ -1262,8 +1262,10 @@ class DriveMotor(Kind):
         return {q: qs, p: qs * l_rms, c: 1e-3 * span}
 
     def trials(self, effect, scene):
-        """Slip time constants from four times the record's span down to 1/256 of it."""
-        return [scene.span * 4.0 ** (1 - j) for j in range(6)]
+        """One slip time constant, an eighth of the record's span, for the first batch: the
+        screen only ranks the candidate (its signature's shape changes slowly with the slip
+        time); :meth:`refine` scans the slip time of a candidate in contention."""
+        return [scene.span / 8.0]
 
     def probes(self, effect, values, scales, trials):
         base = {**values, **effect.absent()}
@@ -1290,14 +1292,23 @@ class DriveMotor(Kind):
         return self._gains(problem, r0, effect, outs, scales, plan)
 
     def refine(self, problem, r0, effect, values, scales, start, scene, say):
-        """Scan the slip time constant on a ratio-sqrt(2) grid around the start."""
+        """Scan the slip time constant from four times the record's span down to 1/256 of it
+        on a ratio-4 grid, then on a ratio-sqrt(2) grid around the best (linear in Q and P)."""
         q, p, c = effect.param_names
         say(f"scanning the slip time of {effect.label()}")
-        taus = [max(start[c] * 2 ** (j / 2), SLIP_MIN) for j in range(-2, 3)]
-        sets, plan = self.probes(effect, values, scales, taus)
-        gain, found = self._gains(problem, r0, effect, problem.simulate(sets), scales, plan)
-        start = found or start
-        return (gain if found else None), start, {**scales, c: 1e-3 * start[c]}
+        best: tuple[float, dict] = (0.0, {})
+        coarse = [scene.span * 4.0 ** (1 - j) for j in range(6)]
+        for taus in (coarse, None):
+            if taus is None:
+                if not best[1]:
+                    break
+                taus = [max(best[1][c] * 2 ** (j / 2), SLIP_MIN) for j in (-1, 1)]
+            sets, plan = self.probes(effect, values, scales, taus)
+            found = self._gains(problem, r0, effect, problem.simulate(sets), scales, plan)
+            if found[0] > best[0]:
+                best = found
+        start = best[1] or start
+        return (best[0] if best[1] else None), start, {**scales, c: 1e-3 * start[c]}
 
     def evidence(self, effect, entry, params):
         q, tau = params["compliance"], params["slip_time"]

@@ -142,3 +142,13 @@ def test_fit_help_lists_the_new_kinds():
     text = _kinds_epilog()
     assert "squeeze_film      damping, film" in text
     assert "drive_motor       compliance, slip_time, torque" in text
+
+
+def test_noise_only_record_of_a_deck_with_both_places_accepts_nothing(models):
+    """A record the jumping-follower deck explains (it has a clearance and a constant-speed
+    drive): neither new kind soaks up noise."""
+    model = models("camjump.deck")
+    record = measured(model, [], ["XD"], 500, 1e-5, seed=3)
+    report = to_json(fit(model, record, options=Options(max_effects=1)))
+    assert report["effects"] == []
+    assert report["evidence"][0].startswith("no missing effect found")
