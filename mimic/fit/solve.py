@@ -57,20 +57,26 @@ class Problem:
             return []
         chain = {e.param_names[0]: e for e in self.chain}
         keys = sorted(({k for ps in param_sets for k in ps} | set(self.fixed)) - set(chain))
+        # sets that differ only in the measurement chain (its probes and Jacobian columns)
+        # share one run of the deck
+        rows = [tuple(ps.get(k, self.fixed.get(k)) for k in keys) for ps in param_sets]
+        distinct = list(dict.fromkeys(rows))
+        which = [distinct.index(row) for row in rows] if len(distinct) < len(rows) else list(range(len(rows)))
         kwargs = {}
-        for k in keys:
-            col = [ps.get(k, self.fixed.get(k)) for ps in param_sets]
-            kwargs[k] = col if len(param_sets) > 1 else col[0]
+        for i, k in enumerate(keys):
+            col = [row[i] for row in distinct]
+            kwargs[k] = col if len(distinct) > 1 else col[0]
         self.calls += 1
-        self.runs += len(param_sets)
+        self.runs += len(distinct)
         try:
             loose = rtol is not None and rtol > self.rtol
             runs = self.model.simulate(times=self.t, rtol=rtol if loose else self.rtol, atol=self.atol * (rtol / self.rtol if loose else 1.0),
                                        method=self.method, **kwargs)
         except MimicError:
             return [None] * len(param_sets)
-        if len(runs) == 1 and len(param_sets) > 1:
-            runs = list(runs) * len(param_sets)  # the sets differ only in the measurement chain
+        if len(runs) == 1 and len(distinct) > 1:
+            runs = list(runs) * len(distinct)  # a deck whose parameters are all fixed runs once
+        runs = [runs[j] for j in which]
         out: list[dict[str, np.ndarray] | None] = []
         for run, ps in zip(runs, param_sets):
             if not run.ok or run.t.shape != self.t.shape:
