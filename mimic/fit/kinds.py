@@ -43,8 +43,12 @@ SURGE_DAMPING = 0.02
 PROBE = 1e-4
 #: Most trial values of one periodic parameter in the global scan (two runs each).
 SCAN_POINTS = 400
-#: Runs per batched call of the global scan.
-SCAN_BATCH = 240
+#: Runs per batched call of the global scan: the batch's cost is mostly per step, so one
+#: call for the whole scan (two runs per trial value) costs about half of 240-run calls.
+SCAN_BATCH = 2 * SCAN_POINTS
+#: Share of the residual a sinusoid started from the spectrum must explain for the global
+#: scan of its K to be skipped (see :meth:`Sinusoid.refine`).
+DOMINANT = 0.9
 #: Integration tolerance of the scan's runs: they only rank trial values (the local
 #: refinement and the refit run at the fit's own tolerance).
 SCAN_RTOL = 1e-5
@@ -319,14 +323,28 @@ class Sinusoid(Kind):
         return [k_lo + j * step for j in range(max(count, 1))]
 
     def refine(self, problem, r0, effect, values, scales, start, scene, say):
-        """Global search in K, then a local refinement.
+        """Local refinement of the spectral start, then, unless that leaves only noise, a
+        global search in K.
 
-        Every trial K of :meth:`axis` is screened by its sine and cosine probes (batched),
-        the amplitudes by linear least squares; the best of the scan and of the spectral
-        start is refined on a grid of a sixth of a cycle over the record and by the vertex
-        of a parabola.
+        The start is refined on a grid of a sixth of a cycle over the record and by the
+        vertex of a parabola (:meth:`refine_local`). The scan is skipped when that
+        linearised fit already leaves the residual at the noise
+        (:func:`mimic.fit.signals.leaves_noise`: the scan looks for what the spectrum
+        hides in a residual above the noise, as :meth:`axis` has no grid for noise) or
+        explains at least :data:`DOMINANT` of it: a K whose signature is nearly orthogonal
+        to this one's over the record (any K a resolution cell away whose response shares
+        no more than half of it) can explain at most the rest. Otherwise every trial K
+        of :meth:`axis` is screened by its sine and cosine probes (batched), the
+        amplitudes by linear least squares, and the best is refined in turn.
         """
         kname = effect.param_names[2]
+        length = self.length(effect, scene)
+        out: tuple[float, dict] = (0.0, {})
+        if start.get(kname) is not None:
+            out = self.refine_local(problem, r0, effect, values, scales, start[kname], length)
+        if out[0] >= DOMINANT or signals.leaves_noise(float(r0 @ r0) * (1.0 - out[0]), r0.size):
+            say(f"the {self.rate_name} of {effect.label()} found from the spectrum explains {out[0]:.3g} of the residual: no global scan")
+            return out[0], (out[1] or start), scales
         grid = self.axis(effect, scene)
         say(f"scanning {len(grid)} trial values of the {self.rate_name} of {effect.label()}")
         best: tuple[float, dict] = (0.0, {})
@@ -337,10 +355,9 @@ class Sinusoid(Kind):
             found, _ = self.scan_gains(problem, r0, effect, problem.simulate(sets, rtol=SCAN_RTOL), scales, plan)
             if found[0] > best[0]:
                 best = found
-        length = self.length(effect, scene)
-        out = best
-        for k0 in {best[1].get(kname), start.get(kname)} - {None}:
-            g = self.refine_local(problem, r0, effect, values, scales, k0, length)
+        k_best = best[1].get(kname)
+        if k_best is not None and best[0] > 0 and (not out[1] or abs(k_best - out[1][kname]) > math.pi / (3.0 * length)):
+            g = self.refine_local(problem, r0, effect, values, scales, k_best, length)
             if g[0] > out[0]:
                 out = g
         return out[0], (out[1] or start), scales

@@ -13,6 +13,8 @@ import numpy as np
 
 #: Normal-consistent scale of the median absolute deviation.
 MAD_SCALE = 1.4826
+#: Weighted residual sum of squares per point below which a fit leaves only noise (white: 1).
+AT_NOISE = 1.5
 
 
 def noise_sigma(samples: np.ndarray) -> float:
@@ -26,6 +28,11 @@ def noise_sigma(samples: np.ndarray) -> float:
     if d.size < 8:
         return 0.0
     return float(MAD_SCALE * np.median(np.abs(d - np.median(d))) / math.sqrt(20.0))
+
+
+def leaves_noise(rss: float, n_points: int) -> bool:
+    """Whether a weighted residual sum of squares over ``n_points`` is at the noise level."""
+    return rss < AT_NOISE * n_points
 
 
 def rms(x: np.ndarray) -> float:
