@@ -40,9 +40,13 @@ STRENGTH_MIN = 4.0  # standard deviations from "absent"
 SCREEN_MIN = 0.01  # least share of the residual power a candidate must explain to be refitted
 RIVAL_SHARE = 0.2  # ... and at least this share of what the best-screened candidate explains
 HELDOUT_FACTOR = 2.0  # held-out chi-square must fall by this many units per added parameter
-AT_NOISE = 1.5  # weighted RSS per point below which a fit leaves only noise (white: 1)
+AT_NOISE = signals.AT_NOISE  # weighted RSS per point below which a fit leaves only noise (white: 1)
 UNEXPLAINED = 3.0  # a residual RMS above this many noise sigmas is unexplained
 TERM_MARGIN = 10.0  # information-criterion units a group of terms must gain over a named effect
+#: How many times its linearised screen a refit may gain at most: a smooth kind's screen
+#: fits its amplitudes exactly and its nonlinear parameter by a scan; a switch's probe
+#: sees only the small-size end of a dead zone or a friction (see :func:`may_pass`).
+SCREEN_FACTOR = {True: 2.0, False: 4.0}
 POINTS_PER_PARAMETER = 4  # fit points (samples x channels) per parameter fitted at once
 NOISE_FLOOR = 1e-9  # relative to the channel's range: a noiseless record still has a scale
 
@@ -201,6 +205,15 @@ def _n_eff(problem: Problem, outputs) -> float:
     return sum(signals.effective_size((outputs[c][mask] - problem.data[c][mask]) / problem.sigma[c]) for c in problem.channels)
 
 
+def may_pass(gain: float, k: int, n_points: int) -> bool:
+    """Whether removing the share ``gain`` of the residual with ``k`` parameters can pass
+    the information criterion of :func:`_judge` for some effective sample size up to
+    ``n_points`` (its value is concave in n_eff: the ends 2 and ``n_points`` bound it)."""
+    if gain >= 1.0:
+        return True
+    return any(n * math.log(1.0 - gain) + k * math.log(n) < 0 for n in (2.0, max(float(n_points), 2.0)))
+
+
 def _judge(cand: Candidate, problem: Problem, rss0: float, hold0: float, hold: np.ndarray, names: list[str]) -> None:
     """Score a refitted candidate and decide whether it is significant (see module docstring)."""
     sol, e = cand.solution, cand.effect
@@ -312,6 +325,11 @@ def fit(model, record: Record, overrides: dict[str, float] | None = None, option
                 cand.start = start
             elif gain > cand.screen:
                 cand.screen, cand.start = gain, start
+            factor = SCREEN_FACTOR[bool(e.spec.smooth)]
+            if not may_pass(factor * cand.screen, len(e.param_names), n_points):
+                cand.note = (f"not refitted: {factor:g} times the {cand.screen:.2g} of the residual its screen explains "
+                             f"cannot pass the information criterion")
+                continue
             on = e.present()
             names = list(e.param_names) + [n for a in accepted for n in a.param_names] + vary
             bounds = {n: bd for a in accepted + [e] for n, bd in zip(a.param_names, a.bounds)}
