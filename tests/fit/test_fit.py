@@ -129,3 +129,13 @@ def test_declared_parameter_is_refitted_with_the_effect(models):
     assert report["parameters"]["KCD"] == pytest.approx(5600.0, rel=0.01)
     assert report["parameter_uncertainty"]["KCD"] > 0
     assert "refitted KCD" in result.deck_text
+
+
+def test_a_screen_that_cannot_pass_the_information_criterion_is_told_apart():
+    """may_pass: 3 parameters on 640 points need about 3 % of the residual (3 ln 640 / 640)."""
+    from mimic.fit.loop import may_pass
+
+    assert may_pass(0.035, 3, 640)
+    assert not may_pass(0.02, 3, 640)
+    assert may_pass(0.02, 1, 640)  # one parameter needs only ln 640 / 640, 1 %
+    assert may_pass(1.0, 3, 640) and not may_pass(0.0, 1, 640)
