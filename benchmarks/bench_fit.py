@@ -11,6 +11,9 @@ Cases (``--case NAME``, repeatable; default all):
 * ``lotka`` — Lotka-Volterra as in Rackauckas et al. 2020 (21 samples, 5 % noise), a deck with
   growth and death only: both interaction terms; target 60 s;
 * ``pendulum`` — a pendulum deck without drag against a record with quadratic drag; target 60 s;
+* ``two`` — two effects in one record (issue 11, point 4): the polynomial deck with its lens
+  friction (CF = 1, App. C) and the App. F surface error, XD at 2 kHz, noise 1e-5 in, fitted
+  with the frictionless deck (CF = 0), up to three effects: both should be found; target 120 s;
 * ``chain`` — the test cam-follower deck, a record 0.3 ms late whose probe reads 4e-4 in high:
   time_offset and sensor_offset, no physics; target 60 s.
 
@@ -104,6 +107,22 @@ def case_pendulum():
     return result, time.perf_counter() - start, 60.0, "2DTH: 1DTH*ABS(1DTH) -0.15"
 
 
+def case_two():
+    import mimic
+    from mimic.fit.data import Record
+    from mimic.fit.loop import Options, fit
+    from mimic.fit.synth import parse_effect, synthesize
+
+    model = mimic.load(ROOT / "decks" / "polynomial.deck")
+    # the real lens has the deck's declared friction (CF = 1); the deck fitted has none
+    truth = {"KMC": 10000.0, "CF": 1.0}
+    t, data, _ = synthesize(model, [parse_effect("surface_error:target=DCF,amplitude=1e-3,wavenumber=161.5676,phase=0")], ["XD"], 2000.0, noise=1e-5, seed=1, overrides=truth)
+    start = time.perf_counter()
+    result = fit(model, Record("bench.csv", t, data), {"KMC": 10000.0, "CF": 0.0}, Options(max_effects=3))
+    force = float(model.constants["MD"]) * float(model.constants["G"]) * truth["CF"]
+    return result, time.perf_counter() - start, 120.0, f"surface_error amplitude 1e-3, wavenumber 161.5676; lens friction {force:.4g} lbf"
+
+
 def case_chain():
     import mimic
     from mimic.fit.data import Record
@@ -117,7 +136,7 @@ def case_chain():
     return result, time.perf_counter() - start, 60.0, "time_offset delay 3e-4 s; sensor_offset on XD 4e-4"
 
 
-CASES = {"surface": case_surface, "ripple": case_ripple, "lotka": case_lotka, "pendulum": case_pendulum, "chain": case_chain}
+CASES = {"surface": case_surface, "ripple": case_ripple, "lotka": case_lotka, "pendulum": case_pendulum, "two": case_two, "chain": case_chain}
 
 
 def main() -> int:
