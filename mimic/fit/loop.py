@@ -376,7 +376,9 @@ def fit(model, record: Record, overrides: dict[str, float] | None = None, option
             problem = best.problem
         scales.update(best.scales)
         values, cov, cov_names = dict(sol.values), sol.cov, list(sol.names)
-        current_out = problem.simulate([values], extra=watch)[0] or {**current_out, **sol.outputs}
+        accepted, values, cov, cov_names, refit = _drop_faded(problem, accepted, added, values, cov, cov_names, scales, vary, options,
+                                                               evidence, candidates_report, round_no)
+        current_out = problem.simulate([values], extra=watch)[0] or refit or {**current_out, **sol.outputs}
         rms_after = {c: signals.rms((current_out[c] - record.channels[c])[fit_mask]) for c in channels}
         for e in added:
             evidence.append(_evidence(e, tr, values, channels[0], rms_before, rms_after))
@@ -427,6 +429,41 @@ def fit(model, record: Record, overrides: dict[str, float] | None = None, option
         runs=problem.runs,
         calls=problem.calls,
     )
+
+
+def _drop_faded(problem, accepted, added, values, cov, cov_names, scales, vary, options, evidence, report, round_no):
+    """Backward elimination after a round's joint refit: an effect accepted in an earlier
+    round whose size, refitted together with the effects found since, stands under
+    :data:`STRENGTH_MIN` standard errors from absent was standing in for them; it is
+    dropped (its row in the report says so) and the others refitted without it.
+    Returns ``(accepted, values, cov, cov_names, outputs of the last refit or None)``."""
+    outputs = None
+    while cov is not None:
+        faded = []
+        for e in accepted:
+            if e in added or any(n not in cov_names for n in e.param_names):
+                continue
+            own = [cov_names.index(n) for n in e.param_names]
+            strength = e.strength(values, cov[np.ix_(own, own)])
+            if strength < STRENGTH_MIN:
+                faded.append((strength, e))
+        if not faded:
+            break
+        strength, gone = min(faded, key=lambda pair: pair[0])
+        kept = [e for e in accepted if e is not gone]
+        start = {**values, **gone.absent()}
+        names = [n for e in kept for n in e.param_names] + list(vary)
+        bounds = {n: bd for e in kept for n, bd in zip(e.param_names, e.bounds)}
+        sol = least_squares(problem, names, start, bounds, scales, base=start, max_iterations=options.max_iterations)
+        if sol.outputs is None:
+            break
+        accepted, values, cov, cov_names, outputs = kept, dict(sol.values), sol.cov, list(sol.names), sol.outputs
+        why = f"dropped in round {round_no}: refitted with the effects found since, its size is only {strength:.2g} sigma from absent"
+        evidence.append(f"{gone.label()} {why}")
+        for row in report:
+            if row["accepted"] and row["kind"] == gone.kind and row["target"] == gone.target and row.get("along") == gone.along:
+                row["accepted"], row["note"] = False, why
+    return accepted, values, cov, cov_names, outputs
 
 
 def _is_term_group(c: Candidate) -> bool:
