@@ -5,7 +5,8 @@ start-of-scan lens p-p), for 1,000 and 20,000 runs, side by side in one run:
 
 - in process: the same runs and metrics as one batch in this process (``chunk_rows``, no Dask);
 - ``mimic sweep`` on a LocalCluster of 1 and of 2 worker processes (default chunk size),
-  timed from the call to the last Parquet part; the cluster's start-up is shown apart;
+  timed from the call to the last Parquet part; the cluster's start-up (with mimic imported on
+  its workers, as `mimic sweep --workers N` does) is shown apart;
 - the driver's memory: the peak of its Python allocations (tracemalloc) during the sweep,
   which must not grow with the number of runs.
 
@@ -68,6 +69,8 @@ def on_cluster(runs: int, client, workers: int) -> tuple[float, float, int]:
 def main() -> int:
     from distributed import Client, LocalCluster
 
+    from mimic.sweep.execution import start_workers
+
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--runs", default="1000,20000")
     ap.add_argument("--workers", default="1,2")
@@ -85,6 +88,7 @@ def main() -> int:
         began = time.perf_counter()
         with LocalCluster(n_workers=w, threads_per_worker=1, processes=True, dashboard_address=":0",
                           silence_logs=logging.CRITICAL) as cluster, Client(cluster) as client:
+            start_workers(client)  # as `mimic sweep --workers N` starts its cluster
             starts[w] = time.perf_counter() - began
             for n in sizes:
                 rows[n][f"{w} worker(s)"], memory[(w, n)], chunks[(w, n)] = on_cluster(n, client, w)

@@ -127,7 +127,20 @@ def connect(client=None, workers: int | None = None, scheduler: str | None = Non
     n = workers or os.cpu_count() or 1
     with LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0",
                       silence_logs=logging.CRITICAL) as cluster, Client(cluster) as c:
+        start_workers(c)
         yield c, n
+
+
+def _import_engine() -> None:
+    import mimic.model  # noqa: F401 - the parser, compiler and engine, with numpy and scipy
+    import mimic.sweep.chunks  # noqa: F401
+    import mimic.sweep.dataset  # noqa: F401 - pyarrow
+
+
+def start_workers(client) -> None:
+    """Import mimic's engine on every worker of a cluster just started (part of starting a
+    mimic cluster, paid once: a long-lived ``--scheduler`` cluster pays it at its first sweep)."""
+    client.run(_import_engine)
 
 
 def execute(settings: Settings, folder: str | Path, manifest: dict, *, client=None, workers: int | None = None,
