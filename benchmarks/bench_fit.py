@@ -14,6 +14,10 @@ Cases (``--case NAME``, repeatable; default all):
 * ``two`` — two effects in one record (issue 11, point 4): the polynomial deck with its lens
   friction (CF = 1, App. C) and the App. F surface error, XD at 2 kHz, noise 1e-5 in, fitted
   with the frictionless deck (CF = 0), up to three effects: both should be found; target 120 s;
+* ``two_cam`` — the record of tests/fit/test_two_effects.py at 2 kHz: a surface error and
+  follower friction on the test cam-follower deck; target 60 s;
+* ``knock`` — the out-of-library control of tests/fit/test_constancy.py: a force pulse the
+  library cannot express; the answer must be nothing, "unexplained"; target 60 s;
 * ``chain`` — the test cam-follower deck, a record 0.3 ms late whose probe reads 4e-4 in high:
   time_offset and sensor_offset, no physics; target 60 s.
 
@@ -136,7 +140,38 @@ def case_chain():
     return result, time.perf_counter() - start, 60.0, "time_offset delay 3e-4 s; sensor_offset on XD 4e-4"
 
 
-CASES = {"surface": case_surface, "ripple": case_ripple, "lotka": case_lotka, "pendulum": case_pendulum, "two": case_two, "chain": case_chain}
+def case_two_cam():
+    import mimic
+    from mimic.fit.data import Record
+    from mimic.fit.loop import Options, fit
+    from mimic.fit.synth import parse_effect, synthesize
+
+    model = mimic.load(TESTS / "decks" / "camfollower.deck")
+    effects = [parse_effect("surface_error:amplitude=1e-3,wavenumber=60,phase=1"), parse_effect("coulomb_friction:target=2DXD,force=0.5")]
+    t, data, _ = synthesize(model, effects, ["XD"], 2000.0, noise=1e-5, seed=1)
+    start = time.perf_counter()
+    result = fit(model, Record("m.csv", t, data), options=Options(max_effects=3))
+    return result, time.perf_counter() - start, 60.0, "surface_error amplitude 1e-3, wavenumber 60, phase 1; coulomb_friction on 2DXD 0.5 lbf"
+
+
+def case_knock():
+    import mimic
+    from mimic.fit.data import Record
+    from mimic.fit.loop import Options, fit
+    from mimic.fit.synth import sample_times
+
+    plain = mimic.load(TESTS / "decks" / "drivetrain.deck")
+    text = "\n".join(plain.deck.lines).replace("         2DX2     (F2-F3)/M2", "         2DX2     (F2-F3+FK)/M2\n         FK       0.6*EXP(-((T-0.55)/0.01)**2)")
+    t = sample_times(1.0, 500)
+    run = mimic.loads(text).simulate(times=t, rtol=1e-9, atol=1e-12)[0]
+    rng = np.random.default_rng(3)
+    data = {c: run[c] + rng.normal(0, 1e-4, t.size) for c in ("X1", "X2")}
+    start = time.perf_counter()
+    result = fit(plain, Record("m.csv", t, data), options=Options(max_effects=2))
+    return result, time.perf_counter() - start, 60.0, "a knock (force pulse at T = 0.55 s) no kind or term expresses: nothing, unexplained"
+
+
+CASES = {"surface": case_surface, "ripple": case_ripple, "lotka": case_lotka, "pendulum": case_pendulum, "two": case_two, "chain": case_chain, "two_cam": case_two_cam, "knock": case_knock}
 
 
 def main() -> int:
