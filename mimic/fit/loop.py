@@ -83,6 +83,7 @@ class Candidate:
     scales: dict = field(default_factory=dict)
     group: list = field(default_factory=list)  # missing terms confirmed together (their effects)
     problem: Problem | None = None  # the deck the group was refitted on
+    margin: float = 0.0  # information-criterion units it must gain over a named effect (terms: TERM_MARGIN)
 
 
 @dataclass
@@ -359,7 +360,7 @@ def fit(model, record: Record, overrides: dict[str, float] | None = None, option
             group = _term_candidate(model, struct, problem, effects, accepted, values, scales, vary, record, fit_mask, hold, rss0, hold0, round_no, options, say)
             if group is not None:
                 tried.append(group)
-                if group.note == "significant" and (best is None or group.delta_ic < best.delta_ic - TERM_MARGIN):
+                if group.note == "significant" and (best is None or group.delta_ic + group.margin < best.delta_ic):
                     best = group
         best = _steady_choice(problem, tried, best, scales, say)
         if best is not None:
@@ -466,18 +467,14 @@ def _drop_faded(problem, accepted, added, values, cov, cov_names, scales, vary, 
     return accepted, values, cov, cov_names, outputs
 
 
-def _is_term_group(c: Candidate) -> bool:
-    return bool(c.group) and c.effect.kind == "missing_term"
-
-
 def _steady_choice(problem: Problem, tried: list[Candidate], best: Candidate | None, scales: dict, say) -> Candidate | None:
     """The best significant candidate whose own parameters are the same in both halves of
     the record (:mod:`mimic.fit.constancy`), in the order of the selection above (information
-    criterion; a group of missing terms behind a named effect by :data:`TERM_MARGIN`)."""
+    criterion plus each candidate's margin)."""
     if best is None:
         return None
     order = sorted((c for c in tried if c.note == "significant" and c.solution is not None),
-                   key=lambda c: (c is not best, c.delta_ic + (TERM_MARGIN if _is_term_group(c) else 0.0)))
+                   key=lambda c: (c is not best, c.delta_ic + c.margin))
     for cand in order:
         members = cand.group or [cand.effect]
         names = [n for e in members for n in e.param_names]
@@ -613,7 +610,7 @@ def _term_candidate(model, struct, problem, effects, accepted, values, scales, v
     tp = Problem(trial, problem.t, problem.data, problem.sigma, problem.fit_mask, problem.fixed, problem.rtol, problem.atol,
                  chain=problem.chain, method=problem.method, max_steps=problem.max_steps)
     cand = _confirm_group(tp, group, accepted, values, scales, vary, fit_mask, hold, rss0, hold0, options, lambda m: say(f"round {round_no}: fitting {m}"))
-    cand.problem = tp
+    cand.problem, cand.margin = tp, TERM_MARGIN
     return cand
 
 
