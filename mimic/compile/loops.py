@@ -86,6 +86,11 @@ def tear_derivatives(w: ExprWriter, lp: _Loop, indent: str) -> tuple[list[str], 
     """(lines, chain, F): the chain rule through the loop with respect to the tears;
     ``F[q][q2]`` the code of d f_q / d z_q2."""
     chain = Chain(w.plan, Differentiator(w), indent, seeds=lp.seeds, entry_name=tear_entry(lp.loop.index))
+    return chain.lines, chain, _tear_rows(w, chain, lp)
+
+
+def _tear_rows(w: ExprWriter, chain: Chain, lp: _Loop) -> list[dict[int, str]]:
+    """The chain rule through the loop's inner statements, then each tear residual's row."""
     for stmt in lp.inner:
         chain.statement(stmt)
     rows = []
@@ -94,7 +99,7 @@ def tear_derivatives(w: ExprWriter, lp: _Loop, indent: str) -> tuple[list[str], 
         w.pre = []
         rows.append(chain.row(stmt.target, stmt.expr, truth))
         chain._flush()
-    return chain.lines, chain, rows
+    return rows
 
 
 def _residual_jacobian(lp: _Loop, rows) -> list[list[str]]:
@@ -184,14 +189,7 @@ def loop_jacobian_lines(chain: Chain, loop: ir.Loop) -> None:
     for name in loop.tears:
         chain.nonzero[name] = ()
     chain.entry_name = lambda name, j: held_entry(name, j) if name in members else jacobian_entry(name, j)
-    for stmt in lp.inner:
-        chain.statement(stmt)
-    held = []
-    for stmt in lp.tears:
-        truth = w.lcv_truth(stmt) if stmt.lcv else None
-        w.pre = []
-        held.append(chain.row(stmt.target, stmt.expr, truth))
-        chain._flush()
+    held = _tear_rows(w, chain, lp)
     chain.entry_name = jacobian_entry
     jr = _residual_jacobian(lp, rows)
     columns = sorted({j for row in held for j in row})
