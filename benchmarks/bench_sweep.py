@@ -20,7 +20,6 @@ compare the ratios of one run.
 from __future__ import annotations
 
 import argparse
-import logging
 import math
 import sys
 import tempfile
@@ -67,9 +66,9 @@ def on_cluster(runs: int, client, workers: int) -> tuple[float, float, int]:
 
 
 def main() -> int:
-    from distributed import Client, LocalCluster
+    from distributed import Client
 
-    from mimic.sweep.execution import start_workers
+    from mimic.sweep.execution import local_cluster, start_workers
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--runs", default="1000,20000")
@@ -86,8 +85,7 @@ def main() -> int:
     starts, memory, chunks = {}, {}, {}
     for w in worker_counts:
         began = time.perf_counter()
-        with LocalCluster(n_workers=w, threads_per_worker=1, processes=True, dashboard_address=":0",
-                          silence_logs=logging.CRITICAL) as cluster, Client(cluster) as client:
+        with local_cluster(w) as cluster, Client(cluster) as client:
             start_workers(client)  # as `mimic sweep --workers N` starts its cluster
             starts[w] = time.perf_counter() - began
             for n in sizes:

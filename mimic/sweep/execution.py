@@ -118,17 +118,55 @@ def connect(client=None, workers: int | None = None, scheduler: str | None = Non
     if workers == 0 and scheduler is None:
         yield None, 1
         return
-    from distributed import Client, LocalCluster
+    from distributed import Client
 
     if scheduler is not None:
         with Client(scheduler, timeout="30s") as c:
             yield c, max(len(c.scheduler_info().get("workers", {})), 1)
         return
     n = workers or os.cpu_count() or 1
-    with LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0",
-                      silence_logs=logging.CRITICAL) as cluster, Client(cluster) as c:
+    with local_cluster(n) as cluster, Client(cluster) as c:
         start_workers(c)
         yield c, n
+
+
+BLAS_THREAD_VARIABLES = ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS")
+
+
+def worker_environ(n_workers: int, cores: int | None = None) -> dict:
+    """The environment a sweep cluster's nannies give its worker processes: Dask's own, with
+    two changes measured on the batch engine (a 1,000-run chunk of the polynomial deck, 2 cores):
+
+    - no ``MALLOC_TRIM_THRESHOLD_``: Dask sets it (64 KiB) so that a worker returns freed memory
+      to the OS at once, which also fixes glibc's mmap threshold, so that every numpy temporary
+      above 128 KiB is mapped and unmapped anew (the chunk took 15 % longer: 11.5 s against
+      10.0 s in one process). A chunk's memory is bounded by :data:`MEMORY_PER_CHUNK` anyway;
+    - BLAS threads: Dask pins them to 1, for workers that fill the cores with task threads.
+      A sweep worker runs one task at a time, so it gets its share of the cores,
+      ``cores // n_workers`` (at least 1), as the batch engine has in one process (1 thread
+      against 2 cost the chunk 10 %).
+    """
+    import dask
+
+    environ = dict(dask.config.get("distributed.nanny.pre-spawn-environ", {}))
+    environ.pop("MALLOC_TRIM_THRESHOLD_", None)
+    threads = max(1, (cores or os.cpu_count() or 1) // max(n_workers, 1))
+    environ.update({name: threads for name in BLAS_THREAD_VARIABLES})
+    return environ
+
+
+def local_cluster(n_workers: int, silence_logs: int = logging.CRITICAL):
+    """A LocalCluster for sweeps: ``n_workers`` single-threaded worker processes under nannies,
+    with :func:`worker_environ` and without the workers' sampling profiler (it takes the GIL
+    every 10 ms from the task, for a dashboard a sweep does not show). Start its client with
+    :func:`start_workers`."""
+    import dask
+    from distributed import LocalCluster
+
+    with dask.config.set({"distributed.nanny.pre-spawn-environ": worker_environ(n_workers),
+                          "distributed.worker.profile.enabled": False}):
+        return LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True, dashboard_address=":0",
+                            silence_logs=silence_logs)
 
 
 def _import_engine() -> None:

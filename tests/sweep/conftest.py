@@ -39,6 +39,7 @@ def friction_deck(tmp_path_factory):
 def client():
     """A real cluster: two worker processes under nannies (a killed worker is restarted)."""
     distributed = pytest.importorskip("distributed")
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0",
-                                  silence_logs=logging.ERROR) as cluster, distributed.Client(cluster) as c:
+    from mimic.sweep.execution import local_cluster
+
+    with local_cluster(2, silence_logs=logging.ERROR) as cluster, distributed.Client(cluster) as c:
         yield c

@@ -112,3 +112,21 @@ def test_a_chunk_that_keeps_failing_stops_the_sweep_with_its_error_after_the_ret
     settings, manifest = plan(deck, ["DT=-1,-2"], ["x=final:X"])  # a deck value the engine refuses
     with pytest.raises(execution.SweepFailed, match="failed 2 times.*DT must be positive"):
         execution.execute(settings, tmp_path / "r.parquet", manifest, client=client, retries=1)
+
+
+def _malloc_trim_threshold():
+    return os.environ.get("MALLOC_TRIM_THRESHOLD_")
+
+
+def test_a_sweep_clusters_workers_keep_glibcs_malloc_thresholds_and_their_share_of_blas_threads(client):
+    """Dask's nanny sets MALLOC_TRIM_THRESHOLD_ (15 % slower batches) and one BLAS thread."""
+    import dask
+
+    assert "MALLOC_TRIM_THRESHOLD_" in dask.config.get("distributed.nanny.pre-spawn-environ")
+    environ = execution.worker_environ(2, cores=8)
+    assert "MALLOC_TRIM_THRESHOLD_" not in environ
+    assert {environ[name] for name in execution.BLAS_THREAD_VARIABLES} == {4}
+    assert execution.worker_environ(3, cores=2)["OMP_NUM_THREADS"] == 1
+    assert set(client.run(_malloc_trim_threshold).values()) == {None}
+    expected = str(max(1, (os.cpu_count() or 1) // 2))
+    assert set(client.run(os.environ.get, "OMP_NUM_THREADS").values()) == {expected}
