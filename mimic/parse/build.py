@@ -308,7 +308,7 @@ class _Builder:
         raise AssertionError(f"grammar rule {kind} has no builder")  # pragma: no cover
 
     def _when(self, children, loc: ir.Loc) -> ir.When:
-        _, condition_tree, *reset_trees = children
+        _, condition_tree, start, *reset_trees = children
         condition = self.expr(condition_tree)
         if not isinstance(condition, ir.Compare) or condition.op not in ir.WHEN_DIRECTION:
             column = getattr(condition, "loc", loc).column
@@ -322,7 +322,7 @@ class _Builder:
         for reset in reset_trees:
             name, expr_tree = reset.children
             resets.append(ir.Reset(name.value.upper(), self.expr(expr_tree), _loc(self.line, name)))
-        return ir.When(condition, tuple(resets), self.card, loc)
+        return ir.When(condition, tuple(resets), self.card, loc, at_start=start is not None)
 
     def _assign(self, children) -> ir.Assign:
         *names, expr_tree = children

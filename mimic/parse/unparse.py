@@ -102,7 +102,8 @@ def _statement_card(s: ir.Statement) -> str:
         return f"{_CONTROL_INDENT}STP({s.variable},{number_text(s.low)},{number_text(s.high)})"
     if isinstance(s, ir.When):
         resets = ", ".join(f"{r.state} = {expr_text(r.expr)}" for r in s.resets)
-        return f"{_CONTROL_INDENT}WHEN({expr_text(s.condition)}) {resets}"
+        start = ", START" if s.at_start else ""
+        return f"{_CONTROL_INDENT}WHEN({expr_text(s.condition)}{start}) {resets}"
     raise TypeError(f"not a statement: {s!r}")  # pragma: no cover
 
 

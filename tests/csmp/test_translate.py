@@ -85,3 +85,16 @@ def test_mimic_translate_writes_the_file_and_reports_notes(tmp_path, capsys):
 def test_translate_of_a_missing_deck_is_a_usage_error(capsys):
     assert main(["translate", "no/such.csmp", "--to", "mimic"]) == 2
     assert "no such deck file" in capsys.readouterr().err
+
+
+def test_a_pulse_already_triggered_at_time_zero_keeps_its_first_pulse_in_mimic():
+    # CSMP starts a PULSE at TIME = 0 when its trigger is already positive there; MIMIC says so
+    # with WHEN(..., START), and the translated deck gives the same numbers.
+    text = ("S = INTGRL(0., 6.*COS(6.*TIME))\nY = PULSE(0.05, 0.5 - S)\nON = INTGRL(0., Y)\n"
+            "TIMER FINTIM = 0.3, PRDEL = 0.01\nEND\nSTOP\n")
+    csmp = mimic.loads(text, "t.csmp").simulate(rtol=1e-9, atol=1e-12)
+    translated, _ = translated_text(mimic.loads(text, "t.csmp").deck, "mimic")
+    assert ", START) PULSE1 = " in translated
+    twin = mimic.loads(translated, "t.deck", dialect="mimic").simulate(rtol=1e-9, atol=1e-12)
+    same_numbers(csmp, twin)
+    assert twin[0]["ON"][-1] == pytest.approx(0.1, abs=1e-8)

@@ -182,6 +182,18 @@ def test_a_when_statement_holds_a_relation_and_its_resets(text):
     assert statement.card.line == 3
 
 
+def test_a_when_with_start_also_fires_at_the_first_time_and_prints_back_the_same():
+    from mimic.parse.unparse import _statement_card
+
+    start = parse_statement("WHEN(X .GT. 0.0, START) N = N + 1", 1)
+    assert start.at_start and not parse_statement("WHEN(X .GT. 0.0) N = N + 1", 1).at_start
+    again = parse_statement(_statement_card(start), 1)
+    assert again.at_start and expr_text(again.condition) == "X .GT. 0.0"
+    assert [(r.state, expr_text(r.expr)) for r in again.resets] == [("N", "N+1")]
+    with pytest.raises(CardSyntaxError):
+        parse_statement("WHEN(X .GT. 0.0, NOW) N = N + 1", 1)
+
+
 @pytest.mark.parametrize("op, direction", [(".GT.", 1), (".GE.", 1), (".LE.", -1), (".EQ.", 0)])
 def test_the_relation_gives_the_direction_of_the_crossing(op, direction):
     assert parse_statement(f"WHEN(T {op} TK) TK = TK + TS", 1).direction == direction
