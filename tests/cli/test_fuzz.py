@@ -129,13 +129,17 @@ class RunsSeen:
         return bad
 
 
-def test_mutated_decks_never_crash_check_or_run(tmp_path, monkeypatch):
+DECK_SLICE = 100  # seeds a test: the slices spread over the suite's workers
+
+
+@pytest.mark.parametrize("first", range(0, DECK_BUDGET, DECK_SLICE))
+def test_mutated_decks_never_crash_check_or_run(first, tmp_path, monkeypatch):
     import mimic.cli.run as run_module
 
     seen = RunsSeen(run_module.report_runs)
     monkeypatch.setattr(run_module, "report_runs", seen)
     failures, nan_seeds, codes = [], [], {}
-    for seed in range(DECK_BUDGET):
+    for seed in range(first, min(first + DECK_SLICE, DECK_BUDGET)):
         rng = random.Random(seed)
         text, what = mutate_deck(rng)
         path = tmp_path / f"fuzz{seed}.deck"
@@ -152,7 +156,7 @@ def test_mutated_decks_never_crash_check_or_run(tmp_path, monkeypatch):
             if argv[0] == "run" and seen.nan_in_ok_runs():
                 nan_seeds.append(seed)
     assert not failures, "\n".join(failures[:10])
-    assert codes.get(0, 0) > 50 and codes.get(1, 0) > 50  # the mutations reach both ends
+    assert codes.get(0, 0) > DECK_SLICE / 10 and codes.get(1, 0) > DECK_SLICE / 10  # the mutations reach both ends
     assert not nan_seeds, f"runs reported ok with NaN outputs, seeds {nan_seeds}"
 
 
