@@ -218,6 +218,7 @@ def rewrite(
     parameters: dict[str, float] | None = None,
     run: dict[str, float] | None = None,
     working: bool = False,
+    own_terms: bool = False,
 ) -> str:
     """The deck's text with ``effects`` added, marked by comment cards.
 
@@ -227,6 +228,9 @@ def rewrite(
     ``*FIT:`` comment card. ``constants`` replaces values on existing CON data cards
     and ``parameters`` on the PAR data cards of the run whose PAR values are ``run``
     (refitted ``--vary`` names). ``working`` writes the fit's working deck (gated effects).
+    ``own_terms``: an effect the deck's own CON/PAR values express (a declared friction
+    of zero force, :meth:`Kind.deck_values`) is written as those values on their data
+    cards, not as statements.
     """
     lines = list(deck.lines)
     before: dict[int, list[str]] = {}  # 0-based line -> cards to insert before it
@@ -240,7 +244,15 @@ def rewrite(
     first_statement = min((s.card.line for s in deck.statements), default=1) - 1
     con_anchor = (cons[-1].card.line - 1) if cons else None
     data_anchor = data[len(cons) - 1] if cons and len(data) >= len(cons) else None
+    constants, parameters = dict(constants or {}), dict(parameters or {})
+    why = {n: _REFITTED for n in (*constants, *parameters)}  # name -> its comment card, {} the names
     for effect in (e for e in effects if not e.spec.measurement):  # the chain is no deck statement
+        own = effect.spec.deck_values(effect, values) if own_terms and not working else {}
+        if own:
+            constants.update({n: v for n, v in own.items() if n in deck.constants})
+            parameters.update({n: v for n, v in own.items() if n not in deck.constants})
+            why.update({n: "{} set to the deck's own value of " + effect.label() + " (mimic fit)" for n in own})
+            continue
         view = _Overlay(struct, current)
         new, changed = effect.statements(view, working)
         tag = f"*FIT: {effect.label()} (added by mimic fit)"
@@ -269,9 +281,9 @@ def rewrite(
         else:
             after.setdefault(len(lines) - 1, []).append(value_card)
     if constants:
-        _replace_constants(deck, data, constants, replaced, lines)
+        _replace_constants(deck, data, constants, replaced, lines, why)
     if parameters:
-        _replace_parameters(deck, data, parameters, run or {}, replaced, before)
+        _replace_parameters(deck, data, parameters, run or {}, replaced, before, why)
     out: list[str] = []
     for i, line in enumerate(lines):
         out.extend(before.get(i, []))
@@ -285,7 +297,18 @@ def number_text_signed(v: float) -> str:
     return ("-" if v < 0 else "") + number_text(v, digits=10)
 
 
-def _replace_constants(deck: ir.Deck, data: list[int], values: dict[str, float], replaced: dict, lines: list[str]) -> None:
+_REFITTED = "refitted {} (mimic fit --vary)"
+
+
+def _because(hit: list[str], why: dict[str, str]) -> str:
+    """The comment card before a data card given new values (``why``: name -> template)."""
+    groups: dict[str, list[str]] = {}
+    for n in hit:
+        groups.setdefault(why.get(n, _REFITTED), []).append(n)
+    return "*FIT: " + "; ".join(template.format(", ".join(names)) for template, names in groups.items())
+
+
+def _replace_constants(deck: ir.Deck, data: list[int], values: dict[str, float], replaced: dict, lines: list[str], why: dict[str, str]) -> None:
     """Put refitted CON values on their data cards (one card per CON statement)."""
     for k, con in enumerate(deck.of_type(ir.Con)):
         hit = [n for n in con.names if n in values]
@@ -296,12 +319,12 @@ def _replace_constants(deck: ir.Deck, data: list[int], values: dict[str, float],
         for n in hit:
             fields[con.names.index(n)] = values[n]
         replaced[row] = [
-            f"*FIT: refitted {', '.join(hit)} (mimic fit --vary)",
+            _because(hit, why),
             "  ".join(f"{number_text_signed(v):<14}" for v in fields).rstrip(),
         ]
 
 
-def _replace_parameters(deck: ir.Deck, data: list[int], values: dict[str, float], run: dict[str, float], replaced: dict, before: dict) -> None:
+def _replace_parameters(deck: ir.Deck, data: list[int], values: dict[str, float], run: dict[str, float], replaced: dict, before: dict, why: dict[str, str]) -> None:
     """Put refitted PAR values on the PAR data cards of the fitted run.
 
     The PAR cards follow the CON cards and one card per CFN table; each repetition of
@@ -329,7 +352,7 @@ def _replace_parameters(deck: ir.Deck, data: list[int], values: dict[str, float]
             continue
         fields = [values.get(n, sets[j].get(n, 0.0)) for n in par.names]
         replaced[data[row]] = [
-            f"*FIT: refitted {', '.join(hit)} (mimic fit --vary)",
+            _because(hit, why),
             "  ".join(f"{number_text_signed(v):<14}" for v in fields).rstrip(),
         ]
 

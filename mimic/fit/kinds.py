@@ -146,6 +146,11 @@ class Kind:
     def statements(self, effect: "Effect", struct, working: bool) -> tuple[list, list]:
         raise NotImplementedError
 
+    def deck_values(self, effect: "Effect", values: dict) -> dict[str, float]:
+        """The deck's own CON/PAR values that express the effect (written on their data
+        cards by ``--write-deck`` instead of the effect's statements); {} if none do."""
+        return {}
+
     # --------------------------------------------------------------- screening
     def watch(self, effect: "Effect") -> tuple[str, ...]:
         """Model signals its probes and trials read (besides the structure's own)."""
@@ -540,22 +545,67 @@ class BodyForce(Single):
 
 
 class CoulombFriction(BodyForce):
-    """Dry friction ``FSW(V, C, 0, -C)`` on a body not already switched on its velocity."""
+    """Dry friction ``FSW(V, C, 0, -C)`` on a body.
+
+    A body whose velocity the deck already switches with a nonzero force has its friction
+    declared (refit its parameter with ``--vary``): no place. A declared friction whose
+    force is identically zero at the run's values (``FDD = (MD*G)*CF`` with ``CF = 0``)
+    is the deck's own place for the missing friction: the size ``C`` is added to the
+    switched force, ``FSW(V, X + C, 0, -X - C)``, and when ``X`` is linear in one CON/PAR
+    (``CF``) the fit reports that parameter's equivalent value and writes it on its data
+    card instead of new statements. Any other switch of zero force gets a friction of
+    its own beside it.
+    """
 
     name = "coulomb_friction"
     code = "FRC"
     public_names = ("force",)
 
     def places(self, struct):
-        switched = {
-            sw.site.args[0].name
-            for sw in struct.sorted.switches
-            if sw.func == "FSW" and isinstance(sw.site, ir.Call) and isinstance(sw.site.args[0], ir.Name)
-        }
+        by_velocity: dict[str, list] = {}
+        for sw in struct.switched:
+            by_velocity.setdefault(sw.velocity, []).append(sw)
         for body in struct.bodies:
-            if body.velocity in switched:
-                continue  # the deck already switches on this velocity: a declared friction (refit it with --vary)
-            yield body.acceleration, None, {"velocity": body.velocity, "mass": body.mass}
+            switches = by_velocity.get(body.velocity, [])
+            if not all(sw.zero for sw in switches):
+                continue  # a declared friction of nonzero force: refit its parameter with --vary
+            info = {"velocity": body.velocity, "mass": body.mass}
+            declared = next((sw for sw in switches if sw.force), None)
+            if declared is not None:
+                info["declared"] = declared
+                equivalent = struct.linear_in(declared.site.args[1])  # the value for V < 0, sign*size
+                if equivalent is not None:
+                    p, value, slope = equivalent
+                    info["equivalent"] = (p, value, slope * declared.sign)
+            yield body.acceleration, None, info
+
+    def public(self, effect, values, cov):
+        params, unc = super().public(effect, values, cov)
+        equivalent = effect.info.get("equivalent")
+        if equivalent is not None:  # the force in the deck's own terms (CF of FDD = (MD*G)*CF)
+            p, value, slope = equivalent
+            params[p] = value + params["force"] / slope
+            if "force" in unc:
+                unc[p] = unc["force"] / abs(slope)
+        return params, unc
+
+    def deck_values(self, effect, values):
+        equivalent = effect.info.get("equivalent")
+        if equivalent is None:
+            return {}
+        p, value, slope = equivalent
+        return {p: value + values[effect.param_names[0]] / slope}
+
+    def statements(self, effect, struct, working):
+        declared = effect.info.get("declared")
+        if declared is None:
+            return super().statements(effect, struct, working)
+        c = name(effect.param_names[0])
+        v, below, at, above = declared.site.args
+        grow, shrink = (add, sub) if declared.sign > 0 else (sub, add)
+        # the deck's own switch on V: no new crossing, in the working deck or the final one
+        switch = call("FSW", v, grow(below, c), at, shrink(above, c))
+        return [], [(declared.target, replace(struct.expressions[declared.target], declared.site, switch))]
 
     def force(self, effect, c, v, working):
         # in the working deck the switch reads C*V: no crossing while the effect is absent
@@ -1075,7 +1125,10 @@ class SqueezeFilm(Kind):
 
     def places(self, struct):
         for cl in struct.clearances:
-            yield cl.target, None, {"clearance": cl}
+            info = {"clearance": cl}
+            if cl.zone is not None:  # the bounds' values at the run, for the screening's gap
+                info["zone"] = tuple(struct.constant_value(e) for e in cl.zone)
+            yield cl.target, None, info
 
     def bounds(self, effect):
         return ((0.0, INF), (FILM_MIN, INF))
@@ -1105,7 +1158,11 @@ class SqueezeFilm(Kind):
         c, t = (name(n) for n in effect.param_names)
         p1, p2 = cl.positions
         v1, v2 = cl.velocities
-        gap = sub(name(p2), name(p1)) if cl.closing > 0 else sub(name(p1), name(p2))
+        if cl.zone is not None:  # a dead zone: the nearer of its two faces
+            lo, hi = cl.zone
+            gap = call("MIN", sub(sub(name(p1), name(p2)), lo), sub(hi, sub(name(p1), name(p2))))
+        else:
+            gap = sub(name(p2), name(p1)) if cl.closing > 0 else sub(name(p1), name(p2))
         opening = mul(num(0.5), add(name(s + "G"), call("ABS", name(s + "G"))))
         r = name(s + "R")
         force = mul(mul(c, sub(name(v1), name(v2))), mul(mul(r, r), r))
@@ -1123,6 +1180,10 @@ class SqueezeFilm(Kind):
         p1, p2 = cl.positions
         if p1 not in scene.signals or p2 not in scene.signals:
             return None
+        if cl.zone is not None:
+            lo, hi = effect.info["zone"]
+            d = scene.signals[p1] - scene.signals[p2]
+            return np.minimum(d - lo, hi - d)
         return cl.closing * (scene.signals[p2] - scene.signals[p1])
 
     def scales(self, effect, scene):

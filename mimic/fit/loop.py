@@ -259,7 +259,7 @@ def fit(model, record: Record, overrides: dict[str, float] | None = None, option
     sigma = noise_scales(record)
     hold = signals.blocks_mask(record.n_samples)
     fit_mask = ~hold
-    struct = Structure(model.sorted)
+    struct = Structure(model.sorted, known_values)
     effects = discover(struct, channels=tuple(channels))
     watch = _watch_names(struct, effects)
     _check_size(record, fit_mask, hold, [len(e.param_names) for e in effects] + ([terms_max()] if options.terms else []), len(vary), model.path)
@@ -405,6 +405,7 @@ def fit(model, record: Record, overrides: dict[str, float] | None = None, option
         constants={n: values[n] for n in vary if n in model.constants},
         parameters={n: values[n] for n in vary if n in model.parameter_names},
         run={n: fixed[n] for n in model.parameter_names},
+        own_terms=True,
     )
     if not accepted:
         evidence.append("no missing effect found; strongest unexplained signature: " + _strongest(trace_first or {}))

@@ -18,18 +18,22 @@ The effect library (:mod:`mimic.fit.effects`) asks these questions of any deck, 
   (the valve spring ``FD5 = XD*KDG+PL`` of the thesis decks);
 * a **clearance** is a contact that can open: a coupling switched on its own stretch,
   ``F = FSW(P1-P2, 0., 0., FC)`` (the cam-follower contact ``F4`` of the thesis decks) or
-  ``FSW(P1-P2, FC, 0., 0.)``, or a coupling between a profile and a body (a cam-follower
-  contact written without its switch); see :class:`Clearance`;
+  ``FSW(P1-P2, FC, 0., 0.)``, a coupling between a profile and a body (a cam-follower
+  contact written without its switch), or a spring on a dead zone ``K*DZN(P1-P2, LO, HI)``
+  (written inline or as a statement of its own, as the backlash kind writes it: the
+  play of a gear pair or a journal in its bearing, closed on either face); see
+  :class:`Clearance`;
 * a **constant-speed drive** is a prescribed motion whose velocity is a constant (the motor
   ``XM = 5.0*T``, ``1DXM = 5.0``), loaded by the couplings it drives; see :class:`Drive`.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import cached_property
 
 from mimic import ir
+from mimic.compile.fold import fold
 from mimic.fit.exprs import additive_terms, names_in
 
 
@@ -104,6 +108,9 @@ class Clearance:
     ``target`` (that of the coupling's damper, or of its spring without a damper).
     ``coupling`` is the contact's spring-damper statement (``FD4``), which ``target``
     (``F4``) switches, or ``target`` itself for an unswitched contact.
+    ``zone`` is the dead zone's bounds (LO, HI) of a ``DZN(P1-P2, LO, HI)`` clearance,
+    closed on either face: its opening is ``MIN(P1-P2-LO, HI-(P1-P2))`` (``closing`` is
+    then +1 and unused); None for a one-sided contact.
     """
 
     target: str
@@ -112,6 +119,7 @@ class Clearance:
     velocities: tuple[str, str]
     closing: int
     sign: int
+    zone: tuple[ir.Expr, ir.Expr] | None = None
 
 
 @dataclass(frozen=True)
@@ -129,10 +137,35 @@ class Drive:
 
 
 @dataclass(frozen=True)
+class Switched:
+    """A switch ``FSW(V, A, Z, B)`` on a body's velocity ``V``, the whole of statement ``target``.
+
+    ``force`` is True when the switched values are ``X`` and ``-X`` (either way round) of
+    one expression ``X`` and ``target`` enters the body's balance directly (``sign`` is
+    +1 or -1 there): a declared friction whose size is ``X``; False for any other switch.
+    ``zero`` is True when ``A``, ``Z`` and ``B`` are all identically zero at the run's
+    CON/PAR values (:attr:`Structure.values`): a declared force this run leaves out.
+    """
+
+    target: str
+    site: ir.Call
+    velocity: str
+    force: bool
+    sign: int
+    zero: bool
+
+
+@dataclass(frozen=True)
 class Structure:
-    """The deck's mechanical reading (see the module docstring)."""
+    """The deck's mechanical reading (see the module docstring).
+
+    ``values`` are the CON/PAR values of the run the structure is read for (default: the
+    deck's data cards and its PAR set when it has only one); only :attr:`switched`'s
+    ``zero`` depends on them.
+    """
 
     sorted: ir.SortedModel
+    values: dict = field(default_factory=dict, compare=False)
 
     @cached_property
     def statements(self) -> dict[str, ir.Assign]:
@@ -302,7 +335,57 @@ class Structure:
             found = self._clearance(target, c, c.positions, spring_sign)
             if found is not None:
                 out.append(found)
+        out.extend(self._dead_zones())
         return tuple(out)
+
+    def _dead_zones(self) -> list[Clearance]:
+        """Clearances ``F = K*DZN(P1-P2, LO, HI) [+ D*(V1-V2)]`` (the zone inline or a
+        statement ``Z = DZN(...)`` of its own), with constant bounds, LO < HI at the run's
+        values, and a velocity for P1 and P2 (a state's rate, or the statement's damper)."""
+        def zone_of(e: ir.Expr) -> ir.Call | None:
+            if isinstance(e, ir.Name) and e.name in self.statements and e.name not in self.state_names:
+                e = self.statements[e.name].expr
+            if not (isinstance(e, ir.Call) and e.func == "DZN" and len(e.args) == 3):
+                return None
+            x = e.args[0]
+            ok = isinstance(x, ir.Binary) and x.op == "-" and isinstance(x.left, ir.Name) and isinstance(x.right, ir.Name)
+            return e if ok else None
+
+        out = []
+        for target, expr in self.expressions.items():
+            if target in self.state_names:
+                continue
+            terms = additive_terms(expr)
+            for sign, term in terms:
+                if not (isinstance(term, ir.Binary) and term.op == "*"):
+                    continue
+                zone, coefficient = zone_of(term.right), term.left
+                if zone is None:
+                    zone, coefficient = zone_of(term.left), term.right
+                stiffness = self.constant_value(coefficient)
+                if zone is None or not stiffness:
+                    continue
+                x, lo, hi = zone.args
+                p1, p2 = x.left.name, x.right.name
+                bounds = self.constant_value(lo), self.constant_value(hi)
+                if not (p1 in self.state_names or p2 in self.state_names) or None in bounds or not bounds[0] < bounds[1]:
+                    continue
+                velocities, damper_sign = (self.velocity_of(p1), self.velocity_of(p2)), None
+                for dsign, other in terms:
+                    d = _scaled_difference(other)
+                    if d is None or other is term:
+                        continue
+                    if self.rate_of.get(p1) == d.left.name or self.rate_of.get(p2) == d.right.name:
+                        velocities, damper_sign = (d.left.name, d.right.name), dsign
+                        break
+                    if self.rate_of.get(p1) == d.right.name or self.rate_of.get(p2) == d.left.name:
+                        velocities, damper_sign = (d.right.name, d.left.name), -dsign
+                        break
+                if not all(velocities):
+                    continue
+                spring_sign = sign if stiffness > 0 else -sign
+                out.append(Clearance(target, target, (p1, p2), velocities, 1, damper_sign or spring_sign, (lo, hi)))
+        return out
 
     def _clearance(self, target: str, c: Coupling, positions: tuple[str, str], closing: int) -> Clearance | None:
         velocities = tuple(c.velocities.get(p) or self.velocity_of(p) for p in positions)
@@ -331,6 +414,80 @@ class Structure:
                 loads.append((spring_sign * (1 if c.difference.left.name == motion else -1), c.target))
             if loads:
                 out.append(Drive(motion, v, tuple(loads)))
+        return tuple(out)
+
+    @cached_property
+    def run_values(self) -> dict[str, float]:
+        """The run's CON/PAR values (see the class docstring)."""
+        if self.values:
+            return {k: float(v) for k, v in self.values.items()}
+        deck = self.sorted.deck
+        out = {k: float(v) for k, v in deck.constants.items()}
+        if len(deck.parameter_sets) == 1:
+            out.update({k: float(v) for k, v in deck.parameter_sets[0].items()})
+        return out
+
+    def constant_value(self, e: ir.Expr, values: dict[str, float] | None = None) -> float | None:
+        """The value of ``e`` at the run's values (or ``values``), through the statements
+        of constants it reads; None if it depends on a state, ``T`` or a switch."""
+        env = dict(self.run_values if values is None else values)
+        for n in sorted(names_in(e)):
+            if n in env or n == "T" or n in self.state_names or self.sources.get(n):
+                continue
+            expr = self.expressions.get(n)
+            value = self.constant_value(expr, env) if expr is not None and not (set(names_in(expr)) & {n}) else None
+            if value is None:
+                return None
+            env[n] = value
+        return fold(e, env)
+
+    def constants_read(self, e: ir.Expr) -> set[str]:
+        """The run's CON/PAR names ``e`` reads, directly or through statements of constants."""
+        out: set[str] = set()
+        for n in names_in(e):
+            if n in self.run_values:
+                out.add(n)
+            elif n != "T" and n not in self.state_names and not self.sources.get(n) and n in self.expressions:
+                out |= self.constants_read(self.expressions[n])
+        return out
+
+    def linear_in(self, e: ir.Expr) -> tuple[str, float, float] | None:
+        """(P, value, slope) when ``e`` is, at the run's values, ``e0 + slope*(P - value)``
+        in exactly one CON/PAR ``P`` with a nonzero slope (the others held): the deck's own
+        parameter of the quantity ``e`` (``CF`` of ``FDD = (MD*G)*CF``); else None."""
+        base = self.constant_value(e)
+        if base is None:
+            return None
+        found = []
+        for p in sorted(self.constants_read(e)):
+            v = self.run_values[p]
+            step = max(abs(v), 1.0)
+            ups = [self.constant_value(e, {**self.run_values, p: v + k * step}) for k in (1, 2)]
+            if any(u is None for u in ups):
+                return None
+            slope = (ups[0] - base) / step
+            if slope == 0.0:
+                continue
+            if abs(ups[1] - base - 2 * slope * step) > 1e-9 * (abs(base) + abs(2 * slope * step)):
+                return None  # nonlinear in P: no one parameter carries the quantity
+            found.append((p, v, slope))
+        return found[0] if len(found) == 1 else None
+
+    @cached_property
+    def switched(self) -> tuple[Switched, ...]:
+        """The FSW switches on a body's velocity (see :class:`Switched`), in sort order."""
+        bodies = {b.velocity: b for b in self.bodies}
+        out = []
+        for sw in self.sorted.switches:
+            site = sw.site
+            if not (sw.func == "FSW" and isinstance(site, ir.Call) and isinstance(site.args[0], ir.Name) and site.args[0].name in bodies):
+                continue
+            v = site.args[0].name
+            below, at, above = site.args[1:]
+            zero = all(self.constant_value(e) == 0.0 for e in (below, at, above))
+            sign = _balance_sign(self.statements.get(bodies[v].acceleration), sw.statement.target) if sw.statement.expr is site else 0
+            force = sign != 0 and _is_zero(at) and (_negation(below, above) or _negation(above, below))
+            out.append(Switched(sw.statement.target, site, v, force, sign, zero))
         return tuple(out)
 
     def velocity_of(self, position: str) -> str | None:
@@ -362,6 +519,28 @@ class Structure:
 
 def _is_zero(e: ir.Expr) -> bool:
     return isinstance(e, ir.Num) and e.value == 0.0
+
+
+def _negation(a: ir.Expr, b: ir.Expr) -> bool:
+    """``b`` is ``-a`` (the same expression under a unary minus)."""
+    return isinstance(b, ir.Unary) and b.op == "-" and _same(b.operand, a)
+
+
+def _same(a: ir.Expr, b: ir.Expr) -> bool:
+    """Structural equality of two expressions, ignoring source locations."""
+    if type(a) is not type(b):
+        return False
+    if isinstance(a, ir.Num):
+        return a.value == b.value
+    if isinstance(a, ir.Name):
+        return a.name == b.name
+    if isinstance(a, ir.Unary):
+        return a.op == b.op and _same(a.operand, b.operand)
+    if isinstance(a, (ir.Binary, ir.Compare)):
+        return a.op == b.op and _same(a.left, b.left) and _same(a.right, b.right)
+    if isinstance(a, ir.Call):
+        return a.func == b.func and len(a.args) == len(b.args) and all(_same(x, y) for x, y in zip(a.args, b.args))
+    return a == b
 
 
 def _scaled_difference(term: ir.Expr) -> ir.Binary | None:

@@ -52,9 +52,10 @@ def parse_effect(text: str) -> EffectSpec:
     return EffectSpec(kind, target, values)
 
 
-def place(model, specs: list[EffectSpec]) -> tuple[list[Effect], dict[str, float]]:
-    """The deck's effects matching ``specs`` and their internal parameter values."""
-    struct = Structure(model.sorted)
+def place(model, specs: list[EffectSpec], run: dict[str, float] | None = None) -> tuple[list[Effect], dict[str, float]]:
+    """The deck's effects matching ``specs`` and their internal parameter values, placed
+    for the run of CON/PAR values ``run`` (default: the deck's own)."""
+    struct = Structure(model.sorted, {**model.constants, **(run or {})})
     available = discover(struct)
     chosen: list[Effect] = []
     values: dict[str, float] = {}
@@ -112,8 +113,9 @@ def synthesize(
     unknown = [c for c in names if c not in model.variable_names or c == "T"]
     if unknown:
         raise UsageError(f"--channels: {', '.join(unknown)} not a variable of the deck")
-    effects, values = place(model, specs)
-    text = rewrite(model.deck, effects, Structure(model.sorted), values) if effects else "\n".join(model.deck.lines) + "\n"
+    struct = Structure(model.sorted, {**model.constants, **fixed})
+    effects, values = place(model, specs, fixed)
+    text = rewrite(model.deck, effects, struct, values) if effects else "\n".join(model.deck.lines) + "\n"
     injected = loads(text, path=model.path)
     t_end = _t_end(model, {**model.constants, **fixed})
     t = sample_times(t_end - max(offset, 0.0), rate)
