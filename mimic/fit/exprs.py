@@ -168,3 +168,20 @@ def card(target: str, expr_text: str) -> str:
     if len(target) <= 8:
         return f"{'':9}{target:<9}{expr_text}"
     return f"{'':9}{target} = {expr_text}"
+
+
+def same_expr(a: ir.Expr, b: ir.Expr) -> bool:
+    """Structural equality of two expressions, ignoring source locations."""
+    if type(a) is not type(b):
+        return False
+    if isinstance(a, ir.Num):
+        return a.value == b.value
+    if isinstance(a, ir.Name):
+        return a.name == b.name
+    if isinstance(a, ir.Unary):
+        return a.op == b.op and same_expr(a.operand, b.operand)
+    if isinstance(a, (ir.Binary, ir.Compare)):
+        return a.op == b.op and same_expr(a.left, b.left) and same_expr(a.right, b.right)
+    if isinstance(a, ir.Call):
+        return a.func == b.func and len(a.args) == len(b.args) and all(same_expr(x, y) for x, y in zip(a.args, b.args))
+    return a == b

@@ -27,7 +27,8 @@ import numpy as np
 from mimic import ir
 from mimic.errors import UsageError
 from mimic.fit import signals
-from mimic.fit.exprs import add, additive_terms, call, div, mul, name, num, replace, sub
+from mimic.fit.exprs import add, additive_terms, call, div, mul, name, num, replace, same_expr, sub
+from mimic.fit.structure import negation
 
 if TYPE_CHECKING:  # pragma: no cover
     from mimic.fit.effects import Effect
@@ -604,7 +605,9 @@ class CoulombFriction(BodyForce):
         v, below, at, above = declared.site.args
         grow, shrink = (add, sub) if declared.sign > 0 else (sub, add)
         # the deck's own switch on V: no new crossing, in the working deck or the final one
-        switch = call("FSW", v, grow(below, c), at, shrink(above, c))
+        low = grow(below, c)
+        high = ir.Unary("-", low) if negation(below, above) else shrink(above, c)
+        switch = call("FSW", v, low, at, high)
         return [], [(declared.target, replace(struct.expressions[declared.target], declared.site, switch))]
 
     def force(self, effect, c, v, working):
@@ -1158,9 +1161,13 @@ class SqueezeFilm(Kind):
         c, t = (name(n) for n in effect.param_names)
         p1, p2 = cl.positions
         v1, v2 = cl.velocities
-        if cl.zone is not None:  # a dead zone: the nearer of its two faces
+        if cl.zone is not None:  # a dead zone: the distance to its nearer face, (HI-LO)/2 - |P1-P2-(LO+HI)/2|
             lo, hi = cl.zone
-            gap = call("MIN", sub(sub(name(p1), name(p2)), lo), sub(hi, sub(name(p1), name(p2))))
+            stretch = sub(name(p1), name(p2))
+            if isinstance(lo, ir.Unary) and lo.op == "-" and same_expr(lo.operand, hi):
+                gap = sub(hi, call("ABS", stretch))  # DZN(P1-P2, -C, C): C - |P1-P2|
+            else:
+                gap = sub(mul(num(0.5), sub(hi, lo)), call("ABS", sub(stretch, mul(num(0.5), add(lo, hi)))))
         else:
             gap = sub(name(p2), name(p1)) if cl.closing > 0 else sub(name(p1), name(p2))
         opening = mul(num(0.5), add(name(s + "G"), call("ABS", name(s + "G"))))

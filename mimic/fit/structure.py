@@ -34,7 +34,7 @@ from functools import cached_property
 
 from mimic import ir
 from mimic.compile.fold import fold
-from mimic.fit.exprs import additive_terms, names_in
+from mimic.fit.exprs import additive_terms, names_in, same_expr
 
 
 @dataclass(frozen=True)
@@ -486,7 +486,7 @@ class Structure:
             below, at, above = site.args[1:]
             zero = all(self.constant_value(e) == 0.0 for e in (below, at, above))
             sign = _balance_sign(self.statements.get(bodies[v].acceleration), sw.statement.target) if sw.statement.expr is site else 0
-            force = sign != 0 and _is_zero(at) and (_negation(below, above) or _negation(above, below))
+            force = sign != 0 and _is_zero(at) and negation(below, above)
             out.append(Switched(sw.statement.target, site, v, force, sign, zero))
         return tuple(out)
 
@@ -521,26 +521,10 @@ def _is_zero(e: ir.Expr) -> bool:
     return isinstance(e, ir.Num) and e.value == 0.0
 
 
-def _negation(a: ir.Expr, b: ir.Expr) -> bool:
-    """``b`` is ``-a`` (the same expression under a unary minus)."""
-    return isinstance(b, ir.Unary) and b.op == "-" and _same(b.operand, a)
-
-
-def _same(a: ir.Expr, b: ir.Expr) -> bool:
-    """Structural equality of two expressions, ignoring source locations."""
-    if type(a) is not type(b):
-        return False
-    if isinstance(a, ir.Num):
-        return a.value == b.value
-    if isinstance(a, ir.Name):
-        return a.name == b.name
-    if isinstance(a, ir.Unary):
-        return a.op == b.op and _same(a.operand, b.operand)
-    if isinstance(a, (ir.Binary, ir.Compare)):
-        return a.op == b.op and _same(a.left, b.left) and _same(a.right, b.right)
-    if isinstance(a, ir.Call):
-        return a.func == b.func and len(a.args) == len(b.args) and all(_same(x, y) for x, y in zip(a.args, b.args))
-    return a == b
+def negation(a: ir.Expr, b: ir.Expr) -> bool:
+    """``b`` is ``-a`` (``-X`` and ``X``; ``-MU*N`` and ``MU*N``)."""
+    (sa, ra), (sb, rb) = _split_sign(a), _split_sign(b)
+    return sa == -sb and same_expr(ra, rb)
 
 
 def _scaled_difference(term: ir.Expr) -> ir.Binary | None:

@@ -29,6 +29,10 @@ CASES = [
     # damping at closure C = 1 lbf-s/in half the contact's own damper DCD.
     ("camjump.deck", "squeeze_film:damping=1.0,film=3e-4", "XD", 1000, 1e-5,
      ("squeeze_film", "F4"), {"damping": 1.0, "film": 3e-4}),
+    # a dead-zone clearance (the play of a gear pair, DZN(X1-X2,-C,C), C = 2e-3 in): the
+    # film a quarter of the widest opening C, the damping at closure the mesh damper D's
+    ("gearplay.deck", "squeeze_film:damping=0.2,film=5e-4", "X2", 1000, 1e-5,
+     ("squeeze_film", "FM"), {"damping": 0.2, "film": 5e-4}),
     # a motor of 50 times the cam's mass (compliance 0.02), slip stiffness 5000 lbf-s/in
     # (a 0.2 % speed dip under the cam's 40 lbf peak load): slip time J/S = 0.01 s
     ("camfollower.deck", "drive_motor:compliance=0.02,slip_time=0.01,torque=0", "XD", 1000, 1e-5,
@@ -36,7 +40,7 @@ CASES = [
 ]
 
 
-@pytest.mark.parametrize("deck,effect,channel,rate,noise,kind_target,expected", CASES, ids=[c[1].split(":")[0] for c in CASES])
+@pytest.mark.parametrize("deck,effect,channel,rate,noise,kind_target,expected", CASES, ids=[c[0].split(".")[0] + "-" + c[1].split(":")[0] for c in CASES])
 def test_koster_effect_is_found_sized_and_written(models, deck, effect, channel, rate, noise, kind_target, expected):
     model = models(deck)
     record = measured(model, [effect], [channel], rate, noise)
@@ -60,6 +64,7 @@ PLACES = [
     ("cycloidal.deck", ["F4"], ["XM"]),
     ("camfollower.deck", ["FD4"], ["XM"]),
     ("camjump.deck", ["F4"], ["XM"]),
+    ("gearplay.deck", ["FM"], []),  # a dead zone; a drive of varying speed
     ("drivetrain.deck", [], []),  # no contact that opens; a drive of varying speed
     ("valvespring.deck", [], []),  # a cam lift (of T) on a tappet spring: no motor, no contact switch
     ("pendulum.deck", [], []),
@@ -88,6 +93,25 @@ def test_switched_contact_is_damped_outside_its_switch(models):
     assert shown["F4"] == "FSW(DCF-XD,0.0,0.0,FD4)+SQZ1F"
     (d,) = struct.drives
     assert (d.motion, d.velocity, d.loads) == ("XM", "1DXM", ((1, "FD1"),))
+
+
+def test_dead_zone_clearance_is_damped_on_the_distance_to_its_nearer_face(models):
+    struct = Structure(models("gearplay.deck").sorted)
+    (cl,) = struct.clearances
+    assert (cl.target, cl.coupling, cl.positions, cl.velocities, cl.sign) == ("FM", "FM", ("X1", "X2"), ("V1", "1DX2"), 1)
+    new, changed = find(discover(struct), "squeeze_film", "FM").statements(struct)
+    from mimic.fit.exprs import render
+
+    shown = {t: render(x) for t, x in new + changed}
+    assert shown["SQZ1G"] == "C-ABS(X1-X2)"
+    assert shown["FM"] == "K*Z+D*(V1-1DX2)+SQZ1F"
+
+
+def test_a_dead_zone_record_without_a_film_gets_no_squeeze_film(models):
+    model = models("gearplay.deck")
+    report = to_json(fit(model, measured(model, [], ["X2"], 1000, 1e-5), options=Options(max_effects=1)))
+    assert report["effects"] == [] and not report["unexplained"]
+    assert any(c["kind"] == "squeeze_film" for c in report["candidates"])
 
 
 def _absent_deck(model, kind):

@@ -155,3 +155,67 @@ def test_number_text_is_a_fortran_literal():
     assert number_text(1e-5) == "1.0E-05"
     assert number_text(161.5676) == "161.5676"
     assert number_text(2.5e8) == "2.5E+08"
+
+
+def test_a_declared_friction_of_zero_force_is_the_place_for_the_missing_one():
+    """FD6 = FSW(1DXD, FDD, 0., -FDD), FDD = (MD*G)*CF: with CF = 0 in the run the lens
+    friction is placed on the deck's own switch and reads as CF; with the deck's CF = 1
+    it is a declared friction (refit CF with --vary) and gets no place."""
+    original, plain = structure(ROOT / "decks" / "polynomial.deck")
+    assert ("coulomb_friction", "2DXD", None) not in labels(plain)
+    s = Structure(plain.sorted, {**original.constants, "KMC": 1e4, "CF": 0.0})
+    (lens,) = [e for e in discover(s) if e.kind == "coulomb_friction" and e.target == "2DXD"]
+    force = original.constants["MD"] * original.constants["G"]
+    p, value, slope = lens.info["equivalent"]
+    assert (p, value) == ("CF", 0.0) and slope == pytest.approx(force)
+    new, changed = lens.statements(s, working=True)
+    c = lens.param_names[0]
+    assert new == [] and [(t, render(e)) for t, e in changed] == [("FD6", f"FSW(1DXD,FDD+{c},0.,-(FDD+{c}))")]
+    params, _ = lens.public({c: 0.5 * force})
+    assert params == {"force": 0.5 * force, "CF": pytest.approx(0.5)}
+    # --write-deck: the deck's own CF card carries it; the working deck adds the switch's size
+    text = rewrite(original, [lens], s, {c: 0.5 * force}, own_terms=True)
+    again = parse_deck(text)
+    assert again.constants["CF"] == pytest.approx(0.5) and c not in again.constants
+    assert "*FIT: CF set to the deck's own value of coulomb_friction on 2DXD (mimic fit)" in text
+    assert parse_deck(rewrite(original, [lens], s, {c: 0.0}, working=True)).constants["CF"] == original.constants["CF"]
+
+
+def _switched(friction):
+    text = (
+        f"{'':18}CON(M,K,MU,N)\n{'':9}{'2DX':<9}(FF-K*X)/M\n{'':9}{'1DX':<9}INT(2DX,1.)\n"
+        f"{'':9}{'X':<9}INT(1DX,0.)\n{'':9}{'FF':<9}{friction}\n{'':18}FIN(T,1.)\n{'':18}END\n1. 2. 0. 4.\n"
+    )
+    s = Structure(sort_deck(parse_deck(text)))
+    return s, [e for e in discover(s) if e.kind == "coulomb_friction"]
+
+
+def test_zero_friction_is_read_from_values_not_names():
+    s, (e,) = _switched("FSW(1DX,MU*N,0.,-MU*N)")  # MU = 0 on the data card
+    assert e.info["declared"].target == "FF" and e.info["equivalent"][:2] == ("MU", 0.0)
+    assert e.public({e.param_names[0]: 2.0})[0]["MU"] == pytest.approx(0.5)  # 2 lbf / N
+    assert _switched("FSW(1DX,K*N,0.,-K*N)")[1] == []  # a nonzero declared friction: --vary's job
+    s, (e,) = _switched("-FSW(1DX,-MU*N,0.,MU*N)")  # zero, but not the switch's whole statement
+    assert "declared" not in e.info  # a friction of its own beside it
+    _, (e,) = _switched("FSW(1DX,MU*MU,0.,-MU*MU)")  # not linear in one parameter: force only
+    assert e.info["declared"].target == "FF" and "equivalent" not in e.info
+
+
+def _zones(force, extra=""):
+    text = (
+        f"{'':18}CON(M,K,D,C)\n{'':9}{'X1':<9}.01*SIN(30.*T)\n{'':9}{'V1':<9}.3*COS(30.*T)\n"
+        f"{'':9}{'2DX2':<9}FM/M\n{'':9}{'1DX2':<9}INT(2DX2,0.)\n{'':9}{'X2':<9}INT(1DX2,0.)\n"
+        f"{'':9}{'FM':<9}{force}\n{extra}{'':18}FIN(T,1.)\n{'':18}END\n1. 2. 3. .002\n"
+    )
+    return Structure(sort_deck(parse_deck(text))).clearances
+
+
+def test_a_dead_zone_is_a_clearance_inline_or_on_its_own_card():
+    (cl,) = _zones("K*DZN(X1-X2,-C,C)+D*(V1-1DX2)")
+    assert (cl.target, cl.positions, cl.velocities, cl.sign) == ("FM", ("X1", "X2"), ("V1", "1DX2"), 1)
+    assert [render(b) for b in cl.zone] == ["-C", "C"]
+    (cl,) = _zones("-K*Z-D*(1DX2-V1)", f"{'':9}{'Z':<9}DZN(X2-X1,-C,2.*C)\n")  # the force on X1, from X2
+    assert (cl.positions, cl.velocities, cl.sign) == (("X2", "X1"), ("1DX2", "V1"), -1)
+    assert _zones("K*DZN(X1-X2,-C,T)+D*(V1-1DX2)") == ()  # a zone that moves: no clearance of the run
+    assert _zones("K*DZN(X1-X2,C,-C)+D*(V1-1DX2)") == ()  # empty at the run's values
+    assert _zones("K*DZN(X1-X2,-C,C)") == ()  # X1 has no velocity the deck names
