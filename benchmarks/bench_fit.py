@@ -118,13 +118,14 @@ def case_two():
     from mimic.fit.synth import parse_effect, synthesize
 
     model = mimic.load(ROOT / "decks" / "polynomial.deck")
-    # the real lens has the deck's declared friction (CF = 1); the deck fitted has none
+    # the real lens has the deck's declared friction (CF = 1); the deck is fitted with CF = 0,
+    # so its own friction switch FD6 is where the missing friction goes (reported as CF too)
     truth = {"KMC": 10000.0, "CF": 1.0}
     t, data, _ = synthesize(model, [parse_effect("surface_error:target=DCF,amplitude=1e-3,wavenumber=161.5676,phase=0")], ["XD"], 2000.0, noise=1e-5, seed=1, overrides=truth)
     start = time.perf_counter()
     result = fit(model, Record("bench.csv", t, data), {"KMC": 10000.0, "CF": 0.0}, Options(max_effects=3))
     force = float(model.constants["MD"]) * float(model.constants["G"]) * truth["CF"]
-    return result, time.perf_counter() - start, 120.0, f"surface_error amplitude 1e-3, wavenumber 161.5676; lens friction {force:.4g} lbf"
+    return result, time.perf_counter() - start, 120.0, f"surface_error amplitude 1e-3, wavenumber 161.5676; lens friction {force:.4g} lbf (CF 1)"
 
 
 def case_chain():
