@@ -427,28 +427,28 @@ class Structure:
             out.update({k: float(v) for k, v in deck.parameter_sets[0].items()})
         return out
 
-    def constant_value(self, e: ir.Expr, values: dict[str, float] | None = None) -> float | None:
+    def constant_value(self, e: ir.Expr, values: dict[str, float] | None = None, through: frozenset[str] = frozenset()) -> float | None:
         """The value of ``e`` at the run's values (or ``values``), through the statements
-        of constants it reads; None if it depends on a state, ``T`` or a switch."""
+        of constants it reads; None if it depends on a state, ``T``, a switch or a loop."""
         env = dict(self.run_values if values is None else values)
         for n in sorted(names_in(e)):
             if n in env or n == "T" or n in self.state_names or self.sources.get(n):
                 continue
             expr = self.expressions.get(n)
-            value = self.constant_value(expr, env) if expr is not None and not (set(names_in(expr)) & {n}) else None
+            value = self.constant_value(expr, env, through | {n}) if expr is not None and n not in through else None
             if value is None:
                 return None
             env[n] = value
         return fold(e, env)
 
-    def constants_read(self, e: ir.Expr) -> set[str]:
+    def constants_read(self, e: ir.Expr, through: frozenset[str] = frozenset()) -> set[str]:
         """The run's CON/PAR names ``e`` reads, directly or through statements of constants."""
         out: set[str] = set()
         for n in names_in(e):
             if n in self.run_values:
                 out.add(n)
-            elif n != "T" and n not in self.state_names and not self.sources.get(n) and n in self.expressions:
-                out |= self.constants_read(self.expressions[n])
+            elif n != "T" and n not in self.state_names and not self.sources.get(n) and n in self.expressions and n not in through:
+                out |= self.constants_read(self.expressions[n], through | {n})
         return out
 
     def linear_in(self, e: ir.Expr) -> tuple[str, float, float] | None:
