@@ -219,6 +219,7 @@ def rewrite(
     run: dict[str, float] | None = None,
     working: bool = False,
     own_terms: bool = False,
+    given: dict[str, float] | None = None,
 ) -> str:
     """The deck's text with ``effects`` added, marked by comment cards.
 
@@ -230,7 +231,9 @@ def rewrite(
     (refitted ``--vary`` names). ``working`` writes the fit's working deck (gated effects).
     ``own_terms``: an effect the deck's own CON/PAR values express (a declared friction
     of zero force, :meth:`Kind.deck_values`) is written as those values on their data
-    cards, not as statements.
+    cards, not as statements. ``given`` holds the run's values given apart from the
+    deck's cards (``NAME=VALUE`` on the command line): the CON values among them are
+    written on their data cards too, so that the deck read alone makes the same run.
     """
     lines = list(deck.lines)
     before: dict[int, list[str]] = {}  # 0-based line -> cards to insert before it
@@ -246,6 +249,9 @@ def rewrite(
     data_anchor = data[len(cons) - 1] if cons and len(data) >= len(cons) else None
     constants, parameters = dict(constants or {}), dict(parameters or {})
     why = {n: _REFITTED for n in (*constants, *parameters)}  # name -> its comment card, {} the names
+    for n, v in (given or {}).items() if not working else ():
+        if n in deck.constants and n not in constants and float(v) != float(deck.constants[n]):
+            constants[n], why[n] = float(v), _GIVEN
     for effect in (e for e in effects if not e.spec.measurement):  # the chain is no deck statement
         own = effect.spec.deck_values(effect, values) if own_terms and not working else {}
         if own:
@@ -298,6 +304,7 @@ def number_text_signed(v: float) -> str:
 
 
 _REFITTED = "refitted {} (mimic fit --vary)"
+_GIVEN = "{} as given for the run (NAME=VALUE), not the deck's card"
 
 
 def _because(hit: list[str], why: dict[str, str]) -> str:

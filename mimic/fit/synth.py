@@ -115,7 +115,7 @@ def synthesize(
         raise UsageError(f"--channels: {', '.join(unknown)} not a variable of the deck")
     struct = Structure(model.sorted, {**model.constants, **fixed})
     effects, values = place(model, specs, fixed)
-    text = rewrite(model.deck, effects, struct, values) if effects else "\n".join(model.deck.lines) + "\n"
+    text = rewrite(model.deck, effects, struct, values, given=fixed)
     injected = loads(text, path=model.path)
     t_end = _t_end(model, {**model.constants, **fixed})
     t = sample_times(t_end - max(offset, 0.0), rate)

@@ -153,3 +153,20 @@ def test_refitted_par_of_a_run_no_card_holds_is_a_comment():
     single = _par_deck(["100."])
     text = rewrite(single.deck, [], Structure(single.sorted), {}, parameters={"K1": 131.5}, run={"K1": 90.0})
     assert parse_deck(text).parameter_sets == ({"K1": 131.5},)
+
+
+def test_a_written_deck_carries_the_con_values_given_for_the_run():
+    """synth K2=260 (a CON given on the command line): the written deck reads 260 on K2's card
+    and reproduces the record alone; a CON given at its card's value leaves the card as it is."""
+    from mimic.fit.synth import parse_effect, synthesize
+
+    model = mimic.load(deck_path("drivetrain.deck"))
+    t, data, text = synthesize(model, [parse_effect("viscous_damping:target=2DX2,damping=0.05")], ["X2"], 200.0,
+                               overrides={"K2": 260.0, "K1": 100.0})
+    written = mimic.loads(text)
+    assert written.constants["K2"] == 260.0 and written.constants["K1"] == 100.0
+    assert "*FIT: K2 as given for the run" in text and "K1 as given" not in text
+    run = written.simulate(times=t, rtol=1e-9, atol=1e-12)[0]
+    assert np.max(np.abs(run["X2"] - data["X2"])) < 1e-8
+    _, _, plain = synthesize(model, [], ["X2"], 200.0)
+    assert plain == "\n".join(model.deck.lines) + "\n"
