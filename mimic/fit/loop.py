@@ -406,6 +406,7 @@ def fit(model, record: Record, overrides: dict[str, float] | None = None, option
         parameters={n: values[n] for n in vary if n in model.parameter_names},
         run={n: fixed[n] for n in model.parameter_names},
         own_terms=True,
+        given=fixed,
     )
     if not accepted:
         evidence.append("no missing effect found; strongest unexplained signature: " + _strongest(trace_first or {}))

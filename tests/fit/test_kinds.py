@@ -12,6 +12,7 @@ import pytest
 import mimic
 from mimic.fit.effects import discover, find, rewrite
 from mimic.fit.exprs import render
+from mimic.fit.data import Record
 from mimic.fit.loop import Options, fit
 from mimic.fit.report import to_json
 from mimic.fit.structure import Structure
@@ -170,3 +171,6 @@ def test_a_written_deck_carries_the_con_values_given_for_the_run():
     assert np.max(np.abs(run["X2"] - data["X2"])) < 1e-8
     _, _, plain = synthesize(model, [], ["X2"], 200.0)
     assert plain == "\n".join(model.deck.lines) + "\n"
+    # the fit's written deck too: the run it was fitted on, read alone
+    result = fit(model, Record("m.csv", t, data), {"K2": 260.0}, Options(max_effects=0))
+    assert mimic.loads(result.deck_text).constants["K2"] == 260.0
