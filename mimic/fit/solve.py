@@ -46,6 +46,9 @@ class Problem:
     chain: list = field(default_factory=list)  # measurement-chain effects applied to the channels
     method: str = "auto"  # the integrator of every fit run (mimic.integrate)
     max_steps: int | None = None  # per run; None: set from the first call (STEP_FACTOR)
+    #: The deck ran without a move to the implicit method at the fit's tolerance (learnt
+    #: from the first call; None until then): see :meth:`method_at`.
+    explicit: bool | None = None
     calls: int = field(default=0)
     runs: int = field(default=0)
 
@@ -61,6 +64,7 @@ class Problem:
         """
         if not param_sets:
             return []
+        loose = rtol is not None and rtol > self.rtol
         chain = {e.param_names[0]: e for e in self.chain}
         keys = sorted(({k for ps in param_sets for k in ps} | set(self.fixed)) - set(chain))
         # sets that differ only in the measurement chain (its probes and Jacobian columns)
@@ -75,13 +79,13 @@ class Problem:
         self.calls += 1
         self.runs += len(distinct)
         try:
-            loose = rtol is not None and rtol > self.rtol
             runs = self.model.simulate(times=self.t, rtol=rtol if loose else self.rtol, atol=self.atol * (rtol / self.rtol if loose else 1.0),
-                                       method=self.method, max_steps=self.max_steps, **kwargs)
+                                       method=self.method_at(loose), max_steps=self.max_steps, **kwargs)
         except MimicError:
             return [None] * len(param_sets)
         if self.max_steps is None and all(run.ok for run in runs):
             self.max_steps = max(STEP_FLOOR, STEP_FACTOR * max(int(run.stats.get("steps", 0)) for run in runs))
+            self.explicit = not any(run.stats.get("method_switches") for run in runs)
         if len(runs) == 1 and len(distinct) > 1:
             runs = list(runs) * len(distinct)  # a deck whose parameters are all fixed runs once
         runs = [runs[j] for j in which]
@@ -98,6 +102,18 @@ class Problem:
                 continue
             out.append(values)
         return out
+
+    def method_at(self, loose: bool) -> str:
+        """The integrator of a call: the problem's own, but Dormand-Prince alone for a call at
+        a looser tolerance (runs that only rank trial values) on a deck that needed no
+        implicit step at the fit's tolerance. Such a run is held by the explicit method's
+        stability only because its tolerance is loose; with ``"auto"`` the batch engine
+        would find it stiff and integrate it again alone (a third of a ripple scan's 400
+        runs), while its stability-held explicit steps cost less and the step cap
+        (:data:`STEP_FACTOR`) still bounds a trial that blows up."""
+        if loose and self.method == "auto" and self.explicit:
+            return "dp5"
+        return self.method
 
     def weighted(self, outputs: dict[str, np.ndarray] | None, mask: np.ndarray | None = None) -> np.ndarray:
         """(model - data) / sigma over the masked samples of every channel, concatenated."""
