@@ -84,6 +84,13 @@ class Candidate:
     group: list = field(default_factory=list)  # missing terms confirmed together (their effects)
     problem: Problem | None = None  # the deck the group was refitted on
     margin: float = 0.0  # information-criterion units it must gain over a named effect (terms: TERM_MARGIN)
+    gain: float = math.nan  # log(rss after / rss before) on the fit samples, once refitted
+    n_eff: float = math.nan  # effective sample size of the refitted residual
+    k: int = 0  # parameters it adds
+
+    def criterion(self, n: float) -> float:
+        """Its information criterion's change at effective sample size ``n``, plus its margin."""
+        return n * self.gain + self.k * math.log(n) + self.margin
 
 
 @dataclass
@@ -223,7 +230,8 @@ def _judge(cand: Candidate, problem: Problem, rss0: float, hold0: float, hold: n
     hold1 = _rss(problem, sol.outputs, hold)
     n_eff = max(_n_eff(problem, sol.outputs), 2.0)
     k = len(e.param_names)
-    cand.delta_ic = n_eff * math.log(max(rss1, 1e-300) / max(rss0, 1e-300)) + k * math.log(n_eff)
+    cand.gain, cand.n_eff, cand.k = math.log(max(rss1, 1e-300) / max(rss0, 1e-300)), n_eff, k
+    cand.delta_ic = n_eff * cand.gain + k * math.log(n_eff)
     cand.heldout_drop = hold0 - hold1
     own = np.array([names.index(n) for n in e.param_names])
     sub_cov = sol.cov[np.ix_(own, own)] if sol.cov is not None else None
@@ -237,6 +245,23 @@ def _judge(cand: Candidate, problem: Problem, rss0: float, hold0: float, hold: n
     if not cand.strength >= STRENGTH_MIN:
         reasons.append(f"its size is only {cand.strength:.2g} sigma from absent")
     cand.note = "; ".join(reasons) or "significant"
+
+
+def choose(cands: list[Candidate]) -> Candidate | None:
+    """The best of significant candidates: the least information criterion, all evaluated
+    at one effective sample size, the largest of their residuals' (the whitest residual
+    is the closest estimate of the record's independent samples).
+
+    Each candidate passed the criterion at its own residual's effective size; comparing
+    them at their own sizes would rank how correlated what each leaves is rather than how
+    much it leaves: a candidate explaining most of a residual whose rest (a second effect)
+    is slow and correlated would lose to one explaining less but leaving a whiter rest
+    (a drive variation mimicking parts of a surface error and a friction), to be dropped
+    again in a later round."""
+    if not cands:
+        return None
+    n = max(c.n_eff for c in cands)
+    return min(cands, key=lambda c: c.criterion(n))
 
 
 def fit(model, record: Record, overrides: dict[str, float] | None = None, options: Options | None = None) -> Result:
@@ -347,21 +372,21 @@ def fit(model, record: Record, overrides: dict[str, float] | None = None, option
             _judge(cand, problem, rss0, hold0, hold, names)
             at_noise = cand.note == "significant" and cand.solution.rss < AT_NOISE * n_points
         passing = [c for c in ranked if c.fitted and c.note == "significant"]
-        best = min(passing, key=lambda c: c.delta_ic) if passing else None
+        best = choose(passing)
         if rss0 > AT_NOISE * n_points and (best is None or best.solution.rss > AT_NOISE * n_points):
             chain = _chain_candidate(problem, tried, accepted, values, scales, vary, fit_mask, hold, rss0, hold0, round_no, options, say)
             if chain is not None and chain.fitted:
                 tried.append(chain)
-                if chain.note == "significant" and (best is None or chain.delta_ic < best.delta_ic):
-                    best = chain
+                if chain.note == "significant":
+                    best = choose([c for c in (best, chain) if c is not None])
         # missing terms where no named effect fits, or where the best leaves the residual
         # well above the noise; a group of terms must then beat it by TERM_MARGIN
         if options.terms and rss0 > AT_NOISE * n_points and (best is None or best.solution.rss > AT_NOISE * n_points):
             group = _term_candidate(model, struct, problem, effects, accepted, values, scales, vary, record, fit_mask, hold, rss0, hold0, round_no, options, say)
             if group is not None:
                 tried.append(group)
-                if group.note == "significant" and (best is None or group.delta_ic + group.margin < best.delta_ic):
-                    best = group
+                if group.note == "significant":
+                    best = choose([c for c in (best, group) if c is not None])
         best = _steady_choice(problem, tried, best, scales, say)
         if best is not None:
             best.accepted = True
@@ -473,8 +498,9 @@ def _steady_choice(problem: Problem, tried: list[Candidate], best: Candidate | N
     criterion plus each candidate's margin)."""
     if best is None:
         return None
-    order = sorted((c for c in tried if c.note == "significant" and c.solution is not None),
-                   key=lambda c: (c is not best, c.delta_ic + c.margin))
+    order = [c for c in tried if c.note == "significant" and c.solution is not None]
+    n = max((c.n_eff for c in order), default=2.0)
+    order.sort(key=lambda c: (c is not best, c.criterion(n)))
     for cand in order:
         members = cand.group or [cand.effect]
         names = [n for e in members for n in e.param_names]
@@ -673,7 +699,8 @@ def _confirm_group(tp, group, accepted, values, scales, vary, fit_mask, hold, rs
     hold1 = _rss(tp, sol.outputs, hold)
     n_eff = max(_n_eff(tp, sol.outputs), 2.0)
     k = len(live)
-    cand.delta_ic = n_eff * math.log(max(rss1, 1e-300) / max(rss0, 1e-300)) + k * math.log(n_eff)
+    cand.gain, cand.n_eff, cand.k = math.log(max(rss1, 1e-300) / max(rss0, 1e-300)), n_eff, k
+    cand.delta_ic = n_eff * cand.gain + k * math.log(n_eff)
     cand.heldout_drop = hold0 - hold1
     cand.strength = min(strengths[e.slot] for e, _ in live)
     cand.score = cand.screen = max(0.0, 1.0 - rss1 / rss0) if rss0 > 0 else 0.0

@@ -139,3 +139,27 @@ def test_a_screen_that_cannot_pass_the_information_criterion_is_told_apart():
     assert not may_pass(0.02, 3, 640)
     assert may_pass(0.02, 1, 640)  # one parameter needs only ln 640 / 640, 1 %
     assert may_pass(1.0, 3, 640) and not may_pass(0.0, 1, 640)
+
+
+def test_candidates_are_compared_at_one_effective_sample_size():
+    """choose: a candidate that removes 93 % of the residual but leaves a correlated rest
+    (its own effective size 20) beats one that removes 58 % and leaves a whiter rest
+    (effective size 80), as it does at any common size; at their own sizes it would not
+    (20 ln 0.07 + 3 ln 20 = -44 against 80 ln 0.42 + 3 ln 80 = -56)."""
+    from mimic.fit.effects import Effect
+    from mimic.fit.loop import Candidate, choose
+
+    def cand(kind, kept, n_eff, k=3, margin=0.0):
+        c = Candidate(Effect(kind, "T", None, kind[:3].upper() + "1", {}), margin=margin)
+        c.gain, c.n_eff, c.k = math.log(kept), n_eff, k
+        c.delta_ic = c.criterion(n_eff) - margin
+        return c
+
+    most, whiter = cand("surface_error", 0.07, 20.0), cand("drive_variation", 0.42, 80.0)
+    assert whiter.delta_ic < most.delta_ic
+    assert choose([whiter, most]) is most and choose([most, whiter]) is most
+    # a margin (a group of missing terms) must still be earned at the common size
+    terms = cand("missing_term", 0.07, 20.0, k=2, margin=1e3)
+    assert choose([whiter, terms]) is whiter
+    assert choose([]) is None
+
