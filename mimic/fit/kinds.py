@@ -352,7 +352,7 @@ class Sinusoid(Kind):
         for at in range(0, len(grid), per):
             chunk = grid[at : at + per]
             sets, plan = self.probes(effect, values, scales, chunk)
-            found, _ = self.scan_gains(problem, r0, effect, problem.simulate(sets, rtol=SCAN_RTOL), scales, plan)
+            found, _ = self.scan_gains(problem, r0, effect, problem.simulate(sets, rtol=SCAN_RTOL, alike=True), scales, plan)
             if found[0] > best[0]:
                 best = found
         k_best = best[1].get(kname)

@@ -56,11 +56,13 @@ class Problem:
     def channels(self) -> list[str]:
         return list(self.data)
 
-    def simulate(self, param_sets: Sequence[dict[str, float]], extra: Sequence[str] = (), rtol: float | None = None) -> list[dict[str, np.ndarray] | None]:
+    def simulate(self, param_sets: Sequence[dict[str, float]], extra: Sequence[str] = (), rtol: float | None = None,
+                 alike: bool = False) -> list[dict[str, np.ndarray] | None]:
         """Channel outputs (and ``extra`` variables) at the data times for each parameter set.
 
-        One batched ``simulate`` call; a run that fails comes back as None. ``rtol``
-        overrides the problem's tolerance (a scan that only ranks trial values).
+        One ``simulate`` call (the engine by :meth:`engine_for`); a run that fails comes back
+        as None. ``rtol`` overrides the problem's tolerance (a scan that only ranks trial
+        values); ``alike``: the runs differ only in trial values of one effect's parameters.
         """
         if not param_sets:
             return []
@@ -80,7 +82,8 @@ class Problem:
         self.runs += len(distinct)
         try:
             runs = self.model.simulate(times=self.t, rtol=rtol if loose else self.rtol, atol=self.atol * (rtol / self.rtol if loose else 1.0),
-                                       method=self.method_at(loose), max_steps=self.max_steps, **kwargs)
+                                       method=self.method_at(loose), max_steps=self.max_steps,
+                                       engine=self.engine_for(alike), **kwargs)
         except MimicError:
             return [None] * len(param_sets)
         if self.max_steps is None and all(run.ok for run in runs):
@@ -102,6 +105,28 @@ class Problem:
                 continue
             out.append(values)
         return out
+
+    def engine_for(self, alike: bool) -> str:
+        """The engine of a call: the model's own choice by run count (``"auto"``) for runs
+        alike, or on a deck without switches; otherwise each run alone (``"scalar"``).
+
+        The batch engine integrates its runs in lockstep iterations, each paying a fixed
+        cost while any run is still active. Runs that probe different effects of a switched
+        deck (a screen, a Jacobian's columns) take different steps and events (a probed
+        friction or backlash switches where a smooth probe does not), so the batch costs
+        every run the iterations of the most demanding: a 36-run screen of the ripple
+        record's working deck took 106 s batched against 27 s run by run, a 33-run screen
+        of the two-effect cam record 20 s against 14 s. Runs of one effect's trial values (a
+        scan) keep alike steps and share them: 45 runs of the cam record's scan, 6.1 s
+        batched against 11.5 s."""
+        if alike or not self.switched:
+            return "auto"
+        return "scalar"
+
+    @property
+    def switched(self) -> bool:
+        """The deck has a state-dependent switch (a crossing other than of time)."""
+        return any(not ci.time_only for ci in self.model.system.crossing_info)
 
     def method_at(self, loose: bool) -> str:
         """The integrator of a call: the problem's own, but Dormand-Prince alone for a call at
