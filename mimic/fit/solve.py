@@ -114,11 +114,9 @@ class Problem:
         cost while any run is still active. Runs that probe different effects of a switched
         deck (a screen, a Jacobian's columns) take different steps and events (a probed
         friction or backlash switches where a smooth probe does not), so the batch costs
-        every run the iterations of the most demanding: a 36-run screen of the ripple
-        record's working deck took 106 s batched against 27 s run by run, a 33-run screen
-        of the two-effect cam record 20 s against 14 s. Runs of one effect's trial values (a
-        scan) keep alike steps and share them: 45 runs of the cam record's scan, 6.1 s
-        batched against 11.5 s."""
+        every run the iterations of the most demanding (several times the cost of the same
+        runs one by one; see docs/architecture.md). Runs of one effect's trial values (a
+        scan) keep alike steps and share them."""
         if alike or not self.switched:
             return "auto"
         return "scalar"
@@ -133,8 +131,8 @@ class Problem:
         a looser tolerance (runs that only rank trial values) on a deck that needed no
         implicit step at the fit's tolerance. Such a run is held by the explicit method's
         stability only because its tolerance is loose; with ``"auto"`` the batch engine
-        would find it stiff and integrate it again alone (a third of a ripple scan's 400
-        runs), while its stability-held explicit steps cost less and the step cap
+        would find it stiff and integrate it again alone, while its stability-held explicit
+        steps cost less, and the step cap
         (:data:`STEP_FACTOR`) still bounds a trial that blows up."""
         if loose and self.method == "auto" and self.explicit:
             return "dp5"
