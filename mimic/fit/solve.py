@@ -46,6 +46,9 @@ class Problem:
     chain: list = field(default_factory=list)  # measurement-chain effects applied to the channels
     method: str = "auto"  # the integrator of every fit run (mimic.integrate)
     max_steps: int | None = None  # per run; None: set from the first call (STEP_FACTOR)
+    #: The deck ran without a move to the implicit method at the fit's tolerance (learnt
+    #: from the first call; None until then): see :meth:`method_at`.
+    explicit: bool | None = None
     calls: int = field(default=0)
     runs: int = field(default=0)
 
@@ -53,14 +56,17 @@ class Problem:
     def channels(self) -> list[str]:
         return list(self.data)
 
-    def simulate(self, param_sets: Sequence[dict[str, float]], extra: Sequence[str] = (), rtol: float | None = None) -> list[dict[str, np.ndarray] | None]:
+    def simulate(self, param_sets: Sequence[dict[str, float]], extra: Sequence[str] = (), rtol: float | None = None,
+                 alike: bool = False) -> list[dict[str, np.ndarray] | None]:
         """Channel outputs (and ``extra`` variables) at the data times for each parameter set.
 
-        One batched ``simulate`` call; a run that fails comes back as None. ``rtol``
-        overrides the problem's tolerance (a scan that only ranks trial values).
+        One ``simulate`` call (the engine by :meth:`engine_for`); a run that fails comes back
+        as None. ``rtol`` overrides the problem's tolerance (a scan that only ranks trial
+        values); ``alike``: the runs differ only in trial values of one effect's parameters.
         """
         if not param_sets:
             return []
+        loose = rtol is not None and rtol > self.rtol
         chain = {e.param_names[0]: e for e in self.chain}
         keys = sorted(({k for ps in param_sets for k in ps} | set(self.fixed)) - set(chain))
         # sets that differ only in the measurement chain (its probes and Jacobian columns)
@@ -75,13 +81,14 @@ class Problem:
         self.calls += 1
         self.runs += len(distinct)
         try:
-            loose = rtol is not None and rtol > self.rtol
             runs = self.model.simulate(times=self.t, rtol=rtol if loose else self.rtol, atol=self.atol * (rtol / self.rtol if loose else 1.0),
-                                       method=self.method, max_steps=self.max_steps, **kwargs)
+                                       method=self.method_at(loose), max_steps=self.max_steps,
+                                       engine=self.engine_for(alike), **kwargs)
         except MimicError:
             return [None] * len(param_sets)
         if self.max_steps is None and all(run.ok for run in runs):
             self.max_steps = max(STEP_FLOOR, STEP_FACTOR * max(int(run.stats.get("steps", 0)) for run in runs))
+            self.explicit = not any(run.stats.get("method_switches") for run in runs)
         if len(runs) == 1 and len(distinct) > 1:
             runs = list(runs) * len(distinct)  # a deck whose parameters are all fixed runs once
         runs = [runs[j] for j in which]
@@ -98,6 +105,38 @@ class Problem:
                 continue
             out.append(values)
         return out
+
+    def engine_for(self, alike: bool) -> str:
+        """The engine of a call: the model's own choice by run count (``"auto"``) for runs
+        alike, or on a deck without switches; otherwise each run alone (``"scalar"``).
+
+        The batch engine integrates its runs in lockstep iterations, each paying a fixed
+        cost while any run is still active. Runs that probe different effects of a switched
+        deck (a screen, a Jacobian's columns) take different steps and events (a probed
+        friction or backlash switches where a smooth probe does not), so the batch costs
+        every run the iterations of the most demanding (several times the cost of the same
+        runs one by one; see docs/architecture.md). Runs of one effect's trial values (a
+        scan) keep alike steps and share them."""
+        if alike or not self.switched:
+            return "auto"
+        return "scalar"
+
+    @property
+    def switched(self) -> bool:
+        """The deck has a state-dependent switch (a crossing other than of time)."""
+        return any(not ci.time_only for ci in self.model.system.crossing_info)
+
+    def method_at(self, loose: bool) -> str:
+        """The integrator of a call: the problem's own, but Dormand-Prince alone for a call at
+        a looser tolerance (runs that only rank trial values) on a deck that needed no
+        implicit step at the fit's tolerance. Such a run is held by the explicit method's
+        stability only because its tolerance is loose; with ``"auto"`` the batch engine
+        would find it stiff and integrate it again alone, while its stability-held explicit
+        steps cost less, and the step cap
+        (:data:`STEP_FACTOR`) still bounds a trial that blows up."""
+        if loose and self.method == "auto" and self.explicit:
+            return "dp5"
+        return self.method
 
     def weighted(self, outputs: dict[str, np.ndarray] | None, mask: np.ndarray | None = None) -> np.ndarray:
         """(model - data) / sigma over the masked samples of every channel, concatenated."""
