@@ -12,10 +12,11 @@ import math
 import numpy as np
 import pytest
 
+import mimic
 from mimic.fit.loop import Options, fit
 from mimic.fit.report import to_json
 
-from fithelp import measured
+from fithelp import deck_path, measured
 
 CASES = [
     # deck, injected effect, channels, rate (Hz), noise, expected (kind, target), expected params
@@ -163,3 +164,35 @@ def test_candidates_are_compared_at_one_effective_sample_size():
     assert choose([whiter, terms]) is whiter
     assert choose([]) is None
 
+
+
+def test_backward_elimination_drops_an_earlier_effect_the_later_one_makes_redundant():
+    """A damper accepted on the first mass stood in for the record's damper on the second:
+    refitted together, it stands near zero and is dropped, its report row saying so."""
+    from mimic.fit.effects import discover, find, rewrite
+    from mimic.fit.loop import _drop_faded, _run_values, noise_scales
+    from mimic.fit.solve import Problem, least_squares
+    from mimic.fit.structure import Structure
+
+    model = mimic.load(deck_path("drivetrain.deck"))
+    record = measured(model, ["viscous_damping:target=2DX2,damping=0.05"], ["X1", "X2"], 200, 1e-4)
+    struct = Structure(model.sorted)
+    effects = discover(struct, channels=("X1", "X2"))
+    stand_in, real = find(effects, "viscous_damping", "2DX1"), find(effects, "viscous_damping", "2DX2")
+    absent = {**stand_in.absent(), **real.absent()}
+    working = mimic.loads(rewrite(model.deck, [stand_in, real], struct, absent, working=True))
+    problem = Problem(working, record.t, record.channels, noise_scales(record), np.ones(record.t.size, bool),
+                      _run_values(model, {}))
+    names = [*stand_in.param_names, *real.param_names]
+    scales = {n: 0.01 for n in names}
+    start = {**absent, stand_in.param_names[0]: 0.02, real.param_names[0]: 0.02}
+    bounds = {n: b for e in (stand_in, real) for n, b in zip(e.param_names, e.bounds)}
+    joint = least_squares(problem, names, start, bounds, scales, base=start)
+    evidence, report = [], [{"accepted": True, "kind": e.kind, "target": e.target, "along": e.along, "note": "significant"}
+                            for e in (stand_in, real)]
+    accepted, values, *_ = _drop_faded(problem, [stand_in, real], [real], dict(joint.values), joint.cov, list(joint.names),
+                                       scales, (), Options(), evidence, report, 2)
+    assert accepted == [real]
+    assert values[real.param_names[0]] == pytest.approx(0.05, rel=0.05)
+    assert not report[0]["accepted"] and report[0]["note"].startswith("dropped in round 2") and report[1]["accepted"]
+    assert len(evidence) == 1 and "dropped in round 2" in evidence[0]

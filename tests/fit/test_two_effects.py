@@ -5,11 +5,12 @@ The follower of tests/fit/decks/camfriction.deck has its dry friction declared a
 thesis decks declare the lens friction (``FD6 = FSW(1DXD, FDD, 0., -FDD)``, ``FDD =
 (MD*G)*CF``); the record is that deck at its own ``CF = 0.25`` (0.483 lbf) plus a surface
 error (1e-3 in at 60 rad/in), fitted with ``CF = 0`` (the frictionless deck). The
-friction's place is the deck's own switch. The first round's best single explanation is
-a drive variation (it mimics part of both); once the surface error is refitted with it,
-the drive variation stands 0.1 standard errors from absent and is dropped; the third round
-adds the friction, reported as its force and as the deck's ``CF``, and written on the CF
-card by ``--write-deck``. Both come back within 2 %, and the residual is at the noise.
+friction's place is the deck's own switch. Candidates compared at one effective sample
+size (``loop.choose``), the surface error is the first round's choice; the second adds the
+friction, reported as its force and as the deck's ``CF``, and written on the CF card by
+``--write-deck``. Both come back within 2 %, no stand-in is left accepted, and the residual
+is at the noise. (Backward elimination, which drops a stand-in the later effects make
+redundant, is tested on its own in test_fit.py.)
 ``benchmarks/bench_fit.py --case two`` is the thesis deck itself (polynomial.deck, the
 Appendix F surface error and the lens friction of CF = 1).
 """
@@ -24,7 +25,7 @@ from mimic.fit.report import to_json
 from fithelp import measured
 
 
-def test_a_surface_error_and_declared_follower_friction_are_both_found_and_a_stand_in_is_dropped(models):
+def test_a_surface_error_and_declared_follower_friction_are_both_found_and_no_stand_in_is_left(models):
     model = models("camfriction.deck")
     force = model.constants["MD"] * model.constants["G"] * model.constants["CF"]  # 0.483 lbf
     record = measured(model, ["surface_error:amplitude=1e-3,wavenumber=60,phase=1"], ["XD"], 1000, 1e-5)
