@@ -374,7 +374,7 @@ class Sinusoid(Kind):
         step = math.pi / (3.0 * length)
         ks = [k0 + j * step for j in range(-3, 4) if k0 + j * step > 0]
         sets, plan = self.probes(effect, values, scales, ks)
-        best, gains = self.scan_gains(problem, r0, effect, problem.simulate(sets), scales, plan)
+        best, gains = self.scan_gains(problem, r0, effect, problem.simulate(sets, rtol=SCAN_RTOL, alike=True), scales, plan)
         i = int(np.argmax(gains))
         if 0 < i < len(gains) - 1:
             g0, g1, g2 = gains[i - 1], gains[i], gains[i + 1]
@@ -382,7 +382,7 @@ class Sinusoid(Kind):
             if curvature < 0:
                 k_star = plan[i] + step * 0.5 * (g0 - g2) / curvature
                 sets, plan2 = self.probes(effect, values, scales, [k_star])
-                vertex, _ = self.scan_gains(problem, r0, effect, problem.simulate(sets), scales, plan2)
+                vertex, _ = self.scan_gains(problem, r0, effect, problem.simulate(sets, rtol=SCAN_RTOL, alike=True), scales, plan2)
                 if vertex[0] >= best[0]:
                     best = vertex
         return best

@@ -8,7 +8,6 @@ Hermite interpolant through ``y0, f0, y1, f1`` (order 3, exact at both ends).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from operator import mul
 
 import numpy as np
 
@@ -58,25 +57,18 @@ class DenseStep:
 
 
 def dense_scalar(tab: Tableau, t0, t1, y0, y1, K, t):
-    """The scalar path's dense output at one time ``t``: a list of floats."""
+    """The scalar path's dense output at one time ``t``: a list of floats (``K`` the step's
+    stage derivatives as ``S+1`` lists of ``N`` floats)."""
     h = t1 - t0
     theta = (t - t0) / h if h != 0.0 else 0.0
     if tab.P is not None:
-        powers = (theta, theta * theta, theta**3, theta**4)
-        q = [sum(map(mul, row, powers)) for row in _p_rows(tab)]
-        return [yi + h * sum(map(mul, q, ks)) for yi, ks in zip(y0, zip(*K))]
+        # numpy for the stage sums: at an output every sample of a 10 kHz record (the fit's
+        # runs) the per-state Python sums were half of a run's time
+        t2 = theta * theta
+        q = tab.P @ np.array((theta, t2, t2 * theta, t2 * t2))
+        return (np.asarray(y0) + h * (q @ np.asarray(K))).tolist()
     w0, w1, wf0, wf1 = hermite_weights(theta)
     return [w0 * a + w1 * b + h * (wf0 * fa + wf1 * fb) for a, b, fa, fb in zip(y0, y1, K[0], K[-1])]
-
-
-_P_CACHE: dict = {}
-
-
-def _p_rows(tab: Tableau):
-    rows = _P_CACHE.get(tab.name)
-    if rows is None:
-        rows = _P_CACHE[tab.name] = tuple(tuple(float(v) for v in r) for r in tab.P)
-    return rows
 
 
 def _p_columns(tab: Tableau):

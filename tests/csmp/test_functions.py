@@ -163,7 +163,10 @@ def test_qntzr_gives_the_nearest_level_and_mod_the_fortran_remainder():
     x = run.t - 1.0
     away = np.abs((x / 0.25 + 0.5) - np.round(x / 0.25 + 0.5)) > 1e-6
     assert np.allclose(run["Q"][away], (0.25 * np.floor(x / 0.25 + 0.5))[away], atol=1e-12)
-    assert np.allclose(run["M"], np.fmod(x, 0.3), atol=1e-9)
+    # MOD jumps by 0.3 at each multiple of 0.3 (X = -0.9, ..., 0.9): there it depends on X's last bit
+    steady = np.abs(x / 0.3 - np.round(x / 0.3)) > 1e-6
+    assert np.allclose(run["M"][steady], np.fmod(x, 0.3)[steady], atol=1e-9)
+    assert steady.sum() == x.size - 7
 
 
 def test_gauss_and_rndgen_are_seeded_and_held_over_delt():
