@@ -239,8 +239,8 @@ class When:
     resets: tuple[Reset, ...]
     card: Card
     loc: Loc = NOWHERE
-    #: Also fire at the first time when the relation is already true there (CSMP's PULSE,
-    #: which starts at the first positive trigger); a deck's own WHEN cards never do.
+    #: Also fire at the first time when the relation is already true there:
+    #: ``WHEN(L .op. R, START)``, and CSMP's PULSE (which starts at the first positive trigger).
     at_start: bool = False
 
     @property

@@ -1381,17 +1381,16 @@ class DriveMotor(Kind):
         on a ratio-4 grid, then on a ratio-sqrt(2) grid around the best (linear in Q and P)."""
         q, p, c = effect.param_names
         say(f"scanning the slip time of {effect.label()}")
-        best: tuple[float, dict] = (0.0, {})
-        coarse = [scene.span * 4.0 ** (1 - j) for j in range(6)]
-        for taus in (coarse, None):
-            if taus is None:
-                if not best[1]:
-                    break
-                taus = [max(best[1][c] * 2 ** (j / 2), SLIP_MIN) for j in (-1, 1)]
+
+        def scan(taus):
             sets, plan = self.probes(effect, values, scales, taus)
-            found = self._gains(problem, r0, effect, problem.simulate(sets), scales, plan)
-            if found[0] > best[0]:
-                best = found
+            return self._gains(problem, r0, effect, problem.simulate(sets), scales, plan)
+
+        best = scan([scene.span * 4.0 ** (1 - j) for j in range(6)])
+        if best[1]:
+            fine = scan([max(best[1][c] * 2 ** (j / 2), SLIP_MIN) for j in (-1, 1)])
+            if fine[0] > best[0]:
+                best = fine
         start = best[1] or start
         return (best[0] if best[1] else None), start, {**scales, c: 1e-3 * start[c]}
 

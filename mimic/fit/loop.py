@@ -92,6 +92,11 @@ class Candidate:
         """Its information criterion's change at effective sample size ``n``, plus its margin."""
         return n * self.gain + self.k * math.log(n) + self.margin
 
+    def measure(self, rss0: float, rss1: float, n_eff: float, k: int) -> None:
+        """Its refit's gain (RSS ``rss0`` -> ``rss1``), sizes and criterion at its own ``n_eff``."""
+        self.gain, self.n_eff, self.k = math.log(max(rss1, 1e-300) / max(rss0, 1e-300)), n_eff, k
+        self.delta_ic = self.criterion(n_eff) - self.margin
+
 
 @dataclass
 class Result:
@@ -230,8 +235,7 @@ def _judge(cand: Candidate, problem: Problem, rss0: float, hold0: float, hold: n
     hold1 = _rss(problem, sol.outputs, hold)
     n_eff = max(_n_eff(problem, sol.outputs), 2.0)
     k = len(e.param_names)
-    cand.gain, cand.n_eff, cand.k = math.log(max(rss1, 1e-300) / max(rss0, 1e-300)), n_eff, k
-    cand.delta_ic = n_eff * cand.gain + k * math.log(n_eff)
+    cand.measure(rss0, rss1, n_eff, k)
     cand.heldout_drop = hold0 - hold1
     own = np.array([names.index(n) for n in e.param_names])
     sub_cov = sol.cov[np.ix_(own, own)] if sol.cov is not None else None
@@ -701,8 +705,7 @@ def _confirm_group(tp, group, accepted, values, scales, vary, fit_mask, hold, rs
     hold1 = _rss(tp, sol.outputs, hold)
     n_eff = max(_n_eff(tp, sol.outputs), 2.0)
     k = len(live)
-    cand.gain, cand.n_eff, cand.k = math.log(max(rss1, 1e-300) / max(rss0, 1e-300)), n_eff, k
-    cand.delta_ic = n_eff * cand.gain + k * math.log(n_eff)
+    cand.measure(rss0, rss1, n_eff, k)
     cand.heldout_drop = hold0 - hold1
     cand.strength = min(strengths[e.slot] for e, _ in live)
     cand.score = cand.screen = max(0.0, 1.0 - rss1 / rss0) if rss0 > 0 else 0.0

@@ -318,8 +318,8 @@ def _start(b: _Batch, c: Counters, y0) -> BatchState:
                 continue
             m[:, r], lam[:, r] = m_r, lam_r
             c.nfev[r] += nf
-    if M and any(isinstance(a, sw.StateReset) and a.at_start for a in b.runs[0].log.actions.values()):
-        for r in np.flatnonzero(~bad_start).tolist():  # events that fire at the first time (CSMP's PULSE)
+    if M and sw.has_start_events(b.runs[0].log):
+        for r in np.flatnonzero(~bad_start).tolist():  # events that fire at the first time
             m_r, lam_r = m[:, r].tolist(), lam[:, r].tolist()
             try:
                 start = sw.fire_at_start(system, b.runs[r].log, float(t[r]), y[:, r].tolist(), b.p_runs[r], m_r,

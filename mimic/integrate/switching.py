@@ -464,18 +464,21 @@ def depart_zero(system, log: RunLog, departures, t, y, p, m, lam, ctx, g0) -> Ev
     return apply_resets(system, log, resets, own, t, y, p, list(m), m, lam, ctx, g_before=g0)
 
 
+def has_start_events(log: RunLog) -> bool:
+    """The run has events marked ``at_start`` (``WHEN(..., START)``, CSMP's PULSE)."""
+    return any(isinstance(a, StateReset) and a.at_start for a in log.actions.values())
+
+
 def fire_at_start(system, log: RunLog, t, y, p, m, lam, ctx) -> EventOutcome | None:
     """The events marked ``at_start`` whose relation holds at the first time ``t`` (strictly:
     its crossing's value on the firing side, not zero) fire there, in deck order, as after
-    a jump (:func:`apply_resets`); None when none does. A deck's WHEN fires on the relation
-    *becoming* true only (Modelica's ``when``): only CSMP's PULSE is marked."""
-    if not any(isinstance(a, StateReset) and a.at_start for a in log.actions.values()):
+    a jump from zero (:func:`jumped_resets`, :func:`apply_resets`); None when none does.
+    Any other WHEN fires on its relation *becoming* true only (Modelica's ``when``)."""
+    if not has_start_events(log):
         return None
     _, g = system.rhs_scalar(t, y, p, m, lam, ctx)
     log.stats["nfev"] += 1
-    resets = sorted((a for j, a in log.actions.items()
-                     if isinstance(a, StateReset) and a.at_start and g[j] != 0.0 and a.fires(1 if g[j] > 0 else -1)),
-                    key=lambda a: a.event)
+    resets = [a for a in jumped_resets(log, [0.0] * len(g), g) if a.at_start]
     if not resets:
         return None
     own = to_firing_side(system, log, resets, g, t, m, lam)
