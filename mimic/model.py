@@ -285,6 +285,7 @@ class Model:
         progress: Callable | None = None,
         max_steps: int | None = None,
         engine: str = "auto",
+        until: float | None = None,
         **overrides,
     ) -> list[Run]:
         """Run the deck: one :class:`Run` per PAR set or keyword value (see module docstring).
@@ -297,7 +298,8 @@ class Model:
         ``times`` asks for output exactly at those times instead of every DT.
         ``max_steps`` caps each run's steps (a run that needs more fails, its output kept).
         ``engine``: ``"auto"`` (floats run by run below 32 runs, else one numpy batch),
-        ``"batch"`` or ``"scalar"`` (``mimic.integrate.integrate``).
+        ``"batch"`` or ``"scalar"`` (``mimic.integrate.integrate``). ``until`` ends the runs
+        at that time when it comes before the FIN time (a fit on the first part of a record).
         """
         from mimic.integrate import integrate
 
@@ -325,6 +327,8 @@ class Model:
         t_end = per_run("TFIN", None, math.nan)
         if np.isnan(t_end).any():
             raise DeckError([Diagnostic("error", "no-fin", "the deck has no FIN(T, TMAX) card: nothing tells the run when to end", path=self.path)])
+        if until is not None:
+            t_end = np.minimum(t_end, float(until))
         dt_out = per_run("DT", dt, math.nan)
         dt_out = np.where(np.isnan(dt_out), t_end / DEFAULT_OUTPUT_POINTS, dt_out)
         if times is not None:

@@ -4,7 +4,8 @@ Simulates the deck at the record's times, characterises the residual, adds the
 library's candidate effects one at a time, refits, and reports the error before and
 after (see :mod:`mimic.fit.loop`). ``--json`` writes the report contract,
 ``--write-deck`` the deck with the accepted effects' cards, ``--plots`` the residual
-before/after in time and frequency. Progress goes to stderr when it is a terminal.
+before/after in time and frequency. A fit that runs longer than a few seconds prints its progress on stderr (stage, candidates
+done, time).
 """
 
 from __future__ import annotations
@@ -54,7 +55,7 @@ def _kinds_epilog() -> str:
     lines = ["effect kinds (reported parameters):"]
     for kind in REGISTRY.values():
         lines.append(f"  {kind.name:<17} {', '.join(kind.public_names)}")
-    lines.append("missing_term: a term built from the deck's own variables, found where no named kind fits.")
+    lines += [f"{kind.name}: {kind.summary}." for kind in REGISTRY.values() if kind.summary]
     return "\n".join(lines)
 
 
@@ -72,16 +73,42 @@ def scalar_overrides(words) -> dict[str, float]:
     return out
 
 
-def progress_printer():
-    """A one-line progress display on a terminal's stderr; silent otherwise."""
-    if not sys.stderr.isatty():
-        return None
+class ProgressLines:
+    """The progress of a fit on stderr, once it has run for ``after`` seconds: a line per stage
+    (``[  12.3 s] round 1: refitting surface_error on DCF (2 of 3): ...``), with the time,
+    the stage's candidates done, and its detail; on a terminal one line redrawn in place,
+    otherwise a new line when the stage changes or every ``every`` seconds."""
 
-    def show(message: str) -> None:
-        sys.stderr.write("\r\033[K" + message[:150])
-        sys.stderr.flush()
+    def __init__(self, stream=None, after: float = 3.0, every: float = 10.0):
+        import time
 
-    return show
+        self.stream = stream or sys.stderr
+        self.tty = self.stream.isatty()
+        self.clock = time.perf_counter
+        self.start = self.clock()
+        self.after, self.every = after, every
+        self.stage, self.printed = None, -1e9
+        self.drawn = False
+
+    def __call__(self, step) -> None:
+        now = self.clock() - self.start
+        stage = getattr(step, "stage", str(step))
+        if now < self.after:
+            return
+        text = f"[{now:7.1f} s] {step}"
+        if self.tty:
+            self.stream.write("\r\033[K" + text[:150])
+            self.drawn = True
+        elif stage != self.stage or now - self.printed >= self.every:
+            self.stream.write(text[:200] + "\n")
+            self.printed = now
+        self.stage = stage
+        self.stream.flush()
+
+    def close(self) -> None:
+        if self.drawn:
+            self.stream.write("\r\033[K")
+            self.stream.flush()
 
 
 def run(args) -> int:
@@ -107,7 +134,7 @@ def run(args) -> int:
     model = mimic.load(args.deck, dialect=args.dialect)
     overrides = scalar_overrides(args.overrides)
     model.check_overrides(overrides)
-    show = progress_printer()
+    show = None if args.quiet else ProgressLines()
     record = read_record(args.data, known=model.variable_names, progress=show)
     record, decimation = decimate_for_fit(record)
     vary = tuple(v.strip().upper() for v in args.vary.split(",") if v.strip())
@@ -119,7 +146,7 @@ def run(args) -> int:
     except np.linalg.LinAlgError as exc:  # a record the least squares cannot take
         raise RunError(f"the fit's least squares failed ({exc}); is the record in the deck's units?") from None
     if show:
-        sys.stderr.write("\r\033[K")
+        show.close()
     report = to_json(result)
     if decimation is not None:
         report["decimation"] = decimation.to_dict()
@@ -134,5 +161,7 @@ def run(args) -> int:
     if args.json != "-":  # JSON on stdout is the whole output
         if decimation is not None:
             print(decimation.note())
+        if args.quiet:
+            print("\n".join(f"record: {note}" for note in record.notes))
         print("\n".join(result.evidence) if args.quiet else text(result))
     return 0

@@ -26,6 +26,12 @@ import numpy as np
 from mimic.fit.solve import Problem, covariance, fd_steps
 
 CONSTANCY_SIGMAS = 4.0  # combined standard errors two halves' values may differ by (as STRENGTH_MIN)
+#: ... and, to be unsteady, by more than this share of the parameter's size: the residual of a
+#: fit is correlated beyond what the effective sample size captures (a slight misfit of the
+#: deck elsewhere moves both halves' estimates), so that standard errors alone refuse true
+#: effects whose halves agree to a few per cent; a transient the effect stands in for moves
+#: them by its whole size.
+CONSTANCY_SHARE = 0.2
 MIN_POINTS_PER_PARAMETER = 4  # fit points (samples x channels) a half needs per parameter
 
 
@@ -55,9 +61,12 @@ def halves(fit_mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def constancy(problem: Problem, names: list[str], values: dict[str, float], outputs: dict[str, np.ndarray],
-              bounds: dict[str, tuple[float, float]], scales: dict[str, float]) -> Constancy:
+              bounds: dict[str, tuple[float, float]], scales: dict[str, float], scale: dict[str, float] | None = None) -> Constancy:
     """Estimate ``names`` on each half of ``problem``'s fit samples around ``values`` (the
-    full fit, whose channel ``outputs`` are given) and compare (see the module docstring)."""
+    full fit, whose channel ``outputs`` are given) and compare (see the module docstring).
+
+    ``scale`` holds each parameter's size (:meth:`mimic.fit.kinds.Kind.sizes`): halves that
+    differ by less than :data:`CONSTANCY_SHARE` of it agree, whatever their standard errors."""
     parts = halves(problem.fit_mask)
     p = len(names)
     if not names or any(int(m.sum()) * len(problem.channels) < MIN_POINTS_PER_PARAMETER * p for m in parts):
@@ -88,6 +97,8 @@ def constancy(problem: Problem, names: list[str], values: dict[str, float], outp
         if not math.isfinite(var) or var <= 0.0:
             continue
         sigmas = abs(float(a[i] - b[i])) / math.sqrt(var)
-        if sigmas > worst.sigmas:
+        size = (scale or {}).get(n, 0.0)
+        close = size > 0 and abs(float(a[i] - b[i])) <= CONSTANCY_SHARE * size
+        if sigmas > worst.sigmas and not close:
             worst = Constancy(sigmas <= CONSTANCY_SIGMAS, True, n, float(a[i]), float(b[i]), sigmas)
     return worst

@@ -36,12 +36,19 @@ class Record:
     """A measured record: sample times ``t`` (s, strictly increasing) and channels.
 
     ``channels`` maps a deck variable name (canonical upper case) to its samples,
-    each an array shaped like ``t``. ``path`` is where it came from (for messages).
+    each an array shaped like ``t``, NaN where a sample is missing (an empty or NaN cell:
+    a sensor dropout). ``path`` is where it came from (for messages); ``notes`` what the
+    reader did to the file's rows (sorted them, merged repeated ones).
     """
 
     path: str
     t: np.ndarray
     channels: dict[str, np.ndarray]
+    notes: tuple[str, ...] = ()
+
+    def missing(self) -> dict[str, int]:
+        """The number of missing samples of each channel."""
+        return {c: int(np.isnan(x).sum()) for c, x in self.channels.items()}
 
     @property
     def names(self) -> tuple[str, ...]:
@@ -57,7 +64,8 @@ class Record:
 
 
 #: A plain decimal number: what a measurement file may hold (no ``6_000``, no digits of
-#: other scripts, no ``nan``/``inf``; Python's ``float`` accepts all of those).
+#: other scripts, no ``inf``; Python's ``float`` accepts all of those). An empty cell or
+#: ``NaN`` is a missing sample (:data:`MISSING`).
 PLAIN_NUMBER = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?", re.ASCII)
 #: Larger magnitudes are refused: the fit's sums of squares would overflow.
 MAX_MAGNITUDE = 1e100
@@ -65,7 +73,10 @@ SEPARATORS = (",", ";", "\t")
 #: Lines parsed per batch of the streaming reader.
 BATCH_LINES = 1 << 15
 _CHARS_OF_NUMBERS = "0123456789.eE+- \r\n"
-_NOT_FINITE = {"nan", "+nan", "-nan", "inf", "+inf", "-inf", "infinity", "+infinity", "-infinity"}
+_NOT_FINITE = {"inf", "+inf", "-inf", "infinity", "+infinity", "-infinity"}
+#: Cells that are a missing sample of a channel (not of T): empty, or NaN as spreadsheets
+#: and numpy write it.
+MISSING = {"", "nan", "+nan", "-nan"}
 PROGRESS_BYTES = 1 << 24  # report progress every 16 MB
 
 
@@ -155,29 +166,71 @@ def _parse_lines(lines: Iterable[str], path: str, known, progress=None, total_by
     n_rows = table.shape[0]
     if n_rows < MIN_SAMPLES:
         raise DeckError([_diag(path, "data-too-short", f"the record has {n_rows} samples; at least {MIN_SAMPLES} are needed")])
-    overflow = np.flatnonzero(~np.isfinite(table).all(axis=1))
+    overflow = np.flatnonzero(np.isinf(table).any(axis=1))
     if overflow.size:  # a number beyond the float range ('1e400') reads as inf
         r = int(overflow[0])
-        c = int(np.flatnonzero(~np.isfinite(table[r]))[0])
+        c = int(np.flatnonzero(np.isinf(table[r]))[0])
         raise DeckError([_diag(path, "data-not-finite", f"a value in column {names[c]} overflows the float range "
                                                          "(it reads as infinity)", int(rows_at[r]), 0)])
-    big = np.flatnonzero(np.abs(table).max(axis=1) > MAX_MAGNITUDE)
+    big = np.flatnonzero(np.nanmax(np.abs(table), axis=1, initial=0.0) > MAX_MAGNITUDE)
     if big.size:
         r = int(big[0])
-        c = int(np.argmax(np.abs(table[r])))
+        c = int(np.nanargmax(np.abs(table[r])))
         raise DeckError([_diag(path, "data-too-large", f"{table[r, c]:g} in column {names[c]} is too large for a fit "
                                                         f"(|value| > {MAX_MAGNITUDE:g}); give the record in the deck's units",
                                int(rows_at[r]), 0)])
     ti = names.index("T")
+    table, lines, notes = order_rows(table, np.array(rows_at, dtype=np.int64), ti, names, path)
     t = np.array(table[:, ti])
-    bad = np.flatnonzero(np.diff(t) <= 0)
-    if bad.size:
-        k = int(bad[0]) + 1
-        raise DeckError(
-            [_diag(path, "data-time-order", f"time does not increase: T = {t[k]:g} follows T = {t[k - 1]:g}", int(rows_at[k]), 0)]
-        )
     channels = {n: np.array(table[:, i]) for i, n in enumerate(names) if i != ti}
-    return Record(path=path, t=t, channels=channels)
+    if t.size < MIN_SAMPLES:
+        raise DeckError([_diag(path, "data-too-short", f"the record has {t.size} samples; at least {MIN_SAMPLES} are needed")])
+    empty = [n for n, x in channels.items() if not np.isfinite(x).any()]
+    if empty:
+        raise DeckError([_diag(path, "data-no-samples", f"column {empty[0]} holds no sample (every cell empty or NaN)")])
+    missing = {n: int(np.isnan(x).sum()) for n, x in channels.items()}
+    if any(missing.values()):
+        notes.append("missing samples (empty or NaN cells), left out of the fit: "
+                     + ", ".join(f"{n} {k}" for n, k in missing.items() if k))
+    return Record(path=path, t=t, channels=channels, notes=tuple(notes))
+
+
+def order_rows(table: np.ndarray, lines: np.ndarray, ti: int, names: list[str], path: str) -> tuple[np.ndarray, np.ndarray, list[str]]:
+    """The rows in time order, each time once: rows out of order are sorted (stably) with a
+    note; rows of one time are merged when their values agree (a missing cell taking the
+    other row's), and two different values at one time are an error naming both lines."""
+    notes: list[str] = []
+    t = table[:, ti]
+    back = np.flatnonzero(np.diff(t) < 0)
+    if back.size:
+        k = int(back[0]) + 1
+        order = np.argsort(t, kind="stable")
+        notes.append(f"rows out of time order were sorted ({back.size} came after a later time; "
+                     f"the first at line {int(lines[k])}: T = {t[k]:g} after T = {t[k - 1]:g})")
+        table, lines = table[order], lines[order]
+        t = table[:, ti]
+    same = np.flatnonzero(np.diff(t) == 0)
+    if same.size:
+        table = np.array(table)  # the merge writes into it
+        keep = np.ones(t.size, dtype=bool)
+        merged = 0
+        for k in same:
+            a, b = int(k), int(k) + 1
+            while not keep[a]:
+                a -= 1
+            ra, rb = table[a], table[b]
+            both = np.isfinite(ra) & np.isfinite(rb)
+            differ = np.flatnonzero(both & (ra != rb))
+            if differ.size:
+                c = int(differ[0])
+                raise DeckError([_diag(path, "data-repeated-time", f"two samples at T = {t[b]:g} differ: {names[c]} = {ra[c]:g} on "
+                                       f"line {int(lines[a])} and {rb[c]:g} on line {int(lines[b])}", int(lines[b]), 0)])
+            table[a] = np.where(np.isfinite(ra), ra, rb)
+            keep[b] = False
+            merged += 1
+        table, lines = table[keep], lines[keep]
+        notes.append(f"{merged} repeated rows (the same time and values) were merged")
+    return table, lines, notes
 
 
 def _header_names(fields, header, header_line, path, known) -> list[str]:
@@ -241,7 +294,10 @@ def _slow_batch(batch, first, sep, names, values, rows_at, errors, path) -> None
             continue
         row = []
         for c, (col, text) in enumerate(cells):
-            if text.lower() in _NOT_FINITE:
+            if text.lower() in MISSING and names[c] != "T":
+                row.append(math.nan)  # a missing sample: the fit skips it
+                continue
+            if text.lower() in _NOT_FINITE or (text.lower() in MISSING and names[c] == "T"):
                 errors.append(_diag(path, "data-not-finite", f"{text!r} in column {names[c]} is not a finite number", line_no, col, line))
                 continue
             if not PLAIN_NUMBER.fullmatch(text):
@@ -362,8 +418,8 @@ def decimate_for_fit(record: Record, above: int = DECIMATE_ABOVE) -> tuple[Recor
     """``record`` thinned to the band its channels occupy (see :func:`occupied_band`), or
     unchanged (None) when it is short, unevenly sampled or has power up to its Nyquist."""
     n = record.n_samples
-    if n <= above:
-        return record, None
+    if n <= above or any(np.isnan(x).any() for x in record.channels.values()):
+        return record, None  # short, or with missing samples (the filter would spread them)
     steps = np.diff(record.t)
     spacing = float(steps.mean())
     if float(np.abs(steps - spacing).max()) > 1e-3 * spacing:

@@ -61,7 +61,7 @@ as amplitude ``hypot(A, B)`` and phase ``atan2(B, A)`` of ``amplitude*SIN(K*X + 
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -191,6 +191,104 @@ def find(effects: list[Effect], kind: str, target: str | None) -> Effect | None:
         if e.kind == kind and (target is None or e.target == target.upper()):
             return e
     return None
+
+
+# --------------------------------------------------------------------------- the IR with effects
+
+
+def apply(deck: ir.Deck, effects: list[Effect], struct: Structure, values: dict[str, float], working: bool = False) -> ir.Deck:
+    """``deck`` with ``effects`` added, as IR: each effect's parameters a new CON statement
+    (after the deck's last) holding ``values``, its statements inserted before the first
+    statement it changes, the changed statements' expressions replaced (a state's inside
+    its INT, with its initial value). ``working``: the fit's working deck (gated effects).
+
+    The deck's own dialect is never re-read: the working deck of a CSMP deck is its IR.
+    The chain's effects are no statements (they map the channels in the fit)."""
+    statements = list(deck.statements)
+    constants = dict(deck.constants)
+    current = dict(struct.expressions)
+    index = {s.target: i for i, s in enumerate(statements) if isinstance(s, ir.Assign)}
+    inserted: dict[int, list] = {}  # original index -> statements to insert before it
+    cons = [i for i, s in enumerate(statements) if isinstance(s, ir.Con)]
+    con_at = cons[-1] + 1 if cons else 0
+    new_cons = []
+    for effect in (e for e in effects if not e.spec.measurement):
+        new, changed = effect.statements(_Overlay(struct, current), working)
+        anchor = min(index[t] for t, _ in changed)
+        where = statements[anchor]
+        cards = inserted.setdefault(anchor, [])
+        for t, e in new:
+            cards.append(ir.Assign(t, e, ir.Card(where.card.line, card(t, render(e))), where.loc))
+        for t, e in changed:
+            current[t] = e
+            stmt = statements[index[t]]
+            state = next((st for st in struct.sorted.states if st.name == t), None)
+            expr = call("INT", e, stmt.expr.args[1]) if state is not None else e
+            statements[index[t]] = ir.Assign(stmt.target, expr, stmt.card, stmt.loc, stmt.lcv)
+        names = effect.constant_names(working)
+        new_cons.append(ir.Con(tuple(names), ir.Card(where.card.line, "CON(" + ",".join(names) + ")"), where.loc))
+        constants.update({n: float(values[n]) for n in names})
+    out = []
+    for i, s in enumerate(statements):
+        if i == con_at:
+            out.extend(new_cons)
+        out.extend(inserted.get(i, []))
+        out.append(s)
+    if con_at >= len(statements):
+        out.extend(new_cons)
+    return replace(deck, statements=tuple(out), constants=constants)
+
+
+def working_model(model, effects: list[Effect], struct: Structure, values: dict[str, float], working: bool = True):
+    """A :class:`mimic.Model` of ``model``'s deck with ``effects`` (:func:`apply`), sorted and
+    compiled from the IR; raises :class:`mimic.errors.DeckError` where the sort refuses it."""
+    from mimic.compile import compile_model
+    from mimic.model import Model
+    from mimic.sort import sort_deck
+
+    deck = apply(model.deck, effects, struct, values, working=working)
+    sorted_model = sort_deck(deck)
+    return Model(deck=deck, sorted=sorted_model, system=compile_model(sorted_model), listing=getattr(model, "listing", None))
+
+
+def written_deck(model, effects: list[Effect], struct: Structure, values: dict[str, float], constants: dict | None = None,
+                 parameters: dict | None = None, run: dict | None = None, own_terms: bool = False, given: dict | None = None) -> str:
+    """The deck with ``effects`` added, in the deck's own dialect (``--write-deck``).
+
+    A MIMIC deck keeps its own cards (:func:`rewrite`: the effects and refitted values on
+    new and rewritten cards marked by ``*FIT:`` comment cards). A CSMP III deck is written by
+    the CSMP printer from its IR with the effects (:func:`apply`): the refitted and given
+    values on its CONSTANT and PARAMETER cards (the fitted run's), the effects named on
+    ``*`` comment cards after its title."""
+    if getattr(model, "listing", None) is None:
+        return rewrite(model.deck, effects, struct, values, constants, parameters, run, own_terms=own_terms, given=given)
+    from mimic.parse.csmp.unparse import translate
+
+    constants, parameters = dict(constants or {}), dict(parameters or {})
+    deck = model.deck
+    plain, notes = [], []
+    for e in (e for e in effects if not e.spec.measurement):
+        own = e.spec.deck_values(e, values) if own_terms else {}
+        if own:
+            constants.update({n: v for n, v in own.items() if n in deck.constants})
+            parameters.update({n: v for n, v in own.items() if n not in deck.constants})
+            notes.append(f"FIT: {e.label()} written as the deck's own " + ", ".join(own) + " (mimic fit)")
+            continue
+        plain.append(e)
+        notes.append(f"FIT: {e.label()} (added by mimic fit)")
+    out = apply(deck, plain, struct, values)
+    merged = dict(out.constants)
+    merged.update({n: float(v) for n, v in (given or {}).items() if n in deck.constants})
+    merged.update({n: float(v) for n, v in constants.items()})
+    sets = out.parameter_sets
+    if deck.parameter_names:
+        fitted = {n: float((run or {}).get(n, sets[0].get(n, 0.0))) for n in deck.parameter_names}
+        fitted.update({n: float(v) for n, v in parameters.items() if n in fitted})
+        sets = (fitted,)
+    if constants or parameters:
+        notes.append("FIT: refitted " + ", ".join(f"{n} = {v:.7g}" for n, v in {**constants, **parameters}.items()) + " (mimic fit)")
+    out = replace(out, constants=merged, parameter_sets=sets, titles=tuple(out.titles) + tuple(notes))
+    return translate(out).text
 
 
 # --------------------------------------------------------------------------- deck rewriting

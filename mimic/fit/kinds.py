@@ -107,6 +107,11 @@ class Kind:
     measurement: bool = False
     #: ``mimic synth --effect`` can inject it (placed by the deck's structure).
     injectable: bool = True
+    #: Proposed by the term search from the record (:mod:`mimic.fit.terms`), not placed by
+    #: the deck's structure: one kind, the missing term.
+    proposed: bool = False
+    #: One line for ``mimic fit --help`` (default: the reported parameters).
+    summary: str = ""
 
     # -------------------------------------------------------- where it applies
     def places(self, struct: "Structure") -> Iterable[tuple[str, str | None, dict]]:
@@ -133,6 +138,15 @@ class Kind:
 
     def internal(self, effect: "Effect", public: dict) -> dict[str, float]:
         raise NotImplementedError
+
+    def sizes(self, effect: "Effect", values: dict) -> dict[str, float]:
+        """Each internal parameter's size at ``values`` (the scale of the steadiness test's
+        relative tolerance, :mod:`mimic.fit.constancy`): its magnitude (a measurement kind's:
+        its distance from its neutral value, a gain's from 1)."""
+        if self.measurement:
+            absent = self.absent(effect)
+            return {n: abs(values[n] - absent[n]) for n in effect.param_names}
+        return {n: abs(values[n]) for n in effect.param_names}
 
     def strength(self, effect: "Effect", values: dict, cov: np.ndarray | None) -> float:
         """How many standard deviations the effect's size stands away from 'absent'."""
@@ -226,6 +240,11 @@ class Sinusoid(Kind):
             pc = jac @ cov @ jac.T
             unc = {n: float(math.sqrt(max(pc[i, i], 0.0))) for i, n in enumerate(params)}
         return params, unc
+
+    def sizes(self, effect, values):
+        a, b, k = effect.param_names
+        amp = math.hypot(values[a], values[b])
+        return {a: amp, b: amp, k: abs(values[k])}
 
     def internal(self, effect, public):
         amp = float(public["amplitude"])
@@ -922,7 +941,9 @@ class MissingTerm(Single):
     name = "missing_term"
     code = "TRM"
     injectable = False
+    proposed = True
     public_names = ("term", "coefficient")
+    summary = "a term built from the deck's own variables, found where no named kind fits"
 
     def strength(self, effect, values, cov):
         params, unc = self.public(effect, values, cov)
@@ -1065,24 +1086,6 @@ class SensorGain(Measurement):
 
     def measure(self, effect, value, t, outputs):
         outputs[effect.target] = outputs[effect.target] * value
-
-
-# ============================================================================ the registry
-
-#: Every kind, in the order the fit places and reports them (a stable order: the slots
-#: ``SRF1``, ``DRV1``, ... and the candidates' ranks of equal screens follow it).
-REGISTRY: dict[str, Kind] = {}
-
-
-def register(kind: Kind) -> Kind:
-    if kind.name in REGISTRY or any(k.code == kind.code for k in REGISTRY.values()):
-        raise ValueError(f"effect kind {kind.name} ({kind.code}) registered twice")
-    REGISTRY[kind.name] = kind
-    return kind
-
-
-for _kind in (SurfaceError(), DriveVariation(), CoulombFriction(), Backlash(), Hysteresis(), SpringSurge(), ViscousDamping(), MissingTerm(), TimeOffset(), SensorOffset(), SensorGain()):
-    register(_kind)
 
 
 # ============================================================================ Koster's effects
@@ -1401,5 +1404,25 @@ class DriveMotor(Kind):
         return [f"a drive that slows under load: inertia {1 / q:.4g}, slip stiffness {1 / (q * tau):.4g}"]
 
 
-for _kind in (SqueezeFilm(), DriveMotor()):
+# ============================================================================ the registry
+
+#: Every kind, in the order the fit places and reports them (a stable order: the slots
+#: ``SRF1``, ``DRV1``, ... and the candidates' ranks of equal screens follow it).
+REGISTRY: dict[str, Kind] = {}
+
+
+def register(kind: Kind) -> Kind:
+    if kind.name in REGISTRY or any(k.code == kind.code for k in REGISTRY.values()):
+        raise ValueError(f"effect kind {kind.name} ({kind.code}) registered twice")
+    REGISTRY[kind.name] = kind
+    return kind
+
+
+for _kind in (SurfaceError(), DriveVariation(), CoulombFriction(), Backlash(), Hysteresis(), SpringSurge(), ViscousDamping(),
+              MissingTerm(), TimeOffset(), SensorOffset(), SensorGain(), SqueezeFilm(), DriveMotor()):
     register(_kind)
+
+
+def proposed_kind() -> Kind:
+    """The kind the term search proposes (:mod:`mimic.fit.terms`), not the deck's structure."""
+    return next(k for k in REGISTRY.values() if k.proposed)

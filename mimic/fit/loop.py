@@ -2,17 +2,25 @@
 
 :func:`fit` is what ``mimic fit`` runs. Every effect of :mod:`mimic.fit.effects` that
 the deck's structure admits is placed in one working deck at its "absent" values
-(new CON names for its parameters), compiled once. Each round screens every
-remaining candidate with one batched run (its *signature*, the change of the outputs
+(new CON names for its parameters), compiled once. Each round (:class:`Round`) screens
+every remaining candidate with one batched run (its *signature*, the change of the outputs
 per unit of its parameters, projected on the residual: the share of the residual it
 can explain), scans the wavenumber of a sinusoidal candidate and the frequency of a
 spring surge from the residual's spectral peaks, and refits the strongest few by least
-squares. An effect is accepted only when
+squares. Between rounds the fit's state is one record (:class:`FitState`). A candidate
+is judged in one place (:func:`judge`) and accepted only when
 
 * the Bayesian information criterion on the effective sample size improves,
 * the held-out blocks of the record improve by more than the added parameters could
-  explain by chance, and
-* its size stands at least :data:`STRENGTH_MIN` standard deviations from "absent".
+  explain by chance,
+* its size stands at least :data:`STRENGTH_MIN` standard deviations from "absent",
+* a measurement-chain effect explains the residual's shape (most of its excess over the
+  noise), and
+* it is steady: its parameters are the same in both halves of the record.
+
+The noise is estimated from the record alone (:func:`mimic.fit.signals.noise_estimate`) and
+decides every "down to the noise" and "unexplained". When the record stays unexplained, no
+effect is named on the strength of a partial drop: the report lists what was tried.
 
 References: Koster (1974), ch. 7 (adding missing effects one at a time); Schwarz
 (1978) for the criterion; Golub & Pereyra (1973) for separating the linear amplitudes
@@ -22,6 +30,7 @@ of a sinusoid from its wavenumber.
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass, field
 from typing import Callable
 
@@ -31,7 +40,7 @@ from mimic.errors import DeckError, Diagnostic, RunError, UsageError
 from mimic.fit import signals
 from mimic.fit.constancy import constancy
 from mimic.fit.data import Record, check_span
-from mimic.fit.effects import Effect, discover, rewrite
+from mimic.fit.effects import Effect, discover, written_deck
 from mimic.fit.exprs import render
 from mimic.fit.kinds import Scene
 from mimic.fit.solve import Problem, Solution, least_squares
@@ -42,14 +51,34 @@ SCREEN_MIN = 0.01  # least share of the residual power a candidate must explain 
 RIVAL_SHARE = 0.2  # ... and at least this share of what the best-screened candidate explains
 HELDOUT_FACTOR = 2.0  # held-out chi-square must fall by this many units per added parameter
 AT_NOISE = signals.AT_NOISE  # weighted RSS per point below which a fit leaves only noise (white: 1)
-UNEXPLAINED = 3.0  # a residual RMS above this many noise sigmas is unexplained
+UNEXPLAINED = 2.0  # a residual RMS above this many noise sigmas is unexplained
 TERM_MARGIN = 10.0  # information-criterion units a group of terms must gain over a named effect
+#: Share of the residual's excess over the noise a measurement-chain effect (gain, offset,
+#: delay) must remove: where the residual has its shape (proportional to the signal,
+#: constant, proportional to the derivative) it removes nearly all; beside missing physics
+#: it removes a part, and must not stand in for it.
+CHAIN_SHARE = 0.8
 #: How many times its linearised screen a refit may gain at most: a smooth kind's screen
 #: fits its amplitudes exactly and its nonlinear parameter by a scan; a switch's probe
 #: sees only the small-size end of a dead zone or a friction (see :func:`may_pass`).
 SCREEN_FACTOR = {True: 2.0, False: 4.0}
 POINTS_PER_PARAMETER = 4  # fit points (samples x channels) per parameter fitted at once
 NOISE_FLOOR = 1e-9  # relative to the channel's range: a noiseless record still has a scale
+
+
+@dataclass(frozen=True)
+class Step:
+    """A progress event: the fit's ``stage`` (``round 1: screening``), what of it is
+    ``done`` of a ``total`` (candidates, trial values), a ``detail`` (a refit's cost)."""
+
+    stage: str
+    detail: str = ""
+    done: int | None = None
+    total: int | None = None
+
+    def __str__(self) -> str:
+        count = f" ({self.done} of {self.total})" if self.total else ""
+        return self.stage + count + (f": {self.detail}" if self.detail else "")
 
 
 @dataclass
@@ -63,13 +92,17 @@ class Options:
     atol: float = 1e-10
     method: str = "auto"  # the integrator of the fit runs: auto, dp5 or radau (adaptive)
     max_iterations: int = 12
-    progress: Callable[[str], None] | None = None
+    progress: Callable[[Step], None] | None = None
     terms: bool = True  # look for missing terms when no named effect fits
 
 
 @dataclass
 class Candidate:
+    """One candidate of a round: an effect, or a group of one-parameter effects refitted
+    together (missing terms, the measurement chain), with its screen and its verdict."""
+
     effect: Effect
+    members: list[Effect] = field(default_factory=list)  # the effects it adds ([effect] if empty)
     screen: float = 0.0
     score: float = 0.0
     fitted: bool = False
@@ -81,12 +114,23 @@ class Candidate:
     note: str = ""
     start: dict = field(default_factory=dict)
     scales: dict = field(default_factory=dict)
-    group: list = field(default_factory=list)  # missing terms confirmed together (their effects)
-    problem: Problem | None = None  # the deck the group was refitted on
+    problem: Problem | None = None  # the deck it was refitted on (a group of terms: its own)
     margin: float = 0.0  # information-criterion units it must gain over a named effect (terms: TERM_MARGIN)
     gain: float = math.nan  # log(rss after / rss before) on the fit samples, once refitted
     n_eff: float = math.nan  # effective sample size of the refitted residual
     k: int = 0  # parameters it adds
+
+    def __post_init__(self):
+        if not self.members:
+            self.members = [self.effect]
+
+    @property
+    def group(self) -> bool:
+        return len(self.members) > 1 or self.effect.spec.proposed
+
+    @property
+    def significant(self) -> bool:
+        return self.fitted and self.solution is not None and self.note == "significant"
 
     def criterion(self, n: float) -> float:
         """Its information criterion's change at effective sample size ``n``, plus its margin."""
@@ -106,7 +150,7 @@ class Result:
     t: np.ndarray
     fit_mask: np.ndarray
     sigma: dict[str, float]
-    before: dict[str, np.ndarray]  # residual per channel, model - data
+    before: dict[str, np.ndarray]  # residual per channel, model - data (NaN at a missing sample)
     after: dict[str, np.ndarray]
     effects: list[tuple[Effect, dict, dict, list[str]]]  # effect, params, uncertainty, statements
     parameters: dict[str, float]
@@ -118,6 +162,113 @@ class Result:
     unexplained: bool = False  # some channel's residual stays well above its noise
     runs: int = 0
     calls: int = 0
+    noise: dict = field(default_factory=dict)  # channel -> signals.Noise
+    partial: list = field(default_factory=list)  # effects that explained a part of an unexplained record
+    tried: list[str] = field(default_factory=list)  # what was tried, when the record stays unexplained
+    signature: dict = field(default_factory=dict)  # the unexplained residual's signature
+    units: dict = field(default_factory=dict)  # the deck's declared units (T and channels)
+    notes: tuple = ()  # what the reader did to the record's rows (sorted, merged, missing samples)
+
+    def present(self, c: str) -> np.ndarray:
+        """The samples of channel ``c`` the record holds (not missing)."""
+        return np.isfinite(self.after[c])
+
+
+# --------------------------------------------------------------------------- the state
+
+
+@dataclass
+class FitState:
+    """The fit between rounds (see the module docstring): the working problem, the candidate
+    effects placed in it, the accepted ones and the current values and covariance, the current
+    run, and what the report collects."""
+
+    problem: Problem
+    effects: list[Effect]
+    values: dict[str, float]
+    hold: np.ndarray
+    options: "Options" = field(default_factory=lambda: Options())
+    struct: Structure | None = None
+    model: object = None
+    known: dict = field(default_factory=dict)  # the run's CON/PAR values
+    vary: tuple[str, ...] = ()
+    watch: list[str] = field(default_factory=list)
+    accepted: list[Effect] = field(default_factory=list)
+    cov: np.ndarray | None = None
+    cov_names: list[str] = field(default_factory=list)
+    scales: dict = field(default_factory=dict)
+    outputs: dict | None = None  # the current run: channels and watched signals
+    base: dict | None = None  # the run before any effect (the deck, --vary refitted)
+    evidence: list[str] = field(default_factory=list)
+    rows: list[dict] = field(default_factory=list)
+    started: float = field(default_factory=time.perf_counter)
+
+    @property
+    def fit_mask(self) -> np.ndarray:
+        return self.problem.fit_mask
+
+    @property
+    def channels(self) -> list[str]:
+        return self.problem.channels
+
+    @property
+    def n_points(self) -> int:
+        """Fit points: the fit samples the record holds, over every channel."""
+        return self.problem.points(self.fit_mask)
+
+    def say(self, stage: str, detail: str = "", done: int | None = None, total: int | None = None) -> None:
+        if self.options.progress is not None:
+            self.options.progress(Step(stage, detail, done, total))
+
+    def fitted_names(self, effects: list[Effect]) -> list[str]:
+        """The names a refit of ``effects`` fits: theirs, the accepted effects' and --vary's."""
+        own = [n for e in effects for n in e.param_names]
+        return own + [n for a in self.accepted for n in a.param_names if n not in own] + list(self.vary)
+
+    def bounds(self, effects: list[Effect]) -> dict[str, tuple[float, float]]:
+        return {n: bd for e in list(self.accepted) + list(effects) for n, bd in zip(e.param_names, e.bounds)}
+
+    def on(self) -> dict[str, float]:
+        """The gates of the accepted effects (a spring surge's) switched on."""
+        return {n: v for e in self.accepted for n, v in e.present().items()}
+
+    def room(self, k: int) -> bool:
+        """Whether the record holds :data:`POINTS_PER_PARAMETER` fit points per parameter of a
+        refit adding ``k`` parameters to the accepted ones and --vary's."""
+        fitted = k + sum(len(e.param_names) for e in self.accepted) + len(self.vary)
+        return self.n_points >= POINTS_PER_PARAMETER * fitted
+
+
+@dataclass
+class Round:
+    """One round of the loop: the residual it starts from and the candidates it tries."""
+
+    number: int
+    residual: dict[str, np.ndarray]
+    trace: dict
+    rss0: float
+    hold0: float
+    n_points: int
+    t: np.ndarray | None = None  # the record's times
+    tried: list[Candidate] = field(default_factory=list)
+    scenes: dict = field(default_factory=dict)
+    r0: np.ndarray | None = None
+
+    @property
+    def gridded(self) -> dict[str, np.ndarray]:
+        """The residual on a uniform grid of as many points (the kinds' spectra read it)."""
+        grid, _ = signals.uniform_grid(self.t)
+        return {c: signals.on_grid(self.t, r, grid) for c, r in self.residual.items()}
+
+    def at_noise(self, rss: float) -> bool:
+        return rss < AT_NOISE * self.n_points
+
+    def leaves_more(self, best: Candidate | None) -> bool:
+        """Whether the residual stays above the noise with the round's best candidate."""
+        return not self.at_noise(self.rss0) and (best is None or not self.at_noise(best.solution.rss))
+
+    def significant(self) -> list[Candidate]:
+        return [c for c in self.tried if c.significant]
 
 
 # --------------------------------------------------------------------------- setup
@@ -143,12 +294,22 @@ def _t_end(model, values: dict[str, float]) -> float:
     return float(t_end)
 
 
-def noise_scales(record: Record) -> dict[str, float]:
-    """Per-channel noise sigma from the data, floored so a noiseless record still has a scale."""
+def noise_estimates(record: Record) -> dict[str, signals.Noise]:
+    """Per-channel noise estimates from the record alone (its present samples)."""
     out = {}
     for c, x in record.channels.items():
-        span = float(np.ptp(x)) or 1.0
-        out[c] = max(signals.noise_sigma(x), NOISE_FLOOR * span)
+        ok = np.isfinite(x)
+        out[c] = signals.noise_estimate(record.t[ok], x[ok])
+    return out
+
+
+def noise_scales(record: Record, noise: dict[str, signals.Noise] | None = None) -> dict[str, float]:
+    """Per-channel noise sigma from the data, floored so a noiseless record still has a scale."""
+    noise = noise or noise_estimates(record)
+    out = {}
+    for c, x in record.channels.items():
+        span = float(np.ptp(x[np.isfinite(x)])) or 1.0
+        out[c] = max(noise[c].sigma, NOISE_FLOOR * span)
     return out
 
 
@@ -157,17 +318,22 @@ def noise_scales(record: Record) -> dict[str, float]:
 
 def trace(struct: Structure, t: np.ndarray, residual: dict[str, np.ndarray], signals_at: dict[str, np.ndarray], sigma: dict[str, float]) -> dict:
     """Characterise a residual: spectrum peaks in time and in each profile's travel, where in
-    the record the error is largest, and its kinks at sign changes of velocities and forces."""
-    dt = float(np.mean(np.diff(t)))
+    the record the error is largest, and its kinks at sign changes of velocities and forces.
+
+    Spectra read the residual on a uniform grid (linear interpolation over missing samples
+    and irregular times)."""
+    grid, spacing = signals.uniform_grid(t)
     out: dict = {"channels": {}}
-    for c, r in residual.items():
-        entry: dict = {"time_peaks_hz": [p.__dict__ for p in signals.peaks(r, dt)]}
-        i = int(np.argmax(np.abs(r)))
+    for c, raw in residual.items():
+        r = signals.on_grid(t, raw, grid)
+        present = np.isfinite(raw)
+        entry: dict = {"time_peaks_hz": [p.__dict__ for p in signals.peaks(r, spacing)]}
+        i = int(np.nanargmax(np.abs(raw)))
         entry["largest_at_t"] = float(t[i])
         travel = {}
         for profile, along in struct.profiles:
             if along in signals_at:
-                rs = signals.resample_along(signals_at[along], r)
+                rs = signals.resample_along(signals_at[along][present], raw[present])
                 if rs is not None:
                     pk = signals.peaks(rs[0], rs[1], scale=2 * math.pi)
                     travel[along] = {
@@ -184,13 +350,15 @@ def trace(struct: Structure, t: np.ndarray, residual: dict[str, np.ndarray], sig
         kinks = {}
         for b in struct.bodies:
             if b.velocity in signals_at:
-                kinks[b.velocity] = signals.sign_change_correlation(r, signals_at[b.velocity])
+                kinks[b.velocity] = signals.sign_change_correlation(raw[present], signals_at[b.velocity][present])
         for cp in struct.couplings:
             if cp.target in signals_at:
-                kinks[cp.target] = signals.sign_change_correlation(r, signals_at[cp.target])
+                kinks[cp.target] = signals.sign_change_correlation(raw[present], signals_at[cp.target][present])
         entry["kinks_at_sign_changes"] = kinks
-        entry["rms"] = signals.rms(r)
+        entry["rms"] = signals.rms(raw[present])
         entry["noise"] = sigma[c]
+        entry["shape"] = signals.shape_shares(raw[present], signals_at.get("__channel__" + c, np.zeros(0))[present]
+                                              if "__channel__" + c in signals_at else None, t[present])
         out["channels"][c] = entry
     return out
 
@@ -206,41 +374,36 @@ def _watch_names(struct: Structure, effects: list[Effect]) -> list[str]:
     return sorted(set(names))
 
 
-# --------------------------------------------------------------------------- the loop
-
-
-def _rss(problem: Problem, outputs, mask) -> float:
-    r = problem.weighted(outputs, mask)
-    return float(r @ r)
-
-
-def _n_eff(problem: Problem, outputs) -> float:
-    mask = problem.fit_mask
-    return sum(signals.effective_size((outputs[c][mask] - problem.data[c][mask]) / problem.sigma[c]) for c in problem.channels)
+# --------------------------------------------------------------------------- judging
 
 
 def may_pass(gain: float, k: int, n_points: int) -> bool:
     """Whether removing the share ``gain`` of the residual with ``k`` parameters can pass
-    the information criterion of :func:`_judge` for some effective sample size up to
+    the information criterion of :func:`judge` for some effective sample size up to
     ``n_points`` (its value is concave in n_eff: the ends 2 and ``n_points`` bound it)."""
     if gain >= 1.0:
         return True
     return any(n * math.log(1.0 - gain) + k * math.log(n) < 0 for n in (2.0, max(float(n_points), 2.0)))
 
 
-def _judge(cand: Candidate, problem: Problem, rss0: float, hold0: float, hold: np.ndarray, names: list[str]) -> None:
-    """Score a refitted candidate and decide whether it is significant (see module docstring)."""
-    sol, e = cand.solution, cand.effect
-    rss1 = _rss(problem, sol.outputs, problem.fit_mask)
-    hold1 = _rss(problem, sol.outputs, hold)
-    n_eff = max(_n_eff(problem, sol.outputs), 2.0)
-    k = len(e.param_names)
-    cand.measure(rss0, rss1, n_eff, k)
-    cand.heldout_drop = hold0 - hold1
-    own = np.array([names.index(n) for n in e.param_names])
-    sub_cov = sol.cov[np.ix_(own, own)] if sol.cov is not None else None
-    cand.strength = e.strength(sol.values, sub_cov)
-    cand.score = max(0.0, 1.0 - rss1 / rss0) if rss0 > 0 else 0.0
+def judge(cand: Candidate, state: FitState, rnd: Round) -> None:
+    """Score a refitted candidate and say whether it is significant: the one rule of the loop
+    (see the module docstring). The steadiness test follows among the significant ones."""
+    problem = cand.problem or state.problem
+    sol = cand.solution
+    rss1 = problem.rss(sol.outputs, problem.fit_mask)
+    hold1 = problem.rss(sol.outputs, state.hold)
+    n_eff = max(problem.effective_size(sol.outputs), 2.0)
+    k = sum(len(e.param_names) for e in cand.members)
+    cand.measure(rnd.rss0, rss1, n_eff, k)
+    cand.heldout_drop = rnd.hold0 - hold1
+    strengths = []
+    for e in cand.members:
+        own = [sol.names.index(n) for n in e.param_names]
+        sub_cov = sol.cov[np.ix_(own, own)] if sol.cov is not None else None
+        strengths.append(e.strength(sol.values, sub_cov))
+    cand.strength = min(strengths)
+    cand.score = max(0.0, 1.0 - rss1 / rnd.rss0) if rnd.rss0 > 0 else 0.0
     reasons = []
     if not cand.delta_ic < 0:
         reasons.append(f"information criterion does not improve ({cand.delta_ic:+.3g})")
@@ -248,6 +411,12 @@ def _judge(cand: Candidate, problem: Problem, rss0: float, hold0: float, hold: n
         reasons.append("the held-out part does not improve enough")
     if not cand.strength >= STRENGTH_MIN:
         reasons.append(f"its size is only {cand.strength:.2g} sigma from absent")
+    if all(e.spec.measurement for e in cand.members) and not rnd.at_noise(rss1):
+        excess = rnd.rss0 - rnd.n_points  # the residual above the noise (white: 1 a point)
+        share = (rnd.rss0 - rss1) / excess if excess > 0 else 0.0
+        if share < CHAIN_SHARE:
+            reasons.append(f"the residual does not have its shape: it removes {max(share, 0.0):.0%} of the residual "
+                           f"above the noise (a measurement-chain effect must remove {CHAIN_SHARE:.0%})")
     cand.note = "; ".join(reasons) or "significant"
 
 
@@ -268,6 +437,9 @@ def choose(cands: list[Candidate]) -> Candidate | None:
     return min(cands, key=lambda c: c.criterion(n))
 
 
+# --------------------------------------------------------------------------- the loop
+
+
 def fit(model, record: Record, overrides: dict[str, float] | None = None, options: Options | None = None) -> Result:
     """Fit ``model`` (a :class:`mimic.Model`) to ``record``: find, add and refit missing effects.
 
@@ -275,266 +447,365 @@ def fit(model, record: Record, overrides: dict[str, float] | None = None, option
     values, so that one compile serves the whole fit and one batched run screens
     every candidate; the deck written at the end holds only the accepted effects.
     """
-    options = options or Options()
-    say = options.progress or (lambda msg: None)
-    overrides = {k.upper(): float(v) for k, v in (overrides or {}).items()}
-    fixed = _run_values(model, overrides)
-    vary = [v.upper() for v in options.vary]
-    model.check_overrides(vary)
-    known_values = {**model.constants, **fixed}
-    check_span(record, 0.0, _t_end(model, known_values))
-
-    channels = list(record.channels)
-    sigma = noise_scales(record)
-    hold = signals.blocks_mask(record.n_samples)
-    fit_mask = ~hold
-    struct = Structure(model.sorted, known_values)
-    effects = discover(struct, channels=tuple(channels))
-    watch = _watch_names(struct, effects)
-    _check_size(record, fit_mask, hold, [len(e.param_names) for e in effects] + ([terms_max()] if options.terms else []), len(vary), model.path)
-    say(f"placing {len(effects)} candidate effects in the working deck")
-    problem, effects, values, first = _working_problem(model, struct, effects, record, sigma, fit_mask, fixed, vary, known_values, watch, options)
-    if problem is None:
-        raise RunError("the deck does not run to the end of the record with these values; see `mimic run`")
-    before = {c: first[c] - record.channels[c] for c in channels}
-    current_out, cov, cov_names = first, None, list(vary)
-    scales: dict[str, float] = {n: max(abs(values[n]) * 1e-3, 1e-12) for n in vary}
-    if vary:
-        problem.progress = lambda m: say(f"refitting {', '.join(vary)}: {m}")
-        sol = least_squares(problem, list(vary), values, {}, scales, base=values, max_iterations=options.max_iterations)
-        if sol.outputs is not None:
-            values, cov = sol.values, sol.cov
-            current_out = problem.simulate([values], extra=watch)[0] or first
-
-    accepted: list[Effect] = []
-    candidates_report: list[dict] = []
-    evidence: list[str] = []
-    trace_first: dict | None = None
-    for round_no in range(1, options.max_effects + 1):
-        residual = {c: current_out[c] - record.channels[c] for c in channels}
-        current_signals = {n: current_out[n] for n in watch}
-        tr = trace(struct, record.t, residual, current_signals, sigma)
-        trace_first = trace_first or tr
-        rss0 = _rss(problem, current_out, fit_mask)
-        hold0 = _rss(problem, current_out, hold)
-        if accepted and rss0 < AT_NOISE * int(fit_mask.sum()) * len(channels):
+    state, before, noise = _start(model, record, overrides, options or Options())
+    first_trace = None
+    for number in range(1, state.options.max_effects + 1):
+        rnd = _open_round(state, number)
+        first_trace = first_trace or rnd.trace
+        if state.accepted and rnd.at_noise(rnd.rss0):
             break  # the accepted effects leave only noise: nothing is left to explain
-        # screening: every remaining candidate's probes in one batched call
-        tried = [Candidate(e) for e in effects if e not in accepted]
-        sets, plans = [values], []
-        scenes = {}
-        for cand in tried:
-            e = cand.effect
-            scene = Scene(record.t, current_out, _probe_context(e, current_out, known_values), tr, residual, sigma)
-            scenes[e.slot] = scene
-            cand.scales = e.spec.scales(e, scene)
-            extra, plan = e.spec.probes(e, values, cand.scales, e.spec.trials(e, scene))
-            plans.append((len(sets), len(extra), plan))
-            sets += extra
-        say(f"round {round_no}: screening {len(tried)} candidate effects ({len(sets)} runs in one batch)")
-        outs = problem.simulate(sets)
-        r0 = problem.weighted(outs[0]) if outs[0] is not None else problem.weighted(current_out)
-        for cand, (at, count, plan) in zip(tried, plans):
-            cand.screen, cand.start = cand.effect.spec.screen(problem, r0, cand.effect, outs[at : at + count], cand.scales, plan)
-            cand.score = cand.screen
-        ranked = sorted((c for c in tried if c.start), key=lambda c: -c.screen)
-        leader = ranked[0].screen if ranked else 0.0
-        n_points = int(fit_mask.sum()) * len(channels)
-        at_noise = False
-        for cand in ranked[: options.n_full]:
-            if cand.screen < max(SCREEN_MIN, RIVAL_SHARE * leader):
-                cand.note = "explains too little of the residual to refit"
-                continue
-            if at_noise:
-                cand.note = "not refitted: a stronger candidate already leaves only noise"
-                continue
-            e = cand.effect
-            gain, start, cand.scales = e.spec.refine(
-                problem, r0, e, values, cand.scales, cand.start, scenes[e.slot], lambda m: say(f"round {round_no}: {m}")
-            )
-            if gain is None:
-                cand.start = start
-            elif gain > cand.screen:
-                cand.screen, cand.start = gain, start
-            factor = SCREEN_FACTOR[bool(e.spec.smooth)]
-            if not may_pass(factor * cand.screen, len(e.param_names), n_points):
-                cand.note = (f"not refitted: {factor:g} times the {cand.screen:.2g} of the residual its screen explains "
-                             f"cannot pass the information criterion")
-                continue
-            on = e.present()
-            names = list(e.param_names) + [n for a in accepted for n in a.param_names] + vary
-            bounds = {n: bd for a in accepted + [e] for n, bd in zip(a.param_names, a.bounds)}
-            problem.progress = lambda m, lab=e.label(): say(f"round {round_no}: fitting {lab}: {m}")
-            cand.solution = least_squares(
-                problem, names, {**values, **on, **cand.start}, bounds, {**scales, **cand.scales},
-                base={**values, **on}, max_iterations=options.max_iterations,
-            )
-            cand.fitted = True
-            if cand.solution.outputs is None:
-                cand.note = "the refit runs failed"
-                continue
-            _judge(cand, problem, rss0, hold0, hold, names)
-            at_noise = cand.note == "significant" and cand.solution.rss < AT_NOISE * n_points
-        passing = [c for c in ranked if c.fitted and c.note == "significant"]
-        best = choose(passing)
-        if rss0 > AT_NOISE * n_points and (best is None or best.solution.rss > AT_NOISE * n_points):
-            chain = _chain_candidate(problem, tried, accepted, values, scales, vary, fit_mask, hold, rss0, hold0, round_no, options, say)
-            if chain is not None and chain.fitted:
-                tried.append(chain)
-                if chain.note == "significant":
-                    best = choose([c for c in (best, chain) if c is not None])
-        # missing terms where no named effect fits, or where the best leaves the residual
-        # well above the noise; a group of terms must then beat it by TERM_MARGIN
-        if options.terms and rss0 > AT_NOISE * n_points and (best is None or best.solution.rss > AT_NOISE * n_points):
-            group = _term_candidate(model, struct, problem, effects, accepted, values, scales, vary, record, fit_mask, hold, rss0, hold0, round_no, options, say)
-            if group is not None:
-                tried.append(group)
-                if group.note == "significant":
-                    best = choose([c for c in (best, group) if c is not None])
-        best = _steady_choice(problem, tried, best, scales, say)
+        _screen(state, rnd)
+        _refit_named(state, rnd)
+        best = choose(rnd.significant())
+        if rnd.leaves_more(best):
+            _consider(rnd, _chain_group(state, rnd))
+        if state.options.terms and rnd.leaves_more(choose(rnd.significant())):
+            from mimic.fit.terms import group_candidate
+
+            _consider(rnd, group_candidate(state, rnd))
+        best = _steady_choice(state, rnd)
         if best is not None:
             best.accepted = True
-        candidates_report += [row for c in tried for row in _candidate_rows(c, round_no)]
+        state.rows += _round_rows(rnd)
         if best is None:
             break
-        sol = best.solution
-        rms_before = {c: signals.rms(residual[c][fit_mask]) for c in channels}
-        added = best.group or [best.effect]
-        accepted += added
-        if best.group and best.problem is not problem:
-            effects = effects + best.group
-            problem = best.problem
-        scales.update(best.scales)
-        values, cov, cov_names = dict(sol.values), sol.cov, list(sol.names)
-        accepted, values, cov, cov_names, refit = _drop_faded(problem, accepted, added, values, cov, cov_names, scales, vary, options,
-                                                               evidence, candidates_report, round_no)
-        current_out = problem.simulate([values], extra=watch)[0] or refit or {**current_out, **sol.outputs}
-        rms_after = {c: signals.rms((current_out[c] - record.channels[c])[fit_mask]) for c in channels}
-        for e in added:
-            evidence.append(_evidence(e, tr, values, channels[0], rms_before, rms_after))
-    problem.progress = None
-    after = {c: current_out[c] - record.channels[c] for c in channels}
-
-    effect_rows = []
-    for e in accepted:
-        own = [cov_names.index(n) for n in e.param_names]
-        sub_cov = cov[np.ix_(own, own)] if cov is not None else None
-        params, unc = e.public(values, sub_cov)
-        new, changed = e.statements(struct)
-        effect_rows.append((e, params, unc, [f"{t} = {render(x)}" for t, x in new + changed]))
-    par_unc = {}
-    if cov is not None:
-        par_unc = {n: float(math.sqrt(max(cov[cov_names.index(n), cov_names.index(n)], 0.0))) for n in vary if n in cov_names}
-    written_values = {n: values[n] for e in accepted for n in e.param_names}
-    deck_text = rewrite(
-        model.deck,
-        accepted,
-        struct,
-        written_values,
-        constants={n: values[n] for n in vary if n in model.constants},
-        parameters={n: values[n] for n in vary if n in model.parameter_names},
-        run={n: fixed[n] for n in model.parameter_names},
-        own_terms=True,
-        given=fixed,
-    )
-    if not accepted:
-        evidence.append("no missing effect found; strongest unexplained signature: " + _strongest(trace_first or {}))
-    unexplained = {c: signals.rms(after[c][fit_mask]) for c in channels if signals.rms(after[c][fit_mask]) > UNEXPLAINED * sigma[c]}
-    if accepted and unexplained:
-        shown = ", ".join(f"{c} RMS {v:.3g} against noise {sigma[c]:.3g}" for c, v in unexplained.items())
-        evidence.append("the residual stays unexplained: " + shown + "; strongest signature left: " + _strongest(trace(struct, record.t, after, {n: current_out[n] for n in watch}, sigma)))
-    return Result(
-        channels=channels,
-        t=record.t,
-        fit_mask=fit_mask,
-        sigma=sigma,
-        before=before,
-        after=after,
-        effects=effect_rows,
-        parameters={n: values[n] for n in vary},
-        parameter_uncertainty=par_unc,
-        candidates=candidates_report,
-        trace=trace_first or {},
-        evidence=evidence,
-        deck_text=deck_text,
-        unexplained=bool(unexplained),
-        runs=problem.runs,
-        calls=problem.calls,
-    )
+        _accept(state, rnd, best)
+    return _finish(state, record, before, noise, first_trace or {})
 
 
-def _drop_faded(problem, accepted, added, values, cov, cov_names, scales, vary, options, evidence, report, round_no):
-    """Backward elimination after a round's joint refit: an effect accepted in an earlier
-    round whose size, refitted together with the effects found since, stands under
-    :data:`STRENGTH_MIN` standard errors from absent was standing in for them; it is
-    dropped (its row in the report says so) and the others refitted without it.
-    Returns ``(accepted, values, cov, cov_names, outputs of the last refit or None)``."""
-    outputs = None
-    while cov is not None:
-        faded = []
-        for e in accepted:
-            if e in added or any(n not in cov_names for n in e.param_names):
-                continue
-            own = [cov_names.index(n) for n in e.param_names]
-            strength = e.strength(values, cov[np.ix_(own, own)])
-            if strength < STRENGTH_MIN:
-                faded.append((strength, e))
-        if not faded:
-            break
-        strength, gone = min(faded, key=lambda pair: pair[0])
-        kept = [e for e in accepted if e is not gone]
-        start = {**values, **gone.absent()}
-        names = [n for e in kept for n in e.param_names] + list(vary)
-        bounds = {n: bd for e in kept for n, bd in zip(e.param_names, e.bounds)}
-        sol = least_squares(problem, names, start, bounds, scales, base=start, max_iterations=options.max_iterations)
-        if sol.outputs is None:
-            break
-        accepted, values, cov, cov_names, outputs = kept, dict(sol.values), sol.cov, list(sol.names), sol.outputs
-        why = f"dropped in round {round_no}: refitted with the effects found since, its size is only {strength:.2g} sigma from absent"
-        evidence.append(f"{gone.label()} {why}")
-        for row in report:
-            if row["accepted"] and row["kind"] == gone.kind and row["target"] == gone.target and row.get("along") == gone.along:
-                row["accepted"], row["note"] = False, why
-    return accepted, values, cov, cov_names, outputs
+def _start(model, record: Record, overrides, options: Options) -> tuple[FitState, dict, dict]:
+    """The working problem and its first run (and --vary refitted): the fit's first state."""
+    overrides = {k.upper(): float(v) for k, v in (overrides or {}).items()}
+    fixed = _run_values(model, overrides)
+    vary = tuple(v.upper() for v in options.vary)
+    model.check_overrides(vary)
+    known = {**model.constants, **fixed}
+    check_span(record, 0.0, _t_end(model, known))
+    channels = list(record.channels)
+    noise = noise_estimates(record)
+    sigma = noise_scales(record, noise)
+    hold = signals.blocks_mask(record.n_samples)
+    fit_mask = ~hold
+    struct = Structure(model.sorted, known)
+    effects = discover(struct, channels=tuple(channels))
+    watch = _watch_names(struct, effects)
+    _check_size(record, fit_mask, hold, len(vary), model.path)
+    problem, effects, values, first = _working_problem(model, struct, effects, record, sigma, fit_mask, fixed, vary, known, watch, options)
+    if problem is None:
+        raise RunError("the deck does not run to the end of the record with these values; see `mimic run`")
+    state = FitState(problem, effects, values, hold, options, struct, model, known, vary, watch, outputs=first)
+    state.say("placing candidates", f"{len(effects)} candidate effects in the working deck")
+    before = {c: first[c] - record.channels[c] for c in channels}
+    state.scales = {n: max(abs(values[n]) * 1e-3, 1e-12) for n in vary}
+    if vary:
+        problem.progress = lambda m: state.say(f"refitting {', '.join(vary)}", m)
+        sol = least_squares(problem, list(vary), values, {}, state.scales, base=values, max_iterations=options.max_iterations)
+        problem.progress = None
+        if sol.outputs is not None:
+            state.values, state.cov, state.cov_names = sol.values, sol.cov, list(sol.names)
+            state.outputs = problem.simulate([state.values], extra=watch)[0] or first
+    state.base = state.outputs
+    return state, before, noise
 
 
-def _steady_choice(problem: Problem, tried: list[Candidate], best: Candidate | None, scales: dict, say) -> Candidate | None:
+def _open_round(state: FitState, number: int) -> Round:
+    out = state.outputs
+    residual = {c: out[c] - state.problem.data[c] for c in state.channels}
+    signals_at = {n: out[n] for n in state.watch}
+    signals_at.update({"__channel__" + c: out[c] for c in state.channels})
+    tr = trace(state.struct, state.problem.t, residual, signals_at, state.problem.sigma)
+    return Round(number, residual, tr, state.problem.rss(out, state.fit_mask), state.problem.rss(out, state.hold), state.n_points,
+                 t=state.problem.t)
+
+
+def _screen(state: FitState, rnd: Round) -> None:
+    """Every remaining candidate's probes in one batched call; each kind's screen reads them."""
+    problem = state.problem
+    rnd.tried = [Candidate(e) for e in state.effects if e not in state.accepted]
+    sets, plans = [state.values], []
+    for cand in rnd.tried:
+        e = cand.effect
+        scene = Scene(problem.t, state.outputs, _probe_context(e, state.outputs, state.known), rnd.trace, rnd.gridded, problem.sigma)
+        rnd.scenes[e.slot] = scene
+        cand.scales = e.spec.scales(e, scene)
+        extra, plan = e.spec.probes(e, state.values, cand.scales, e.spec.trials(e, scene))
+        plans.append((len(sets), len(extra), plan))
+        sets += extra
+    state.say(f"round {rnd.number}: screening", f"{len(rnd.tried)} candidate effects, {len(sets)} runs in one batch")
+    outs = problem.simulate(sets)
+    rnd.r0 = problem.weighted(outs[0]) if outs[0] is not None else problem.weighted(state.outputs)
+    for cand, (at, count, plan) in zip(rnd.tried, plans):
+        cand.screen, cand.start = cand.effect.spec.screen(problem, rnd.r0, cand.effect, outs[at : at + count], cand.scales, plan)
+        cand.score = cand.screen
+
+
+def _refit_named(state: FitState, rnd: Round) -> None:
+    """The strongest-screened candidates, refined (a scan of a nonlinear parameter) and
+    refitted with the accepted effects; each judged (:func:`judge`)."""
+    problem = state.problem
+    ranked = sorted((c for c in rnd.tried if c.start), key=lambda c: -c.screen)
+    leader = ranked[0].screen if ranked else 0.0
+    at_noise = False
+    chosen = ranked[: state.options.n_full]
+    for i, cand in enumerate(chosen):
+        e = cand.effect
+        stage = f"round {rnd.number}: refitting {e.label()}"
+        if cand.screen < max(SCREEN_MIN, RIVAL_SHARE * leader):
+            cand.note = "explains too little of the residual to refit"
+            continue
+        if at_noise:
+            cand.note = "not refitted: a stronger candidate already leaves only noise"
+            continue
+        if not state.room(len(e.param_names)):
+            cand.note = f"not refitted: the record's {state.n_points} fit points cannot fit its parameters with the others"
+            continue
+        gain, start, cand.scales = e.spec.refine(problem, rnd.r0, e, state.values, cand.scales, cand.start, rnd.scenes[e.slot],
+                                                 lambda m: state.say(stage, m, i + 1, len(chosen)))
+        if gain is None:
+            cand.start = start
+        elif gain > cand.screen:
+            cand.screen, cand.start = gain, start
+        factor = SCREEN_FACTOR[bool(e.spec.smooth)]
+        if not may_pass(factor * cand.screen, len(e.param_names), rnd.n_points):
+            cand.note = (f"not refitted: {factor:g} times the {cand.screen:.2g} of the residual its screen explains "
+                         f"cannot pass the information criterion")
+            continue
+        on = {**state.on(), **e.present()}
+        names = state.fitted_names([e])
+        problem.progress = lambda m: state.say(stage, m, i + 1, len(chosen))
+        cand.solution = least_squares(problem, names, {**state.values, **on, **cand.start}, state.bounds([e]),
+                                      {**state.scales, **cand.scales}, base={**state.values, **on},
+                                      max_iterations=state.options.max_iterations)
+        problem.progress = None
+        cand.fitted = True
+        if cand.solution.outputs is None:
+            cand.note = "the refit runs failed"
+            continue
+        judge(cand, state, rnd)
+        at_noise = cand.significant and rnd.at_noise(cand.solution.rss)
+
+
+def _consider(rnd: Round, cands) -> None:
+    """Add a group candidate (or a list of them) to the round's."""
+    for cand in cands if isinstance(cands, list) else [cands]:
+        if cand is not None:
+            rnd.tried.append(cand)
+
+
+def _steady_choice(state: FitState, rnd: Round) -> Candidate | None:
     """The best significant candidate whose own parameters are the same in both halves of
-    the record (:mod:`mimic.fit.constancy`), in the order of the selection above (information
-    criterion plus each candidate's margin)."""
-    if best is None:
+    the record (:mod:`mimic.fit.constancy`), in the order of :func:`choose` (information
+    criterion plus each candidate's margin, at one effective sample size)."""
+    order = rnd.significant()
+    if not order:
         return None
-    order = [c for c in tried if c.note == "significant" and c.solution is not None]
-    n = max((c.n_eff for c in order), default=2.0)
-    order.sort(key=lambda c: (c is not best, c.criterion(n)))
+    n = max(c.n_eff for c in order)
+    order.sort(key=lambda c: c.criterion(n))
     for cand in order:
-        members = cand.group or [cand.effect]
-        names = [n for e in members for n in e.param_names]
-        bounds = {n: bd for e in members for n, bd in zip(e.param_names, e.bounds)}
-        say(f"testing {cand.effect.label()} on each half of the record")
-        verdict = constancy(cand.problem or problem, names, cand.solution.values, cand.solution.outputs, bounds, {**scales, **cand.scales})
+        names = [n for e in cand.members for n in e.param_names]
+        bounds = {n: bd for e in cand.members for n, bd in zip(e.param_names, e.bounds)}
+        state.say(f"round {rnd.number}: testing {cand.effect.label()} on each half of the record")
+        verdict = constancy(cand.problem or state.problem, names, cand.solution.values, cand.solution.outputs, bounds,
+                            {**state.scales, **cand.scales}, scale=_constancy_scale(cand))
         if verdict.steady:
             return cand
         cand.note = verdict.note()
     return None
 
 
-def terms_max() -> int:
-    from mimic.fit.terms import MAX_TERMS
+def _constancy_scale(cand: Candidate) -> dict[str, float]:
+    """Each parameter's size, the scale of the relative part of the steadiness test."""
+    out = {}
+    for e in cand.members:
+        out.update(e.spec.sizes(e, cand.solution.values))
+    return out
 
-    return MAX_TERMS
+
+def _accept(state: FitState, rnd: Round, best: Candidate) -> None:
+    """Add the round's choice: its values and covariance become the state's, earlier effects
+    it makes redundant are dropped (:func:`_drop_faded`), and the evidence says why."""
+    sol = best.solution
+    fit_mask = state.fit_mask
+    rms_before = {c: signals.rms(_present(rnd.residual[c][fit_mask])) for c in state.channels}
+    added = list(best.members)
+    state.accepted += added
+    if best.problem is not None and best.problem is not state.problem:
+        state.effects = state.effects + [e for e in added if e not in state.effects]
+        state.problem = best.problem
+    state.scales.update(best.scales)
+    state.values, state.cov, state.cov_names = dict(sol.values), sol.cov, list(sol.names)
+    refit = _drop_faded(state, added, rnd.number)
+    out = state.problem.simulate([state.values], extra=state.watch)[0] or refit or {**state.outputs, **sol.outputs}
+    state.outputs = out
+    rms_after = {c: signals.rms(_present((out[c] - state.problem.data[c])[fit_mask])) for c in state.channels}
+    for e in added:
+        state.evidence.append(_evidence(e, rnd.trace, state.values, state.channels[0], rms_before, rms_after))
 
 
-def _check_size(record: Record, fit_mask: np.ndarray, hold: np.ndarray, sizes: list[int], n_vary: int, path) -> None:
-    """The record must hold, per parameter fitted at once, :data:`POINTS_PER_PARAMETER` fit
-    points (samples times channels), and at least two held-out samples: the rule depends on
-    what is fitted (the declared names of ``--vary`` and the largest candidate), not on a
-    fixed count (21 samples of two channels suffice for two missing terms)."""
-    largest = max(sizes, default=0) + n_vary
-    points = int(fit_mask.sum()) * len(record.channels)
-    need = POINTS_PER_PARAMETER * max(largest, 1)
+def _drop_faded(state: FitState, added: list[Effect], round_no: int) -> dict | None:
+    """Backward elimination after a round's joint refit: an effect accepted in an earlier
+    round whose size, refitted together with the effects found since, stands under
+    :data:`STRENGTH_MIN` standard errors from absent was standing in for them; it is
+    dropped (its row in the report says so) and the others refitted without it.
+    Returns the outputs of the last refit (None when nothing was dropped)."""
+    outputs = None
+    while state.cov is not None:
+        faded = []
+        for e in state.accepted:
+            if e in added or any(n not in state.cov_names for n in e.param_names):
+                continue
+            own = [state.cov_names.index(n) for n in e.param_names]
+            strength = e.strength(state.values, state.cov[np.ix_(own, own)])
+            if strength < STRENGTH_MIN:
+                faded.append((strength, e))
+        if not faded:
+            break
+        strength, gone = min(faded, key=lambda pair: pair[0])
+        kept = [e for e in state.accepted if e is not gone]
+        start = {**state.values, **gone.absent()}
+        names = [n for e in kept for n in e.param_names] + list(state.vary)
+        bounds = {n: bd for e in kept for n, bd in zip(e.param_names, e.bounds)}
+        sol = least_squares(state.problem, names, start, bounds, state.scales, base=start, max_iterations=state.options.max_iterations)
+        if sol.outputs is None:
+            break
+        state.accepted, state.values, state.cov, state.cov_names, outputs = kept, dict(sol.values), sol.cov, list(sol.names), sol.outputs
+        why = f"dropped in round {round_no}: refitted with the effects found since, its size is only {strength:.2g} sigma from absent"
+        state.evidence.append(f"{gone.label()} {why}")
+        for row in state.rows:
+            if row["accepted"] and row["kind"] == gone.kind and row["target"] == gone.target and row.get("along") == gone.along:
+                row["accepted"], row["note"] = False, why
+    return outputs
+
+
+def _present(x: np.ndarray) -> np.ndarray:
+    return x[np.isfinite(x)]
+
+
+def _finish(state: FitState, record: Record, before: dict, noise: dict, first_trace: dict) -> Result:
+    """The result: the residual after, the accepted effects (or, when the record stays
+    unexplained, the effects that explained only a part of it), the written deck."""
+    state.problem.progress = None
+    out = state.outputs
+    channels = state.channels
+    fit_mask = state.fit_mask
+    sigma = state.problem.sigma
+    after = {c: out[c] - record.channels[c] for c in channels}
+    rms_after = {c: signals.rms(_present(after[c][fit_mask])) for c in channels}
+    unexplained = {c: v for c, v in rms_after.items() if v > UNEXPLAINED * sigma[c]}
+    rows = []
+    for e in state.accepted:
+        own = [state.cov_names.index(n) for n in e.param_names]
+        sub_cov = state.cov[np.ix_(own, own)] if state.cov is not None else None
+        params, unc = e.public(state.values, sub_cov)
+        new, changed = e.statements(state.struct)
+        rows.append((e, params, unc, [f"{t} = {render(x)}" for t, x in new + changed]))
+    named, partial = rows, []
+    signature, tried = {}, []
+    if unexplained:
+        shown = ", ".join(f"{c} RMS {v:.3g} against noise {sigma[c]:.3g}" for c, v in unexplained.items())
+        signals_at = {n: out[n] for n in state.watch}
+        signals_at.update({"__channel__" + c: out[c] for c in channels})
+        left = trace(state.struct, record.t, after, signals_at, sigma)
+        signature = {c: _signature(left["channels"][c]) for c in channels}
+        tried = _tried(state.rows)
+        verdict = [f"the residual stays unexplained ({shown})"]
+        if rows:
+            # no effect is named on the strength of a partial drop: they are reported as tried
+            named, partial = [], rows
+            for row in state.rows:
+                if row["accepted"]:
+                    row["accepted"], row["note"] = False, "explains only a part of a residual that stays unexplained"
+            parts = "; ".join(f"{e.label()} ({', '.join(f'{k} {_fmt(v)}' for k, v in p.items())})" for e, p, _, _ in partial)
+            left_rms = ", ".join(f"{c} RMS {rms_after[c]:.3g}" for c in channels)
+            verdict[0] += f": no effect is named on a partial drop; {parts} explained only a part of it ({left_rms} with them)"
+            after = {c: state.base[c] - record.channels[c] for c in channels}  # the written deck's: without them
+            state.evidence[:] = [f"partial: {line}" for line in state.evidence]
+        verdict.append("strongest signature left: " + _strongest(left) + "; tried: " + (", ".join(tried) or "nothing"))
+        state.evidence[:0] = verdict
+    elif not rows:
+        state.evidence.append("no missing effect found; strongest unexplained signature: " + _strongest(first_trace))
+    accepted = [e for e, *_ in named]
+    written = {n: state.values[n] for e in accepted for n in e.param_names}
+    vary = state.vary
+    model = state.model
+    values = state.values
+    par_unc = {}
+    if state.cov is not None:
+        cn = state.cov_names
+        par_unc = {n: float(math.sqrt(max(state.cov[cn.index(n), cn.index(n)], 0.0))) for n in vary if n in cn}
+    deck_text = written_deck(
+        model,
+        accepted,
+        state.struct,
+        written,
+        constants={n: values[n] for n in vary if n in model.constants},
+        parameters={n: values[n] for n in vary if n in model.parameter_names},
+        run={n: state.known[n] for n in model.parameter_names},
+        own_terms=True,
+        given={n: state.known[n] for n in model.parameter_names if n in state.known} | _given(model, state.known),
+    )
+    return Result(
+        channels=channels,
+        t=record.t,
+        fit_mask=fit_mask,
+        sigma=dict(sigma),
+        before=before,
+        after=after,
+        effects=named,
+        parameters={n: values[n] for n in vary},
+        parameter_uncertainty=par_unc,
+        candidates=state.rows,
+        trace=first_trace,
+        evidence=state.evidence,
+        deck_text=deck_text,
+        unexplained=bool(unexplained),
+        runs=state.problem.runs,
+        calls=state.problem.calls,
+        noise=noise,
+        partial=partial,
+        tried=tried,
+        signature=signature,
+        units={n: u for n, u in model.units.items() if n == "T" or n in channels},
+        notes=tuple(record.notes),
+    )
+
+
+def _given(model, known: dict) -> dict:
+    """The run's CON values that differ from the deck's cards (given on the command line)."""
+    return {n: v for n, v in known.items() if n in model.constants and float(v) != float(model.constants[n])}
+
+
+def _signature(entry: dict) -> dict:
+    """What an unexplained residual looks like: its RMS against the noise, its strongest
+    periodicity, where it is largest, and how much of it a gain, an offset or a delay
+    would remove (the measurement chain's shapes)."""
+    out = {"rms": entry["rms"], "noise": entry["noise"], "largest_at_t": entry["largest_at_t"], "periodic_in": entry["periodic_in"]}
+    if entry["time_peaks_hz"]:
+        out["peak_hz"] = entry["time_peaks_hz"][0]["where"]
+        out["peak_share"] = entry["time_peaks_hz"][0]["power"]
+    out.update(entry.get("shape") or {})
+    return out
+
+
+def _tried(rows: list[dict]) -> list[str]:
+    """Each kind and target tried (refitted or screened), once, with its best verdict."""
+    seen: dict[str, str] = {}
+    for r in rows:
+        key = f"{r['kind']} on {r['target']}" + (f" ({r['term']})" if r.get("term") else "")
+        if key not in seen or r.get("fitted"):
+            seen[key] = f"{key} [{'refitted' if r.get('fitted') else 'screened'}, explains {r['score']:.0%}]"
+    return list(seen.values())
+
+
+def _check_size(record: Record, fit_mask: np.ndarray, hold: np.ndarray, n_vary: int, path) -> None:
+    """The record must hold :data:`POINTS_PER_PARAMETER` fit points (present samples times
+    channels) for the smallest refit (one parameter besides --vary's), and two held-out
+    samples; a candidate with more parameters than the record can fit is skipped with a
+    note (:meth:`FitState.room`), not the whole fit."""
+    points = sum(int((fit_mask & np.isfinite(x)).sum()) for x in record.channels.values())
+    need = POINTS_PER_PARAMETER * (1 + n_vary)
     if points < need or int(hold.sum()) < 2:
-        fitted = f"{largest} parameters fitted at once" if largest else "the fit"
+        fitted = f"{1 + n_vary} parameters fitted at once" if n_vary else "one parameter"
         raise DeckError([Diagnostic("error", "data-too-short", f"the record has {record.n_samples} samples of {len(record.channels)} channel(s), "
                                     f"{points} fit points; {fitted} need at least {need} and two held-out samples", path=record.path)])
 
@@ -547,14 +818,14 @@ def _working_problem(model, struct, effects, record, sigma, fit_mask, fixed, var
     the fit still runs with the others. Returns (problem, effects kept, values, outputs);
     the problem is None when even the smooth candidates do not run.
     """
-    from mimic.model import loads
+    from mimic.fit.effects import working_model
 
     smooth = [e for e in effects if e.spec.smooth]
     for chosen in (effects, smooth):
         absent: dict[str, float] = {}
         for e in chosen:
             absent.update(e.absent())
-        working = loads(rewrite(model.deck, chosen, struct, absent, working=True), path=model.path)
+        working = working_model(model, chosen, struct, absent)
         problem = Problem(working, record.t, record.channels, sigma, fit_mask, fixed, options.rtol, options.atol,
                           chain=[e for e in chosen if e.spec.measurement], method=options.method)
         values = {**absent, **{n: known_values[n] for n in vary}}
@@ -572,121 +843,95 @@ def _probe_context(effect: Effect, out: dict, known_values: dict) -> dict:
     return ctx
 
 
-def _candidate_rows(c: Candidate, round_no: int) -> list[dict]:
-    """The report's candidate entries: one per effect (a group of terms gives one per term)."""
-    rows = []
-    for e in c.group or [c.effect]:
-        row = {
-            "kind": e.kind,
-            "target": e.target,
-            "along": e.along,
-            "round": round_no,
-            "score": float(c.score),
-            "screen": float(c.screen),
-            "fitted": c.fitted,
-            "accepted": c.accepted,
-            "delta_ic": None if math.isnan(c.delta_ic) else float(c.delta_ic),
-            "heldout_drop": None if math.isnan(c.heldout_drop) else float(c.heldout_drop),
-            "strength": float(c.strength) if math.isfinite(c.strength) else None,
-            "note": c.note,
-        }
-        if "text" in e.info:
-            row["term"] = e.info["text"]
-        rows.append(row)
-    return rows
+def _row(c: Candidate, e: Effect, round_no: int) -> dict:
+    row = {
+        "kind": e.kind,
+        "target": e.target,
+        "along": e.along,
+        "round": round_no,
+        "score": float(c.score),
+        "screen": float(c.screen),
+        "fitted": c.fitted,
+        "accepted": c.accepted,
+        "delta_ic": None if math.isnan(c.delta_ic) else float(c.delta_ic),
+        "heldout_drop": None if math.isnan(c.heldout_drop) else float(c.heldout_drop),
+        "strength": float(c.strength) if math.isfinite(c.strength) else None,
+        "note": c.note,
+    }
+    if "text" in e.info:
+        row["term"] = e.info["text"]
+    if c.group:
+        row["group"] = len(c.members)
+    return row
 
 
-# --------------------------------------------------------------------------- missing terms
+def _round_rows(rnd: Round) -> list[dict]:
+    """The report's candidate entries of a round, one per effect: a member of a group
+    (missing terms, the measurement chain) that was also screened alone has one row, the
+    group's verdict when the group was refitted."""
+    rows: dict[tuple, dict] = {}
+    for c in rnd.tried:
+        for e in c.members:
+            key = (e.kind, e.target, e.along, e.info.get("text"))
+            if key in rows and not c.fitted:
+                continue
+            rows[key] = _row(c, e, rnd.number)
+    return list(rows.values())
 
 
-def _term_candidate(model, struct, problem, effects, accepted, values, scales, vary, record, fit_mask, hold, rss0, hold0, round_no, options, say) -> Candidate | None:
-    """The missing terms the data suggest (:func:`mimic.fit.terms.propose`), confirmed by simulation.
-
-    The proposed terms are added to the working deck (coefficients as new CONs) and
-    refitted with the accepted effects by least squares on the raw record; every term
-    less than :data:`STRENGTH_MIN` standard errors from zero is dropped and the rest
-    refitted, until all stand. The group is then judged as one candidate (information
-    criterion, held-out error, strength) against the record without it.
-    """
-    from mimic.fit.effects import Effect, _free_slot
-    from mimic.fit.terms import propose
-    from mimic.model import loads
-
-    working = problem.model
-    states = list(working.sorted.state_names)
-    run = problem.simulate([values], extra=states)[0]
-    if run is None:
-        return None
-    params = {**working.constants, **problem.fixed, **values}
-    params = {n: float(params[n]) for n in working.system.param_names}
-    say(f"round {round_no}: looking for missing terms")
-    try:
-        proposed = propose(struct, working.sorted, params, record.t, fit_mask, record.channels, run)
-    except (ValueError, np.linalg.LinAlgError, ZeroDivisionError, FloatingPointError):
-        return None
-    if not proposed:
-        return None
-    taken = set(working.sorted.deck.constants) | {s.target for s in working.sorted.deck.assigns()}
-    group = []
-    for term, coefficient in proposed:
-        slot = _free_slot("TRM", taken, 1)
-        taken.update({slot, slot + "C"})
-        group.append((Effect("missing_term", term.target, None, slot, {"term": term.expr, "text": term.text}), coefficient))
-    absent = {n: v for e in effects for n, v in e.absent().items()}
-    absent.update({e.param_names[0]: 0.0 for e, _ in group})
-    deck = rewrite(model.deck, effects + [e for e, _ in group], struct, absent, working=True)
-    try:
-        trial = loads(deck, path=model.path)
-    except Exception:  # noqa: BLE001 - a term the grammar or the sorter refuses is no candidate
-        return None
-    tp = Problem(trial, problem.t, problem.data, problem.sigma, problem.fit_mask, problem.fixed, problem.rtol, problem.atol,
-                 chain=problem.chain, method=problem.method, max_steps=problem.max_steps)
-    cand = _confirm_group(tp, group, accepted, values, scales, vary, fit_mask, hold, rss0, hold0, options, lambda m: say(f"round {round_no}: fitting {m}"))
-    cand.problem, cand.margin = tp, TERM_MARGIN
-    return cand
+# --------------------------------------------------------------------------- groups
 
 
-def _chain_candidate(problem, tried, accepted, values, scales, vary, fit_mask, hold, rss0, hold0, round_no, options, say) -> Candidate | None:
+def _chain_group(state: FitState, rnd: Round) -> Candidate | None:
     """The measurement chain fitted as one group (a late trigger and a probe offset show
     together): every chain effect not yet accepted, started from its own screen."""
-    members = [(c.effect, c.start.get(c.effect.param_names[0], c.effect.spec.neutral)) for c in tried if c.effect.spec.measurement and c.start]
-    if len(members) < 2:
+    chain = [c for c in rnd.tried if c.effect.spec.measurement and c.start]
+    if len(chain) < 2 or not state.room(len(chain)):
         return None
-    cand = _confirm_group(problem, members, accepted, values, scales, vary, fit_mask, hold, rss0, hold0, options, lambda m: say(f"round {round_no}: fitting the measurement chain: {m}"), relative=False)
-    cand.problem = problem
-    return cand
+    members = [(c.effect, c.start.get(c.effect.param_names[0], c.effect.spec.neutral)) for c in chain]
+    scales = {n: v for c in chain for n, v in c.scales.items()}
+    return confirm_group(state, rnd, state.problem, members, f"round {rnd.number}: fitting the measurement chain", relative=False, scales=scales)
 
 
-def _confirm_group(tp, group, accepted, values, scales, vary, fit_mask, hold, rss0, hold0, options, say, relative: bool = True) -> Candidate:
+def confirm_group(state: FitState, rnd: Round, problem: Problem, group: list[tuple[Effect, float]], stage: str,
+                  relative: bool = True, horizons: tuple[float, ...] = (1.0,), scales: dict | None = None) -> Candidate:
     """Refit ``group`` ((effect, start) pairs of one parameter each) with the accepted effects
-    on problem ``tp``; drop the member least standard errors from 'absent' while any stands
+    on ``problem``; drop the member least standard errors from 'absent' while any stands
     under :data:`STRENGTH_MIN`, refitting the rest; then judge the group as one candidate.
 
     ``relative``: finite-difference steps of 1e-3 of each start (terms); otherwise the
-    kinds' own scales (the measurement chain)."""
+    members' own ``scales`` (the measurement chain's, from its screen). ``horizons``: the refit is started on the
+    record's first share(s) of samples and lengthened in stages (:func:`staged_fit`), so
+    that a long record's narrow basin does not trap it; the criteria read the whole record.
+    """
     live = list(group)
     start = {e.param_names[0]: c for e, c in live}
-    on = {n: v for e in accepted for n, v in e.present().items()}
-    cand = Candidate(live[0][0])
+    cand = Candidate(live[0][0], [e for e, _ in live], problem=problem)
     absent = {n: v for e, _ in group for n, v in e.absent().items()}
+    on = state.on()
+    sol = None
     while live:
-        names = [e.param_names[0] for e, _ in live] + [n for a in accepted for n in a.param_names] + list(vary)
-        bounds = {n: bd for a in accepted + [e for e, _ in live] for n, bd in zip(a.param_names, a.bounds)}
-        own = {e.param_names[0]: (max(1e-3 * abs(start[e.param_names[0]]), 1e-12) if relative else scales.get(e.param_names[0], 1e-6)) for e, _ in live}
-        steps = {**scales, **own}
-        tp.progress = lambda m: say(f"{len(live)} members: {m}")
-        base = {**values, **on, **absent}
-        sol = least_squares(tp, names, {**base, **start}, bounds, steps, base=base, max_iterations=2 * options.max_iterations)
-        tp.progress = None
+        effects = [e for e, _ in live]
+        names = state.fitted_names(effects)
+        bounds = state.bounds(effects)
+        own = {e.param_names[0]: (max(1e-3 * abs(start[e.param_names[0]]), 1e-12) if relative else (scales or {}).get(e.param_names[0], 1e-6))
+               for e in effects}
+        steps = {**state.scales, **own}
+        base = {**state.values, **on, **absent}
+        problem.progress = lambda m, k=len(live): state.say(stage, f"{k} members: {m}")
+        # the horizon is lengthened in stages for the first refit only: a member dropped,
+        # the rest start from the whole record's solution, in its basin
+        sol = staged_fit(problem, names, {**base, **start}, bounds, steps, base, 2 * state.options.max_iterations,
+                         horizons if sol is None else (1.0,), lambda m: state.say(stage, m))
+        problem.progress = None
         if sol.outputs is None or sol.cov is None:
             cand.note = "the refit of the group failed (a run failed or no covariance)"
-            cand.group = [e for e, _ in live]
+            cand.members = effects
             return cand
         strengths = {}
-        for e, _ in live:
+        for e in effects:
             i = names.index(e.param_names[0])
-            sub = sol.cov[np.ix_([i], [i])]
-            strengths[e.slot] = e.strength(sol.values, sub)
+            strengths[e.slot] = e.strength(sol.values, sol.cov[np.ix_([i], [i])])
         weak = [ec for ec in live if strengths[ec[0].slot] < STRENGTH_MIN]
         if not weak:
             break
@@ -695,27 +940,38 @@ def _confirm_group(tp, group, accepted, values, scales, vary, fit_mask, hold, rs
         start = {e.param_names[0]: sol.values[e.param_names[0]] for e, _ in live}
     if not live:
         cand.note = "no member stands several standard errors from absent"
-        cand.group = [e for e, _ in group]
         return cand
     cand.effect = live[0][0]
-    cand.group = [e for e, _ in live]
+    cand.members = [e for e, _ in live]
     cand.solution, cand.fitted = sol, True
-    cand.scales = {e.param_names[0]: own[e.param_names[0]] for e, _ in live}
-    rss1 = _rss(tp, sol.outputs, fit_mask)
-    hold1 = _rss(tp, sol.outputs, hold)
-    n_eff = max(_n_eff(tp, sol.outputs), 2.0)
-    k = len(live)
-    cand.measure(rss0, rss1, n_eff, k)
-    cand.heldout_drop = hold0 - hold1
-    cand.strength = min(strengths[e.slot] for e, _ in live)
-    cand.score = cand.screen = max(0.0, 1.0 - rss1 / rss0) if rss0 > 0 else 0.0
-    reasons = []
-    if not cand.delta_ic < 0:
-        reasons.append(f"information criterion does not improve ({cand.delta_ic:+.3g})")
-    if not cand.heldout_drop > HELDOUT_FACTOR * k:
-        reasons.append("the held-out part does not improve enough")
-    cand.note = "; ".join(reasons) or "significant"
+    cand.scales = {e.param_names[0]: steps[e.param_names[0]] for e, _ in live}
+    judge(cand, state, rnd)
+    cand.screen = cand.score
     return cand
+
+
+def staged_fit(problem: Problem, names, start, bounds, steps, base, max_iterations, horizons=(1.0,), say=None) -> Solution:
+    """Least squares of ``names`` on ``problem``, the horizon lengthened in stages: fitted
+    first on the record's first ``horizons[0]`` share of fit samples, then on longer shares
+    from the values found, the last on the whole record (its figures are those reported).
+
+    A deck far from a long record (a missing stiffness that drifts the phase) has a narrow
+    basin in the whole record's cost; a short horizon sees the same parameters in a wide
+    one (the horizon lengthened in stages of multiple shooting's simplest form)."""
+    values = dict(start)
+    for share in horizons[:-1]:
+        part = problem.prefix(share)
+        if part is None:
+            continue
+        if say:
+            say(f"the first {share:.0%} of the record")
+        sol = least_squares(part, names, values, bounds, steps, base=base, max_iterations=max_iterations)
+        if sol.outputs is not None:
+            values = dict(sol.values)
+    return least_squares(problem, names, values, bounds, steps, base=base, max_iterations=max_iterations)
+
+
+# --------------------------------------------------------------------------- evidence
 
 
 def _fmt(v) -> str:

@@ -17,13 +17,161 @@ MAD_SCALE = 1.4826
 AT_NOISE = 1.5
 
 
-def noise_sigma(samples: np.ndarray) -> float:
-    """Measurement-noise standard deviation estimated from the data alone.
+#: Orders of the divided differences the dense-record estimate tries (the lowest at which
+#: they agree is taken: a smooth signal's share falls with the order, white noise's does not).
+DIFFERENCE_ORDERS = tuple(range(2, 9))
+#: Successive orders "agree" when the higher estimate is at least this share of the lower.
+SETTLED = 0.85
+#: Fewer samples than this: the differences' median is too rough; the smoothing fit decides.
+DENSE_MIN = 100
+#: Most knots of the smoothing fit (a penalised cubic spline, Eilers & Marx 1996).
+SMOOTH_KNOTS = 300
+#: Most degrees of freedom of the smoothing fit, a share of the samples: cross-validation on
+#: a short record may choose a near-interpolation (RSS and n - dof both tiny), which
+#: underestimates the noise several times; capped, an unresolved signal gives an upper bound.
+SMOOTH_DOF_SHARE = 0.6
 
-    The third difference of a smooth signal sampled fast is ~0, while white noise of
-    variance s^2 gives variance 20 s^2; the median absolute deviation makes the estimate
-    robust to the few samples where the signal kinks (contact, switches).
+
+@dataclass(frozen=True)
+class Noise:
+    """A channel's measurement-noise estimate from the record alone: ``sigma`` (channel units),
+    how it was found (``method``: ``"differences"`` of ``order``, or ``"smoothing"`` with its
+    degrees of freedom ``dof`` of ``samples``), and the other estimate beside it."""
+
+    sigma: float
+    method: str
+    samples: int
+    order: int = 0
+    dof: float = 0.0
+    other: float = math.nan
+
+    def describe(self) -> str:
+        if self.method == "differences":
+            return f"divided differences of order {self.order} over {self.samples} samples"
+        if self.method == "smoothing":
+            return f"a smoothing fit with {self.dof:.1f} degrees of freedom of {self.samples} samples"
+        return self.method
+
+    def to_dict(self) -> dict:
+        out = {"sigma": self.sigma, "method": self.method, "samples": self.samples}
+        if self.method == "differences":
+            out["order"] = self.order
+        if self.dof:
+            out["dof"] = self.dof
+        return out
+
+
+def divided_differences(t: np.ndarray, x: np.ndarray, order: int) -> np.ndarray:
+    """The ``order``-th divided differences of ``x`` on the times ``t``, each scaled to unit
+    noise gain (its weights of unit norm): white noise of sigma s gives values of sigma s on
+    any spacing, a polynomial of degree below ``order`` gives zero."""
+    t = np.asarray(t, dtype=float)
+    n = t.size - order
+    if n <= 0:
+        return np.zeros(0)
+    span = np.maximum(t[order:] - t[:n], 1e-300)
+    weights = np.empty((n, order + 1))
+    for k in range(order + 1):
+        prod = np.ones(n)
+        for j in range(order + 1):
+            if j != k:
+                prod *= (t[k : k + n] - t[j : j + n]) / span  # local scale: products stay O(1)
+        weights[:, k] = 1.0 / prod
+    weights /= np.linalg.norm(weights, axis=1, keepdims=True)
+    x = np.asarray(x, dtype=float)
+    return sum(weights[:, k] * x[k : k + n] for k in range(order + 1))
+
+
+def difference_noise(t: np.ndarray, x: np.ndarray) -> tuple[float, int] | None:
+    """(sigma, order) from divided differences (the median absolute deviation of each order,
+    robust to the few samples where a signal kinks), at the lowest order where three
+    successive orders agree (:data:`SETTLED`); None when they never do (the record does not
+    resolve its signal: the differences see the signal, not the noise)."""
+    est = []
+    for m in DIFFERENCE_ORDERS:
+        d = divided_differences(t, x, m)
+        if d.size < 8:
+            return None
+        est.append(float(MAD_SCALE * np.median(np.abs(d - np.median(d)))))
+    for i in range(len(est) - 2):
+        if est[i + 1] >= SETTLED * est[i] and est[i + 2] >= SETTLED * est[i + 1]:
+            return float(np.median(est[i : i + 3])), DIFFERENCE_ORDERS[i + 1]
+    return None
+
+
+def smoothing_noise(t: np.ndarray, x: np.ndarray, knots: int = SMOOTH_KNOTS) -> tuple[float, float] | None:
+    """(sigma, degrees of freedom) of a penalised cubic spline (second-difference penalty on
+    up to ``knots`` equally spaced knots, Eilers & Marx 1996) whose smoothing is chosen by
+    generalised cross-validation among those of at most :data:`SMOOTH_DOF_SHARE` of the
+    samples' degrees of freedom: sigma**2 = RSS / (n - dof), dof the trace of the hat matrix
+    (Wahba 1990, sec. 4.7). Every smoothing of the grid is read from one generalised
+    eigen-decomposition (Demmler & Reinsch 1975). None for fewer than 8 samples."""
+    from scipy.interpolate import BSpline
+    from scipy.linalg import eigh
+
+    t, x = np.asarray(t, dtype=float), np.asarray(x, dtype=float)
+    n = t.size
+    if n < 8 or not t[-1] > t[0]:
+        return None
+    k = max(4, min(n - 2, knots))
+    inner = np.linspace(t[0], t[-1], k)
+    h = inner[1] - inner[0]
+    grid = np.concatenate([t[0] - h * np.arange(3, 0, -1), inner, t[-1] + h * np.arange(1, 4)])
+    basis = BSpline.design_matrix(np.clip(t, inner[0], inner[-1]), grid, 3)
+    gram = (basis.T @ basis).toarray()
+    p = gram.shape[0]
+    penalty = np.diff(np.eye(p), 2, axis=0)
+    pen = penalty.T @ penalty
+    gram += 1e-10 * np.trace(gram) / p * np.eye(p)  # knot spans without samples
+    scale = float(np.std(x)) or 1.0
+    y = (x - float(np.mean(x))) / scale
+    try:
+        lam, vec = eigh(pen, gram)  # pen v = lam gram v, v' gram v = 1
+    except np.linalg.LinAlgError:
+        return None
+    lam = np.maximum(lam, 0.0)
+    z = vec.T @ (basis.T @ y)
+    yy = float(y @ y)
+    best = None
+    for log_l in np.linspace(-10.0, 10.0, 161):
+        s = 1.0 / (1.0 + 10.0**log_l * lam)
+        dof = float(s.sum())
+        rss = max(yy - float(np.sum(z * z * (2.0 * s - s * s))), 0.0)
+        if dof > SMOOTH_DOF_SHARE * n:
+            continue
+        gcv = n * rss / (n - dof) ** 2
+        if best is None or gcv < best[0]:
+            best = (gcv, rss, dof)
+    if best is None:
+        return None
+    _, rss, dof = best
+    return float(scale * math.sqrt(rss / (n - dof))), dof
+
+
+def noise_estimate(t: np.ndarray, x: np.ndarray) -> Noise:
+    """Measurement-noise standard deviation of samples ``x`` at times ``t``, from the record alone.
+
+    Two estimators, both biased upwards by signal they cannot tell from noise: divided
+    differences (:func:`difference_noise`: dense records, where a smooth signal vanishes in
+    a high enough difference) and a smoothing fit with its degrees of freedom
+    (:func:`smoothing_noise`: sparse records). The smaller is taken; a record of fewer than
+    :data:`DENSE_MIN` samples gets the smoothing fit alone.
     """
+    t, x = np.asarray(t, dtype=float), np.asarray(x, dtype=float)
+    smooth = smoothing_noise(t, x)
+    diff = difference_noise(t, x) if t.size >= DENSE_MIN else None
+    if diff is not None and (smooth is None or diff[0] <= smooth[0]):
+        return Noise(diff[0], "differences", int(t.size), order=diff[1], other=smooth[0] if smooth else math.nan)
+    if smooth is not None:
+        return Noise(smooth[0], "smoothing", int(t.size), dof=smooth[1], other=diff[0] if diff else math.nan)
+    return Noise(noise_sigma(x), "differences", int(t.size), order=3)
+
+
+def noise_sigma(samples: np.ndarray) -> float:
+    """Measurement-noise standard deviation of uniformly spaced samples, from the third
+    difference alone (a smooth signal sampled fast gives ~0, white noise of variance s^2
+    variance 20 s^2; the median absolute deviation makes it robust to the few samples where
+    the signal kinks). :func:`noise_estimate` is the fit's estimator."""
     d = np.diff(np.asarray(samples, dtype=float), n=3)
     if d.size < 8:
         return 0.0
@@ -64,6 +212,47 @@ def effective_size(r: np.ndarray, max_lag: int = 200) -> float:
             break
         total += rho
     return float(n / (1.0 + 2.0 * total))
+
+
+def uniform_grid(t: np.ndarray) -> tuple[np.ndarray, float]:
+    """A uniform grid over the record's span with as many points as samples, and its spacing
+    (spectra of a record with irregular times or missing samples read it there)."""
+    t = np.asarray(t, dtype=float)
+    n = max(t.size, 2)
+    grid = np.linspace(float(t[0]), float(t[-1]), n)
+    return grid, float(grid[1] - grid[0]) if n > 1 and grid[-1] > grid[0] else 1.0
+
+
+def on_grid(t: np.ndarray, x: np.ndarray, grid: np.ndarray) -> np.ndarray:
+    """``x`` (NaN at missing samples) linearly interpolated onto ``grid`` from its present samples."""
+    x = np.asarray(x, dtype=float)
+    ok = np.isfinite(x)
+    if not ok.any():
+        return np.zeros_like(grid)
+    if ok.all() and t.size == grid.size and np.array_equal(t, grid):
+        return x
+    return np.interp(grid, np.asarray(t)[ok], x[ok])
+
+
+def shape_shares(r: np.ndarray, y: np.ndarray | None, t: np.ndarray) -> dict[str, float]:
+    """Shares of the residual ``r``'s power that the measurement chain's shapes remove, each
+    alone: a constant (a sensor offset), the model's channel ``y`` (a gain), its rate
+    (a time offset). Each near 1 where the residual has that shape."""
+    r = np.asarray(r, dtype=float)
+    total = float(r @ r)
+    if r.size < 3 or total <= 0.0:
+        return {}
+    cols = {"offset": np.ones_like(r)}
+    if y is not None and np.size(y) == r.size:
+        y = np.asarray(y, dtype=float)
+        cols["gain"] = y
+        if np.all(np.diff(t) > 0):
+            cols["delay"] = np.gradient(y, t)
+    out = {}
+    for name, col in cols.items():
+        norm = float(col @ col)
+        out[name + "_share"] = float((r @ col) ** 2 / (norm * total)) if norm > 0 else 0.0
+    return out
 
 
 @dataclass(frozen=True)

@@ -51,6 +51,10 @@ class Problem:
     explicit: bool | None = None
     calls: int = field(default=0)
     runs: int = field(default=0)
+    until: float | None = None  # the runs end here (a prefix of the record), else at FIN
+    steps: int = 0  # the steps of the first run (the plain deck's), a measure of a run's cost
+    parent: "Problem | None" = field(default=None, repr=False)  # a prefix's whole problem (counts its runs)
+    _mask_cache: dict = field(default_factory=dict, repr=False)
 
     @property
     def channels(self) -> list[str]:
@@ -78,16 +82,21 @@ class Problem:
         for i, k in enumerate(keys):
             col = [row[i] for row in distinct]
             kwargs[k] = col if len(distinct) > 1 else col[0]
-        self.calls += 1
-        self.runs += len(distinct)
+        counted = self
+        while counted is not None:
+            counted.calls += 1
+            counted.runs += len(distinct)
+            counted = counted.parent
         try:
-            runs = self.model.simulate(times=self.t, rtol=rtol if loose else self.rtol, atol=self.atol * (rtol / self.rtol if loose else 1.0),
-                                       method=self.method_at(loose), max_steps=self.max_steps,
-                                       engine=self.engine_for(alike), **kwargs)
+            with np.errstate(all="ignore"):  # a trial value may blow the deck up: that run fails, no warning
+                runs = self.model.simulate(times=self.t, rtol=rtol if loose else self.rtol, atol=self.atol * (rtol / self.rtol if loose else 1.0),
+                                           method=self.method_at(loose), max_steps=self.max_steps,
+                                           engine=self.engine_for(alike), until=self.until, **kwargs)
         except MimicError:
             return [None] * len(param_sets)
         if self.max_steps is None and all(run.ok for run in runs):
-            self.max_steps = max(STEP_FLOOR, STEP_FACTOR * max(int(run.stats.get("steps", 0)) for run in runs))
+            self.steps = max(int(run.stats.get("steps", 0)) for run in runs)
+            self.max_steps = max(STEP_FLOOR, STEP_FACTOR * self.steps)
             self.explicit = not any(run.stats.get("method_switches") for run in runs)
         if len(runs) == 1 and len(distinct) > 1:
             runs = list(runs) * len(distinct)  # a deck whose parameters are all fixed runs once
@@ -139,11 +148,50 @@ class Problem:
         return self.method
 
     def weighted(self, outputs: dict[str, np.ndarray] | None, mask: np.ndarray | None = None) -> np.ndarray:
-        """(model - data) / sigma over the masked samples of every channel, concatenated."""
+        """(model - data) / sigma over the masked samples of every channel that the record
+        holds (a missing sample, NaN in the data, is left out), concatenated."""
         mask = self.fit_mask if mask is None else mask
         if outputs is None:
-            return np.full(int(mask.sum()) * len(self.channels), FAILED_RESIDUAL)
-        return np.concatenate([(outputs[c][mask] - self.data[c][mask]) / self.sigma[c] for c in self.channels])
+            return np.full(self.points(mask), FAILED_RESIDUAL)
+        return np.concatenate([(outputs[c][m] - self.data[c][m]) / self.sigma[c] for c, m in self._masks(mask)])
+
+    def _masks(self, mask: np.ndarray) -> list[tuple[str, np.ndarray]]:
+        key = mask.tobytes()
+        if key not in self._mask_cache:
+            self._mask_cache[key] = [(c, mask & np.isfinite(self.data[c])) for c in self.channels]
+        return self._mask_cache[key]
+
+    def points(self, mask: np.ndarray | None = None) -> int:
+        """Samples times channels the record holds under ``mask`` (default: the fit samples)."""
+        mask = self.fit_mask if mask is None else mask
+        return sum(int(m.sum()) for _, m in self._masks(mask))
+
+    def rss(self, outputs: dict[str, np.ndarray] | None, mask: np.ndarray | None = None) -> float:
+        """The weighted residual sum of squares over ``mask`` (default: the fit samples)."""
+        r = self.weighted(outputs, mask)
+        return float(r @ r)
+
+    def effective_size(self, outputs: dict[str, np.ndarray]) -> float:
+        """The fit residual's effective number of independent samples, summed over channels
+        (:func:`mimic.fit.signals.effective_size` of each channel's present fit samples)."""
+        from mimic.fit.signals import effective_size
+
+        return sum(effective_size((outputs[c][m] - self.data[c][m]) / self.sigma[c]) for c, m in self._masks(self.fit_mask))
+
+    def prefix(self, share: float) -> "Problem | None":
+        """The same problem on the record's first ``share`` of samples (a shorter horizon:
+        runs end there, the cost reads its fit samples), or None when that holds too few."""
+        n = int(math.ceil(share * self.t.size))
+        if n >= self.t.size or n < 8:
+            return None
+        fit = self.fit_mask[:n]
+        if int(fit.sum()) < 4:
+            return None
+        part = Problem(self.model, self.t[:n], {c: v[:n] for c, v in self.data.items()}, self.sigma, fit, self.fixed, self.rtol,
+                       self.atol, self.progress, self.chain, self.method, self.max_steps, self.explicit, until=float(self.t[n - 1]),
+                       steps=self.steps)
+        part.parent = self
+        return part
 
 
 @dataclass

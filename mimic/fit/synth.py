@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from mimic.errors import RunError, UsageError
-from mimic.fit.effects import KINDS, Effect, discover, find, rewrite
+from mimic.fit.effects import KINDS, Effect, discover, find, working_model, written_deck
 from mimic.fit.kinds import REGISTRY
 from mimic.fit.structure import Structure
 
@@ -106,7 +106,6 @@ def synthesize(
     offset: sample k is the system at ``t_k + offset``.
     """
     from mimic.fit.loop import _run_values, _t_end
-    from mimic.model import loads
 
     fixed = _run_values(model, overrides or {})
     names = [c.upper() for c in channels]
@@ -115,8 +114,8 @@ def synthesize(
         raise UsageError(f"--channels: {', '.join(unknown)} not a variable of the deck")
     struct = Structure(model.sorted, {**model.constants, **fixed})
     effects, values = place(model, specs, fixed)
-    text = rewrite(model.deck, effects, struct, values, given=fixed)
-    injected = loads(text, path=model.path)
+    text = written_deck(model, effects, struct, values, given=fixed)
+    injected = working_model(model, effects, struct, values, working=False)  # the IR, never the text re-read
     t_end = _t_end(model, {**model.constants, **fixed})
     t = sample_times(t_end - max(offset, 0.0), rate)
     t_sys = np.clip(t + offset, 0.0, t_end)

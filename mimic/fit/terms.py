@@ -20,13 +20,14 @@ manner of SINDy (Brunton, Proctor & Kutz 2016, PNAS 113:3932):
    reference semantics), on a grid two to eight times finer than the fit samples; the library's
    columns are integrated the same way.
 3. **The library** (:func:`library`): every state, the products and squares of pairs of
-   states, ``V*ABS(V)`` and ``FSW(V,-1.,0.,1.)`` (the sign) of a velocity state (a state
+   states, the cube of each state, ``V*ABS(V)`` and ``FSW(V,-1.,0.,1.)`` (the sign) of a velocity state (a state
    that another state integrates), ``SIN`` and ``COS`` of an angle-like state (one the
    deck already reads through SIN or COS), and ``T``.
-4. **Sparse selection** (:func:`stlsq`): sequentially thresholded least squares on the
-   integrated
-   columns scaled to unit norm, the threshold (relative to the largest coefficient)
-   chosen from a short ladder by the Bayesian information criterion of the regression.
+4. **Sparse selection** (:func:`forward_select`): forward selection on the integrated
+   columns scaled to unit norm, stopped by the Bayesian information criterion of the
+   regression, never two nearly collinear columns (:func:`stlsq`, SINDy's sequentially
+   thresholded least squares, splits a term among such columns with huge cancelling
+   coefficients).
 
 The selected terms are only a proposal: the fit loop then *confirms them by simulation*
 (refits their coefficients by simulating the deck with the terms against the raw data,
@@ -43,6 +44,7 @@ import numpy as np
 
 from mimic import ir
 from mimic.fit.exprs import call, mul, name, names_in, num, render
+from mimic.fit.kinds import SCAN_RTOL
 
 #: Relative thresholds tried by STLSQ (share of the largest scaled coefficient).
 THRESHOLDS = (0.02, 0.05, 0.1, 0.2, 0.35, 0.5)
@@ -53,6 +55,10 @@ MAX_TERMS = 4
 MAX_SAMPLES = 400
 #: Points of the integration grid (at least twice, at most eight times the samples).
 GRID_POINTS = 1200
+#: A selected term whose part of the regression exceeds this many times the residual it
+#: explains is one of nearly collinear columns cancelling each other (``V*ABS(V)`` and
+#: ``V*V`` of a velocity of one sign): not proposed.
+COLLINEAR = 10.0
 
 
 @dataclass(frozen=True)
@@ -112,6 +118,8 @@ def library(struct, variables: list[str]) -> list[ir.Expr]:
     for i, a in enumerate(variables):
         for b in variables[i:]:
             out.append(mul(name(a), name(b)))
+    for v in variables:  # a hardening or softening spring, a cubic resistor
+        out.append(mul(mul(name(v), name(v)), name(v)))
     for v in velocity_states(struct):
         if v in variables:
             out.append(mul(name(v), call("ABS", name(v))))
@@ -196,16 +204,92 @@ def stlsq(theta: np.ndarray, y: np.ndarray, free: int = 0) -> np.ndarray:
     return out
 
 
+def forward_select(theta: np.ndarray, y: np.ndarray, free: int = 0, max_terms: int = MAX_TERMS, cond_max: float = 1e6) -> np.ndarray:
+    """Forward selection (orthogonal matching pursuit with refits) stopped by the Bayesian
+    information criterion: at each step, of the few columns best correlated with what is
+    left, the one that lowers ``n*log(RSS/n) + k*log(n)`` most joins the support, unless it
+    makes the support's scaled columns nearly collinear (condition number over
+    ``cond_max``: ``V*ABS(V)`` beside ``V*V`` of a velocity mostly of one sign, a rate's
+    integral beside its state). The first ``free`` columns (an intercept) are always kept.
+    Robust where thresholded least squares (:func:`stlsq`) splits a term among collinear
+    columns with huge cancelling coefficients. Returns the unscaled coefficients."""
+    n, p = theta.shape
+    norms = np.linalg.norm(theta, axis=0)
+    ok = (norms > 0) & np.all(np.isfinite(theta), axis=0)
+    scaled = np.zeros_like(theta)
+    scaled[:, ok] = theta[:, ok] / norms[ok]
+    support = [j for j in range(free) if ok[j]]
+
+    def solve(cols):
+        if not cols:
+            return np.zeros(0), float(y @ y)
+        coef = np.linalg.lstsq(scaled[:, cols], y, rcond=None)[0]
+        r = y - scaled[:, cols] @ coef
+        return coef, float(r @ r)
+
+    def bic(rss, k):
+        return n * math.log(max(rss, 1e-300) / n) + k * math.log(n)
+
+    coef, rss = solve(support)
+    score = bic(rss, 0)
+    chosen = 0
+    while chosen < max_terms:
+        r = y - (scaled[:, support] @ coef if support else 0.0)
+        corr = np.abs(scaled.T @ r)
+        corr[~ok] = -1.0
+        corr[support] = -1.0
+        best = None
+        for j in np.argsort(-corr)[:5]:
+            if corr[j] <= 0:
+                break
+            cols = support + [int(j)]
+            if np.linalg.cond(scaled[:, cols]) > cond_max:
+                continue
+            c, rs = solve(cols)
+            b = bic(rs, chosen + 1)
+            if best is None or b < best[0]:
+                best = (b, cols, c, rs)
+        if best is None or not best[0] < score:
+            break
+        score, support, coef, rss = best[0], best[1], best[2], best[3]
+        chosen += 1
+    out = np.zeros(p)
+    for j, c in zip(support, coef):
+        out[j] = c / norms[j]
+    return out
+
+
 def _cumulative(y: np.ndarray, grid: np.ndarray) -> np.ndarray:
     """The running trapezoidal integral of ``y`` (rows on ``grid``) from the grid's start."""
     steps = 0.5 * (y[1:] + y[:-1]) * np.diff(grid).reshape((-1,) + (1,) * (y.ndim - 1))
     return np.concatenate([np.zeros((1,) + y.shape[1:]), np.cumsum(steps, axis=0)])
 
 
-def _spline(t: np.ndarray, x: np.ndarray):
-    from scipy.interpolate import make_smoothing_spline
+class _Spline:
+    """A cubic smoothing spline of samples ``x`` at times ``t`` (its penalty chosen by
+    generalised cross-validation, ``scipy.interpolate.make_smoothing_spline``), fitted on
+    time rescaled to unit mean sample spacing: the cross-validation's search of the penalty
+    does not reach the right one on a time axis of small units (a 1 s record at 500 Hz was
+    smoothed 700 times its noise, its 15 Hz motion flattened)."""
 
-    return make_smoothing_spline(t, x)
+    def __init__(self, t: np.ndarray, x: np.ndarray):
+        from scipy.interpolate import make_smoothing_spline
+
+        t = np.asarray(t, dtype=float)
+        self.t0 = float(t[0])
+        self.h = float(t[-1] - t[0]) / max(t.size - 1, 1) or 1.0
+        self.spline = make_smoothing_spline((t - self.t0) / self.h, x)
+
+    def __call__(self, t):
+        return self.spline((np.asarray(t, dtype=float) - self.t0) / self.h)
+
+    def derivative(self, k: int):
+        d = self.spline.derivative(k)
+        return lambda t: d((np.asarray(t, dtype=float) - self.t0) / self.h) / self.h**k
+
+
+def _spline(t: np.ndarray, x: np.ndarray) -> _Spline:
+    return _Spline(t, x)
 
 
 def propose(struct, sorted_model, params: dict[str, float], t: np.ndarray, mask: np.ndarray, data: dict[str, np.ndarray], model_states: dict[str, np.ndarray]) -> list[tuple[Term, float]]:
@@ -236,7 +320,8 @@ def propose(struct, sorted_model, params: dict[str, float], t: np.ndarray, mask:
     source: dict[str, tuple[object, int]] = {}
     for s in struct.state_names:
         if s in data:
-            source[s] = (_spline(tf, data[s][use]), 0)
+            ok = np.isfinite(data[s][use])  # a missing sample: the spline reads the others
+            source[s] = (_spline(tf[ok], data[s][use][ok]), 0)
     changed = True
     while changed:
         changed = False
@@ -278,9 +363,332 @@ def propose(struct, sorted_model, params: dict[str, float], t: np.ndarray, mask:
             continue
         level = data[state][use] if state in data else env[state][at_samples]
         r = level - _cumulative(deck_rates[:, names.index(state)], grid)[at_samples]
-        xi = stlsq(design, r[inner], free=1)[1:]
+        rows_ok = np.isfinite(r[inner])
+        xi = forward_select(design[rows_ok], r[inner][rows_ok], free=1)[1:]
+        scale = float(np.linalg.norm(r[inner][rows_ok]))
         for j in np.flatnonzero(xi):
-            share = float(np.linalg.norm(theta[inner, j] * xi[j]))
+            share = float(np.linalg.norm(theta[inner][rows_ok, j] * xi[j]))
+            if share > COLLINEAR * scale:
+                continue  # one of nearly collinear columns that cancel each other: no proposal
             found.append((share, Term(target, candidates[j], render(candidates[j])), float(xi[j])))
     found.sort(key=lambda f: -f[0])
     return [(term, c) for _, term, c in found[:MAX_TERMS]]
+
+
+# --------------------------------------------------------------------------- the loop's term stage
+
+#: Relative size of a term's probe in the sensitivity screen: its coefficient moves the
+#: derivative statement by this share of the statement's RMS along the current run.
+SENSITIVITY_PROBE = 1e-3
+#: Most (target, term) columns of one sensitivity screen (runs of one batched call).
+SCREEN_COLUMNS = 240
+#: The matching pursuit's trial coefficients, multiples of each term's linear estimate (both
+#: signs: around a deck far from the record the linear estimate's sign may be wrong), the
+#: most runs of its batches, and the iterations of each step's refit.
+PURSUIT_GRID = (-2.0, -1.0, -0.5, 0.5, 1.0, 2.0)
+#: Most work of the sensitivity screen's batches and of the pursuit's, in runs times the
+#: plain deck's steps (a deterministic measure of their cost): a small deck is pursued
+#: over all its directions, a thesis deck of thousands of steps a run is screened only.
+SCREEN_WORK = 3e5
+PURSUIT_WORK = 2e6
+PURSUIT_REFITS = 4  # directions of a pursuit step refitted (the best of the line search)
+#: Decks of at most this many derivative statements are searched for fluxes too (a term
+#: on two derivatives with opposite signs and one coefficient).
+FLUX_TARGETS = 4
+SPARSE_REFIT = 6
+#: Records with at least this many fit samples are refitted on a horizon lengthened in
+#: stages (the first quarter, the first half, the whole record).
+STAGED_SAMPLES = 60
+HORIZONS = (0.25, 0.5, 1.0)
+
+
+def _term_effects(found: list[tuple[Term, float]], taken: set[str]) -> list[tuple[object, float]]:
+    """``found`` (term, coefficient) pairs as missing-term effects in fresh slots."""
+    from mimic.fit.effects import Effect, _free_slot
+    from mimic.fit.kinds import proposed_kind
+
+    kind = proposed_kind()
+    out = []
+    for term, coefficient in found:
+        slot = _free_slot(kind.code, taken, 1)
+        taken.update({slot, slot + "C"})
+        out.append((Effect(kind.name, term.target, None, slot, {"term": term.expr, "text": term.text}), coefficient))
+    return out
+
+
+def _taken(model) -> set[str]:
+    deck = model.sorted.deck
+    return set(deck.constants) | {s.target for s in deck.assigns()}
+
+
+def _trial(state, terms: list) -> tuple[object, object] | None:
+    """The working deck with ``terms`` (missing-term effects, at zero) added, as a Problem."""
+    from mimic.errors import MimicError
+    from mimic.fit.effects import working_model
+    from mimic.fit.solve import Problem
+
+    absent = {n: v for e in state.effects for n, v in e.absent().items()}
+    absent.update({e.param_names[0]: 0.0 for e in terms})
+    try:
+        trial = working_model(state.model, state.effects + list(terms), state.struct, absent)
+    except (MimicError, ValueError, KeyError):  # a term the sorter refuses is no candidate
+        return None
+    p = state.problem
+    return Problem(trial, p.t, p.data, p.sigma, p.fit_mask, p.fixed, p.rtol, p.atol, chain=p.chain, method=p.method,
+                   max_steps=p.max_steps, explicit=p.explicit)
+
+
+def record_proposal(state) -> list[tuple[Term, float]]:
+    """Terms regressed on the states estimated from the record (:func:`propose`)."""
+    problem = state.problem
+    working = problem.model
+    states = list(working.sorted.state_names)
+    run = problem.simulate([state.values], extra=states)[0]
+    if run is None:
+        return []
+    params = {**working.constants, **problem.fixed, **state.values}
+    params = {n: float(params[n]) for n in working.system.param_names}
+    try:
+        return propose(state.struct, working.sorted, params, problem.t, problem.fit_mask, problem.data, run)
+    except (ValueError, np.linalg.LinAlgError, ZeroDivisionError, FloatingPointError, KeyError):
+        return []
+
+
+def estimated(struct, channels) -> set[str]:
+    """The states the record estimates: those measured, and the rates of estimated states
+    (a smoothing spline's derivatives, :func:`propose`)."""
+    out = {s for s in struct.state_names if s in channels}
+    changed = True
+    while changed:
+        changed = False
+        for x, v in struct.rate_of.items():
+            if x in out and v in struct.state_names and v not in out:
+                out.add(v)
+                changed = True
+    return out
+
+
+def sensitivity_proposals(state, rnd, limit: int, wanted=None, confirm=None) -> list[list[tuple[Term, float]]]:
+    """Terms selected on the measured channels' response to every candidate term on every
+    derivative statement, measured or not, so that a term on a state no channel measures
+    (the waning immunity of an epidemic of which only the infected are counted) is seen
+    through what it does to the measured ones.
+
+    The directions searched are each term on one derivative and, on a deck of at most
+    :data:`FLUX_TARGETS` derivatives, each term on two of them with opposite signs and one
+    coefficient: a flux from one compartment to another (``+W*R`` on ``1DS``, ``-W*R`` on
+    ``1DR``), which conserves what the deck conserves and which either half alone cannot
+    mimic. Two proposals:
+
+    * **linear**: one batched run probes each direction from zero (the sensitivities, the
+      output error's linearisation), forward selection (:func:`forward_select`) picks the
+      support that best removes the residual;
+    * **pursuit** (when a derivative's state is not estimated from the record, and the work
+      fits in :data:`PURSUIT_WORK`): matching pursuit on the true
+      cost, for a deck whose linearisation around its own run points at the wrong terms
+      (a second epidemic wave the deck lacks): each step line-searches every remaining
+      direction's coefficient on a grid around its linear estimate, both signs, in one
+      batch; the best joins and the support is refitted; it stops when the criterion
+      ``n*log(RSS/n) + k*log(n)`` no longer falls.
+
+    ``confirm(found)`` is called on each proposal as it is made (True: it leaves only noise,
+    the pursuit is not run); ``wanted()`` says whether the pursuit is still needed.
+    """
+    struct = state.struct
+    variables = list(struct.state_names)
+    lib = library(struct, variables)
+    goals = [t for t, _ in targets(struct)]
+    pairs = [(target, e) for target in goals for e in lib]
+    if not pairs:
+        return []
+    if len(pairs) > SCREEN_COLUMNS:  # a deck of many states: states, squares and cubes only
+        keep = [e for e in lib if not (isinstance(e, ir.Binary) and isinstance(e.left, ir.Name) and isinstance(e.right, ir.Name)
+                                       and e.left.name != e.right.name)]
+        pairs = [(target, e) for target in goals for e in keep][:SCREEN_COLUMNS]
+    out = state.problem.simulate([state.values], extra=list(dict.fromkeys(variables + goals)))[0]
+    if out is None:
+        return []
+    env = {"T": state.problem.t, **{v: out[v] for v in variables}}
+    terms = [Term(target, e, render(e)) for target, e in pairs]
+    values = evaluate_terms([e for _, e in pairs], env)
+    probes = []
+    for j, (target, _) in enumerate(pairs):
+        size = signal_rms(out[target])
+        col = signal_rms(values[:, j])
+        probes.append(SENSITIVITY_PROBE * size / col if col > 0 and size > 0 else 0.0)
+    live = [j for j, p in enumerate(probes) if p > 0 and np.all(np.isfinite(values[:, j]))]
+    if not live:
+        return []
+    effects = [e for e, _ in _term_effects([(terms[j], 0.0) for j in live], _taken(state.problem.model))]
+    tp = _trial(state, effects)
+    if tp is None:
+        return []
+    on = {n: v for e in state.accepted for n, v in e.present().items()}
+    names = [e.param_names[0] for e in effects]
+    index = {n: live[k] for k, n in enumerate(names)}
+    directions = [({n: 1.0}, probes[index[n]]) for n in names]
+    if len(goals) <= FLUX_TARGETS:
+        by_text: dict[str, list[str]] = {}
+        for n in names:
+            by_text.setdefault(terms[index[n]].text, []).append(n)
+        for same in by_text.values():
+            for a in range(len(same)):
+                for b in range(a + 1, len(same)):
+                    directions.append(({same[a]: 1.0, same[b]: -1.0}, min(probes[index[same[a]]], probes[index[same[b]]])))
+    steps = max(state.problem.steps, 1)
+    singles = len(names)
+    if len(directions) * steps > SCREEN_WORK:  # the fluxes first, then the screen itself
+        directions = directions[:max(singles, int(SCREEN_WORK // steps))] if singles * steps <= SCREEN_WORK else directions[:max(1, int(SCREEN_WORK // steps))]
+    base = {**state.values, **on, **{n: 0.0 for n in names}}
+    screen = _Screen(tp, directions, base, state, rnd, len(goals))
+    cols, r0 = screen.columns({})
+    if cols is None:
+        return []
+
+    def found(coef: dict[str, float]) -> list[tuple[Term, float]]:
+        return [(terms[index[n]], c) for n, c in coef.items() if c != 0.0]
+
+    out_sets = []
+    xi = forward_select(cols, -r0, max_terms=limit)
+    linear: dict[str, float] = {}
+    for k in np.flatnonzero(xi):
+        for n, w in directions[k][0].items():
+            linear[n] = linear.get(n, 0.0) + float(xi[k]) * w
+    if linear and len(linear) <= limit:
+        out_sets.append(found(linear))
+        if confirm is not None and confirm(out_sets[-1]):
+            return out_sets
+    hidden = [x for _, x in targets(struct) if x not in estimated(struct, set(state.problem.channels))]
+    if hidden and len(directions) * len(PURSUIT_GRID) * limit * steps <= PURSUIT_WORK and (wanted is None or wanted()):
+        pursued = found(screen.pursuit(cols, r0, limit))
+        if pursued:
+            out_sets.append(pursued)
+            if confirm is not None:
+                confirm(pursued)
+    return out_sets
+
+
+class _Screen:
+    """The sensitivity screen's batched runs on the deck of every candidate term (see
+    :func:`sensitivity_proposals`): ``directions`` are ({coefficient: weight}, probe size)."""
+
+    def __init__(self, problem, directions, base, state, rnd, n_targets):
+        self.problem, self.directions, self.base = problem, directions, base
+        self.state, self.rnd, self.n_targets = state, rnd, n_targets
+
+    def at(self, point: dict, direction: dict, c: float) -> dict:
+        return {**point, **{n: point.get(n, 0.0) + c * w for n, w in direction.items()}}
+
+    def columns(self, coef: dict) -> tuple[np.ndarray | None, np.ndarray | None]:
+        point = {**self.base, **coef}
+        sets = [point] + [self.at(point, d, h) for d, h in self.directions]
+        self.state.say(f"round {self.rnd.number}: screening missing terms",
+                       f"{len(self.directions)} directions on {self.n_targets} derivatives, one batch")
+        outs = self.problem.simulate(sets)
+        if outs[0] is None:
+            return None, None
+        r0 = self.problem.weighted(outs[0])
+        cols = np.column_stack([(self.problem.weighted(o) - r0) / h if o is not None else np.zeros_like(r0)
+                                for o, (_, h) in zip(outs[1:], self.directions)])
+        return np.where(np.isfinite(cols), cols, 0.0), r0
+
+    def pursuit(self, cols: np.ndarray, r0: np.ndarray, limit: int) -> dict[str, float]:
+        from mimic.fit.solve import least_squares
+
+        n = max(r0.size, 2)
+        chosen: dict[str, float] = {}
+        rss = float(r0 @ r0)
+        for step in range(limit):
+            sets, keys = [], []
+            for k, (direction, _) in enumerate(self.directions):
+                if any(m in chosen for m in direction) or len(chosen) + len(direction) > limit:
+                    continue
+                norm = float(cols[:, k] @ cols[:, k])
+                if norm <= 0:
+                    continue
+                c_lin = -float(cols[:, k] @ r0) / norm
+                for g in PURSUIT_GRID:
+                    sets.append(self.at({**self.base, **chosen}, direction, c_lin * g))
+                    keys.append((direction, c_lin * g))
+            if not sets:
+                break
+            self.state.say(f"round {self.rnd.number}: pursuing missing terms", f"{len(sets)} trial coefficients in one batch", step + 1, limit)
+            # the trial values only rank: the scan's loose tolerance (Dormand-Prince alone on a
+            # deck that needs no implicit step), one batch of alike runs
+            outs = self.problem.simulate(sets, rtol=SCAN_RTOL, alike=True)
+            costs = [self.problem.rss(o) if o is not None else math.inf for o in outs]
+            # the best trial value of each direction; the few best directions refitted, as a
+            # long record's basin is narrow (the grid may miss it by a factor of two)
+            best: dict[int, tuple[float, float]] = {}
+            for (direction, value), cost in zip(keys, costs):
+                k = id(direction)
+                if k not in best or cost < best[k][0]:
+                    best[k] = (cost, value, direction)
+            ranked = sorted(best.values(), key=lambda b: b[0])[:PURSUIT_REFITS]
+            new, new_rss = None, rss
+            for cost, value, direction in ranked:
+                if not math.isfinite(cost):
+                    continue
+                start = {**chosen, **{m: value * w for m, w in direction.items()}}
+                fitted = list(start)
+                sol = least_squares(self.problem, fitted, {**self.base, **start}, {}, {m: max(1e-3 * abs(start[m]), 1e-12) for m in fitted},
+                                    base=self.base, max_iterations=SPARSE_REFIT)
+                trial = ({m: float(sol.values[m]) for m in fitted}, sol.rss) if sol.outputs is not None and sol.rss <= cost else (start, cost)
+                if trial[1] < new_rss:
+                    new, new_rss = trial
+            if new is None or not n * math.log(max(new_rss, 1e-300) / max(rss, 1e-300)) + math.log(n) < 0:
+                break
+            chosen, rss = new, new_rss
+            if step + 1 < limit and len(chosen) < limit:
+                cols, r0 = self.columns(chosen)
+                if cols is None:
+                    break
+        return chosen
+
+
+def signal_rms(x) -> float:
+    x = np.asarray(x, dtype=float)
+    x = x[np.isfinite(x)]
+    return float(np.sqrt(np.mean(x * x))) if x.size else 0.0
+
+
+def group_candidate(state, rnd) -> list:
+    """The missing terms the data suggest, each proposal confirmed by simulation: the terms
+    regressed on the record's smoothed states (:func:`record_proposal`) and those selected
+    on the output sensitivities (:func:`sensitivity_proposals`), each refitted with the
+    accepted effects by least squares on the raw record (on a horizon lengthened in stages
+    for a long record, so that a deck whose phase drifts from the record is not trapped),
+    members under :data:`mimic.fit.loop.STRENGTH_MIN` standard errors dropped, and judged
+    as one candidate that must beat a named effect by :data:`mimic.fit.loop.TERM_MARGIN`."""
+    from mimic.fit.loop import POINTS_PER_PARAMETER, TERM_MARGIN, confirm_group
+
+    fixed = sum(len(e.param_names) for e in state.accepted) + len(state.vary)
+    limit = min(MAX_TERMS, state.n_points // POINTS_PER_PARAMETER - fixed)
+    if limit < 1:
+        return []
+    state.say(f"round {rnd.number}: looking for missing terms")
+    horizons = HORIZONS if int(state.fit_mask.sum()) >= STAGED_SAMPLES else (1.0,)
+    out: list = []
+    seen: list = []
+
+    def confirm(found) -> bool:
+        """Confirm one proposal; True when its group leaves only noise (no costlier search)."""
+        key = sorted((t.target, t.text) for t, _ in found)
+        if not found or key in seen:
+            return False
+        seen.append(key)
+        group = _term_effects(found, _taken(state.problem.model))
+        tp = _trial(state, [e for e, _ in group])
+        if tp is None:
+            return False
+        cand = confirm_group(state, rnd, tp, group, f"round {rnd.number}: fitting missing terms", horizons=horizons)
+        cand.margin = TERM_MARGIN
+        out.append(cand)
+        return cand.significant and rnd.at_noise(cand.solution.rss)
+
+    # cheap first: the regression on the record's states, then the sensitivities (linear,
+    # then the pursuit on the true cost), each only while the earlier leave more than noise
+    if confirm(record_proposal(state)[:limit]):
+        return out
+    sensitivity_proposals(state, rnd, limit, lambda: not any(c.significant and rnd.at_noise(c.solution.rss) for c in out), confirm)
+    return out

@@ -6,6 +6,8 @@ physics: the fit must name the delay and the offset, and no physical effect.
 """
 
 import numpy as np
+
+import mimic
 import pytest
 
 from mimic.fit.data import Record
@@ -41,3 +43,43 @@ def test_chain_maps_the_model_channels_as_a_sensor_reads_them():
     assert out["X"][0] == pytest.approx(2.0 * np.sin(2 * np.pi * 0.01) + 0.5, abs=1e-6)
     gain = Effect("sensor_gain", "X", None, "SGN1", {})
     assert gain.absent() == {"SGN1G": 1.0} and gain.public({"SGN1G": 1.02})[0] == {"gain": 1.02}
+
+
+def _judged_gain(model, record):
+    """The record's sensor gain refitted on the plain pendulum deck and judged (loop.judge)."""
+    from mimic.fit.effects import discover, find, working_model
+    from mimic.fit.loop import Candidate, FitState, Round, judge, noise_scales
+    from mimic.fit.signals import blocks_mask
+    from mimic.fit.solve import Problem, least_squares
+    from mimic.fit.structure import Structure
+
+    struct = Structure(model.sorted)
+    gain = find(discover(struct, channels=("TH",)), "sensor_gain", "TH")
+    hold = blocks_mask(record.n_samples)
+    problem = Problem(working_model(model, [gain], struct, gain.absent()), record.t, record.channels, noise_scales(record), ~hold,
+                      {}, 1e-9, 1e-12, chain=[gain])
+    state = FitState(problem, [gain], gain.absent(), hold)
+    first = problem.simulate([gain.absent()])[0]
+    rnd = Round(1, {}, {}, problem.rss(first), problem.rss(first, hold), problem.points())
+    cand = Candidate(gain)
+    cand.solution = least_squares(problem, list(gain.param_names), {"SGN1G": 1.01}, {}, {"SGN1G": 1e-3})
+    cand.fitted = True
+    judge(cand, state, rnd)
+    return cand
+
+
+def test_a_gain_is_accepted_where_the_residual_is_proportional_to_the_signal_and_never_for_physics(models):
+    """Issue 22: a sensor gain explains part of a record the deck lacks a drag for (the
+    amplitude decays, so a smaller gain takes some of it), but the residual does not have
+    its shape; a record read 3 % high does."""
+    model = models("pendulum.deck")
+    t = np.linspace(0.0, 7.9, 159)
+    clean = model.simulate(times=t, rtol=1e-10, atol=1e-12)[0]["TH"]
+    noise = np.random.default_rng(5).normal(0.0, 2e-3, t.size)
+    high = _judged_gain(model, Record("g.csv", t, {"TH": 1.03 * clean + noise}))
+    assert high.note == "significant" and high.solution.values["SGN1G"] == pytest.approx(1.03, rel=2e-3)
+    drag = mimic.loads("\n".join(model.deck.lines).replace("-G/L*SIN(TH)\n", "-G/L*SIN(TH)-0.05*1DTH*ABS(1DTH)\n"))
+    damped = drag.simulate(times=t, rtol=1e-10, atol=1e-12)[0]["TH"]
+    standing_in = _judged_gain(model, Record("d.csv", t, {"TH": damped + noise}))
+    assert standing_in.score > 0.2
+    assert "the residual does not have its shape" in standing_in.note

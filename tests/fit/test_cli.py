@@ -120,3 +120,71 @@ def test_grounded_spring_surge_through_the_cli(tmp_path):
     assert np.sqrt(np.mean((run["XV"] - frame["XV"].to_numpy()) ** 2)) < 1e-6
     done = mimic("synth", valve, "--effect", "spring_surge:target=FV,frequency=-5", "--rate", "100", "--channels", "XV", "-o", tmp_path / "o.csv")
     assert done.returncode == 2 and "frequency must be positive" in done.stderr and "Traceback" not in done.stderr
+
+
+def _drag_record(path, nan_rows=(20, 57, 101)):
+    """The pendulum with quadratic drag -0.15*W*ABS(W), integrated by hand (solve_ivp), 2e-3 rad
+    of noise, three sensor dropouts (empty cells)."""
+    from scipy.integrate import solve_ivp
+
+    t = np.linspace(0, 8, 161)
+    sol = solve_ivp(lambda t, x: [x[1], -9.81 * np.sin(x[0]) - 0.15 * x[1] * abs(x[1])], (0, 8), [1.2, 0.0], t_eval=t, rtol=1e-10, atol=1e-12)
+    th = sol.y[0] + np.random.default_rng(0).normal(0, 2e-3, t.size)
+    th[list(nan_rows)] = np.nan
+    path.write_text("T,TH\n" + "".join(f"{a:.6g},{'' if np.isnan(b) else f'{b:.8g}'}\n" for a, b in zip(t, th)))
+    return t, th
+
+
+def test_a_csmp_deck_is_fitted_end_to_end_and_written_back_in_csmp(tmp_path):
+    """Issue 22: the working deck is built on the IR, not by a text round trip in MIMIC; the
+    record's empty cells are missing samples; --write-deck writes CSMP III that reads back
+    to the fitted model."""
+    deck, data = deck_path("pendulum.csmp"), tmp_path / "record.csv"
+    t, th = _drag_record(data)
+    out, report_path = tmp_path / "fitted.csmp", tmp_path / "fit.json"
+    done = mimic("fit", deck, data, "--write-deck", out, "--json", report_path)
+    assert done.returncode == 0, done.stderr
+    assert "Traceback" not in done.stderr and "missing samples left out: TH 3" in done.stdout
+    report = json.loads(report_path.read_text())
+    assert [(e["kind"], e["target"], e["params"]["term"]) for e in report["effects"]] == [("missing_term", "A", "W*ABS(W)")]
+    assert report["effects"][0]["params"]["coefficient"] == pytest.approx(-0.15, rel=0.02)
+    assert report["samples"]["missing"] == {"TH": 3} and report["samples"]["fit"] + report["samples"]["heldout"] == 161
+    text = out.read_text()
+    assert "INTGRL" in text and "CONSTANT TRM1C" in text and "FIT: missing_term on A" in text
+    fitted = mimic_api.load(out)
+    assert fitted.listing is not None  # read back as CSMP
+    run = fitted.simulate(times=t, rtol=1e-9, atol=1e-12)[0]
+    ok = np.isfinite(th)
+    assert np.sqrt(np.mean((run["TH"][ok] - th[ok]) ** 2)) < 3e-3
+
+
+def test_synth_on_a_csmp_deck_injects_through_the_ir_and_writes_csmp(tmp_path):
+    deck, data, written = deck_path("pendulum.csmp"), tmp_path / "p.csv", tmp_path / "injected.csmp"
+    done = mimic("synth", deck, "--effect", "viscous_damping:target=A,damping=0.3", "--rate", "20", "--channels", "TH",
+                 "-o", data, "--write-deck", written)
+    assert done.returncode == 0, done.stderr
+    assert "DMP1C" in written.read_text() and "INTGRL" in written.read_text()
+    frame = pd.read_csv(data)
+    run = mimic_api.load(written).simulate(times=frame["T"].to_numpy(), rtol=1e-9, atol=1e-12)[0]
+    assert np.max(np.abs(run["TH"] - frame["TH"].to_numpy())) < 1e-6
+
+
+def test_a_long_fit_prints_progress_lines_with_the_stage_the_count_and_the_time():
+    import io
+
+    from mimic.cli.fit import ProgressLines
+    from mimic.fit.loop import Step
+
+    stream = io.StringIO()
+    clock = iter([1.0, 4.0, 5.0, 6.0, 20.0])
+    show = ProgressLines(stream, after=3.0, every=10.0)
+    show.clock, show.start = lambda: next(clock), 0.0
+    show(Step("round 1: screening", "14 candidate effects"))  # 1 s: quiet
+    show(Step("round 1: refitting surface_error on DCF", "cost 3.2", 1, 3))
+    show(Step("round 1: refitting surface_error on DCF", "cost 2.9", 1, 3))  # the same stage: no new line
+    show(Step("round 1: refitting drive_variation on XM", "", 2, 3))
+    show(Step("round 1: refitting drive_variation on XM", "cost 1.0", 2, 3))  # 10 s later: a line again
+    lines = stream.getvalue().splitlines()
+    assert lines == ["[    4.0 s] round 1: refitting surface_error on DCF (1 of 3): cost 3.2",
+                     "[    6.0 s] round 1: refitting drive_variation on XM (2 of 3)",
+                     "[   20.0 s] round 1: refitting drive_variation on XM (2 of 3): cost 1.0"]

@@ -68,8 +68,25 @@ def test_a_knock_outside_the_library_is_reported_unexplained_not_explained(model
     report = to_json(fit(plain, record, options=Options(max_effects=1)))
     assert report["effects"] == []
     assert report["unexplained"]
-    assert report["evidence"][0].startswith("no missing effect found")
+    assert report["evidence"][0].startswith(("no missing effect found", "the residual stays unexplained"))
     halves_notes = [c for c in report["candidates"] if "differ between the record's halves" in c["note"]]
     assert halves_notes, [(c["kind"], c["note"]) for c in report["candidates"] if c["fitted"]]
     for c in report["channels"]:
         assert report["after"]["rms"][c] == pytest.approx(report["before"]["rms"][c])
+
+
+def test_halves_that_agree_to_a_few_per_cent_are_steady_whatever_their_standard_errors(models):
+    """A fit's residual is correlated beyond what the effective sample size captures: on a
+    quiet record a stiffness 2 % higher in the second half stands many standard errors apart,
+    yet it is one stiffness for any purpose; the relative tolerance (20 % of the size) keeps
+    the rule from refusing a true effect (the issue's friction refused at 2.996 against 3.052)."""
+    plain = models("drivetrain.deck")
+    lines = "\n".join(plain.deck.lines)
+    drift = mimic.loads(lines.replace("F3       K3*X2", "F3       K3*X2*FSW(T-0.5,1.,1.,1.02)"))
+    problem = _problem(plain, _record(drift, sample_times(1.0, 300), noise=1e-6))
+    values = {"K3": 50.5}
+    out = problem.simulate([values])[0]
+    strict = constancy(problem, ["K3"], values, out, {"K3": (1.0, 1e4)}, {"K3": 0.05})
+    assert strict.tested and not strict.steady and strict.sigmas > 4
+    relative = constancy(problem, ["K3"], values, out, {"K3": (1.0, 1e4)}, {"K3": 0.05}, scale={"K3": 50.5})
+    assert relative.steady

@@ -52,17 +52,46 @@ def test_non_numeric_value_points_at_its_field():
     assert "'abc'" in d.message
 
 
-def test_nan_is_rejected():
-    rows = good_rows()
-    rows[2] = "0.002,nan"
-    assert only_diagnostic(csv(rows)).code == "data-not-finite"
+def test_empty_and_nan_cells_are_missing_samples_counted_in_a_note():
+    """Sensor dropouts: an empty cell or NaN is a missing sample of that channel (NaN in the
+    record), the other channels' samples of the row are kept."""
+    rows = good_rows(cols=2)
+    rows[2] = "0.002,nan,0.5"
+    rows[5] = "0.005,,0.5"
+    rows[7] = "0.007,0.1,NaN"
+    rec = parse_record(csv(rows, header="T,XD,XP"), "m.csv", KNOWN)
+    assert rec.n_samples == len(rows)
+    assert rec.missing() == {"XD": 2, "XP": 1}
+    assert np.isnan(rec.channels["XD"][[2, 5]]).all() and rec.channels["XP"][2] == 0.5
+    assert any("missing samples" in n and "XD 2" in n and "XP 1" in n for n in rec.notes)
 
 
-def test_time_must_increase():
+def test_a_missing_time_or_a_channel_without_samples_is_an_error():
     rows = good_rows()
-    rows[10] = rows[9]
+    rows[3] = "nan,0.25"
     d = only_diagnostic(csv(rows))
-    assert (d.code, d.line) == ("data-time-order", 12)
+    assert (d.code, d.line) == ("data-not-finite", 5) and "column T" in d.message
+    rows = [f"{i * 1e-3:g}," for i in range(20)]
+    assert only_diagnostic(csv(rows)).code == "data-no-samples"
+
+
+def test_rows_out_of_time_order_are_sorted_with_a_note():
+    rows = good_rows()
+    rows[9], rows[10] = rows[10], rows[9]
+    rec = parse_record(csv(rows), "m.csv", KNOWN)
+    assert np.all(np.diff(rec.t) > 0)
+    assert np.allclose(rec.channels["XD"], parse_record(csv(good_rows()), "m.csv", KNOWN).channels["XD"])
+    assert any("out of time order were sorted" in n and "line 12" in n for n in rec.notes)
+
+
+def test_a_repeated_row_is_merged_and_two_values_at_one_time_name_both_lines():
+    rows = good_rows()
+    rec = parse_record(csv(rows + [rows[4]]), "m.csv", KNOWN)
+    assert rec.n_samples == len(rows) and any("merged" in n for n in rec.notes)
+    t, x = rows[4].split(",")
+    d = only_diagnostic(csv(rows + [f"{t},{float(x) + 1.0}"]))
+    assert d.code == "data-repeated-time"
+    assert "line 6" in d.message and f"line {len(rows) + 2}" in d.message and "XD" in d.message
 
 
 def test_too_few_samples():

@@ -99,8 +99,10 @@ def test_no_missing_effect_in_pure_noise(models):
     assert accepted <= 1
 
 
-def test_effect_outside_the_library_is_not_explained(models, tmp_path):
-    """A hardening spring (cubic term) is no effect of the library: the report says so."""
+def test_a_hardening_spring_the_deck_lacks_is_found_as_a_cubic_term_not_a_gain_or_a_friction(models):
+    """A cubic ground spring ten times the deck's linear one at the record's amplitude: the
+    deck's run drifts out of phase within a period, yet the term comes from the states
+    estimated from the record (smoothing splines), and the refit lands on it."""
     import mimic
     from mimic.fit.data import Record
     from mimic.fit.synth import sample_times
@@ -113,11 +115,9 @@ def test_effect_outside_the_library_is_not_explained(models, tmp_path):
     rng = np.random.default_rng(3)
     data = {c: run[c] + rng.normal(0, 1e-4, t.size) for c in ("X1", "X2")}
     report = to_json(fit(plain, Record("m.csv", t, data), options=Options(max_effects=1)))
-    if report["effects"]:
-        assert report["unexplained"]
-        assert any("stays unexplained" in e for e in report["evidence"])
-    else:
-        assert "no missing effect found" in report["evidence"][0]
+    assert [(e["kind"], e["target"], e["params"]["term"]) for e in report["effects"]] == [("missing_term", "2DX2", "X2*X2*X2")]
+    assert report["effects"][0]["params"]["coefficient"] == pytest.approx(-5e4 / 0.02, rel=0.01)
+    assert all(report["after"]["rms"][c] < 1.2e-4 for c in ("X1", "X2")) and not report["unexplained"]
 
 
 def test_declared_parameter_is_refitted_with_the_effect(models):
@@ -170,7 +170,7 @@ def test_backward_elimination_drops_an_earlier_effect_the_later_one_makes_redund
     """A damper accepted on the first mass stood in for the record's damper on the second:
     refitted together, it stands near zero and is dropped, its report row saying so."""
     from mimic.fit.effects import discover, find, rewrite
-    from mimic.fit.loop import _drop_faded, _run_values, noise_scales
+    from mimic.fit.loop import FitState, _drop_faded, _run_values, noise_scales
     from mimic.fit.solve import Problem, least_squares
     from mimic.fit.structure import Structure
 
@@ -188,11 +188,11 @@ def test_backward_elimination_drops_an_earlier_effect_the_later_one_makes_redund
     start = {**absent, stand_in.param_names[0]: 0.02, real.param_names[0]: 0.02}
     bounds = {n: b for e in (stand_in, real) for n, b in zip(e.param_names, e.bounds)}
     joint = least_squares(problem, names, start, bounds, scales, base=start)
-    evidence, report = [], [{"accepted": True, "kind": e.kind, "target": e.target, "along": e.along, "note": "significant"}
-                            for e in (stand_in, real)]
-    accepted, values, *_ = _drop_faded(problem, [stand_in, real], [real], dict(joint.values), joint.cov, list(joint.names),
-                                       scales, (), Options(), evidence, report, 2)
-    assert accepted == [real]
-    assert values[real.param_names[0]] == pytest.approx(0.05, rel=0.05)
-    assert not report[0]["accepted"] and report[0]["note"].startswith("dropped in round 2") and report[1]["accepted"]
-    assert len(evidence) == 1 and "dropped in round 2" in evidence[0]
+    rows = [{"accepted": True, "kind": e.kind, "target": e.target, "along": e.along, "note": "significant"} for e in (stand_in, real)]
+    state = FitState(problem, [stand_in, real], dict(joint.values), ~np.ones(record.t.size, bool), accepted=[stand_in, real],
+                     cov=joint.cov, cov_names=list(joint.names), scales=scales, rows=rows)
+    _drop_faded(state, [real], 2)
+    assert state.accepted == [real]
+    assert state.values[real.param_names[0]] == pytest.approx(0.05, rel=0.05)
+    assert not rows[0]["accepted"] and rows[0]["note"].startswith("dropped in round 2") and rows[1]["accepted"]
+    assert len(state.evidence) == 1 and "dropped in round 2" in state.evidence[0]

@@ -81,7 +81,69 @@ def test_stlsq_finds_the_sparse_support_and_its_coefficients():
 
 
 def test_the_sample_count_rule_depends_on_what_is_fitted():
+    """Four fit points (samples x channels) per parameter fitted at once: nine samples of two
+    channels (14 fit points) hold a group of three terms, not four; six samples with two
+    declared names refitted cannot hold even one candidate beside them."""
     plain, record = _lotka_volterra(seed=0, samples=9)
+    report = to_json(fit(plain, record, options=Options(max_effects=1)))
+    groups = [c for c in report["candidates"] if c["kind"] == "missing_term"]
+    assert groups and all(c.get("group", 1) <= 3 for c in groups)
+    plain, record = _lotka_volterra(seed=0, samples=6)
     with pytest.raises(DeckError) as err:
-        fit(plain, record, options=Options(max_effects=1))
-    assert "parameters fitted at once" in str(err.value.diagnostics[0].message)
+        fit(plain, record, options=Options(max_effects=1, vary=("ALPHA", "DELTA")))
+    assert "3 parameters fitted at once" in str(err.value.diagnostics[0].message)
+
+
+def test_the_smoothing_spline_follows_a_fast_record_in_small_time_units():
+    """scipy's cross-validated smoothing spline on t in [0, 1] s at 500 Hz flattens a 15 Hz
+    motion (700 times the noise); on time rescaled to unit sample spacing it follows it."""
+    from scipy.interpolate import make_smoothing_spline
+
+    from mimic.fit.terms import _spline
+
+    rng = np.random.default_rng(0)
+    t = np.linspace(0.0, 1.0, 501)
+    clean = 0.1 * np.sin(2 * np.pi * 15 * t)
+    x = clean + rng.normal(0, 1e-4, t.size)
+    assert np.sqrt(np.mean((make_smoothing_spline(t, x)(t) - clean) ** 2)) > 1e-2  # the trap
+    spline = _spline(t, x)
+    assert np.sqrt(np.mean((spline(t) - clean) ** 2)) < 1e-4
+    rate = 0.1 * 2 * np.pi * 15 * np.cos(2 * np.pi * 15 * t)
+    assert np.sqrt(np.mean((spline.derivative(1)(t) - rate)[20:-20] ** 2)) < 0.02 * np.std(rate)
+
+
+def test_forward_selection_keeps_one_of_collinear_columns_where_thresholding_splits_them():
+    """V*ABS(V) and V*V of a velocity of one sign are one column twice: the response needs
+    one of them with its own coefficient, not both with huge cancelling ones."""
+    from mimic.fit.terms import forward_select
+
+    rng = np.random.default_rng(2)
+    v = rng.uniform(0.5, 2.0, 300)
+    theta = np.column_stack([v, v * np.abs(v), v * v * (1 + 1e-9 * rng.normal(size=v.size)), np.sin(3 * v)])
+    y = -0.4 * v * np.abs(v) + 0.2 * v + rng.normal(0, 1e-3, v.size)
+    xi = forward_select(theta, y)
+    assert np.count_nonzero(xi[1:3]) == 1 and np.max(np.abs(xi)) < 1.0
+    assert xi[0] == pytest.approx(0.2, rel=0.05) and xi[3] == 0.0
+
+
+def test_waning_immunity_is_found_on_the_unmeasured_states_of_an_epidemic():
+    """Only the infected are counted (issue 22): immunity wanes in truth, a flux +W*R into
+    S and -W*R out of R the deck lacks; the sensitivities of the measured channel to every
+    term on every derivative, pursued on the true cost, find it on the two unmeasured states."""
+    from scipy.integrate import solve_ivp
+
+    deck = mimic.loads("\n".join([
+        "/SIR, WANING IMMUNITY LEFT OUT", f"{'':18}CON(BETA,GAMMA,S0,I0)",
+        f"{'':9}1DS      -BETA*S*I", f"{'':9}1DI      BETA*S*I-GAMMA*I", f"{'':9}1DR      GAMMA*I",
+        f"{'':9}S        INT(1DS,S0)", f"{'':9}I        INT(1DI,I0)", f"{'':9}R        INT(1DR,0.)",
+        f"{'':18}FIN(T,160.)", f"{'':18}END", "0.4,0.1,0.97,0.01", ""]))
+    beta, gamma, omega = 0.4, 0.1, 0.02
+    t = np.linspace(0, 160, 81)
+    truth = solve_ivp(lambda t, x: [-beta * x[0] * x[1] + omega * x[2], beta * x[0] * x[1] - gamma * x[1], gamma * x[1] - omega * x[2]],
+                      (0, 160), [0.97, 0.01, 0.0], t_eval=t, rtol=1e-10, atol=1e-13)
+    infected = truth.y[1] + np.random.default_rng(1).normal(0, 0.02 * np.std(truth.y[1]), t.size)
+    report = to_json(fit(deck, Record("sir.csv", t, {"I": infected}), options=Options(max_effects=1)))
+    found = {(e["target"], e["params"]["term"]): e["params"]["coefficient"] for e in report["effects"]}
+    assert set(found) == {("1DS", "R"), ("1DR", "R")}, report["evidence"]
+    assert found[("1DS", "R")] == pytest.approx(omega, rel=0.05) and found[("1DR", "R")] == pytest.approx(-omega, rel=0.05)
+    assert not report["unexplained"]
