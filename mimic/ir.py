@@ -97,17 +97,28 @@ class Call:
 Expr = Union[Num, Name, Unary, Binary, Compare, Call]
 
 
+def children(expr: Expr) -> tuple[Expr, ...]:
+    """The operands of a node, left to right (``()`` for a number or a name).
+
+    The one place that knows each node's shape; :func:`walk` and :mod:`mimic.irwalk`
+    build on it.
+    """
+    if isinstance(expr, Unary):
+        return (expr.operand,)
+    if isinstance(expr, (Binary, Compare)):
+        return (expr.left, expr.right)
+    if isinstance(expr, Call):
+        return expr.args
+    return ()
+
+
 def walk(expr: Expr):
     """Every node of an expression, pre-order, left to right (the order of the text)."""
-    yield expr
-    if isinstance(expr, Unary):
-        yield from walk(expr.operand)
-    elif isinstance(expr, (Binary, Compare)):
-        yield from walk(expr.left)
-        yield from walk(expr.right)
-    elif isinstance(expr, Call):
-        for arg in expr.args:
-            yield from walk(arg)
+    stack = [expr]
+    while stack:
+        node = stack.pop()
+        yield node
+        stack.extend(reversed(children(node)))
 
 
 # --------------------------------------------------------------------------- statements
