@@ -112,7 +112,7 @@ class RunError(MimicError):
 
 def closest(name: str, candidates) -> str | None:
     """The candidate most like ``name`` (for 'did you mean ...?'), or None."""
-    import difflib
+    import difflib  # start-up time: only a failing command needs it
 
     found = difflib.get_close_matches(name.upper(), [c.upper() for c in candidates], n=1, cutoff=0.6)
     if not found:
@@ -121,3 +121,21 @@ def closest(name: str, candidates) -> str | None:
         if c.upper() == found[0]:
             return c
     return found[0]
+
+
+def suggest(name: str, candidates: list[str]) -> str | None:
+    """The defined name a misspelling most likely meant: difflib's closest, or else a name
+    one edit away (short names such as H1 for H0 are below difflib's cutoff)."""
+    found = closest(name, candidates) if candidates else None
+    if found:
+        return found
+    return next((c for c in candidates if _one_edit_apart(name, c)), None)
+
+
+def _one_edit_apart(a: str, b: str) -> bool:
+    if abs(len(a) - len(b)) > 1 or a == b:
+        return False
+    if len(a) == len(b):
+        return sum(x != y for x, y in zip(a, b)) == 1
+    short, long = sorted((a, b), key=len)
+    return any(long[:i] + long[i + 1 :] == short for i in range(len(long)))

@@ -113,25 +113,28 @@ def shape(expr: ir.Expr) -> tuple:
 # --------------------------------------------------------------------------- the names read
 
 
-def _read_operands(node: ir.Expr) -> tuple[ir.Expr, ...]:
+def _read_operands(node: ir.Expr, library) -> tuple[ir.Expr, ...]:
     """The operands whose names are reads: all but a table function's table name."""
     args = ir.children(node)
     if isinstance(node, ir.Call) and args and isinstance(args[0], ir.Name):
-        spec = LIBRARY.get(node.func)
+        spec = library.get(node.func)
         if spec is not None and spec.table:
             return args[1:]
     return args
 
 
-def read_names(expr: ir.Expr):
-    """Every Name node that reads a variable, in the order of the text (with its location)."""
+def read_names(expr: ir.Expr, library=LIBRARY):
+    """Every Name node that reads a variable, in the order of the text (with its location).
+
+    ``library`` says which functions take a table name first (:data:`mimic.library.LIBRARY`;
+    the CSMP front end passes its own, where AFGEN and NLFGEN do)."""
     stack = [expr]
     while stack:
         node = stack.pop()
         if isinstance(node, ir.Name):
             yield node
         else:
-            stack.extend(reversed(_read_operands(node)))
+            stack.extend(reversed(_read_operands(node, library)))
 
 
 def reads(expr: ir.Expr) -> list[str]:

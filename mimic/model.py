@@ -498,7 +498,7 @@ class Model:
         if fault is None or message.startswith(STOPPED):  # stopped from outside: nothing to diagnose
             return message
         from mimic.compile.interpret import evaluate, fault_message
-        from mimic.compile.plan import statement_reads
+        from mimic.irwalk import statement_reads
 
         t, y, p_run, m, lam = fault
         try:

@@ -11,7 +11,10 @@ Only mangled names (:mod:`mimic.compile.names`) and ``repr(float)`` numbers reac
 
 from __future__ import annotations
 
-from mimic import ir
+import re
+from dataclasses import replace
+
+from mimic import ir, irwalk
 from mimic.compile.fold import fold
 from mimic.compile import names
 from mimic.compile.names import number, table, variable
@@ -357,34 +360,29 @@ class ExprWriter:
 # --------------------------------------------------------------------------- statements
 
 
-_DECK_PREC = {"+": 1, "-": 1, "*": 2, "/": 2, "**": 3}
+#: A number's text as the grammars read it; any other text is never copied into generated code.
+_LITERAL = re.compile(r"(\d+\.?\d*|\.\d+)([EeDd][+-]?\d+)?")
+
+
+class _Checked(irwalk.Transformer):
+    """An expression whose names pass :func:`mimic.compile.names.checked_name` and whose
+    numbers are written from their values unless their text is a plain literal."""
+
+    def Name(self, node: ir.Name):
+        return replace(node, name=names.checked_name(node.name))
+
+    def Num(self, node: ir.Num):
+        return node if _LITERAL.fullmatch(node.text) else replace(node, text="")
+
+    def Call(self, node: ir.Call, *args):
+        return replace(irwalk.rebuild(node, args), func=names.checked_name(node.func))
 
 
 def deck_form(e: ir.Expr) -> str:
-    """An expression written back in deck notation from the IR (names and numbers only:
-    the comments of generated code never copy the card's own text)."""
-    return _deck_form(e)[0]
-
-
-def _deck_form(e: ir.Expr) -> tuple[str, int]:
-    if isinstance(e, ir.Num):
-        return repr(float(e.value)), 9
-    if isinstance(e, ir.Name):
-        return names.deck_name(variable(e.name)), 9
-    if isinstance(e, ir.Unary):
-        inner, prec = _deck_form(e.operand)
-        return e.op + (inner if prec >= 2 else f"({inner})"), 2
-    if isinstance(e, (ir.Binary, ir.Compare)):
-        op = e.op if isinstance(e, ir.Binary) else f" .{e.op}. "
-        prec = _DECK_PREC.get(e.op, 0)
-        left, lp = _deck_form(e.left)
-        right, rp = _deck_form(e.right)
-        left = left if lp >= prec else f"({left})"
-        right = right if rp > prec else f"({right})"
-        return f"{left}{op}{right}", prec
-    if isinstance(e, ir.Call):
-        return f"{names.deck_name(variable(e.func))}({', '.join(deck_form(a) for a in e.args)})", 9
-    raise TypeError(f"not an expression node: {e!r}")
+    """An expression written back in deck notation (:func:`mimic.irwalk.expr_text`), for the
+    comments of generated code and messages: names and numbers checked, so no other text
+    of the card reaches generated code."""
+    return irwalk.expr_text(_Checked().transform(e))
 
 
 def _comment(stmt: ir.Assign) -> str:

@@ -17,7 +17,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from mimic import ir
-from mimic.compile.plan import Plan, statement_reads
+from mimic.compile.plan import Plan
+from mimic.irwalk import statement_reads
 from mimic.compile.runtime import noise_batch
 from mimic.sort.switches import NOISE_CALLS, pulse_crossings, sample_crossing
 

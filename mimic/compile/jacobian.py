@@ -17,11 +17,11 @@ taken from (``ABS`` at 0: +1; ``MAX`` of equal arguments: the first).
 
 from __future__ import annotations
 
-from mimic import ir
+from mimic import ir, irwalk
 from mimic.compile.codegen import ADD, MUL, ExprWriter, _comment, _header, _mode_masks, deck_form, statement_lines
 from mimic.compile.fold import fold
 from mimic.compile.names import jacobian_entry, number, partial, table, variable
-from mimic.compile.plan import LOGICAL_CALLS, Plan, names_read
+from mimic.compile.plan import LOGICAL_CALLS, Plan
 
 ONE, ZERO, MINUS_ONE = "1.0", "0.0", "(-1.0)"
 
@@ -105,7 +105,7 @@ class Differentiator:
     def reads(self, e: ir.Expr) -> frozenset[str]:
         found = self._reads.get(id(e))
         if found is None:
-            found = self._reads[id(e)] = frozenset(names_read(e))
+            found = self._reads[id(e)] = frozenset(irwalk.reads(e))
             self._keep.append(e)
         return found
 
@@ -390,7 +390,7 @@ class Chain:
         under a logical-control variable: there they are evaluated only while it is true)."""
         d = self.d
         partials = []
-        for n in names_read(expr):
+        for n in irwalk.reads(expr):
             if not self.nonzero.get(n):
                 continue
             d.w.pre = []

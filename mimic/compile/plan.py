@@ -14,6 +14,7 @@ from dataclasses import dataclass
 from mimic import ir
 from mimic.compile.fold import literal_statements
 from mimic.errors import DeckError, Diagnostic
+from mimic.irwalk import reads, statement_reads
 
 #: Functions whose value is a logical (1.0 / 0.0).
 LOGICAL_CALLS = frozenset({"AND", "OR", "NOT", "LSW"})
@@ -73,34 +74,6 @@ class Slot:
     kind: str
     statement: ir.Assign | ir.When
     site: ir.Call | None = None
-
-
-def names_read(expr: ir.Expr) -> list[str]:
-    """The variable names an expression reads, in order, once each (FUN's table name excluded)."""
-    found: dict[str, None] = {}
-
-    def walk(e):
-        if isinstance(e, ir.Name):
-            found[e.name] = None
-        elif isinstance(e, ir.Unary):
-            walk(e.operand)
-        elif isinstance(e, (ir.Binary, ir.Compare)):
-            walk(e.left)
-            walk(e.right)
-        elif isinstance(e, ir.Call):
-            for i, a in enumerate(e.args):
-                if not (i == 0 and e.func == "FUN"):
-                    walk(a)
-
-    walk(expr)
-    return list(found)
-
-
-def statement_reads(stmt: ir.Assign) -> list[str]:
-    reads = names_read(stmt.expr)
-    if stmt.lcv and stmt.lcv not in reads:
-        reads.append(stmt.lcv)
-    return reads
 
 
 class SiteIndex:
@@ -183,11 +156,10 @@ class Plan:
             return Diagnostic("error", "undefined-name", f"{name} is not defined", card.line, 0, card.text, path=path)
 
         for fin in self.deck.of_type(ir.Fin):
-            problems += [undefined(n, fin.card) for n in [fin.variable, *names_read(fin.limit)] if n not in known]
+            problems += [undefined(n, fin.card) for n in statement_reads(fin) if n not in known]
         for event in self.events:
             for when in event.statements:
-                reads = names_read(when.condition) + [n for r in when.resets for n in [r.state, *names_read(r.expr)]]
-                problems += [undefined(n, when.card) for n in dict.fromkeys(reads) if n not in known]
+                problems += [undefined(n, when.card) for n in statement_reads(when) if n not in known]
         for stmt in self._all_assigns():
             problems += [undefined(n, stmt.card) for n in statement_reads(stmt) if n not in known]
             for node in ir.walk(stmt.expr):
@@ -250,7 +222,7 @@ class Plan:
             if already_terminal or self._is_time_limit(fin):
                 continue  # FIN(T, constant) is the run's end time, TFIN
             expr = ir.Binary("-", ir.Name(fin.variable, fin.loc), fin.limit, fin.loc)
-            time_only = not any(n in self.state_dependent for n in names_read(expr))
+            time_only = not any(n in self.state_dependent for n in reads(expr))
             exprs.append(expr)
             infos.append(
                 CrossingInfo(len(infos), None, "FIN", fin.card.text.strip(), fin.card.line, time_only, False, True)
@@ -259,7 +231,7 @@ class Plan:
 
     def _is_time_limit(self, fin: ir.Fin) -> bool:
         """FIN(T, TMAX) with TMAX from constants and parameters (else it is a crossing)."""
-        return fin.variable == "T" and not any(n in self.state_dependent or n == "T" for n in names_read(fin.limit))
+        return fin.variable == "T" and not any(n in self.state_dependent or n == "T" for n in reads(fin.limit))
 
     def _lcv_crossing(self, stmt: ir.Assign) -> int | None:
         """The crossing the sort made for a numeric LCV, if any: a switch of this statement
@@ -319,7 +291,7 @@ class Plan:
             if slot.kind != "delay":
                 continue
             tau = slot.site.args[1]
-            if any(n in self.state_dependent or n == "T" for n in names_read(tau)):
+            if any(n in self.state_dependent or n == "T" for n in reads(tau)):
                 stmt = slot.statement
                 raise _error(
                     "bad-delay",
@@ -360,7 +332,7 @@ class Plan:
         loop when any of its members is needed)."""
         need = set(extra_names)
         for e in exprs:
-            need.update(names_read(e))
+            need.update(reads(e))
         picked = []
         for unit in reversed(self.units()):
             if any(stmt.target in need for stmt in unit):
@@ -415,7 +387,7 @@ class Plan:
                 continue
             args = sw.site.args
             spacing = args[3] if sw.func != "PULSE" else _pulse_spacing(args[1], args[2], sw.site.loc)
-            if not any(n == "T" or n in self.state_dependent for n in names_read(spacing)):
+            if not any(n == "T" or n in self.state_dependent for n in reads(spacing)):
                 # Half the spacing: a step that lands just before one edge (the scheduler
                 # stops on the near side of a root) then cannot reach past the next one.
                 bounds.append(ir.Binary("*", ir.Num(0.5, "0.5", sw.site.loc), spacing, sw.site.loc))

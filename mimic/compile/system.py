@@ -11,7 +11,8 @@ import numpy as np
 
 from mimic import ir
 from mimic.compile import codegen, runtime
-from mimic.compile.plan import SPECIAL_KEYS, CrossingInfo, Plan, names_read
+from mimic.compile.plan import SPECIAL_KEYS, CrossingInfo, Plan
+from mimic.irwalk import reads
 from mimic.errors import DeckError, Diagnostic, UsageError
 
 
@@ -105,7 +106,7 @@ class CompiledSystem:
     def _check_initial_values(self) -> None:
         problems = []
         for state in self.plan.states:
-            bad = [n for n in names_read(state.initial) if n in self.plan.state_dependent]
+            bad = [n for n in reads(state.initial) if n in self.plan.state_dependent]
             if bad:
                 stmt = state.statement
                 problems.append(

@@ -275,7 +275,7 @@ def rewrite(
             replaced[stmt.card.line - 1] = [f"*FIT: {t} rewritten for {effect.kind} ({effect.slot})", body]
         names = effect.constant_names(working)
         con_card = f"{'':18}CON(" + ",".join(names) + ")"
-        value_card = "  ".join(f"{number_text_signed(values[n]):<14}" for n in names).rstrip()
+        value_card = "  ".join(f"{number_text(values[n]):<14}" for n in names).rstrip()
         if con_anchor is not None:
             after.setdefault(con_anchor, []).append(con_card)
         else:
@@ -296,11 +296,6 @@ def rewrite(
         out.extend(replaced.get(i, [line]))
         out.extend(after.get(i, []))
     return "\n".join(out) + "\n"
-
-
-def number_text_signed(v: float) -> str:
-    """A data-card value: a FORTRAN literal with its sign, ten significant digits."""
-    return ("-" if v < 0 else "") + number_text(v, digits=10)
 
 
 _REFITTED = "refitted {} (mimic fit --vary)"
@@ -327,7 +322,7 @@ def _replace_constants(deck: ir.Deck, data: list[int], values: dict[str, float],
             fields[con.names.index(n)] = values[n]
         replaced[row] = [
             _because(hit, why),
-            "  ".join(f"{number_text_signed(v):<14}" for v in fields).rstrip(),
+            "  ".join(f"{number_text(v):<14}" for v in fields).rstrip(),
         ]
 
 
@@ -341,7 +336,7 @@ def _replace_parameters(deck: ir.Deck, data: list[int], values: dict[str, float]
     pars = deck.of_type(ir.Par)
     sets = deck.parameter_sets
     first = len(deck.of_type(ir.Con)) + sum(len(c.names) for c in deck.of_type(ir.Cfn))
-    shown = ", ".join(f"{n} = {number_text_signed(v)}" for n, v in values.items())
+    shown = ", ".join(f"{n} = {number_text(v)}" for n, v in values.items())
     if not pars or first >= len(data):
         return
     if len(sets) == 1:
@@ -360,7 +355,7 @@ def _replace_parameters(deck: ir.Deck, data: list[int], values: dict[str, float]
         fields = [values.get(n, sets[j].get(n, 0.0)) for n in par.names]
         replaced[data[row]] = [
             _because(hit, why),
-            "  ".join(f"{number_text_signed(v):<14}" for v in fields).rstrip(),
+            "  ".join(f"{number_text(v):<14}" for v in fields).rstrip(),
         ]
 
 

@@ -34,7 +34,8 @@ from functools import cached_property
 
 from mimic import ir
 from mimic.compile.fold import fold
-from mimic.fit.exprs import additive_terms, names_in, same_expr
+from mimic.fit.exprs import additive_terms, same_expr
+from mimic.irwalk import reads
 
 
 @dataclass(frozen=True)
@@ -203,7 +204,7 @@ class Structure:
             if n not in algebraic or n in stack:
                 return frozenset()
             found: set[str] = set()
-            for m in names_in(algebraic[n]):
+            for m in reads(algebraic[n]):
                 found |= visit(m, stack + (n,))
             memo[n] = frozenset(found)
             return memo[n]
@@ -258,7 +259,7 @@ class Structure:
         states = set(self.state_names)
 
         def constant(e: ir.Expr) -> bool:
-            return all(n != "T" and n not in states and not self.sources.get(n) for n in names_in(e))
+            return all(n != "T" and n not in states and not self.sources.get(n) for n in reads(e))
 
         out = []
         for target, expr in self.expressions.items():
@@ -431,7 +432,7 @@ class Structure:
         """The value of ``e`` at the run's values (or ``values``), through the statements
         of constants it reads; None if it depends on a state, ``T``, a switch or a loop."""
         env = dict(self.run_values if values is None else values)
-        for n in sorted(names_in(e)):
+        for n in sorted(reads(e)):
             if n in env or n == "T" or n in self.state_names or self.sources.get(n):
                 continue
             expr = self.expressions.get(n)
@@ -444,7 +445,7 @@ class Structure:
     def constants_read(self, e: ir.Expr, through: frozenset[str] = frozenset()) -> set[str]:
         """The run's CON/PAR names ``e`` reads, directly or through statements of constants."""
         out: set[str] = set()
-        for n in names_in(e):
+        for n in reads(e):
             if n in self.run_values:
                 out.add(n)
             elif n != "T" and n not in self.state_names and not self.sources.get(n) and n in self.expressions and n not in through:

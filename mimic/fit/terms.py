@@ -42,7 +42,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from mimic import ir
-from mimic.fit.exprs import call, mul, name, names_in, num, render
+from mimic.fit.exprs import call, mul, name, num, render
+from mimic.irwalk import reads
 
 #: Relative thresholds tried by STLSQ (share of the largest scaled coefficient).
 THRESHOLDS = (0.02, 0.05, 0.1, 0.2, 0.35, 0.5)
@@ -87,22 +88,8 @@ def velocity_states(struct) -> list[str]:
 
 def angle_states(struct) -> list[str]:
     """States the deck reads through SIN or COS (an angle)."""
-    found: set[str] = set()
-
-    def visit(e):
-        if isinstance(e, ir.Call):
-            if e.func in ("SIN", "COS") and e.args:
-                found.update(names_in(e.args[0]) & set(struct.state_names))
-            for a in e.args:
-                visit(a)
-        elif isinstance(e, ir.Unary):
-            visit(e.operand)
-        elif isinstance(e, (ir.Binary, ir.Compare)):
-            visit(e.left)
-            visit(e.right)
-
-    for e in struct.expressions.values():
-        visit(e)
+    found = {n for e in struct.expressions.values() for node in ir.walk(e)
+             if isinstance(node, ir.Call) and node.func in ("SIN", "COS") and node.args for n in reads(node.args[0])}
     return [s for s in struct.state_names if s in found]
 
 

@@ -7,24 +7,13 @@ need the whole deck (undefined names, loops, ...) belong to ``mimic.sort``.
 
 from __future__ import annotations
 
-
 from mimic import ir
 from mimic.errors import Diagnostic, closest
+from mimic.irwalk import statement_expressions
 from mimic.library import LIBRARY
 from mimic.parse.codes import diagnostic
 
-
-walk = ir.walk  # the sort imports it from here
-
-
-def statement_expressions(statement: ir.Statement) -> tuple[ir.Expr, ...]:
-    if isinstance(statement, ir.Assign):
-        return (statement.expr,)
-    if isinstance(statement, ir.Fin):
-        return (statement.limit,)
-    if isinstance(statement, ir.When):
-        return (statement.condition, *(r.expr for r in statement.resets))
-    return ()
+walk = ir.walk  # the name tests/sort/test_switches.py imports from here
 
 
 def library_problems(statement: ir.Statement, path: str = "") -> list[Diagnostic]:
@@ -33,7 +22,7 @@ def library_problems(statement: ir.Statement, path: str = "") -> list[Diagnostic
     card = statement.card
     whole_rhs = statement.expr if isinstance(statement, ir.Assign) else None
     for expr in statement_expressions(statement):
-        for node in walk(expr):
+        for node in ir.walk(expr):
             if not isinstance(node, ir.Call):
                 continue
             message, code, notes = _call_problem(node, node is whole_rhs)

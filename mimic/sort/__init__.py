@@ -16,13 +16,13 @@ from __future__ import annotations
 import re
 
 from mimic import ir
-from mimic.errors import DeckError, closest
+from mimic.errors import DeckError, suggest
 from mimic.library import CONSTANTS, SPECIAL_NAMES
 from mimic.parse.codes import diagnostic
-from mimic.parse.unparse import expr_text
+from mimic.irwalk import expr_text, is_state_statement, reads, statement_expressions, statement_reads
 from mimic.sort import graph, loops
 from mimic.sort.expand import expand_deck
-from mimic.sort.switches import SwitchFinder, logical_variables, names_read
+from mimic.sort.switches import SwitchFinder, logical_variables
 
 __all__ = ["sort_deck", "describe", "statement_reads", "is_state_statement", "expr_text"]
 
@@ -32,31 +32,6 @@ def describe(sorted_model: ir.SortedModel) -> dict:
     from mimic.sort.summary import describe as _describe
 
     return _describe(sorted_model)
-
-
-def is_state_statement(statement) -> bool:
-    return isinstance(statement, ir.Assign) and isinstance(statement.expr, ir.Call) and statement.expr.func == "INT"
-
-
-def statement_reads(statement) -> list[str]:
-    """The names a statement reads (its expression, LCV, or a control statement's names)."""
-    if isinstance(statement, ir.Assign):
-        reads = names_read(statement.expr)
-        if statement.lcv and statement.lcv not in reads:
-            reads.insert(0, statement.lcv)
-        return reads
-    if isinstance(statement, ir.Fin):
-        return [statement.variable] + [n for n in names_read(statement.limit) if n != statement.variable]
-    if isinstance(statement, (ir.Out, ir.Plo)):
-        return list(dict.fromkeys(statement.names))
-    if isinstance(statement, ir.Stp):
-        return [statement.variable]
-    if isinstance(statement, ir.When):
-        reads = names_read(statement.condition)
-        for reset in statement.resets:
-            reads += [reset.state] + names_read(reset.expr)
-        return list(dict.fromkeys(reads))
-    return []
 
 
 def sort_deck(deck: ir.Deck, *, strict: bool = False) -> ir.SortedModel:
@@ -356,7 +331,7 @@ class _Checker:
     def check_initial_values(self, states, state_names, on_states) -> None:
         for s in states:
             initial = s.expr.args[1]
-            bad = [n for n in names_read(initial) if n in state_names or n in on_states]
+            bad = [n for n in reads(initial) if n in state_names or n in on_states]
             if bad:
                 kinds = ["a state" if n in state_names else "computed from states" for n in bad]
                 self._emit(
@@ -365,24 +340,6 @@ class _Checker:
                     s.card.line, initial.loc.column, s.card.text,
                     ("an initial value may use constants, parameters, T and statements computed from them only",),
                 )  # fmt: skip
-
-
-def suggest(name: str, candidates: list[str]) -> str | None:
-    """The defined name a misspelling most likely meant: difflib's closest, or else a name
-    one edit away (short names such as H1 for H0 are below difflib's cutoff)."""
-    found = closest(name, candidates) if candidates else None
-    if found:
-        return found
-    return next((c for c in candidates if _one_edit_apart(name, c)), None)
-
-
-def _one_edit_apart(a: str, b: str) -> bool:
-    if abs(len(a) - len(b)) > 1 or a == b:
-        return False
-    if len(a) == len(b):
-        return sum(x != y for x, y in zip(a, b)) == 1
-    short, long = sorted((a, b), key=len)
-    return any(long[:i] + long[i + 1 :] == short for i in range(len(long)))
 
 
 def _defined_by(statement) -> list[tuple[str, str]]:
@@ -398,12 +355,10 @@ def _defined_by(statement) -> list[tuple[str, str]]:
 
 
 def _table_calls(statement) -> list[ir.Call]:
-    from mimic.parse.checks import statement_expressions, walk
-
     return [
         node
         for expr in statement_expressions(statement)
-        for node in walk(expr)
+        for node in ir.walk(expr)
         if isinstance(node, ir.Call) and node.func == "FUN" and node.args and isinstance(node.args[0], ir.Name)
     ]
 
@@ -422,12 +377,10 @@ def _find_word(text: str, name: str, default: int) -> int:
 
 def _column_of(statement, name: str) -> int:
     """The column of the first read of ``name`` in a statement (for the caret)."""
-    from mimic.parse.checks import statement_expressions, walk
-
     if isinstance(statement, ir.Assign) and statement.lcv == name:
         return 1
     for expr in statement_expressions(statement):
-        for node in walk(expr):
+        for node in ir.walk(expr):
             if isinstance(node, ir.Name) and node.name == name:
                 return node.loc.column
     return _find_word(statement.card.text, name, statement.loc.column)

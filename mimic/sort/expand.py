@@ -29,7 +29,7 @@ import dataclasses
 
 from mimic import ir
 from mimic.library import CONSTANTS
-from mimic.parse.unparse import expr_text
+from mimic.irwalk import expr_text
 
 
 class NoDerivative(Exception):

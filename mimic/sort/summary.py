@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from mimic import ir
-from mimic.parse.unparse import expr_text
+from mimic.irwalk import expr_text
 from mimic.sort.evaluate import NotConstant, evaluate
 
 START_TIME = 0.0  # initial values are shown at T = 0, where FIN(T, ...) runs start

@@ -29,8 +29,7 @@ from __future__ import annotations
 
 from mimic import ir
 from mimic.library import LIBRARY
-from mimic.parse.checks import walk
-from mimic.parse.unparse import expr_text
+from mimic.irwalk import expr_text, reads
 
 SWITCHING_CALLS = ("FSW", "RSW", "LSW", "LIM", "DZN", "AND", "OR", "NOT", "PULSE", "GAUSS", "UNIF")
 NOISE_CALLS = ("GAUSS", "UNIF")
@@ -101,36 +100,8 @@ def _is_state(assign: ir.Assign) -> bool:
     return isinstance(assign.expr, ir.Call) and assign.expr.func == "INT"
 
 
-def names_read(expr: ir.Expr) -> list[str]:
-    """Variable names an expression reads, first appearance first.
-
-    FUN's first argument names a CFN table, not a variable, and is not a read."""
-    seen: dict[str, None] = {}
-
-    def visit(node: ir.Expr) -> None:
-        if isinstance(node, ir.Name):
-            seen.setdefault(node.name, None)
-        elif isinstance(node, ir.Call):
-            args = node.args[1:] if _table_call(node) else node.args
-            for arg in args:
-                visit(arg)
-        elif isinstance(node, ir.Unary):
-            visit(node.operand)
-        elif isinstance(node, (ir.Binary, ir.Compare)):
-            visit(node.left)
-            visit(node.right)
-
-    visit(expr)
-    return list(seen)
-
-
 def _has_memory(expr: ir.Expr) -> bool:
-    return any(isinstance(node, ir.Call) and getattr(LIBRARY.get(node.func), "memory", False) for node in walk(expr))
-
-
-def _table_call(call: ir.Call) -> bool:
-    spec = LIBRARY.get(call.func)
-    return bool(spec and spec.table and call.args and isinstance(call.args[0], ir.Name))
+    return any(isinstance(node, ir.Call) and getattr(LIBRARY.get(node.func), "memory", False) for node in ir.walk(expr))
 
 
 class SwitchFinder:
@@ -157,7 +128,7 @@ class SwitchFinder:
 
     # ------------------------------------------------------------------ internals
     def _crossing(self, expr: ir.Expr) -> ir.Crossing:
-        time_only = all(n in self.time_only_names for n in names_read(expr))
+        time_only = all(n in self.time_only_names for n in reads(expr))
         crossing = ir.Crossing(len(self.crossings), expr, time_only)
         self.crossings.append(crossing)
         return crossing
@@ -191,11 +162,9 @@ class SwitchFinder:
             self._visit(expr.right, statement)
         elif isinstance(expr, ir.Call):
             self._visit_call(expr, statement)
-        elif isinstance(expr, ir.Unary):
-            self._visit(expr.operand, statement)
-        elif isinstance(expr, ir.Binary):
-            self._visit(expr.left, statement)
-            self._visit(expr.right, statement)
+        else:
+            for operand in ir.children(expr):
+                self._visit(operand, statement)
 
     def _visit_call(self, call: ir.Call, statement: ir.Assign) -> None:
         func, args = call.func, call.args

@@ -19,7 +19,7 @@ import math
 from mimic import ir
 from mimic.errors import Diagnostic
 from mimic.parse.codes import diagnostic
-from mimic.parse.unparse import expr_text
+from mimic.irwalk import expr_text
 from mimic.sort.evaluate import BadArithmetic, NotConstant, evaluate
 from mimic.sort.summary import START_TIME, start_values
 

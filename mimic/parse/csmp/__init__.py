@@ -18,7 +18,8 @@ import re
 from dataclasses import dataclass, field
 
 from mimic import ir
-from mimic.errors import DeckError, Diagnostic, closest
+from mimic.errors import DeckError, Diagnostic, closest, suggest
+from mimic.irwalk import is_state_statement, read_names, statement_reads
 from mimic.library import SPECIAL_NAMES
 from mimic.parse.csmp import syntax
 from mimic.parse.csmp.codes import diagnostic
@@ -481,7 +482,7 @@ class _Builder:
         known = defined | {TIME} | set(TIMER_NAMES)
         for located in expanded:
             reported: set[str] = set()
-            for name in _reads(located.stmt.expr):
+            for name in read_names(located.stmt.expr, LIBRARY):
                 if name.name in known or name.name in reported:
                     continue
                 reported.add(name.name)
@@ -489,8 +490,6 @@ class _Builder:
                     self.r.error_at("csmp-undefined", f"{name.name} is a FUNCTION table, not a variable; read it with "
                                     f"AFGEN({name.name}, X)", name.loc)
                     continue
-                from mimic.sort import suggest
-
                 hint = suggest(name.name, sorted(defined))
                 self.r.error_at("csmp-undefined", f"{name.name} is used but never defined"
                                 + (f"; did you mean {hint}?" if hint else ""), name.loc,
@@ -505,8 +504,6 @@ class _Builder:
         """INITIAL is computed once, before the run: it may read data and INITIAL results only."""
         dynamic = {"T"} | {a.target for a, loc in lowered if loc.section != "INITIAL"}
         initial = [(a, loc) for a, loc in lowered if loc.section == "INITIAL"]
-        from mimic.sort import is_state_statement, statement_reads
-
         for a, loc in initial:
             if is_state_statement(a):
                 self.r.error_at("csmp-initial-dynamic", f"{a.target} is an integral (a state); it belongs in DYNAMIC, "
@@ -520,8 +517,6 @@ class _Builder:
                                 ("INITIAL is computed once, before the run, from constants, parameters and INITIAL results",))
 
     def _check_nosort(self, lowered) -> None:
-        from mimic.sort import statement_reads
-
         by_block: dict[int, list[ir.Assign]] = {}
         for a, loc in lowered:
             if loc.block is not None:
@@ -549,8 +544,6 @@ class _Builder:
             self.statements.append((source.line, ir.Con(tuple(names), source.card, source.loc(source.keyword_start))))
         # TIMER names read by the model's statements are constants too.
         read = {n.name for a, _ in lowered for n in ir.walk(a.expr) if isinstance(n, ir.Name)}
-        from mimic.sort import statement_reads
-
         read |= {n for when in events for n in statement_reads(when)}
         for name in sorted(read & set(TIMER_NAMES)):
             value, named, source = self.timer[name] if name in self.timer else (None, None, None)
@@ -668,16 +661,3 @@ def _sample_interval(timer: dict) -> float:
         if name in timer:
             return timer[name][0]
     return timer["FINTIM"][0] / 100 if "FINTIM" in timer else 1.0
-
-
-def _reads(expr: ir.Expr):
-    """The names an expression reads, not counting function names or AFGEN/NLFGEN tables."""
-    skip: set[int] = set()
-    for node in ir.walk(expr):
-        if isinstance(node, ir.Call):
-            spec = LIBRARY.get(node.func)
-            if spec is not None and spec.table and node.args and isinstance(node.args[0], ir.Name):
-                skip.add(id(node.args[0]))
-        elif isinstance(node, ir.Name) and id(node) not in skip:
-            yield node
-

@@ -18,9 +18,11 @@ from dataclasses import dataclass
 
 from mimic import ir
 from mimic.errors import DeckError, Diagnostic
+from mimic.irwalk import CSMP, expr_text, literal
+from mimic.library import CONSTANTS
 from mimic.parse.csmp import KEYWORDS
 from mimic.parse.csmp.functions import LIBRARY, TIMER_NAMES
-from mimic.parse.unparse import expr_text, number_text, rename_deck
+from mimic.parse.unparse import _all_names, rename_deck
 
 _CSMP_NAME = re.compile(r"[A-Z][A-Z0-9]*")
 ZERO, ONE = ir.Num(0.0, "0."), ir.Num(1.0, "1.")
@@ -41,8 +43,6 @@ class Translation:
 def csmp_names(deck: ir.Deck) -> dict[str, str]:
     """Renames that make every name of ``deck`` a CSMP name: letters and digits from a
     letter (``1DXD`` -> ``X1DXD``), not TIME, a keyword or a TIMER name."""
-    from mimic.parse.unparse import _all_names
-
     names = _all_names(deck)
     taken = names | {"TIME"}
     out = {}
@@ -80,9 +80,9 @@ def translate(deck: ir.Deck) -> Translation:
                     timer[SPECIAL_TIMER[n]] = deck.constants[n]
                     fixed_step |= n == "DTMAX"
                 elif n in ("RTOL", "ATOL"):
-                    notes.append(f"{n} = {number_text(deck.constants[n])}: CSMP has no such statement; give --{n.lower()}")
+                    notes.append(f"{n} = {literal(deck.constants[n])}: CSMP has no such statement; give --{n.lower()}")
                 else:
-                    values.append(f"{n} = {number_text(deck.constants[n])}")
+                    values.append(f"{n} = {literal(deck.constants[n])}")
             if values:
                 lines.append("CONSTANT " + ", ".join(values))
         elif isinstance(s, ir.Par):
@@ -90,7 +90,7 @@ def translate(deck: ir.Deck) -> Translation:
         elif isinstance(s, ir.Cfn):
             for n in s.names:
                 t = deck.tables[n]
-                points = ", ".join(f"({number_text(x)}, {number_text(y)})" for x, y in zip(t.xs, t.ys))
+                points = ", ".join(f"({literal(x)}, {literal(y)})" for x, y in zip(t.xs, t.ys))
                 lines.append(f"FUNCTION {n} = {points}")
         elif isinstance(s, ir.Assign):
             if s.target in specials:
@@ -101,7 +101,7 @@ def translate(deck: ir.Deck) -> Translation:
                 notes.append(f"{s.target} = {expr_text(s.expr)}: CSMP has no such statement; give --{s.target.lower()}")
                 continue
             try:
-                body.append(f"{s.target} = {expr_text(_statement_expr(s, noise))}")
+                body.append(f"{s.target} = {expr_text(_statement_expr(s, noise), CSMP)}")
             except _Untranslatable as exc:
                 problems.append(Diagnostic("error", "untranslatable", f"{exc}; CSMP III has no form for it",
                                            s.card.line, s.loc.column, s.card.text, path=deck.path))
@@ -113,7 +113,7 @@ def translate(deck: ir.Deck) -> Translation:
             elif s.variable == "T":
                 timer["FINTIM"] = min(value, timer.get("FINTIM", value))
             else:
-                finish.append(f"{s.variable} = {number_text(value)}")
+                finish.append(f"{s.variable} = {literal(value)}")
         elif isinstance(s, ir.Out):
             body.append("PRINT " + ", ".join("TIME" if n == "T" else n for n in s.names if n != "T"))
         elif isinstance(s, ir.Plo):
@@ -136,11 +136,8 @@ def translate(deck: ir.Deck) -> Translation:
                                        path=deck.path))
     if problems:
         raise DeckError(problems)
-    from mimic.library import CONSTANTS
-    from mimic.parse.unparse import _all_names
-
     defined = set(deck.constants) | set(deck.tables) | {n for p in deck.parameter_sets for n in p} | {a.target for a in deck.assigns()}
-    library_constants = [f"{n} = {number_text(v)}" for n, v in CONSTANTS.items() if n in _all_names(deck) - defined]
+    library_constants = [f"{n} = {literal(v)}" for n, v in CONSTANTS.items() if n in _all_names(deck) - defined]
     if library_constants:
         lines.insert(1 if lines and lines[0].startswith("TITLE") else 0, "CONSTANT " + ", ".join(library_constants))
     if "DELT" in noise:
@@ -153,7 +150,7 @@ def translate(deck: ir.Deck) -> Translation:
         timer.setdefault("OUTDEL", timer["PRDEL"])
     order = ("DELT", "FINTIM", "PRDEL", "OUTDEL", "DELMIN")
     lines += body
-    lines.append("TIMER " + ", ".join(f"{k} = {number_text(timer[k])}" for k in order if k in timer))
+    lines.append("TIMER " + ", ".join(f"{k} = {literal(timer[k])}" for k in order if k in timer))
     if finish:
         lines.append("FINISH " + ", ".join(finish))
     lines.append("METHOD RKSFX" if fixed_step else "METHOD RKS")
@@ -191,8 +188,8 @@ def _constant_value(deck: ir.Deck, expr: ir.Expr) -> float | None:
 def _parameter(deck: ir.Deck, name: str) -> str:
     values = [p[name] for p in deck.parameter_sets]
     if len(set(values)) == 1 and len(values) == 1:
-        return f"{name} = {number_text(values[0])}"
-    return f"{name} = ({', '.join(number_text(v) for v in values)})"
+        return f"{name} = {literal(values[0])}"
+    return f"{name} = ({', '.join(literal(v) for v in values)})"
 
 
 def _statement_expr(s: ir.Assign, noise: dict) -> ir.Expr:
@@ -210,7 +207,7 @@ def _statement_expr(s: ir.Assign, noise: dict) -> ir.Expr:
 
 
 def csmp_expr(expr: ir.Expr, noise: dict | None = None) -> ir.Expr:
-    """An IR expression with CSMP's functions (an IR tree the printer ``expr_text`` writes);
+    """An IR expression with CSMP's functions (an IR tree the printer ``expr_text(..., CSMP)`` writes);
     ``noise`` records the sampling interval of GAUSS/UNIF, which CSMP calls DELT."""
     noise = {} if noise is None else noise
     if isinstance(expr, ir.Name):
