@@ -16,6 +16,8 @@ from functools import lru_cache
 from pathlib import Path
 
 from mimic import ir
+from mimic.irwalk import statement_expressions
+from mimic.parse.rules import Rules
 
 GRAMMAR_PATH = Path(__file__).with_name("deck.lark")
 
@@ -93,7 +95,7 @@ def parse_statement(text: str, line: int, lcv: str | None = None) -> ir.Statemen
     ``text`` keeps the card's columns; ``lcv`` is a logical-control name already taken
     from columns 1-8 (card form). Raises :class:`CardSyntaxError`.
     """
-    from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedToken
+    from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedToken  # start-up time, as _parser
 
     heading = _HDR.fullmatch(text)
     if heading:
@@ -119,7 +121,7 @@ def parse_statement(text: str, line: int, lcv: str | None = None) -> ir.Statemen
     _check_depth(_tree_depth(tree))
     builder = _Builder(ir.Card(line, text), line, lcv)
     statement = builder.statement(tree)
-    for expr in _expressions(statement):
+    for expr in statement_expressions(statement):
         _check_depth(ir_depth(expr))
     return statement
 
@@ -131,33 +133,20 @@ def _check_depth(depth: int) -> None:
         )
 
 
-def _expressions(statement) -> tuple:
-    if isinstance(statement, ir.Assign):
-        return (statement.expr,)
-    if isinstance(statement, ir.Fin):
-        return (statement.limit,)
-    return ()
-
-
 def ir_depth(expr: ir.Expr) -> int:
     """The depth of an IR expression, without recursion."""
     deepest, stack = 0, [(expr, 1)]
     while stack:
         node, depth = stack.pop()
         deepest = max(deepest, depth)
-        if isinstance(node, ir.Unary):
-            stack.append((node.operand, depth + 1))
-        elif isinstance(node, (ir.Binary, ir.Compare)):
-            stack += [(node.left, depth + 1), (node.right, depth + 1)]
-        elif isinstance(node, ir.Call):
-            stack += [(a, depth + 1) for a in node.args]
+        stack += [(operand, depth + 1) for operand in ir.children(node)]
     return deepest
 
 
 def _reject_non_ascii(text: str) -> None:
     """A statement is ASCII: checked before the grammar, whose case-insensitive matching
     would fold the Kelvin sign to K, a dotless i to I and a long s to S."""
-    import unicodedata
+    import unicodedata  # start-up time: only a card with a non-ASCII character needs it
 
     for k, ch in enumerate(text):
         if not ch.isascii():
@@ -275,7 +264,7 @@ def _loc(line: int, token) -> ir.Loc:
     return ir.Loc(line, token.column)
 
 
-class _Builder:
+class _Builder(Rules):
     """Turns the Lark tree of one card into IR nodes (names in canonical upper case)."""
 
     def __init__(self, card: ir.Card, line: int, lcv: str | None):
@@ -285,30 +274,43 @@ class _Builder:
 
     # ------------------------------------------------------------ statements
     def statement(self, tree) -> ir.Statement | str:
-        kind = tree.data
-        if kind == "assign":
-            return self._assign(tree.children)
-        if self.lcv is not None:
-            raise CardSyntaxError(1, f"a control statement ({kind.upper()}) cannot have a logical-control field", "lcv-on-control")
-        keyword = tree.children[0]
-        loc = _loc(self.line, keyword)
-        if kind == "end":
-            return "END"
-        if kind in ("con", "par", "cfn", "out", "plo"):
-            names = tuple(t.value.upper() for t in tree.children[1].children)
-            node = {"con": ir.Con, "par": ir.Par, "cfn": ir.Cfn, "out": ir.Out, "plo": ir.Plo}[kind]
-            return node(names, self.card, loc)
-        if kind == "fin":
-            return ir.Fin(tree.children[1].value.upper(), self.expr(tree.children[2]), self.card, loc)
-        if kind == "stp":
-            _, variable, low, high = tree.children
-            return ir.Stp(variable.value.upper(), _signed(low), _signed(high), self.card, loc)
-        if kind == "when":
-            return self._when(tree.children, loc)
-        raise AssertionError(f"grammar rule {kind} has no builder")  # pragma: no cover
+        if tree.data != "assign" and self.lcv is not None:
+            raise CardSyntaxError(1, f"a control statement ({tree.data.upper()}) cannot have a logical-control field", "lcv-on-control")
+        return self.build(tree)
 
-    def _when(self, children, loc: ir.Loc) -> ir.When:
-        _, condition_tree, start, *reset_trees = children
+    def _end(self, children) -> str:
+        return "END"
+
+    def _listed(self, node: type, children):
+        keyword, names = children
+        return node(tuple(t.value.upper() for t in names.children), self.card, _loc(self.line, keyword))
+
+    def _con(self, children) -> ir.Con:
+        return self._listed(ir.Con, children)
+
+    def _par(self, children) -> ir.Par:
+        return self._listed(ir.Par, children)
+
+    def _cfn(self, children) -> ir.Cfn:
+        return self._listed(ir.Cfn, children)
+
+    def _out(self, children) -> ir.Out:
+        return self._listed(ir.Out, children)
+
+    def _plo(self, children) -> ir.Plo:
+        return self._listed(ir.Plo, children)
+
+    def _fin(self, children) -> ir.Fin:
+        keyword, variable, limit = children
+        return ir.Fin(variable.value.upper(), self.expr(limit), self.card, _loc(self.line, keyword))
+
+    def _stp(self, children) -> ir.Stp:
+        keyword, variable, low, high = children
+        return ir.Stp(variable.value.upper(), _signed(low), _signed(high), self.card, _loc(self.line, keyword))
+
+    def _when(self, children) -> ir.When:
+        keyword, condition_tree, start, *reset_trees = children
+        loc = _loc(self.line, keyword)
         condition = self.expr(condition_tree)
         if not isinstance(condition, ir.Compare) or condition.op not in ir.WHEN_DIRECTION:
             column = getattr(condition, "loc", loc).column
@@ -334,11 +336,11 @@ class _Builder:
 
     # ------------------------------------------------------------ expressions
     def expr(self, tree) -> ir.Expr:
-        from lark import Token
+        from lark import Token  # start-up time, as _parser
 
         if isinstance(tree, Token):  # pragma: no cover - every atom is wrapped by an alias
             raise AssertionError(f"bare token {tree!r}")
-        return getattr(self, "_" + tree.data)(tree.children)
+        return self.build(tree)
 
     def _number(self, children) -> ir.Num:
         (token,) = children

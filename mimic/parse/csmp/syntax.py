@@ -16,6 +16,7 @@ from pathlib import Path
 from mimic import ir
 from mimic.parse.build import MAX_EXPRESSION_DEPTH, _tree_depth
 from mimic.parse.csmp.lines import Statement
+from mimic.parse.rules import Rules
 
 GRAMMAR_PATH = Path(__file__).with_name("csmp.lark")
 STARTS = ("assign_stmt", "value_list", "param_list", "function_stmt", "name_list", "plot_list", "method_stmt", "macro_head")
@@ -87,14 +88,14 @@ class MacroHead:
 
 @lru_cache(maxsize=1)
 def _parser():
-    from lark import Lark
+    from lark import Lark  # start-up time: a MIMIC deck never needs the CSMP grammar
 
     return Lark(GRAMMAR_PATH.read_text(), parser="lalr", lexer="contextual", start=list(STARTS), maybe_placeholders=True, cache=True)
 
 
 def parse(statement: Statement, start: str, text: str | None = None):
     """Parse ``text`` (default the statement's keyword-blanked body) from rule ``start``."""
-    from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedToken
+    from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedToken  # start-up time, as _parser
 
     text = statement.body if text is None else text
     try:
@@ -146,7 +147,7 @@ def number_text(text: str) -> str:
     return text.upper().replace("D", "E")
 
 
-class _Builder:
+class _Builder(Rules):
     def __init__(self, statement: Statement):
         self.statement = statement
 
@@ -155,9 +156,6 @@ class _Builder:
 
     def named(self, token) -> Named:
         return Named(token.value.upper(), self.loc(token))
-
-    def build(self, tree):
-        return getattr(self, "_" + tree.data)(tree.children)
 
     # ------------------------------------------------------------ statements
     def _assign_stmt(self, children) -> AssignStmt:
@@ -173,28 +171,30 @@ class _Builder:
         return tuple(out)
 
     def _param_list(self, children) -> tuple[Value, ...]:
-        out = []
-        for item in children:
-            name, rest = item.children
-            if item.data == "param_value":
-                value, text = self.signed(rest)
-                out.append(Value(self.named(name), (value,), (text,), False))
-                continue
-            values, texts = [], []
-            for entry in rest.children:
-                if getattr(entry, "data", None) == "repeat":
-                    count, signed = entry.children
-                    value, text = self.signed(signed)
-                    if int(count.value) < 1:
-                        raise CsmpSyntaxError(count.start_pos, f"a repeat count must be at least 1, not {count.value}", "csmp-bad-value")
-                    values += [value] * int(count.value)
-                    texts += [text] * int(count.value)
-                else:
-                    value, text = self.signed(entry)
-                    values.append(value)
-                    texts.append(text)
-            out.append(Value(self.named(name), tuple(values), tuple(texts), True))
-        return tuple(out)
+        return tuple(self.build(item) for item in children)
+
+    def _param_value(self, children) -> Value:
+        name, signed = children
+        value, text = self.signed(signed)
+        return Value(self.named(name), (value,), (text,), False)
+
+    def _param_series(self, children) -> Value:
+        name, series = children
+        entries = [self.build(entry) for entry in series.children]  # (value, text) runs
+        return Value(self.named(name), tuple(v for run in entries for v, _ in run), tuple(t for run in entries for _, t in run), True)
+
+    def _signed(self, children) -> list[tuple[float, str]]:
+        *sign, number = children
+        negative = bool(sign) and sign[0].value == "-"
+        text = number_text(number.value)
+        value = self.finite(number)
+        return [((-value if negative else value), ("-" + text if negative else text))]
+
+    def _repeat(self, children) -> list[tuple[float, str]]:
+        count, signed = children
+        if int(count.value) < 1:
+            raise CsmpSyntaxError(count.start_pos, f"a repeat count must be at least 1, not {count.value}", "csmp-bad-value")
+        return self.build(signed) * int(count.value)
 
     def _function_pairs(self, children):
         name, *points = children
@@ -214,16 +214,19 @@ class _Builder:
         return tuple(self.named(t) for t in children)
 
     def _plot_list(self, children) -> tuple[Plotted, ...]:
-        out = []
-        for item in children:
-            name, *rest = item.children
-            if item.data == "plot_name":
-                out.append(Plotted(self.named(name)))
-            elif item.data == "plot_scaled":
-                out.append(Plotted(self.named(name), scale=(self.signed(rest[0])[0], self.signed(rest[1])[0])))
-            else:
-                out.append(Plotted(self.named(name), beside=tuple(self.named(t) for t in rest)))
-        return tuple(out)
+        return tuple(self.build(item) for item in children)
+
+    def _plot_name(self, children) -> Plotted:
+        (name,) = children
+        return Plotted(self.named(name))
+
+    def _plot_scaled(self, children) -> Plotted:
+        name, low, high = children
+        return Plotted(self.named(name), scale=(self.signed(low)[0], self.signed(high)[0]))
+
+    def _plot_beside(self, children) -> Plotted:
+        name, *beside = children
+        return Plotted(self.named(name), beside=tuple(self.named(t) for t in beside))
 
     def _method_stmt(self, children) -> Named:
         return self.named(children[0])
@@ -241,34 +244,32 @@ class _Builder:
         return value
 
     def signed(self, tree) -> tuple[float, str]:
-        *sign, number = tree.children
-        negative = bool(sign) and sign[0].value == "-"
-        text = number_text(number.value)
-        value = self.finite(number)
-        return (-value if negative else value), ("-" + text if negative else text)
+        """(value, text) of a ``signed`` tree."""
+        (found,) = self._signed(tree.children)
+        return found
 
     # ------------------------------------------------------------ expressions
     def expr(self, tree) -> ir.Expr:
-        return getattr(self, "_x_" + tree.data)(tree.children)
+        return self.build(tree)
 
-    def _x_number(self, children) -> ir.Num:
+    def _number(self, children) -> ir.Num:
         (token,) = children
         text = number_text(token.value)
         return ir.Num(self.finite(token), text, self.loc(token))
 
-    def _x_name(self, children) -> ir.Name:
+    def _name(self, children) -> ir.Name:
         (token,) = children
         return ir.Name(token.value.upper(), self.loc(token))
 
-    def _x_call(self, children) -> ir.Call:
+    def _call(self, children) -> ir.Call:
         func, *args = children
         return ir.Call(func.value.upper(), tuple(self.expr(a) for a in args if a is not None), self.loc(func))
 
-    def _x_binary(self, children) -> ir.Binary:
+    def _binary(self, children) -> ir.Binary:
         left, op, right = children
         left_expr = self.expr(left)
         return ir.Binary(op.value, left_expr, self.expr(right), left_expr.loc)
 
-    def _x_unary(self, children) -> ir.Unary:
+    def _unary(self, children) -> ir.Unary:
         op, operand = children
         return ir.Unary(op.value, self.expr(operand), self.loc(op))
