@@ -17,9 +17,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from mimic import ir
+from mimic.compile.codegen import deck_form
+from mimic.compile.loops import ITERATIONS, SMALLEST_DAMPING, TOLERANCE
 from mimic.compile.plan import Plan
-from mimic.irwalk import statement_reads
 from mimic.compile.runtime import noise_batch
+from mimic.compile.system import compile_model
+from mimic.errors import Diagnostic
+from mimic.irwalk import statement_reads
 from mimic.sort.switches import NOISE_CALLS, pulse_crossings, sample_crossing
 
 _COMPARE = {
@@ -88,8 +92,6 @@ class Interpreter:
     def loop(self, loop: ir.Loop) -> None:
         """An implicit loop by Newton with a finite-difference Jacobian (the reference for
         the generated solver, :mod:`mimic.compile.loops`); LoopNotSolved when it fails."""
-        from mimic.compile.loops import ITERATIONS, SMALLEST_DAMPING, TOLERANCE
-
         stmts = [self.plan.statement_of[n] for n in loop.statements]
         if self.ctx is not None:
             z = np.array([self.ctx.held_scalar(self.plan.tear_slot[n], float(self.t)) for n in loop.tears])
@@ -268,8 +270,6 @@ class LoopNotSolved(ArithmeticError):
     deck's terms (the loop, its statements, the time, the residual)."""
 
     def __init__(self, plan: Plan, loop: ir.Loop, t: float, z, r, reason: str):
-        from mimic.compile.codegen import deck_form
-
         self.loop, self.t, self.tears, self.residuals = loop, t, tuple(float(v) for v in z), tuple(float(v) for v in r)
         first = plan.statement_of[loop.cycle[0]]
         cards = "; ".join(f"line {plan.statement_of[n].card.line}: {n} = {deck_form(plan.statement_of[n].expr)}" for n in loop.statements)
@@ -345,8 +345,6 @@ def fault_message(sorted_model: ir.SortedModel, t, y, p, m=None, lam=None, ctx=N
 
     ``derivatives_only``: blame only what the non-finite derivatives and crossings read
     (the engine stopped on those; a statement merely printed is not their cause)."""
-    from mimic.compile.codegen import deck_form
-
     plan = plan or Plan(sorted_model)
     among = None
     if derivatives_only:
@@ -377,9 +375,6 @@ def fault_message(sorted_model: ir.SortedModel, t, y, p, m=None, lam=None, ctx=N
 def loop_diagnostics(sorted_model: ir.SortedModel, t0: float = 0.0) -> list:
     """Every implicit loop tried at the first time of every run (each switch by its sign):
     a ``loop-not-solved`` error for a loop that Newton cannot solve there (ill-posed)."""
-    from mimic.compile import compile_model
-    from mimic.errors import Diagnostic
-
     if not sorted_model.loops:
         return []
     system = compile_model(sorted_model)

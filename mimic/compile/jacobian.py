@@ -18,9 +18,9 @@ taken from (``ABS`` at 0: +1; ``MAX`` of equal arguments: the first).
 from __future__ import annotations
 
 from mimic import ir, irwalk
-from mimic.compile.codegen import ADD, MUL, ExprWriter, _comment, _header, _mode_masks, deck_form, statement_lines
+from mimic.compile.codegen import ADD, MUL, ExprWriter
 from mimic.compile.fold import fold
-from mimic.compile.names import jacobian_entry, number, partial, table, variable
+from mimic.compile.names import jacobian_entry, number, partial, table
 from mimic.compile.plan import LOGICAL_CALLS, Plan
 
 ONE, ZERO, MINUS_ONE = "1.0", "0.0", "(-1.0)"
@@ -425,71 +425,4 @@ class Chain:
         self.nonzero[stmt.target] = tuple(entries)
 
 
-def jacobian_function(plan: Plan, batch: bool) -> str:
-    """``jac_scalar`` or ``jac_batch``: the values the partials need, then per statement its
-    derivatives (each after its deck line), then the nonzero entries of J."""
-    n = len(plan.state_names)
-    w = ExprWriter(plan, batch=batch, held=True)
-    d = Differentiator(w)
-    indent = "        "
-    chain = Chain(plan, d, indent)
-    lcvs = [s.statement.lcv for s in plan.states if s.statement.lcv]
-    for stmt in plan.needed_for([s.derivative for s in plan.states], lcvs):
-        if stmt.target in plan.constants:
-            continue
-        if stmt.target in plan.loop_of:
-            from mimic.compile.loops import loop_jacobian_lines
-
-            loop = plan.loop_of[stmt.target]
-            if stmt.target == loop.statements[0]:
-                loop_jacobian_lines(chain, loop)
-            continue
-        chain.lines.append(f"{indent}# {_comment(stmt)}")
-        chain.lines += statement_lines(w, stmt, indent)
-        chain.statement(stmt)
-    rows = []
-    for i, state in enumerate(plan.states):
-        chain.lines.append(f"{indent}# d({variable(state.name)[2:]})/dT = {_deck_text(state)}")
-        truth = w.lcv_truth(state.statement) if state.statement.lcv else None
-        w.pre = []
-        row = chain.row(state.name, state.derivative, truth)
-        for j, code in row.items():
-            chain.lines.append(f"{indent}jac{'[:, ' if batch else '['}{i}, {j}] = {code}")
-        rows.append(row)
-    if batch:
-        lines = [
-            "def jac_batch(t, y, p, m, lam, ctx):",
-            '    """J[r, i, j] = d(dy_i)/d(y_j) of run r (numpy over a batch of runs), modes and lam held."""',
-            "    m = np.asarray(m)",
-        ]
-        lines += _header(plan, True, "    ") + _mode_masks(w, "    ")
-        lines.append(f"    jac = np.zeros(({'np.shape(y)[1]' if n else 'np.size(t)'}, {n}, {n}))")
-        lines.append("    with np.errstate(all='ignore'):")
-        lines += chain.lines or ["        pass"]
-        lines.append("    return jac")
-    else:
-        bound = "".join(f", {alias}={qualified}" for alias, qualified in sorted(w.local_functions.items()))
-        lines = [
-            f"def jac_scalar(t, y, p, m, lam, ctx{', *' + bound if bound else ''}):",
-            '    """J[i, j] = d(dy_i)/d(y_j) at one point (pure-Python floats), modes and lam held."""',
-        ]
-        lines += _header(plan, False, "    ")
-        lines.append(f"    jac = np.zeros(({n}, {n}))")
-        lines.append("    try:")
-        lines += chain.lines or ["        pass"]
-        lines.append("    except _ARITH:  # x/0.0, log(0.0), exp overflow: NaN entries, a fault")
-        lines.append("        jac[:] = math.nan")
-        lines.append("    return jac")
-    return "\n".join(lines)
-
-
-def _deck_text(state: ir.State) -> str:
-    return f"{deck_form(state.derivative)}  (line {int(state.statement.card.line)})"
-
-
-def jacobian_source(plan: Plan) -> str:
-    """The generated Jacobian functions of one deck (run in the namespace of its module)."""
-    return jacobian_function(plan, batch=False) + "\n\n\n" + jacobian_function(plan, batch=True) + "\n"
-
-
-__all__ = ["RULES", "Chain", "Differentiator", "jacobian_source"]
+__all__ = ["RULES", "Chain", "Differentiator"]

@@ -10,10 +10,11 @@ import math
 import numpy as np
 
 from mimic import ir
-from mimic.compile import codegen, runtime
+from mimic.compile import runtime
 from mimic.compile.plan import SPECIAL_KEYS, CrossingInfo, Plan
-from mimic.irwalk import reads
+from mimic.compile.source import jacobian_source, module_source
 from mimic.errors import DeckError, Diagnostic, UsageError
+from mimic.irwalk import reads
 
 
 def _is_batch(p) -> bool:
@@ -48,7 +49,7 @@ class CompiledSystem:
         self.model = model
         self.plan = plan = Plan(model)
         self._check_initial_values()
-        self.source = codegen.module_source(plan)
+        self.source = module_source(plan)
         self.state_names = plan.state_names
         self.n_states = len(plan.state_names)
         self.crossing_info: tuple[CrossingInfo, ...] = plan.crossing_info
@@ -77,7 +78,7 @@ class CompiledSystem:
     # Generated on first use: most runs never need it, and compiling a deck stays as fast.
     @property
     def jac_source(self) -> str:
-        """The generated source of ``jac_scalar`` and ``jac_batch`` (``mimic.compile.jacobian``)."""
+        """The generated source of ``jac_scalar`` and ``jac_batch`` (``mimic.compile.source``)."""
         return self._jacobian_functions()[0]
 
     @property
@@ -94,8 +95,6 @@ class CompiledSystem:
 
     def _jacobian_functions(self):
         if self._jacobian is None:
-            from mimic.compile.jacobian import jacobian_source
-
             source = jacobian_source(self.plan)
             code = compile(source, f"<mimic jacobian {self.plan.deck.path or 'deck'}>", "exec")
             exec(code, self._namespace)  # mangled names and float literals only, as the rhs

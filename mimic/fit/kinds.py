@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Iterable
+from typing import TYPE_CHECKING, Iterable, Protocol
 
 import numpy as np
 
@@ -31,9 +31,28 @@ from mimic.fit.exprs import add, additive_terms, call, div, mul, name, num, repl
 from mimic.fit.structure import negation
 
 if TYPE_CHECKING:  # pragma: no cover
-    from mimic.fit.effects import Effect
     from mimic.fit.solve import Problem
     from mimic.fit.structure import Structure
+
+
+class Placed(Protocol):
+    """What a kind reads of an effect placed in a deck (:class:`mimic.fit.effects.Effect`,
+    which stands above the kinds and holds one of them)."""
+
+    target: str
+    along: str | None
+    slot: str
+    info: dict
+
+    @property
+    def param_names(self) -> tuple[str, ...]: ...
+
+    def absent(self) -> dict[str, float]: ...
+
+    def present(self) -> dict[str, float]: ...
+
+    def label(self) -> str: ...
+
 
 INF = math.inf
 #: Modal damping ratio of the lumped surge mode of a grounded spring (an assumption for a
@@ -117,24 +136,24 @@ class Kind:
         return ()
 
     # -------------------------------------------------------------- parameters
-    def bounds(self, effect: "Effect") -> tuple[tuple[float, float], ...]:
+    def bounds(self, effect: "Placed") -> tuple[tuple[float, float], ...]:
         return ((0.0, INF),) * len(self.roles)
 
-    def absent(self, effect: "Effect") -> dict[str, float]:
+    def absent(self, effect: "Placed") -> dict[str, float]:
         """Parameter values at which the effect is not there."""
         return {n: 0.0 for n in effect.param_names}
 
-    def present(self, effect: "Effect") -> dict[str, float]:
+    def present(self, effect: "Placed") -> dict[str, float]:
         """Working-deck values that switch the effect on (a gate), if any."""
         return {}
 
-    def public(self, effect: "Effect", values: dict, cov: np.ndarray | None) -> tuple[dict, dict]:
+    def public(self, effect: "Placed", values: dict, cov: np.ndarray | None) -> tuple[dict, dict]:
         raise NotImplementedError
 
-    def internal(self, effect: "Effect", public: dict) -> dict[str, float]:
+    def internal(self, effect: "Placed", public: dict) -> dict[str, float]:
         raise NotImplementedError
 
-    def strength(self, effect: "Effect", values: dict, cov: np.ndarray | None) -> float:
+    def strength(self, effect: "Placed", values: dict, cov: np.ndarray | None) -> float:
         """How many standard deviations the effect's size stands away from 'absent'."""
         params, unc = self.public(effect, values, cov)
         key = self.public_names[0]
@@ -144,33 +163,33 @@ class Kind:
         return abs(params[key]) / sigma
 
     # -------------------------------------------------------------- statements
-    def statements(self, effect: "Effect", struct, working: bool) -> tuple[list, list]:
+    def statements(self, effect: "Placed", struct, working: bool) -> tuple[list, list]:
         raise NotImplementedError
 
-    def deck_values(self, effect: "Effect", values: dict) -> dict[str, float]:
+    def deck_values(self, effect: "Placed", values: dict) -> dict[str, float]:
         """The deck's own CON/PAR values that express the effect (written on their data
         cards by ``--write-deck`` instead of the effect's statements); {} if none do."""
         return {}
 
     # --------------------------------------------------------------- screening
-    def watch(self, effect: "Effect") -> tuple[str, ...]:
+    def watch(self, effect: "Placed") -> tuple[str, ...]:
         """Model signals its probes and trials read (besides the structure's own)."""
         return ()
 
-    def scales(self, effect: "Effect", scene: Scene) -> dict[str, float]:
+    def scales(self, effect: "Placed", scene: Scene) -> dict[str, float]:
         """Natural size of each internal parameter (probe size and finite-difference floor)."""
         return {}
 
-    def trials(self, effect: "Effect", scene: Scene) -> list:
+    def trials(self, effect: "Placed", scene: Scene) -> list:
         """Trial values of a nonlinear parameter screened in the first batch."""
         return []
 
-    def probes(self, effect: "Effect", values: dict, scales: dict, trials: list) -> tuple[list[dict], list]:
+    def probes(self, effect: "Placed", values: dict, scales: dict, trials: list) -> tuple[list[dict], list]:
         """Parameter sets that perturb one effect from 'absent': one per signature column."""
         base = {**values, **effect.absent()}
         return [{**base, effect.param_names[0]: scales[effect.param_names[0]]}], [None]
 
-    def screen(self, problem: "Problem", r0: np.ndarray, effect: "Effect", outs: list, scales: dict, plan: list) -> tuple[float, dict]:
+    def screen(self, problem: "Problem", r0: np.ndarray, effect: "Placed", outs: list, scales: dict, plan: list) -> tuple[float, dict]:
         """The share of the residual the effect's signature explains (linearised), and its start."""
         (c,) = effect.param_names
         if outs[0] is None:
@@ -182,7 +201,7 @@ class Kind:
         """A better start before the refit (a scan of a nonlinear parameter): (gain or None, start, scales)."""
         return None, start, scales
 
-    def evidence(self, effect: "Effect", entry: dict, params: dict) -> list[str]:
+    def evidence(self, effect: "Placed", entry: dict, params: dict) -> list[str]:
         return []
 
 

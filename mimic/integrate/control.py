@@ -22,6 +22,11 @@ PROGRESS_EVERY = 2000  # iterations between progress callbacks
 TINY_STEP = 1e-300  # s, the smallest first step: a derivative near 1e300 still gets a positive one
 
 
+class NewtonFailure(Exception):
+    """An implicit method's stage equations did not converge at this step size (the step
+    is retried NEWTON_SHRINK times shorter)."""
+
+
 def error_norm_scalar(err, y, y_new, rtol, atol) -> float:
     """RMS of the scaled local error of one run (floats)."""
     if not err:  # a deck without states: nothing to be wrong about

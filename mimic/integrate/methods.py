@@ -27,14 +27,10 @@ from __future__ import annotations
 from functools import partial
 from typing import Protocol
 
-from mimic.integrate.control import StepController
+from mimic.integrate.control import NewtonFailure, StepController  # noqa: F401  (NewtonFailure: the engine imports it from here)
 from mimic.integrate.dense import dense_batch, dense_scalar
 from mimic.integrate.step import step_batch, unrolled_step_scalar
 from mimic.integrate.tableau import DOPRI5, RK4, Tableau
-
-
-class NewtonFailure(Exception):
-    """An implicit method's stage equations did not converge at this step size."""
 
 
 class Method(Protocol):
@@ -89,7 +85,7 @@ CLASSICAL_RK4 = ExplicitRK(RK4)
 
 
 def _radau():
-    from mimic.integrate.radau import RADAU5
+    from mimic.integrate.radau import RADAU5  # start-up time: Radau loads scipy.linalg
 
     return RADAU5
 

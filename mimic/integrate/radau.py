@@ -28,8 +28,7 @@ import math
 import numpy as np
 from scipy.linalg.lapack import dgetrf, dgetrs, zgetrf, zgetrs
 
-from mimic.integrate.control import StepController
-from mimic.integrate.methods import NewtonFailure
+from mimic.integrate.control import NewtonFailure, StepController
 
 S6 = math.sqrt(6.0)
 C = np.array([(4.0 - S6) / 10.0, (4.0 + S6) / 10.0, 1.0])
