@@ -66,7 +66,7 @@ def plan(deck, specs, metrics, *, samples: int | None = None, seed: int = 0, rto
     Raises :class:`UsageError` for a bad SPEC or metric (checked before the deck is
     read) or a name the deck lacks, :class:`mimic.DeckError` for a bad deck.
     """
-    import mimic
+    from mimic.model import Model, load  # start-up time: the engine, with numpy and scipy
     from mimic.sweep import chunks, metrics as metric_mod, specs as spec_mod
 
     spec_texts, metric_texts = _spec_texts(specs), _metric_texts(metrics)
@@ -77,14 +77,14 @@ def plan(deck, specs, metrics, *, samples: int | None = None, seed: int = 0, rto
     for name, value in (("rtol", rtol), ("atol", atol), ("dt", dt)):
         if value is not None and not value > 0:
             raise UsageError(f"--{name} must be positive (got {value:g})")
-    if isinstance(deck, mimic.Model):
+    if isinstance(deck, Model):
         source = chunks.DeckSource("\n".join(deck.deck.lines) + "\n", deck.path)
     else:
         path = Path(deck)
         try:
             text = path.read_text(encoding="utf-8", errors="replace")
         except OSError:
-            mimic.load(path)  # raises the DeckError that names the unreadable deck
+            load(path)  # raises the DeckError that names the unreadable deck
             raise
         source = chunks.DeckSource(text, str(deck))
     model = chunks.model_for(source)

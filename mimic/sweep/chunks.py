@@ -77,9 +77,9 @@ _MODELS: dict[str, object] = {}  # per process: a worker compiles each deck once
 def model_for(deck: DeckSource):
     model = _MODELS.get(deck.digest)
     if model is None:
-        import mimic
+        from mimic.model import loads  # start-up time: the engine, with numpy and scipy
 
-        model = _MODELS[deck.digest] = mimic.loads(deck.text, path=deck.path)
+        model = _MODELS[deck.digest] = loads(deck.text, path=deck.path)
     return model
 
 
