@@ -24,8 +24,7 @@ constants a :class:`_Batch`.
 
 A run's numbers do not depend on the other runs of the batch: every array operation
 works column by column in a fixed order (no BLAS products, whose rounding depends on a
-column's place), so a run gives the same bits in any batch (and a batch split over
-processes, :func:`mimic.integrate.driver._run_split`, equals the whole).
+column's place), so a run gives the same bits in any batch.
 
 With ``method="auto"`` every accepted step of a run is tested for stiffness at the
 monitor's cadence (:mod:`mimic.integrate.stiffness`); a run found stiff leaves the batch
@@ -52,7 +51,7 @@ from mimic.protocol import Modes, System
 
 LOCATE_WAIT = 10  # iterations a run whose step fired waits at most for others to locate with
 LOCATE_MIN_RUNS = 32  # ... unless this many runs (or this fraction of the active ones) wait
-LOCATE_FRACTION = 0.5  # (measured on the 1000-run polynomial sweep: 755 locations -> 101, -18% time)
+LOCATE_FRACTION = 0.5  # (docs/architecture.md, 'The batch engine', has the measurement)
 IDLE_FRACTION = 0.5  # runs done ride along as idle columns while at least this fraction is active
 
 

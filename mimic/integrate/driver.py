@@ -2,25 +2,21 @@
 
 R == 1 goes through the float engine (:mod:`mimic.integrate.scalar`); R > 1 through the
 batch engine (:mod:`mimic.integrate.batch`), which evaluates the right-hand side of all
-active runs at once (each at its own time) while keeping every decision per run. With
-:data:`MAX_PROCESSES` > 1 (default 1) a batch of :data:`SPLIT_MIN_RUNS` runs or more is
-split over the machine's cores: forked processes, each integrating an interleaved share
-of the runs as its own batch, results identical to one batch.
+active runs at once (each at its own time) while keeping every decision per run.
 """
 
 from __future__ import annotations
 
-import os
-import pickle
-import signal
 from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from mimic.errors import UsageError
 from mimic.integrate import events as ev, switching as sw
+from mimic.integrate.batch import run_batch
 from mimic.integrate.methods import METHOD_NAMES, method_named
 from mimic.integrate.result import RunResult, output_times
+from mimic.integrate.scalar import run_scalar
 from mimic.protocol import System
 
 DEFAULT_MAX_STEPS = 1_000_000
@@ -29,18 +25,6 @@ DEFAULT_MAX_STEPS = 1_000_000
 # for one scalar call, and every batch iteration has the same fixed Python cost
 # (measured with benchmarks/bench_integrator.py: crossover near 20-40 runs).
 BATCH_MIN_RUNS = 32
-# A batch of this many runs or more may be split over MAX_PROCESSES forked processes: the
-# runs are independent (every decision is per run), so each process integrates a share of
-# them as its own batch and the results are those of one batch, bit for bit. Off by
-# default (MAX_PROCESSES = 1): half of the 1000-run polynomial sweep still costs ~75-85%
-# of the whole (a batch iteration has a large fixed cost, paid by both halves), so on this
-# 2-vCPU machine two processes gained 10-25% of the wall time when the second vCPU was
-# free (3.7-4.5 s against 4.0-5.1 s) and lost 20-35% when it was not (8.5-9.1 s against
-# 6.6-7.1 s), for ~1.8x the CPU either way. Measured again after the mode summaries
-# (runtime.Modes): two 500-run halves run at once took 5.8 s wall for 4.2 s CPU each (each
-# process at ~72% of a core), against 5.4-5.7 s CPU for the whole batch in one.
-SPLIT_MIN_RUNS = 256
-MAX_PROCESSES = 1
 ENGINES = ("auto", "batch", "scalar")
 
 
@@ -122,8 +106,7 @@ def integrate(system: System, p, *, t0=0.0, t_end, dt_out, rtol=1e-6, atol=1e-9,
     time; runs done one after the other call ``progress(done, total, fraction)``). ``engine``: ``"batch"``
     integrates all runs together, ``"scalar"`` one after the other on floats (results
     identical to runs done alone), ``"auto"`` the batch from :data:`BATCH_MIN_RUNS` runs
-    on (split over :data:`MAX_PROCESSES` forked processes from :data:`SPLIT_MIN_RUNS` runs
-    on, without ``progress``; off by default). Returns one
+    on. Returns one
     :class:`RunResult` per run; a run that fails numerically has ``status == "failed"``
     and keeps its output up to the fault (the others go on).
     """
@@ -164,8 +147,6 @@ def integrate(system: System, p, *, t0=0.0, t_end, dt_out, rtol=1e-6, atol=1e-9,
 
     settings = [settings_for(r) for r in range(R)]
     if R == 1 or engine == "scalar" or (engine == "auto" and R < BATCH_MIN_RUNS):
-        from mimic.integrate.scalar import run_scalar
-
         results = []
         for r in range(R):
             p_run = [float(v) if np.ndim(v) == 0 else float(v[r]) for v in p]
@@ -177,17 +158,11 @@ def integrate(system: System, p, *, t0=0.0, t_end, dt_out, rtol=1e-6, atol=1e-9,
         if progress is not None and R > 1:
             progress(R, R, 1.0)
         return results
-    from mimic.integrate.batch import run_batch
-
     p_batch = [v if np.ndim(v) == 0 else v for v in p]
     y0 = np.asarray(system.initial_state(p_batch), dtype=float)
     if y0.ndim == 1:
         y0 = np.repeat(y0[:, None], R, axis=1)
-    n_proc = _processes(R, progress)
-    if n_proc > 1:
-        results = _run_split(system, y0, p_batch, settings, n_proc)
-    else:
-        results = run_batch(system, y0, p_batch, settings)
+    results = run_batch(system, y0, p_batch, settings)
     return _stiff_runs_alone(system, y0, p_batch, settings, results)
 
 
@@ -195,8 +170,6 @@ def _stiff_runs_alone(system, y0, p, settings, results) -> list[RunResult]:
     """Runs the batch found stiff (``method="auto"``), integrated again each on its own by
     the single-run engine, which moves them to Radau IIA: their numbers are then those
     of the run alone, whatever the batch."""
-    from mimic.integrate.scalar import run_scalar
-
     for r, res in enumerate(results):
         if res.status == "stiff":
             p_run = [float(v) if np.ndim(v) == 0 else float(v[r]) for v in p]
@@ -218,82 +191,3 @@ def _breaks_of(breaks, r, R) -> tuple:
     if np.ndim(breaks[0]) > 0:
         return tuple(sorted(float(b) for b in breaks[r]))
     return tuple(sorted(float(b) for b in breaks))
-
-
-def _processes(R, progress) -> int:
-    """How many processes a batch of ``R`` runs is split over (1: not split)."""
-    if R < SPLIT_MIN_RUNS or progress is not None or not hasattr(os, "fork"):
-        return 1
-    try:
-        cores = len(os.sched_getaffinity(0))
-    except (AttributeError, OSError):
-        cores = os.cpu_count() or 1
-    return max(1, min(MAX_PROCESSES, cores, R // (SPLIT_MIN_RUNS // 2)))
-
-
-def _run_split(system, y0, p, settings, n_proc) -> list[RunResult]:
-    """:func:`~mimic.integrate.batch.run_batch` over ``n_proc`` forked processes, each a
-    batch of an interleaved share of the runs (runs ``k, k + n_proc, ...``); this process
-    integrates the first share. A share whose process fails is integrated here."""
-    from mimic.integrate.batch import run_batch
-
-    R = len(settings)
-    # Interleaved parts: neighbouring runs of a sweep cost about the same, so every part
-    # gets its share of the slow ones (a batch runs as long as its slowest run).
-    parts = [np.arange(k, R, n_proc) for k in range(n_proc)]
-
-    def run_part(idx):
-        return run_batch(system, y0[:, idx], [v if np.ndim(v) == 0 else v[idx] for v in p], [settings[i] for i in idx])
-
-    children = []
-    for idx in parts[1:]:
-        read_fd, write_fd = os.pipe()
-        try:
-            pid = os.fork()
-        except OSError:
-            os.close(read_fd)
-            os.close(write_fd)
-            children.append((idx, None, None))
-            continue
-        if pid == 0:  # the child: integrate, send the results, leave without cleanup
-            status = 0
-            try:
-                os.close(read_fd)
-                with os.fdopen(write_fd, "wb") as pipe:
-                    pickle.dump(run_part(idx), pipe, protocol=pickle.HIGHEST_PROTOCOL)
-            except BaseException:  # noqa: BLE001 - the parent redoes this part
-                status = 1
-            finally:
-                os._exit(status)
-        os.close(write_fd)
-        children.append((idx, pid, read_fd))
-    results: list = [None] * R
-    try:
-        own = run_part(parts[0])
-    except BaseException:
-        for _, pid, read_fd in children:  # our own children: stop them now and reap them
-            if pid is not None:
-                os.close(read_fd)
-                try:
-                    os.kill(pid, signal.SIGKILL)
-                except OSError:
-                    pass
-                os.waitpid(pid, 0)
-        raise
-    for i, res in zip(parts[0], own):
-        results[i] = res
-    for idx, pid, read_fd in children:
-        part = None
-        if pid is not None:
-            try:
-                with os.fdopen(read_fd, "rb") as pipe:
-                    part = pickle.load(pipe)
-            except Exception:  # noqa: BLE001 - a broken child: redo its part here
-                part = None
-            finally:
-                os.waitpid(pid, 0)
-        if part is None or len(part) != len(idx):
-            part = run_part(idx)
-        for i, res in zip(idx, part):
-            results[i] = res
-    return results

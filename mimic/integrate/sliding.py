@@ -76,11 +76,6 @@ def sliding_lambda(rate_minus, rate_plus) -> float:
     return rate_plus / denom
 
 
-def exit_mode(raw_lam: float) -> int:
-    """The branch a run leaves the surface into when ``lam`` has left [0, 1]."""
-    return 1 if raw_lam < 0.0 else -1
-
-
 def clip_unit(x: float) -> float:
     return 0.0 if x < 0.0 else (1.0 if x > 1.0 else x)
 

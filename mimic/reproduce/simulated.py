@@ -20,10 +20,6 @@ from mimic.reproduce import thesis_data as td
 SAMPLE = 1e-4  # s: 39 samples a cycle at 257 Hz (p-p within 0.3 %)
 RTOL, ATOL = 1e-8, 1e-11  # tighter than the defaults: the p-p values of interest are 1e-4 in
 RETRY_TOLERANCES = (1e-7, 1e-10)
-# One simulate call per deck (all its KMC, CF, KCD variants). benchmarks/reproduce_gunzelmann.py
-# times it against one call per run: at 03:08 UTC both took about 2 s for the four KMC runs
-# (an earlier engine version's batch path was 8x slower; _simulate(batch=False) stays for that).
-BATCH = True
 KMCS = (2000.0, 5000.0, 10000.0, 50000.0)
 SCAN = (0.2, 0.3)  # s: the thesis's plotted start of scan (STP(T,.20,.30))
 TAIL = (0.2, 0.4)  # s: a longer window for frequencies
@@ -60,15 +56,14 @@ def _times(model) -> np.ndarray:
     return np.round(np.arange(0.0, t_end + SAMPLE / 2, SAMPLE), 12)
 
 
-def _simulate(model, name: str, batch: bool | None = None, **overrides) -> Runs:
+def _simulate(model, name: str, batch: bool = True, **overrides) -> Runs:
     """The runs of one deck: list-valued overrides are zipped run by run (as ``Model.simulate`` does).
 
-    ``batch`` True makes one ``simulate`` call for all of them, False one call per run
-    (default :data:`BATCH`). A run that fails is retried alone at :data:`RETRY_TOLERANCES`
+    ``batch`` True (the default) makes one ``simulate`` call for all of them, False one call
+    per run (benchmarks/reproduce_gunzelmann.py times both). A run that fails is retried alone at :data:`RETRY_TOLERANCES`
     (the engine can declare the friction switch FSW(1DXD, ...) chattering at a lens
     reversal at one tolerance and not another); if it fails again its items say so.
     """
-    batch = BATCH if batch is None else batch
     times = _times(model)
     if batch:
         runs = model.simulate(times=times, rtol=RTOL, atol=ATOL, **overrides)
@@ -97,7 +92,7 @@ def failed(run) -> str | None:
     return None if run.ok else f"run {run.label} failed: {run.message}"
 
 
-def run_all(decks: Path, batch: bool | None = None) -> dict[str, Runs]:
+def run_all(decks: Path, batch: bool = True) -> dict[str, Runs]:
     """Every simulation the report needs (see :func:`_simulate` for ``batch``)."""
     import mimic
 

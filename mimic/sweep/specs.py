@@ -29,7 +29,7 @@ from __future__ import annotations
 import math
 import re
 from dataclasses import dataclass
-from typing import Callable, ClassVar, Protocol, Sequence
+from typing import Callable, ClassVar, Sequence
 
 import numpy as np
 
@@ -120,12 +120,6 @@ def _grid_fields(fields: list[str], text: str, kind: str) -> tuple[float, float,
     if count != int(count) or count < 1:
         raise UsageError(f"{text}: COUNT must be a whole number of at least 1 (got {fields[2]})")
     return start, stop, int(count)
-
-
-class Distribution(Protocol):
-    name: str
-
-    def sample(self, rng: np.random.Generator, n: int) -> np.ndarray: ...
 
 
 @dataclass(frozen=True)

@@ -86,23 +86,3 @@ def test_sliding_in_a_batch_matches_closed_form():
         assert abs(4.0 * x_stop) <= f + 1e-9  # stuck inside the static-friction band
         assert run.lam[0, -1] == pytest.approx((4.0 * x_stop + f) / (2 * f), abs=1e-6)
         np.testing.assert_allclose(run.y, alone.y, atol=1e-9)
-
-
-def test_a_batch_split_over_processes_equals_one_batch(monkeypatch):
-    from mimic.integrate import driver
-
-    p = [1.0, 1.0, np.linspace(0.05, 0.2, 40), 1.0]
-    kw = dict(t_end=20.0, dt_out=0.5, engine="batch")
-    monkeypatch.setattr(driver, "SPLIT_MIN_RUNS", 10**9)
-    one = integrate(Coulomb(), p, **kw)
-    monkeypatch.setattr(driver, "SPLIT_MIN_RUNS", 8)
-    monkeypatch.setattr(driver, "MAX_PROCESSES", 2)
-    if driver._processes(40, None) < 2:
-        pytest.skip("one core, or no fork")
-    split = integrate(Coulomb(), p, **kw)
-    assert len(split) == len(one)
-    for a, b in zip(one, split):
-        assert a.ok and b.ok
-        assert np.array_equal(a.t, b.t) and np.array_equal(a.y, b.y) and np.array_equal(a.m, b.m)
-        assert a.events == b.events
-        assert a.stats["steps"] == b.stats["steps"]
