@@ -16,7 +16,9 @@ from __future__ import annotations
 
 import math
 import re
+from collections import Counter
 from dataclasses import dataclass, field
+from html import escape
 from pathlib import Path
 from typing import Callable, Iterable, Sequence
 
@@ -171,7 +173,7 @@ class Run:
         return name.upper() in self.values() or name.upper() in self.params
 
 
-@dataclass
+@dataclass(repr=False)
 class Model:
     """A loaded deck: its IR, sorted block graph and compiled system."""
 
@@ -231,6 +233,30 @@ class Model:
     @property
     def variable_names(self) -> tuple[str, ...]:
         return ("T",) + self.sorted.state_names + self.sorted.algebraic_names
+
+    # ----------------------------------------------------------------- notebook
+    def __repr__(self) -> str:
+        """One line: deck, title, states, constants, runs, switches (not the whole IR)."""
+        title = f" {_shortened(self.titles[0], 60)!r}" if self.titles and self.titles[0] else ""
+        counts = ", ".join(f"{n} {what if n != 1 else _ONE[what]}" for what, n, _ in self._facts())
+        return f"<Model {self.path}:{title} {counts}>"
+
+    def _facts(self) -> list[tuple[str, int, str]]:
+        """(what, how many, the names or values) of the deck, for the reprs."""
+        s = self.sorted
+        sets = self.parameter_sets
+        runs = "; ".join(" ".join(f"{k}={_fmt(v)}" for k, v in p.items()) for p in sets if p)
+        kinds = ", ".join(f"{f} {n}" for f, n in Counter(sw.func for sw in s.switches).items())
+        return [("states", len(s.states), ", ".join(s.state_names)),
+                ("constants", len(self.constants), ", ".join(f"{k}={_fmt(v)}" for k, v in self.constants.items())),
+                ("runs", len(sets), runs),
+                ("switches", len(s.switches), kinds + (f"; {len(s.crossings)} crossings" if s.crossings else ""))]
+
+    def _repr_html_(self) -> str:
+        rows = "".join(f"<tr><th>{what}</th><td>{n}</td><td>{escape(_shortened(detail))}</td></tr>"
+                       for what, n, detail in self._facts())
+        title = escape(self.titles[0] if self.titles and self.titles[0] else self.path)
+        return f"<div><b>{title}</b> ({escape(self.path)})<table><tbody>{rows}</tbody></table></div>"
 
     # ----------------------------------------------------------------- runs
     def check_overrides(self, names: Iterable[str]) -> None:
@@ -537,6 +563,18 @@ def _fmt(value: float) -> str:
     return f"{value:g}"
 
 
+_ONE = {"states": "state", "constants": "constant", "runs": "run", "switches": "switch"}
+
+
+def _shortened(text: str, at_most: int = 240) -> str:
+    """``text`` cut at a separator before ``at_most`` characters, with '...' where it was cut."""
+    if len(text) <= at_most:
+        return text
+    head = text[: at_most - 3]
+    cut = max(head.rfind(", "), head.rfind("; "), head.rfind(" "))
+    return (head[:cut] if cut > 0 else head) + " ..."
+
+
 def _positive(name: str, value):
     """``value`` as a positive finite float (None stays None), else a UsageError in words."""
     if value is None:
@@ -579,8 +617,6 @@ class Runs(list):
 
 
 def _runs_html(runs: list[Run]) -> str:
-    from html import escape
-
     if not runs:
         return "<p>no runs</p>"
     params = list(dict.fromkeys(k for r in runs for k in r.parameters))

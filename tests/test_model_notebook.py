@@ -80,3 +80,17 @@ def test_bad_arguments_are_answered_in_words(kwargs, message):
 def test_a_run_records_the_settings_it_used(runs):
     s = runs[0].settings
     assert s["method"] == "auto" and s["rtol"] == 1e-6 and s["atol"] == 1e-9 and s["dt"] == 0.05
+
+
+def test_a_model_has_a_short_repr_and_an_html_summary():
+    model = mimic.load(DECK)
+    one = repr(model)
+    assert len(one) < 200 and one.startswith("<Model ") and "van_der_pol.deck" in one
+    assert "2 states, 1 constant, 2 runs, 0 switches" in one
+    html = model._repr_html_()
+    assert len(html) < 2000 and "<table>" in html
+    for row in ("<th>states</th><td>2</td><td>V, X</td>", "<th>constants</th><td>1</td><td>X0=2</td>",
+                "<th>runs</th><td>2</td><td>MU=1; MU=5</td>", "<th>switches</th><td>0</td>"):
+        assert row in html
+    big = mimic.load(Path(__file__).resolve().parents[1] / "decks" / "polynomial.deck")
+    assert len(repr(big)) < 200 and "6 switches" in repr(big) and len(big._repr_html_()) < 2000
