@@ -13,6 +13,8 @@ The public API (a contract that outside scripts rely on)::
     rows = mimic.sweep("decks/polynomial.deck", ["KMC=geom:2000:50000:40"], ["pp_lens=pp:XD1:.2:.3"])
 """
 
+import importlib
+
 from mimic.errors import DeckError, Diagnostic, RunError, UsageError
 
 __version__ = "0.1.0"
@@ -23,11 +25,9 @@ __all__ = ["load", "loads", "Model", "Run", "Runs", "to_pandas", "plot", "sweep"
 def __getattr__(name):
     # Lazy, so that importing mimic (and starting the CLI) does not pay for numpy and the engine.
     if name in ("load", "loads", "Model", "Run", "Runs", "to_pandas", "plot"):
-        from mimic import model
+        from mimic import model  # start-up time, as said above
 
         return getattr(model, name)
     if name == "sweep":  # the package mimic.sweep, callable as mimic.sweep(deck, specs, metrics, ...)
-        import importlib
-
         return importlib.import_module("mimic.sweep")
     raise AttributeError(name)

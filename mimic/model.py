@@ -25,7 +25,15 @@ from typing import Callable, Iterable, Sequence
 import numpy as np
 
 from mimic import ir
+from mimic.compile import compile_model
+from mimic.compile.interpret import evaluate, fault_message
 from mimic.errors import DeckError, Diagnostic, UsageError, closest
+from mimic.integrate import integrate
+from mimic.integrate.methods import METHOD_NAMES
+from mimic.irwalk import expr_text, statement_reads
+from mimic.parse import parse_source
+from mimic.report.plots import axis_label
+from mimic.sort import sort_deck
 
 #: Defaults where neither the deck, the API nor the command line says otherwise.
 DEFAULT_RTOL = 1e-6
@@ -51,10 +59,6 @@ def load(path: str | Path, dialect: str | None = None, *, strict: bool = False) 
 
 def loads(text: str, path: str = "<deck>", dialect: str | None = None, *, strict: bool = False) -> "Model":
     """Like :func:`load` for a deck given as text."""
-    from mimic.compile import compile_model
-    from mimic.parse import parse_source
-    from mimic.sort import sort_deck
-
     deck, listing = parse_source(text, path, dialect)
     sorted_model = sort_deck(deck, strict=strict)
     system = compile_model(sorted_model)
@@ -325,10 +329,6 @@ class Model:
         ``engine``: ``"auto"`` (floats run by run below 32 runs, else one numpy batch),
         ``"batch"`` or ``"scalar"`` (``mimic.integrate.integrate``).
         """
-        from mimic.integrate import integrate
-
-        from mimic.integrate.methods import METHOD_NAMES
-
         if method not in METHOD_NAMES:
             hint = closest(str(method), list(METHOD_NAMES))
             raise UsageError(f"unknown method {method!r}" + (f"; did you mean {hint}?" if hint else f" (choose {', '.join(METHOD_NAMES)})"))
@@ -451,8 +451,6 @@ class Model:
 
     def _fail_at_output(self, run: Run, k: int) -> None:
         """Stop ``run`` at its output ``k``, where a computed variable is not finite."""
-        from mimic.compile.interpret import fault_message
-
         tk = float(run.t[k])
         if not run.ok and run.message and len(run.t) and k >= len(run.t) - 1 and "not finite" in run.message:
             return  # the engine's own fault at (or before) this output already names the origin
@@ -491,8 +489,6 @@ class Model:
                 i, k = (int(v) for v in bad[0])
                 state = self.sorted.states[i]
                 stmt = state.statement
-                from mimic.parse.unparse import expr_text
-
                 k = min(k, len(runs_params) - 1)
                 raise DeckError([Diagnostic(
                     "error", "bad-initial-value",
@@ -523,9 +519,6 @@ class Model:
         fault = getattr(res, "fault", None)
         if fault is None or message.startswith(STOPPED):  # stopped from outside: nothing to diagnose
             return message
-        from mimic.compile.interpret import evaluate, fault_message
-        from mimic.irwalk import statement_reads
-
         t, y, p_run, m, lam = fault
         try:
             bad = fault_message(self.sorted, t, y, p_run, m, lam, res.context,
@@ -656,7 +649,7 @@ def to_pandas(runs, *names: str, form: str = "wide"):
     if form not in ("wide", "long"):
         raise UsageError(f"form must be 'wide' or 'long', got {form!r}")
     try:
-        import pandas as pd
+        import pandas as pd  # an optional dependency (the cluster extra)
     except ImportError:
         raise UsageError("to_pandas needs pandas: pip install pandas") from None
     runs = list(runs) if not isinstance(runs, Run) else [runs]
@@ -692,7 +685,7 @@ def plot(runs, *names: str, ax=None, x: str = "T", **line_kwargs):
     """
     runs = list(runs) if not isinstance(runs, Run) else [runs]
     if ax is None:
-        import matplotlib.pyplot as plt
+        import matplotlib.pyplot as plt  # start-up time: pyplot only when a plot is drawn
 
         _, ax = plt.subplots()
     several = len(runs) > 1
@@ -703,8 +696,6 @@ def plot(runs, *names: str, ax=None, x: str = "T", **line_kwargs):
         for n in chosen:
             label = f"{n}, {r.label}" if several else n
             ax.plot(r[x], r[n], label=label, **line_kwargs)
-    from mimic.report.plots import axis_label
-
     units = runs[0].model.units if runs else {}
     ax.set_xlabel(axis_label(x.upper(), units))
     if len(chosen_all) == 1:

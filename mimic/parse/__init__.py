@@ -50,7 +50,7 @@ def dialect_of(path: str, text: str, dialect: str | None = None) -> str:
         return dialect
     if str(path).lower().endswith(CSMP_SUFFIXES):
         return "csmp"
-    from mimic.parse.csmp import detect
+    from mimic.parse.csmp import detect  # start-up time: a MIMIC deck never loads the CSMP front end
 
     return detect(text) or "mimic"
 
@@ -59,7 +59,7 @@ def parse_source(text: str, path: str = "<deck>", dialect: str | None = None):
     """(ir.Deck, listing): ``listing`` is the CSMP front end's ``Listing`` for a CSMP deck
     (what its printed output needs), None for a MIMIC deck."""
     if dialect_of(path, text, dialect) == "csmp":
-        from mimic.parse.csmp import read
+        from mimic.parse.csmp import read  # start-up time, as detect above
 
         source = read(text, path)
         return source.deck, source.listing

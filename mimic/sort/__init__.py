@@ -20,18 +20,17 @@ from mimic.errors import DeckError, suggest
 from mimic.library import CONSTANTS, SPECIAL_NAMES
 from mimic.parse.codes import diagnostic
 from mimic.irwalk import expr_text, is_state_statement, reads, statement_expressions, statement_reads
-from mimic.sort import graph, loops
+from mimic.sort import graph, loops, summary
 from mimic.sort.expand import expand_deck
 from mimic.sort.switches import SwitchFinder, logical_variables
+from mimic.sort.values import value_problems
 
 __all__ = ["sort_deck", "describe", "statement_reads", "is_state_statement", "expr_text"]
 
 
 def describe(sorted_model: ir.SortedModel) -> dict:
     """The summary `mimic check --json` prints (``mimic.sort.summary.describe``)."""
-    from mimic.sort.summary import describe as _describe
-
-    return _describe(sorted_model)
+    return summary.describe(sorted_model)
 
 
 def sort_deck(deck: ir.Deck, *, strict: bool = False) -> ir.SortedModel:
@@ -96,8 +95,6 @@ def sort_deck(deck: ir.Deck, *, strict: bool = False) -> ir.SortedModel:
         loops=tuple(loop_records),
         events=events,
     )
-    from mimic.sort.values import value_problems  # imported here: it needs the sorted model's summary
-
     bad_values = value_problems(model)
     if bad_values:
         raise DeckError(sorted(bad_values, key=lambda d: (d.line, d.column)) + list(checker.warnings))

@@ -14,6 +14,8 @@ Values that depend on the states or on memory are not known here and not checked
 
 from __future__ import annotations
 
+import re
+
 import math
 
 from mimic import ir
@@ -134,8 +136,6 @@ def _definition(model, name):
 
 
 def _word_column(text: str, name: str) -> int:
-    import re
-
     match = re.search(r"(?<![A-Z0-9_])" + re.escape(name) + r"(?![A-Z0-9_])", text.upper())
     return match.start() + 1 if match else 0
 

@@ -67,7 +67,7 @@ def plan(deck, specs, metrics, *, samples: int | None = None, seed: int = 0, rto
     read) or a name the deck lacks, :class:`mimic.DeckError` for a bad deck.
     """
     from mimic.model import Model, load  # start-up time: the engine, with numpy and scipy
-    from mimic.sweep import chunks, metrics as metric_mod, specs as spec_mod
+    from mimic.sweep import chunks, metrics as metric_mod, specs as spec_mod  # start-up time: numpy
 
     spec_texts, metric_texts = _spec_texts(specs), _metric_texts(metrics)
     parsed_specs = [spec_mod.parse_spec(s) for s in spec_texts]
@@ -114,7 +114,7 @@ def sweep(deck, specs, metrics, client=None, *, out: str | Path | None = None, w
     runs the chunks in this process, without Dask. ``out``: the Parquet folder (default a
     temporary one, removed after reading; ``lazy`` needs ``out``). The rest as ``mimic sweep``.
     """
-    from mimic.sweep import dataset, execution
+    from mimic.sweep import dataset, execution  # start-up time: numpy, and the cluster extra when it runs
 
     require_cluster_packages()
     if lazy and out is None:

@@ -31,7 +31,7 @@ def part_path(folder: Path, chunk: int) -> Path:
 
 def schema(parameters: Sequence[str], metrics: Sequence[str]):
     """The Arrow schema of every part: run, the CON/PAR values, the metrics, the run's statistics."""
-    import pyarrow as pa
+    import pyarrow as pa  # an optional dependency (the cluster extra)
 
     return pa.schema(
         [("run", pa.int64())]
@@ -43,8 +43,8 @@ def schema(parameters: Sequence[str], metrics: Sequence[str]):
 
 def write_part(folder: Path, chunk: int, columns: dict, table_schema) -> Path:
     """Write one chunk's rows (``columns``: name -> sequence) as its Parquet file, atomically."""
-    import pyarrow as pa
-    import pyarrow.parquet as pq
+    import pyarrow as pa  # an optional dependency (the cluster extra)
+    import pyarrow.parquet as pq  # an optional dependency (the cluster extra)
 
     table = pa.Table.from_pydict({f.name: columns[f.name] for f in table_schema}, schema=table_schema)
     path = part_path(folder, chunk)
@@ -55,7 +55,7 @@ def write_part(folder: Path, chunk: int, columns: dict, table_schema) -> Path:
 
 def done_chunks(folder: Path, sizes: dict[int, int]) -> set[int]:
     """The chunks whose files are on disk with the expected number of rows (``sizes``: chunk -> rows)."""
-    import pyarrow.parquet as pq
+    import pyarrow.parquet as pq  # an optional dependency (the cluster extra)
 
     done = set()
     folder = Path(folder)
@@ -105,11 +105,11 @@ def read(folder: Path, lazy: bool = False):
     """The dataset as a pandas DataFrame sorted by run, or a lazy dask DataFrame."""
     folder = Path(folder)
     if lazy:
-        import dask.dataframe as dd
+        import dask.dataframe as dd  # an optional dependency (the cluster extra)
 
         return dd.read_parquet(str(folder / "part-*.parquet"))
-    import pandas as pd
-    import pyarrow.parquet as pq
+    import pandas as pd  # an optional dependency (the cluster extra)
+    import pyarrow.parquet as pq  # an optional dependency (the cluster extra)
 
     files = sorted(folder.glob("part-*.parquet"))
     if not files:

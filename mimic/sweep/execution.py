@@ -23,7 +23,7 @@ import numpy as np
 
 from mimic.errors import MimicError, UsageError
 from mimic.sweep import dataset
-from mimic.sweep.chunks import ChunkDone, ChunkJob, Settings, run_chunk
+from mimic.sweep.chunks import ChunkDone, ChunkJob, Settings, model_for, run_chunk
 from mimic.sweep.progress import SweepProgress
 
 MIN_CHUNK = 32  # the batch engine's smallest batch (fewer runs go one by one on floats)
@@ -38,8 +38,7 @@ def output_bytes(settings: Settings, samples: int = 64) -> float:
     """What a run's output holds while its chunk is reduced, at most over ``samples`` runs
     spread over the design: time, states, modes and sliding weights at every output time
     (8 bytes each). Read from the deck's FIN and DT per run, without integrating."""
-    from mimic.integrate.result import output_count
-    from mimic.sweep.chunks import model_for
+    from mimic.integrate.result import output_count  # start-up time: mimic.integrate loads the whole engine
 
     model = model_for(settings.deck)
     system = model.system
@@ -118,7 +117,7 @@ def connect(client=None, workers: int | None = None, scheduler: str | None = Non
     if workers == 0 and scheduler is None:
         yield None, 1
         return
-    from distributed import Client
+    from distributed import Client  # an optional dependency (the cluster extra)
 
     if scheduler is not None:
         with Client(scheduler, timeout="30s") as c:
@@ -146,7 +145,7 @@ def worker_environ(n_workers: int, cores: int | None = None) -> dict:
       ``cores // n_workers`` (at least 1), as the batch engine has in one process (1 thread
       against 2 cost the chunk 10 %).
     """
-    import dask
+    import dask  # an optional dependency (the cluster extra)
 
     environ = dict(dask.config.get("distributed.nanny.pre-spawn-environ", {}))
     environ.pop("MALLOC_TRIM_THRESHOLD_", None)
@@ -160,8 +159,8 @@ def local_cluster(n_workers: int, silence_logs: int = logging.CRITICAL):
     with :func:`worker_environ` and without the workers' sampling profiler (it takes the GIL
     every 10 ms from the task, for a dashboard a sweep does not show). Start its client with
     :func:`start_workers`."""
-    import dask
-    from distributed import LocalCluster
+    import dask  # an optional dependency (the cluster extra)
+    from distributed import LocalCluster  # an optional dependency (the cluster extra)
 
     with dask.config.set({"distributed.nanny.pre-spawn-environ": worker_environ(n_workers),
                           "distributed.worker.profile.enabled": False}):
@@ -171,7 +170,7 @@ def local_cluster(n_workers: int, silence_logs: int = logging.CRITICAL):
 
 def _import_engine() -> None:
     import mimic.model  # noqa: F401 - the parser, compiler and engine, with numpy and scipy
-    import mimic.sweep.chunks  # noqa: F401
+    import mimic.sweep.chunks  # noqa: F401 - numpy
     import mimic.sweep.dataset  # noqa: F401 - pyarrow
 
 
@@ -233,7 +232,7 @@ class Tally:
 
 
 def _run_dask(client, todo, job, tally: Tally, n_workers: int, retries: int) -> None:
-    from distributed import as_completed
+    from distributed import as_completed  # an optional dependency (the cluster extra)
 
     attempts: dict[int, int] = {}
     chunk_of = {}

@@ -32,7 +32,7 @@ from typing import ClassVar, Sequence
 
 import numpy as np
 
-from mimic.errors import UsageError
+from mimic.errors import UsageError, closest
 from mimic.sweep.specs import parse_number
 
 COLUMN = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
@@ -196,8 +196,6 @@ def parse_metric(text: str) -> Metric:
 
 def check_metrics(metrics: Sequence[Metric], variables: Sequence[str], parameters: Sequence[str], path: str) -> None:
     """:class:`UsageError` for a metric on a name the deck lacks, or a column named twice."""
-    from mimic.errors import closest
-
     known = set(variables) | set(parameters)
     names: set[str] = set(n.upper() for n in parameters)
     for metric in metrics:
