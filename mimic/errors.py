@@ -110,14 +110,67 @@ class RunError(MimicError):
         self.partial = partial
 
 
-def closest(name: str, candidates) -> str | None:
-    """The candidate most like ``name`` (for 'did you mean ...?'), or None."""
+def edit_distance(a: str, b: str) -> int:
+    """Optimal string alignment distance: insertions, deletions, substitutions and
+    transpositions of neighbours each cost 1 (``FX``/``FA`` 1, ``XDI``/``XID`` 1)."""
+    previous2: list[int] = []
+    previous = list(range(len(b) + 1))
+    for i, x in enumerate(a, 1):
+        row = [i] + [0] * len(b)
+        for j, y in enumerate(b, 1):
+            row[j] = min(previous[j] + 1, row[j - 1] + 1, previous[j - 1] + (x != y))
+            if i > 1 and j > 1 and x == b[j - 2] and a[i - 2] == y:
+                row[j] = min(row[j], previous2[j - 2] + 1)
+        previous2, previous = previous, row
+    return previous[-1]
+
+
+def nearest(name: str, candidates, *, prefer=(), most: int = 3) -> list[str]:
+    """The candidates a mistyped ``name`` most likely meant, best first (case ignored).
+
+    A candidate is near within an edit distance of a third of the name's length (at least
+    1) or a difflib similarity of 0.6 (``polynom`` for ``polynomial``). Ranked by edit distance, then
+    by ``prefer`` -- the names the deck defines and leaves unused, the likely intent of a
+    misspelt use -- then by difflib's similarity. Where exactly one preferred name is
+    among the nearest, it is the one answer: ``FD7`` in a deck that defines FD1 ... FD6
+    and FDD and never reads FD4 means FD4.
+    """
     import difflib
 
-    found = difflib.get_close_matches(name.upper(), [c.upper() for c in candidates], n=1, cutoff=0.6)
-    if not found:
-        return None
-    for c in candidates:
-        if c.upper() == found[0]:
-            return c
-    return found[0]
+    key = str(name).upper()
+    preferred = {str(p).upper() for p in prefer}
+    limit = max(1, len(key) // 3)
+    ranked = []
+    for candidate in dict.fromkeys(str(c) for c in candidates):
+        upper = candidate.upper()
+        if upper == key:
+            continue
+        distance = edit_distance(key, upper)
+        similarity = difflib.SequenceMatcher(None, key, upper).ratio()
+        if distance <= limit or similarity >= 0.6:
+            ranked.append((distance, upper not in preferred, -similarity, upper, candidate))
+    ranked.sort()
+    if not ranked:
+        return []
+    best = [r for r in ranked if r[0] == ranked[0][0]]
+    if sum(not r[1] for r in best) == 1:
+        return [best[0][4]]
+    return [r[4] for r in ranked[:most]]
+
+
+def closest(name: str, candidates, *, prefer=()) -> str | None:
+    """The one candidate most like ``name`` (see :func:`nearest`), or None."""
+    found = nearest(name, candidates, prefer=prefer, most=1)
+    return found[0] if found else None
+
+
+def meant(name: str, candidates, *, prefer=()) -> str:
+    """The text after 'did you mean': ``FD4``, ``XD, XM or XP``; empty when nothing is near."""
+    found = nearest(name, candidates, prefer=prefer)
+    return " or ".join([", ".join(found[:-1]), found[-1]]) if len(found) > 1 else "".join(found)
+
+
+def did_you_mean(name: str, candidates, *, prefer=()) -> str:
+    """``"; did you mean FD4?"`` for a message, or empty when nothing is near."""
+    text = meant(name, candidates, prefer=prefer)
+    return f"; did you mean {text}?" if text else ""

@@ -23,7 +23,7 @@ from typing import Callable, Iterable, Sequence
 import numpy as np
 
 from mimic import ir
-from mimic.errors import DeckError, Diagnostic, UsageError, closest
+from mimic.errors import DeckError, Diagnostic, UsageError, closest, meant
 
 #: Defaults where neither the deck, the API nor the command line says otherwise.
 DEFAULT_RTOL = 1e-6
@@ -163,8 +163,8 @@ class Run:
         if key not in values:
             if key in self.params:
                 return np.full(self.t.shape, self.params[key])
-            hint = closest(key, list(values) + list(self.params))
-            raise KeyError(f"no variable {name!r} in this deck" + (f" (did you mean {hint!r}?)" if hint else ""))
+            hint = meant(key, list(values) + list(self.params))
+            raise KeyError(f"no variable {name!r} in this deck" + (f" (did you mean {hint}?)" if hint else ""))
         return values[key]
 
     def __contains__(self, name: str) -> bool:
@@ -238,7 +238,7 @@ class Model:
         known = list(self.constant_names) + list(self.parameter_names)
         for name in names:
             if name.upper() not in known:
-                hint = closest(name.upper(), known)
+                hint = meant(name.upper(), known)
                 where = "" if not hint else f" (did you mean {hint}?)"
                 raise UsageError(f"{name} is not a CON or PAR name of {self.path}{where}")
 

@@ -56,7 +56,7 @@ def test_plot_draws_on_given_axes_with_every_parameter_in_the_legend(runs):
     assert [line.get_label() for line in ax.get_lines()] == ["X, MU=1", "X, MU=5"]
     ax2 = runs[0].plot("X", "V")
     assert [line.get_label() for line in ax2.get_lines()] == ["X", "V"]
-    with pytest.raises(KeyError, match="did you mean 'XDOT'"):
+    with pytest.raises(KeyError, match=r"did you mean XDOT\?"):
         runs[0].plot("XDOTT")
     plt.close("all")
 

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import argparse
 
-from mimic.errors import UsageError, closest
+from mimic.errors import UsageError, meant
 
 METHODS = ("auto", "dp5", "rk4", "radau")
 FIXED_STEP_METHODS = ("rk4",)
@@ -122,12 +122,7 @@ def did_you_mean(what: str, name: str, known, *, listed: bool = True) -> str:
     """``unknown law 'cycloid'; did you mean cycloidal?`` (and the known names when
     there are few enough to read)."""
     known = list(known)
-    hint = closest(str(name), known)
-    if not hint:  # short names (XQ for XD) are near several: offer the nearest few
-        import difflib
-
-        near = difflib.get_close_matches(str(name), known, n=3, cutoff=0.5)
-        hint = " or ".join([", ".join(near[:-1]), near[-1]] if len(near) > 1 else near) if near else None
+    hint = meant(str(name), known)
     text = f"unknown {what} {name!r}"
     if hint:
         text += f"; did you mean {hint}?"

@@ -21,7 +21,7 @@ from typing import Iterable, Mapping, Sequence
 
 import numpy as np
 
-from mimic.errors import DeckError, Diagnostic, closest
+from mimic.errors import DeckError, Diagnostic, meant
 
 #: Fewer samples than this cannot hold a fit part and a held-out part at all; whether a
 #: record is long enough for what is fitted is the fit's rule (``mimic.fit.loop``).
@@ -193,7 +193,7 @@ def _header_names(fields, header, header_line, path, known) -> list[str]:
         elif name in seen:
             errors.append(_diag(path, "data-duplicate-column", f"column {raw!r} appears twice in the header", header_line, col, header))
         elif known_set is not None and name != "T" and name not in known_set:
-            hint = closest(name, sorted(known_set))
+            hint = meant(name, sorted(known_set))
             more = f" (did you mean {hint}?)" if hint else ""
             errors.append(_diag(path, "data-unknown-column", f"column {raw!r} is not a variable of the deck{more}", header_line, col, header))
         seen.setdefault(name, col)

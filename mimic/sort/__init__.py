@@ -16,7 +16,7 @@ from __future__ import annotations
 import re
 
 from mimic import ir
-from mimic.errors import DeckError, closest
+from mimic.errors import DeckError, did_you_mean
 from mimic.library import CONSTANTS, SPECIAL_NAMES
 from mimic.parse.codes import diagnostic
 from mimic.parse.unparse import expr_text
@@ -235,33 +235,32 @@ class _Checker:
     def check_reads(self, definitions) -> None:
         variables = {n for n, (kind, _) in definitions.items() if kind != "table"} | {"T"} | set(CONSTANTS)
         tables = {n for n, (kind, _) in definitions.items() if kind == "table"}
-        read: set[str] = set()
+        read = {name for statement in self.deck.statements for name in statement_reads(statement)}
+        read |= {call.args[0].name for statement in self.deck.statements for call in _table_calls(statement)}
+        unused = [name for name in definitions if name not in read and name not in SPECIAL_NAMES]
         for statement in self.deck.statements:
             reported: set[str] = set()
             for name in statement_reads(statement):
-                read.add(name)
                 if name not in variables and name not in reported:
                     reported.add(name)
-                    self._undefined(name, statement, variables, tables)
+                    self._undefined(name, statement, variables, tables, unused)
             for call in _table_calls(statement):
                 table = call.args[0].name
-                read.add(table)
                 if table not in tables:
-                    suggestion = suggest(table, sorted(tables))
-                    hint = f"; did you mean {suggestion}?" if suggestion else ""
+                    hint = did_you_mean(table, sorted(tables), prefer=unused)
                     self._emit(
                         "undefined-table",
                         f"FUN reads table {table}, which no CFN statement declares{hint}",
                         statement.card.line, call.args[0].loc.column, statement.card.text,
                         ("declare it with CFN(" + table + ") and give it a data card of x, y pairs",),
                     )  # fmt: skip
-        for name, (kind, statement) in definitions.items():
-            if name not in read and name not in SPECIAL_NAMES:
-                self._emit(
-                    "unused-variable",
-                    f"{name} ({kind}) is defined but never used",
-                    statement.loc.line, _name_column(statement, name), statement.card.text,
-                )  # fmt: skip
+        for name in unused:
+            kind, statement = definitions[name]
+            self._emit(
+                "unused-variable",
+                f"{name} ({kind}) is defined but never used",
+                statement.loc.line, _name_column(statement, name), statement.card.text,
+            )  # fmt: skip
 
     def expand(self, definitions) -> ir.Deck:
         """The deck with its library forms rewritten (:mod:`mimic.sort.expand`); the later
@@ -276,7 +275,7 @@ class _Checker:
         self.deck = deck
         return deck
 
-    def _undefined(self, name, statement, variables, tables) -> None:
+    def _undefined(self, name, statement, variables, tables, unused) -> None:
         column = _column_of(statement, name)
         if name in tables:
             self._emit(
@@ -285,8 +284,7 @@ class _Checker:
                 statement.card.line, column, statement.card.text,
             )  # fmt: skip
             return
-        suggestion = suggest(name, sorted(variables))
-        hint = f"; did you mean {suggestion}?" if suggestion else ""
+        hint = did_you_mean(name, sorted(variables), prefer=unused)
         self._emit(
             "undefined-name",
             f"{name} is used but never defined{hint}",
@@ -365,24 +363,6 @@ class _Checker:
                     s.card.line, initial.loc.column, s.card.text,
                     ("an initial value may use constants, parameters, T and statements computed from them only",),
                 )  # fmt: skip
-
-
-def suggest(name: str, candidates: list[str]) -> str | None:
-    """The defined name a misspelling most likely meant: difflib's closest, or else a name
-    one edit away (short names such as H1 for H0 are below difflib's cutoff)."""
-    found = closest(name, candidates) if candidates else None
-    if found:
-        return found
-    return next((c for c in candidates if _one_edit_apart(name, c)), None)
-
-
-def _one_edit_apart(a: str, b: str) -> bool:
-    if abs(len(a) - len(b)) > 1 or a == b:
-        return False
-    if len(a) == len(b):
-        return sum(x != y for x, y in zip(a, b)) == 1
-    short, long = sorted((a, b), key=len)
-    return any(long[:i] + long[i + 1 :] == short for i in range(len(long)))
 
 
 def _defined_by(statement) -> list[tuple[str, str]]:

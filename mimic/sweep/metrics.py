@@ -196,13 +196,13 @@ def parse_metric(text: str) -> Metric:
 
 def check_metrics(metrics: Sequence[Metric], variables: Sequence[str], parameters: Sequence[str], path: str) -> None:
     """:class:`UsageError` for a metric on a name the deck lacks, or a column named twice."""
-    from mimic.errors import closest
+    from mimic.errors import meant
 
     known = set(variables) | set(parameters)
     names: set[str] = set(n.upper() for n in parameters)
     for metric in metrics:
         if metric.variable not in known:
-            hint = closest(metric.variable, sorted(known))
+            hint = meant(metric.variable, sorted(known))
             raise UsageError(f"--metric {metric.text}: {metric.variable} is not a variable of {path}"
                              + (f" (did you mean {hint}?)" if hint else ""))
         if metric.name.upper() in names:

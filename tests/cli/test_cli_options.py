@@ -57,8 +57,12 @@ def test_rk4_needs_a_step_and_never_takes_dt_for_one():
         (["cam", "cycloid"], "did you mean cycloidal?"),
         (["run", SPRING, "--method", "rk5"], "did you mean rk4?"),
         (["synth", ROOT / "decks" / "polynomial.deck", "KMC=2000", "--rate", "100", "--channels", "XQ", "-o", "x.csv"],
-         "unknown variable 'XQ'; did you mean XP, XM or XD?"),
+         "unknown variable 'XQ'; did you mean XA, XC or XD?"),
         (["run", SPRING, "--rtol", "-1"], "--rtol must be positive, got -1"),
+        (["run", ROOT / "decks" / "koster.deck", "FX=1"], "FX is not a CON or PAR name of"),
+        (["run", ROOT / "decks" / "koster.deck", "FX=1"], "(did you mean FA?)"),
+        (["sweep", ROOT / "decks" / "koster.deck", "FA=1,2", "--metric", "p=pp:XD9", "-o", "s"],
+         "XD9 is not a variable of"),
     ],
 )
 def test_a_name_not_known_is_answered_with_the_nearest_ones(args, fragment, tmp_path):

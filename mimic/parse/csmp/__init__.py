@@ -18,7 +18,7 @@ import re
 from dataclasses import dataclass, field
 
 from mimic import ir
-from mimic.errors import DeckError, Diagnostic, closest
+from mimic.errors import DeckError, Diagnostic, closest, did_you_mean
 from mimic.library import SPECIAL_NAMES
 from mimic.parse.csmp import syntax
 from mimic.parse.csmp.codes import diagnostic
@@ -489,11 +489,8 @@ class _Builder:
                     self.r.error_at("csmp-undefined", f"{name.name} is a FUNCTION table, not a variable; read it with "
                                     f"AFGEN({name.name}, X)", name.loc)
                     continue
-                from mimic.sort import suggest
-
-                hint = suggest(name.name, sorted(defined))
                 self.r.error_at("csmp-undefined", f"{name.name} is used but never defined"
-                                + (f"; did you mean {hint}?" if hint else ""), name.loc,
+                                + did_you_mean(name.name, sorted(defined)), name.loc,
                                 ("define it by a statement, or give it a value in CONSTANT, PARAMETER or INCON",))
             for node in ir.walk(located.stmt.expr):
                 if isinstance(node, ir.Call) and node.func not in LIBRARY and node.func not in self.r.macros \
