@@ -284,6 +284,15 @@ class Deck:
     tables: dict[str, Table] = field(default_factory=dict)
     end_line: int | None = None  # line of the END card
 
+    @property
+    def title(self) -> str:
+        """The deck's name: its first '/' title card, else its first title or comment
+        text (a CSMP deck's TITLE), else ''."""
+        for line in self.lines:
+            if line.startswith("/") and line[1:].strip():
+                return line[1:].strip()
+        return self.titles[0] if self.titles else ""
+
     # Convenience views, all derived from ``statements``.
     def assigns(self) -> tuple[Assign, ...]:
         return tuple(s for s in self.statements if isinstance(s, Assign))

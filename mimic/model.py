@@ -190,6 +190,11 @@ class Model:
         return self.deck.titles
 
     @property
+    def title(self) -> str:
+        """The deck's title card (:attr:`mimic.ir.Deck.title`), else its path."""
+        return self.deck.title or self.path
+
+    @property
     def constants(self) -> dict[str, float]:
         return dict(self.deck.constants)
 
@@ -592,7 +597,7 @@ def _runs_html(runs: list[Run]) -> str:
                  str(r.stats.get("rejected", 0)), str(r.stats.get("events", 0)), str(r.t.shape[0]),
                  _fmt(float(r.t[-1])) if r.t.size else ""]
         rows.append("<tr>" + "".join(f"<td>{escape(c)}</td>" for c in cells) + "</tr>")
-    title = escape(runs[0].model.titles[0] if runs[0].model.titles else runs[0].model.path)
+    title = escape(runs[0].model.title)
     return (f"<div><b>{title}</b> ({escape(runs[0].model.path)})<table><thead><tr>{head}</tr></thead>"
             f"<tbody>{''.join(rows)}</tbody></table></div>")
 

@@ -36,6 +36,7 @@ def run(args) -> int:
     from mimic.parse import parse_file
     from mimic.sort import describe, sort_deck
 
+    options.existing_deck(args.deck)
     try:
         model = sort_deck(parse_file(args.deck, args.dialect), strict=args.strict)
         if model.loops:

@@ -18,7 +18,8 @@ def register(subparsers) -> None:
     parser.add_argument(
         "--function",
         choices=("rhs_scalar", "rhs_batch", "outputs", "static_values", "memory_values", "jac_scalar", "jac_batch"),
-        help="print only this generated function",
+        metavar="NAME",
+        help="print only this generated function (%(choices)s)",
     )
     parser.set_defaults(func=run)
 

@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import textwrap
 from pathlib import Path
 
 from mimic.cli import options as cli_options
@@ -24,8 +25,9 @@ def register(subparsers) -> None:
     p = subparsers.add_parser(
         "fit",
         help="fit a deck to measured data: find, add and refit the effect it lacks",
-        description="Compare a deck with a measured record (CSV: T and deck variables), trace the residual "
-        "to an effect the deck lacks, add it, refit, and report the error before and after.",
+        description=textwrap.fill("Compare a deck with a measured record (CSV: T and deck variables), trace the "
+                                  "residual to an effect the deck lacks, add it, refit, and report the error "
+                                  "before and after.", 88),
         epilog=_kinds_epilog(),
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
@@ -93,8 +95,7 @@ def run(args) -> int:
     from mimic.fit.loop import Options, fit
     from mimic.fit.report import plots, text, to_json
 
-    if not Path(args.deck).is_file():
-        raise UsageError(f"no such deck file: {args.deck}")
+    cli_options.existing_deck(args.deck)
     if args.max_effects < 0:
         raise UsageError("--max-effects must be 0 or more")
     from mimic.report.atomic import check_target

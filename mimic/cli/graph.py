@@ -12,7 +12,8 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from mimic.cli.run import existing_deck, one_line_errors
+from mimic.cli.options import existing_deck
+from mimic.cli.run import one_line_errors
 from mimic.cli import options
 from mimic.errors import UsageError
 

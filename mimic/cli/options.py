@@ -13,6 +13,7 @@
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
 from mimic.errors import UsageError, meant
 
@@ -129,3 +130,15 @@ def did_you_mean(what: str, name: str, known, *, listed: bool = True) -> str:
     elif listed and known and len(known) <= 30:
         text += f" (known: {', '.join(known)})"
     return text
+
+
+def existing_deck(path: str) -> Path:
+    """``path`` as a Path if it is a file; a missing deck, or a folder, is a usage error (exit 2)."""
+    deck = Path(path)
+    if deck.is_dir():
+        decks = sorted(p.name for p in deck.iterdir() if p.suffix.lower() in (".deck", ".csmp"))[:5]
+        inside = f" (decks in it: {', '.join(decks)})" if decks else ""
+        raise UsageError(f"{path} is a folder, not a deck file{inside}")
+    if not deck.is_file():
+        raise UsageError(f"no such deck file: {path}")
+    return deck

@@ -83,8 +83,10 @@ def parse_overrides(words) -> dict[str, float | list[float]]:
         if name in overrides:
             raise UsageError(f"{name} is given twice")
         pieces = text.split(",")
-        if not text.strip() or any(not p.strip() for p in pieces):
-            raise UsageError(f"{name}= needs a value (or a comma list of values)")
+        if not text.strip():
+            raise UsageError(f"{name}= has no value: write {name}=VALUE, or a comma list {name}=1,2 for a run per value")
+        if any(not p.strip() for p in pieces):
+            raise UsageError(f"{word}: an empty value in the comma list (one number between commas, as in {name}=1,2)")
         values = [parse_number(p, name) for p in pieces]
         overrides[name] = values if len(values) > 1 else values[0]
     return overrides
@@ -133,14 +135,6 @@ def register(subparsers) -> None:
 # --------------------------------------------------------------------------- the command
 
 
-def existing_deck(path: str) -> Path:
-    """``path`` as a Path if it is a file; a missing deck is a usage error (exit 2)."""
-    deck = Path(path)
-    if not deck.is_file():
-        raise UsageError(f"no such deck file: {path}")
-    return deck
-
-
 def output_folder(path: str, stem: str = "") -> Path:
     """The ``--out`` folder, created if need be and tried (a staging folder made and
     removed) before the run rather than after; an interrupted earlier write of the deck's
@@ -151,6 +145,9 @@ def output_folder(path: str, stem: str = "") -> Path:
     from mimic.report.atomic import SET_SUFFIX, recover
 
     folder = Path(path)
+    if folder.exists() and not folder.is_dir():
+        raise UsageError(f"cannot use --out {path}: it is a file; --out names a folder for the run's files "
+                         "(CSV, PNG, JSON), made if it does not exist")
     try:
         folder.mkdir(parents=True, exist_ok=True)
         # A staging folder made and removed: the folder is writable (a killed probe is a
@@ -337,8 +334,7 @@ def write_outputs(folder: Path, model, data, csv_columns, settings, plot_data=No
     stem = Path(model.path).stem
     window = model.plot_window
     taken: set[str] = set()
-    # The last title card is the model's name (the '/' card: "CAM DESIGN MODEL").
-    title = next((t.strip() for t in reversed(model.titles) if t.strip()), "")
+    title = model.deck.title
     with OutputSet(folder, stem) as files:
         names = [f"{stem}.csv"]
         csvout.write_csv(files.path(names[0]), data, csv_columns)
@@ -412,7 +408,7 @@ def run_command(args) -> int:
     import mimic
     from mimic.report.progress import ProgressBar
 
-    deck = existing_deck(args.deck)
+    deck = options.existing_deck(args.deck)
     overrides = parse_overrides(args.overrides)
     for name in ("rtol", "atol", "dt", "timeout"):
         positive(name, getattr(args, name))

@@ -12,7 +12,8 @@ from __future__ import annotations
 
 import sys
 
-from mimic.cli.run import collect_late_overrides, existing_deck, one_line_errors
+from mimic.cli.options import existing_deck
+from mimic.cli.run import collect_late_overrides, one_line_errors
 
 
 def register(subparsers) -> None:

@@ -12,7 +12,6 @@ Example::
 
 from __future__ import annotations
 
-from pathlib import Path
 
 from mimic.cli import options
 from mimic.cli.options import did_you_mean
@@ -22,7 +21,13 @@ from mimic.errors import UsageError
 def register(subparsers) -> None:
     from mimic.cli.run import collect_late_overrides, one_line_errors
 
-    p = subparsers.add_parser("synth", help="make measured data: a deck plus an injected effect, sampled with noise")
+    p = subparsers.add_parser(
+        "synth",
+        help="make measured data: a deck plus an injected effect, sampled with noise",
+        description="Run a deck with effects it does not declare injected (--effect), sample the chosen "
+        "channels at --rate, add measurement noise, quantisation and a clock offset, and write the record "
+        "as CSV: a 'measured' record for trying mimic fit, with a known answer.",
+    )
     p.add_argument("deck", help="the deck file")
     from mimic.cli.dialect import add_dialect_option
 
@@ -35,7 +40,8 @@ def register(subparsers) -> None:
     p.add_argument("--offset", type=float, default=0.0, help="clock offset in s (sample k is the system at t_k + offset)")
     p.add_argument("--rate", type=float, required=True, metavar="HZ", help="sample rate")
     p.add_argument("--channels", required=True, metavar="NAMES", help="deck variables to record, e.g. XD,XP")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=int, default=0, metavar="N",
+                   help="seed of the noise generator (default 0): the same seed gives the same record")
     options.add_out(p, "the measured record to write (CSV)", metavar="DATA.csv", required=True, aliases=("--output",))
     p.add_argument("--write-deck", metavar="FILE", help="also write the deck with the injected effects")
     options.add_adaptive_solver(p, rtol=1e-9, atol=1e-12, what="the run the record is sampled from")
@@ -50,8 +56,7 @@ def run(args) -> int:
     from mimic.fit.data import format_record, write_text_atomic
     from mimic.fit.synth import parse_effect, synthesize
 
-    if not Path(args.deck).is_file():
-        raise UsageError(f"no such deck file: {args.deck}")
+    options.existing_deck(args.deck)
     if args.noise < 0 or args.quantum < 0:
         raise UsageError("--noise and --quantum must not be negative")
     from mimic.report.atomic import check_target

@@ -12,7 +12,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from mimic.errors import UsageError
+from mimic.cli import options
 
 
 def register(subparsers) -> None:
@@ -26,8 +26,6 @@ def register(subparsers) -> None:
     )
     parser.add_argument("deck", help="the deck file")
     parser.add_argument("--to", required=True, choices=("mimic", "csmp"), help="the dialect to write")
-    from mimic.cli import options
-
     options.add_out(parser, "write to FILE (default: stdout)", metavar="FILE", aliases=("--output",))
     add_dialect_option(parser)
     one_line_errors(parser)
@@ -51,8 +49,7 @@ def translated_text(deck, to: str) -> tuple[str, tuple[str, ...]]:
 def translate_command(args) -> int:
     from mimic.parse import parse_file
 
-    if not Path(args.deck).is_file():
-        raise UsageError(f"no such deck file: {args.deck}")
+    options.existing_deck(args.deck)
     deck = parse_file(args.deck, args.dialect)
     text, notes = translated_text(deck, args.to)
     for note in notes:

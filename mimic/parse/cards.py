@@ -84,5 +84,7 @@ def split_lcv_field(text: str) -> tuple[str | None, str]:
 
 
 def title_text(card: RawCard) -> str:
-    """The text of a comment or title card without its column-1 marker."""
-    return card.text[1:].strip()
+    """The text of a comment or title card without its column-1 marker, and without the
+    asterisks framing a banner (``*** MIMIC SOURCE-LANGUAGE PROGRAM ***``)."""
+    text = card.text[1:].strip()
+    return text.strip("*").strip() if text.startswith("*") else text

@@ -40,11 +40,8 @@ def describe(model: ir.SortedModel) -> dict:
 
 
 def title(deck: ir.Deck) -> str:
-    """The first '/' title card's text, else the first comment, else the file name."""
-    for line in deck.lines:
-        if line.startswith("/") and line[1:].strip():
-            return line[1:].strip()
-    return deck.titles[0] if deck.titles else deck.path
+    """The deck's title (:attr:`mimic.ir.Deck.title`), else the file name."""
+    return deck.title or deck.path
 
 
 def start_values(model: ir.SortedModel, parameters: dict[str, float]) -> dict[str, float]:

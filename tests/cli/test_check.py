@@ -78,7 +78,7 @@ def test_a_loop_is_shown_with_its_tear_variables_and_said_to_be_solved(tmp_path)
 
 def test_a_missing_deck_is_a_usage_error(tmp_path):
     result = mimic_check(str(tmp_path / "absent.deck"))
-    assert result.returncode == 2 and "cannot read deck" in result.stderr
+    assert result.returncode == 2 and "no such deck file" in result.stderr
 
 
 @pytest.mark.parametrize("path", EXAMPLES, ids=lambda p: p.stem)

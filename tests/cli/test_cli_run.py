@@ -50,7 +50,7 @@ def sweep(tmp_path_factory):
         (["run", "no/such.deck"], ["no such deck file: no/such.deck"]),
         (["run", POLYNOMIAL, "KMC"], ["'KMC' is not NAME=VALUE"]),
         (["run", POLYNOMIAL, "KMC=fast"], ["'fast' is not a number"]),
-        (["run", POLYNOMIAL, "KMC=2000,"], ["KMC= needs a value"]),
+        (["run", POLYNOMIAL, "KMC=2000,"], ["KMC=2000,: an empty value in the comma list"]),
         (["run", POLYNOMIAL, "KMX=2000"], ["KMX is not a CON or PAR name", "did you mean KMC?"]),
         (["run", POLYNOMIAL, "--method", "euler"], ["unknown method 'euler' (known: auto, dp5, rk4, radau)"]),
         (["run", POLYNOMIAL, "--bogus"], ["unrecognized arguments: --bogus"]),

@@ -66,8 +66,8 @@ def translate(deck: ir.Deck) -> Translation:
     notes = [f"{old} is written {new} (not a CSMP name)" for old, new in renames.items()]
     problems: list[Diagnostic] = []
     specials = _specials(deck)
-    lines = [f"TITLE {t}" for t in deck.titles if t.strip()][:1]
-    lines += [f"* {t}" for t in deck.titles[1:] if t.strip()]
+    lines = [f"TITLE {deck.title}"] if deck.title else []
+    lines += [f"* {t}" for t in deck.titles if t.strip() and t.strip() != deck.title]
     body: list[str] = []
     timer: dict[str, float] = {}
     finish: list[str] = []
