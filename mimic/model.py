@@ -672,10 +672,12 @@ def plot(runs, *names: str, ax=None, x: str = "T", **line_kwargs):
         for n in chosen:
             label = f"{n}, {r.label}" if several else n
             ax.plot(r[x], r[n], label=label, **line_kwargs)
-    from mimic.report.plots import axis_label
+    from mimic.report.plots import axis_label, equal_scales
 
     units = runs[0].model.units if runs else {}
     ax.set_xlabel(axis_label(x.upper(), units))
+    if chosen_all and equal_scales(x, chosen_all, units):
+        ax.set_aspect("equal", adjustable="datalim")
     if len(chosen_all) == 1:
         ax.set_ylabel(axis_label(chosen_all[0], units))
     if several or len(chosen_all) > 1:

@@ -56,6 +56,14 @@ def axis_label(name: str, units=None) -> str:
     return f"{name} [{unit}]" if unit else name
 
 
+def equal_scales(x_name: str, y_names: Sequence[str], units=None) -> bool:
+    """Whether a plot's axes should share one scale: a phase or orbit plot (X not T)
+    whose X and every Y are declared in the same unit (Kepler's X and Y, both in a)."""
+    units = units or {}
+    unit = units.get(x_name.upper())
+    return x_name.upper() != "T" and unit is not None and all(units.get(n.upper()) == unit for n in y_names)
+
+
 def window_mask(values, low: float, high: float):
     """Boolean mask of ``low <= values <= high`` (numpy array)."""
     import numpy as np
@@ -148,6 +156,8 @@ def draw_plot(runs: Sequence[RunData], plot: Sequence[str], window=None, title: 
         axes.set_xlim(window[1], window[2])
     axes.set_xlabel(axis_label(x_name, units))
     axes.set_ylabel(", ".join(axis_label(n, units) for n in y_names))
+    if equal_scales(x_name, y_names, units):
+        axes.set_aspect("equal", adjustable="datalim")
     # A fixed title height: matplotlib's automatic one measures every tick label (~25% of a draw).
     axes.set_title(title or f"PLO({', '.join(plot)})", y=1.0, pad=6)
     axes.grid(True, linewidth=0.4, alpha=0.6)
