@@ -36,7 +36,9 @@ def register(subparsers) -> None:
     parser.add_argument("--seed", type=int, default=0, help="random seed of the draws (default 0)")
     parser.add_argument("--workers", type=int, help="LocalCluster worker processes (default: one per core; 0: no cluster, this process)")
     parser.add_argument("--scheduler", metavar="ADDRESS", help="run on an existing Dask cluster (tcp://host:8786)")
-    parser.add_argument("--chunk", type=int, metavar="R", help="runs per chunk (default: about 3 s of work each)")
+    parser.add_argument("--chunk", type=int, metavar="R",
+                        help="runs per chunk, each one Parquet file (default: one chunk a worker up to 2,000 runs "
+                        "a worker, else two a worker, at most 20,000 runs and 1 GB of output each)")
     parser.add_argument("--resume", action="store_true", help="skip the chunks already in the dataset")
     parser.add_argument("--overwrite", action="store_true", help="remove a dataset already at --out first")
     parser.add_argument("--retries", type=int, default=3, help="times a failing chunk is tried again (default 3)")
@@ -83,6 +85,10 @@ def sweep_command(args) -> int:
                                     progress=not args.quiet, retries=args.retries)
     except execution.SweepFailed as exc:
         raise RunError(str(exc)) from None
+    except KeyboardInterrupt:
+        print(f"\nmimic sweep: interrupted; the chunks finished so far are kept in {args.out}: "
+              "run the same command with --resume to continue", file=sys.stderr)
+        return 130
     print(summary.line())
     sys.stdout.flush()
     return 0

@@ -125,9 +125,35 @@ def connect(client=None, workers: int | None = None, scheduler: str | None = Non
             yield c, max(len(c.scheduler_info().get("workers", {})), 1)
         return
     n = workers or os.cpu_count() or 1
-    with local_cluster(n) as cluster, Client(cluster) as c:
+    with main_module_left_out(), local_cluster(n) as cluster, Client(cluster) as c:
         start_workers(c)
         yield c, n
+
+
+@contextlib.contextmanager
+def main_module_left_out():
+    """While a local cluster runs, its worker processes start without importing the
+    caller's ``__main__``.
+
+    Python's "spawn" start (Dask's default) runs the parent's main script again in every
+    new process, so a plain script that calls ``mimic.sweep(..., workers=2)`` without an
+    ``if __name__ == "__main__":`` guard would start the sweep again in each worker and
+    fail ("Nanny failed to start"). A sweep's workers run only mimic's own code (specs and
+    metrics are text, never callables), so they need nothing of the script: the main
+    module's ``__file__`` and ``__spec__``, which tell multiprocessing what to re-run, are
+    hidden for the cluster's life (a worker restarted after a crash starts the same way).
+    """
+    import sys
+
+    main = sys.modules.get("__main__")
+    hidden = {name: getattr(main, name) for name in ("__file__", "__spec__") if main is not None and hasattr(main, name)}
+    for name in hidden:
+        setattr(main, name, None) if name == "__spec__" else delattr(main, name)
+    try:
+        yield
+    finally:
+        for name, value in hidden.items():
+            setattr(main, name, value)
 
 
 BLAS_THREAD_VARIABLES = ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS")

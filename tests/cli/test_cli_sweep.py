@@ -95,3 +95,23 @@ def test_a_sweep_in_this_process_writes_the_dataset_and_reports_progress(tmp_pat
     assert main(argv) == 2 and "--resume" in capsys.readouterr().err  # the dataset is there
     assert main(argv + ["--resume", "--quiet"]) == 0
     assert "3 runs (0 failed, 3 already on disk)" in capsys.readouterr().out
+
+
+def test_ctrl_c_keeps_the_chunks_done_and_names_resume(tmp_path):
+    import signal
+    import subprocess
+    import time
+
+    deck = Path(__file__).resolve().parents[2] / "decks" / "examples" / "spring_mass.deck"
+    out = tmp_path / "s.parquet"
+    command = [sys.executable, "-m", "mimic", "sweep", str(deck), "K=lin:10:50:2000", "--metric", "xmax=max:X",
+               "--workers", "0", "--chunk", "2", "-o", str(out)]
+    process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 60
+    while not list(out.glob("part-*.parquet")) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    process.send_signal(signal.SIGINT)
+    _, err = process.communicate(timeout=60)
+    assert process.returncode == 130 and "Traceback" not in err
+    assert f"the chunks finished so far are kept in {out}: run the same command with --resume to continue" in err
+    assert list(out.glob("part-*.parquet"))

@@ -130,3 +130,27 @@ def test_a_sweep_clusters_workers_keep_glibcs_malloc_thresholds_and_their_share_
     assert set(client.run(_malloc_trim_threshold).values()) == {None}
     expected = str(max(1, (os.cpu_count() or 1) // 2))
     assert set(client.run(os.environ.get, "OMP_NUM_THREADS").values()) == {expected}
+
+
+def test_a_plain_script_without_the_main_guard_sweeps_on_local_workers(tmp_path):
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    deck = Path(__file__).resolve().parents[2] / "decks" / "examples" / "spring_mass.deck"
+    script = tmp_path / "plain.py"  # no `if __name__ == "__main__":`: the workers must not run it again
+    script.write_text(f"import mimic\nrows = mimic.sweep({str(deck)!r}, {{'K': [30.0, 40.0]}}, ['xmax=max:X'], workers=2)\n"
+                      "print('rows', len(rows))\n")
+    result = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=180, cwd=tmp_path)
+    assert result.returncode == 0 and result.stdout.split() == ["rows", "4"], result.stdout + result.stderr
+    assert "Traceback" not in result.stderr
+
+
+def test_the_main_module_is_hidden_from_the_workers_only_while_the_cluster_runs():
+    import sys
+
+    main = sys.modules["__main__"]
+    before = (getattr(main, "__file__", None), getattr(main, "__spec__", None))
+    with execution.main_module_left_out():
+        assert getattr(main, "__file__", None) is None and getattr(main, "__spec__", None) is None
+    assert (getattr(main, "__file__", None), getattr(main, "__spec__", None)) == before
