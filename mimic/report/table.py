@@ -17,9 +17,10 @@ PER_LINE = 6  # 6 x 13 = 78 columns: a terminal (and a 1964 printer) line
 
 
 def title_block(titles: Sequence[str], path: str = "") -> str:
-    """The deck's title/comment cards, as the listing's header."""
+    """The deck's title/comment cards, as the listing's header (without ``* UNITS:`` cards,
+    which are for the plots)."""
     lines = [f"MIMIC deck {path}"] if path else []
-    lines += [t.rstrip() for t in titles]
+    lines += [t.rstrip() for t in titles if not t.upper().startswith("UNITS:")]
     return "\n".join(lines)
 
 
