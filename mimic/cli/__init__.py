@@ -14,7 +14,7 @@ import sys
 
 from mimic.errors import DeckError, MimicError, RunError, UsageError
 
-SUBCOMMANDS = ("check", "compile", "run", "graph", "cam", "reproduce", "fit", "synth", "translate", "sweep")
+SUBCOMMANDS = ("check", "compile", "run", "graph", "cam", "reproduce", "fit", "synth", "translate", "sweep", "studio")
 
 EXIT_OK, EXIT_DECK, EXIT_USAGE, EXIT_RUN = 0, 1, 2, 3
 
