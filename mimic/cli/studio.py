@@ -54,6 +54,21 @@ def bind(studio, port: int | None, log):
     raise UsageError(f"cannot listen on 127.0.0.1, {tried}: {last.strerror if last else 'in use'} (give --port N)")
 
 
+def open_browser(url: str) -> None:
+    """Open ``url`` in the desktop's browser; without a desktop (no DISPLAY on Linux, as over
+    ssh) do nothing, rather than let ``webbrowser`` start a text browser in this terminal."""
+    import os
+    import webbrowser
+
+    if sys.platform.startswith("linux") and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+        print("  (no desktop here: open the address in a browser on this machine)", flush=True)
+        return
+    try:
+        webbrowser.open(url)
+    except Exception:  # no browser: the address is printed
+        pass
+
+
 def studio_command(args) -> int:
     from mimic.studio.api import Limits, Studio
     from mimic.studio.server import warm_up
@@ -82,12 +97,7 @@ def studio_command(args) -> int:
     print(f"mimic studio: {workspace.root} at {server.url}", flush=True)
     print("  (only this machine can reach it; the address carries the studio's key. Ctrl-C stops it.)", flush=True)
     if not args.no_browser:
-        import webbrowser
-
-        try:
-            webbrowser.open(server.url)
-        except Exception:  # no browser here: the address is printed
-            pass
+        open_browser(server.url)
     try:
         server.serve_forever(poll_interval=0.25)
     except KeyboardInterrupt:

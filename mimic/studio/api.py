@@ -22,7 +22,7 @@ from collections import OrderedDict
 from dataclasses import dataclass
 from types import SimpleNamespace
 
-from mimic.errors import DeckError, MimicError, RunError, UsageError
+from mimic.errors import DeckError, MimicError, RunError, RunStopped, UsageError
 from mimic.studio.workspace import Workspace, WorkspaceError
 
 
@@ -324,25 +324,21 @@ class Studio:
             raise ApiError(400, str(exc)) from None
         if len(runs_params) > self.limits.runs:
             raise ApiError(413, f"{len(runs_params)} runs asked for, over the studio's limit of {self.limits.runs} per run request")
-        names = list(model.variable_names)
         estimate = _output_estimate(model, runs_params, dt)
-        if estimate is not None and estimate * len(names) > self.limits.output_values:
-            table = _table_names(model)
-            if estimate * len(table) > self.limits.output_values:
-                raise ApiError(413, f"the runs would print {estimate:,} output times, {estimate * len(table):,} values, over "
-                                    f"the studio's output limit of {self.limits.output_values:,}; give a larger DT",
-                               limit="output")
-        from mimic.cli.run import Watchdog
-
-        watchdog = Watchdog(lambda *args: None, self.limits.run_seconds)
+        if estimate is not None and 2 * estimate > self.limits.output_values:  # not even T and one variable
+            raise ApiError(413, f"the runs would print {estimate:,} output times, over the studio's output limit of "
+                                f"{self.limits.output_values:,} values; give a larger DT", limit="output")
+        deadline = Deadline(self.limits.run_seconds)
         if not self._run_slot.acquire(timeout=self.limits.run_seconds):
             raise ApiError(503, "another run is still going; try again when it has finished")
         try:
-            runs = model.simulate(dt=dt, progress=watchdog, max_steps=self.limits.steps, **overrides)
+            runs = model.simulate(dt=dt, progress=deadline, max_steps=self.limits.steps, **overrides)
         except RunError as exc:
             if not exc.partial:
                 raise ApiError(422, f"the run failed: {exc}") from None
             runs = list(exc.partial)
+        except RunStopped as exc:  # stopped outside a run (between runs): nothing to show
+            raise ApiError(503, f"{exc}; nothing was kept", limit="time") from None
         except DeckError as exc:
             raise ApiError(422, "the deck cannot run", _sorted_diagnostics(exc.diagnostics)) from None
         except UsageError as exc:
@@ -350,12 +346,13 @@ class Studio:
         finally:
             self._run_slot.release()
         simulated = time.perf_counter()
+        names = list(model.variable_names)
+        sent = _sent_names(model, request.get("want"), runs, self.limits)
+        table = _table_names(model)
         limited = None
-        total = sum(len(r.t) for r in runs)
-        if total * len(names) > self.limits.output_values:
-            names = _table_names(model)
-            limited = (f"only the OUT and PLO variables are sent: all {len(model.variable_names)} variables would be "
-                       f"{total * len(model.variable_names):,} values, over the limit of {self.limits.output_values:,}")
+        if len(sent) < len(table):
+            limited = (f"only {', '.join(sent)} of the OUT and PLO variables are sent: the others would go over "
+                       f"the studio's output limit of {self.limits.output_values:,} values")
         run_id = secrets.token_hex(8)
         with self._results_lock:
             self.results[run_id] = (model, runs, overrides)
@@ -365,13 +362,12 @@ class Studio:
             "run_id": run_id,
             "deck": model.path,
             "names": names,
+            "sent": sent,
             "table_names": _table_names(model),
             "plots": [list(p) for p in model.plots],
             "window": _window(model),
             "units": dict(model.units),
-            "runs": [_run_dict(r, names) for r in runs],
-            "listing": _listing(model, runs, overrides),
-            "printer_plots": _printer_plots(model, runs),
+            "runs": [_run_dict(r, sent) for r in runs],
             "limited": limited,
             "stopped": [r.label for r in runs if not r.ok and r.message.startswith("stopped:")],
         }
@@ -379,16 +375,42 @@ class Studio:
         body["elapsed_s"] = round(time.perf_counter() - started, 4)
         return body
 
+    def values(self, request: dict) -> dict:
+        """More variables of a run (``run_id``, ``names``): what the page plots beyond what the run sent."""
+        model, runs, _ = self._result(request)
+        names = request.get("names")
+        if not isinstance(names, list) or not all(isinstance(n, str) for n in names):
+            raise ApiError(400, "'names' must be a list of variable names")
+        unknown = [n for n in names if n not in model.variable_names]
+        if unknown:
+            from mimic.errors import closest
+
+            hint = closest(unknown[0], model.variable_names)
+            raise ApiError(400, f"{unknown[0]} is not a variable of the deck" + (f"; did you mean {hint}?" if hint else ""))
+        total = sum(len(r.t) for r in runs) * len(names)
+        if total > self.limits.output_values:
+            raise ApiError(413, f"{total:,} values asked for, over the studio's output limit of {self.limits.output_values:,}",
+                           limit="output")
+        return {"runs": [{n: _floats(r.values()[n]) for n in names if n != "T"} for r in runs]}
+
+    def listing(self, request: dict) -> dict:
+        """The run's printed listing and printer plots, as ``mimic run`` and ``--printer-plot`` print them."""
+        model, runs, overrides = self._result(request)
+        return {"listing": _listing(model, runs, overrides), "printer_plots": _printer_plots(model, runs)}
+
+    def _result(self, request: dict):
+        with self._results_lock:
+            found = self.results.get(str(request.get("run_id")))
+        if found is None:
+            raise ApiError(404, "that run is no longer kept; run the deck again")
+        return found
+
     def csv(self, request: dict) -> str:
         """The CSV of a run (``run_id``) as ``mimic run --out`` writes it (``all``: every variable)."""
         from mimic.report.csvout import csv_text
         from mimic.report.series import from_run
 
-        with self._results_lock:
-            found = self.results.get(str(request.get("run_id")))
-        if found is None:
-            raise ApiError(404, "that run is no longer kept; run the deck again")
-        model, runs, _ = found
+        model, runs, _ = self._result(request)
         columns = tuple(model.variable_names) if request.get("all") else tuple(_table_names(model))
         return csv_text([from_run(r, columns) for r in runs], columns)
 
@@ -406,6 +428,21 @@ class Studio:
             raise ApiError(422, str(exc)) from None
 
 
+class Deadline:
+    """The engine's progress callback: stops the runs (RunStopped, their output kept) once
+    the studio's run time is spent; the call that reports the runs finished never stops them."""
+
+    def __init__(self, seconds: float):
+        self.seconds = seconds
+        self.deadline = time.monotonic() + seconds
+
+    def __call__(self, done=0, total=0, *rest) -> None:
+        if total and done >= total:
+            return
+        if time.monotonic() > self.deadline:
+            raise RunStopped(f"stopped: the studio's run-time limit of {self.seconds:g} s ran out (mimic studio --timeout)")
+
+
 def _table_names(model) -> list[str]:
     from mimic.report.series import table_names
 
@@ -414,6 +451,17 @@ def _table_names(model) -> list[str]:
     if window is not None and window[0] not in names:
         names.append(window[0])
     return names
+
+
+def _sent_names(model, want, runs, limits: Limits) -> list[str]:
+    """The variables a run sends at once: the OUT/PLO ones and those the page asks for
+    (``want``, unknown names ignored), as many as the output limit allows."""
+    names = _table_names(model)
+    if isinstance(want, list):
+        known = set(model.variable_names)
+        names += [n for n in want if isinstance(n, str) and n in known and n not in names]
+    rows = max(1, sum(len(r.t) for r in runs))
+    return names[: max(1, limits.output_values // rows)]
 
 
 def _window(model) -> dict | None:

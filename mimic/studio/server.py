@@ -1,7 +1,7 @@
 """The studio's HTTP server: the standard library's ``ThreadingHTTPServer`` on the loopback address.
 
 Why the standard library: the studio serves one user's page, a few static files and a
-JSON API of seven calls; ``http.server`` does that with no dependency to install, audit or
+JSON API of ten calls; ``http.server`` does that with no dependency to install, audit or
 keep up to date in a classroom without internet, and its threads let the page check a deck
 while a run goes on. Its known weaknesses (no TLS, a simple request parser) do not matter
 on loopback, and the checks below are ours, in one place (:meth:`Handler.refusal`):
@@ -44,6 +44,8 @@ ENDPOINTS = {
     "/api/translate": ("POST", "translate", "json"),
     "/api/open": ("POST", "open", "json"),
     "/api/save": ("POST", "save", "json"),
+    "/api/values": ("POST", "values", "json"),
+    "/api/listing": ("POST", "listing", "json"),
     "/api/csv": ("POST", "csv", "csv"),
 }
 STATIC_FILES = ("index.html", "studio.css", "editor.js", "plot.js", "studio.js", "LICENSE.txt")

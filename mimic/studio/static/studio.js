@@ -69,7 +69,7 @@
     const list = result.diagnostics;
     $("diag-count").textContent = list.length ? `${result.errors} error(s), ${result.warnings} warning(s)` : "none: the deck sorts cleanly";
     $("diag-list").innerHTML = list.map((d, i) =>
-      `<li class="${d.severity}" data-i="${i}"><span class="where">${d.line || "-"}:${d.column || "-"}</span>` +
+      `<li class="${d.severity}" data-i="${i}"><span class="where">${d.line || "-"}:${d.column || "-"}</span> ` +
       `<span class="sev">${d.severity}</span> ${esc(d.message)}` + d.notes.map((n) => `<div class="note">= ${esc(n)}</div>`).join("") + "</li>").join("");
   }
 
@@ -278,12 +278,13 @@
     const started = performance.now();
     try {
       const dt = $("dt").value.trim();
-      const result = await api("/api/run", { ...deckRequest(), overrides: S.overrides, dt: dt || null });
+      const want = S.result ? [$("xvar").value, ...selectedY()] : [];
+      const result = await api("/api/run", { ...deckRequest(), overrides: S.overrides, dt: dt || null, want });
       if (S.result && $("hold").checked) { S.held.unshift(S.result); S.held = S.held.slice(0, 4); }
       if (!$("hold").checked) S.held = [];
       const first = !S.result || S.result.deck !== result.deck || JSON.stringify(S.result.plots) !== JSON.stringify(result.plots);
       S.result = result;
-      showRun(first);
+      await showRun(first);
       const ms = performance.now() - started;
       S.timings.runs.push({ ms, server_s: result.elapsed_s, simulate_s: result.simulate_s });
       const failed = result.runs.filter((r) => !r.ok);
@@ -300,15 +301,16 @@
     }
   }
 
-  function showRun(first) {
+  async function showRun(first) {
     const r = S.result;
     const names = ["T", ...r.names.filter((n) => n !== "T")];
     if (first) {
       $("preset").innerHTML = r.plots.map((p, i) => `<option value="${i}">PLO(${p.map(esc).join(", ")})</option>`).join("") + '<option value="custom">any variables…</option>';
       $("xvar").innerHTML = names.map((n) => `<option>${esc(n)}</option>`).join("");
       $("yvars").innerHTML = r.names.filter((n) => n !== "T").map((n) => `<label><input type="checkbox" value="${esc(n)}"> ${esc(n)}</label><br>`).join("");
-      applyPreset(r.plots.length ? 0 : "custom");
       S.zoom = null;
+      $("preset").value = r.plots.length ? "0" : "custom";
+      presetAxes();
     }
     $("window-label").hidden = !r.window;
     if (r.window) $("window-label").lastChild.textContent = ` STP window (${r.window.variable} ${num(r.window.low)} to ${num(r.window.high)})`;
@@ -319,33 +321,58 @@
     $("stats").innerHTML = `<table><tr><th>run</th><th>status</th><th>steps</th><th>rejected</th><th>f-evals</th><th>events</th><th>sliding (s)</th><th>outputs</th><th>wall (s)</th></tr>` +
       r.runs.map((x) => `<tr><td>${esc(x.label)}</td><td>${esc(x.status)}</td><td class="num">${x.stats.steps}</td><td class="num">${x.stats.rejected}</td>` +
         `<td class="num">${x.stats.nfev}</td><td class="num">${x.stats.events}</td><td class="num">${num(x.stats.sliding_time || 0)}</td><td class="num">${x.t.length}</td><td class="num">${num(x.stats.wall_s || 0)}</td></tr>`).join("") + "</table>";
-    $("listing").textContent = r.listing;
-    $("printer").textContent = r.printer_plots;
-    drawPlot();
+    $("listing").textContent = ""; $("printer").textContent = "";
+    await drawPlot();
+    showListing();
   }
 
-  function applyPreset(which) {
+  // The printed listing and printer plots come when one of them is open (they are long).
+  async function showListing() {
     const r = S.result;
-    $("preset").value = String(which);
+    if (!r || S.listed === r.run_id || !document.querySelector("details.printed[open]")) return;
+    S.listed = r.run_id;
+    try {
+      const printed = await api("/api/listing", { run_id: r.run_id });
+      $("listing").textContent = printed.listing; $("printer").textContent = printed.printer_plots;
+    } catch (e) { S.listed = null; $("listing").textContent = e.message; }
+  }
+
+  // Variables the run did not send (only its OUT/PLO ones and those plotted then) are asked for.
+  async function fetchMissing(names) {
+    const r = S.result;
+    const missing = names.filter((n) => n !== "T" && !r.sent.includes(n));
+    if (!missing.length) return true;
+    try {
+      const more = await api("/api/values", { run_id: r.run_id, names: missing });
+      more.runs.forEach((values, k) => Object.assign(r.runs[k].values, values));
+      r.sent.push(...missing);
+      return true;
+    } catch (e) { status(e.message, "run-status"); return false; }
+  }
+
+  // The x and y of the chosen PLO statement (or, for "any variables", the first table variable).
+  function presetAxes() {
+    const r = S.result, which = $("preset").value;
     if (which === "custom") {
       $("ychoice").open = true;
-      if (!selectedY().length) { const first = r.table_names.find((n) => n !== "T") || r.names[0]; setY([first]); }
-      return drawPlot();
+      if (!selectedY().length) setY([r.table_names.find((n) => n !== "T") || r.names[0]]);
+      return;
     }
     const [x, ...ys] = r.plots[Number(which)];
     $("xvar").value = x;
     setY(ys);
-    drawPlot();
   }
+  function applyPreset() { presetAxes(); drawPlot(); }
   const selectedY = () => [...$("yvars").querySelectorAll("input:checked")].map((i) => i.value);
   function setY(list) { $("yvars").querySelectorAll("input").forEach((i) => { i.checked = list.includes(i.value); }); }
 
   function column(run, name) { return name === "T" ? run.t : run.values[name] || []; }
 
-  function drawPlot() {
+  async function drawPlot() {
     const r = S.result;
     if (!r) return;
     const x = $("xvar").value, ys = selectedY();
+    if (!(await fetchMissing([x, ...ys])) || r !== S.result) return;
     $("ynames").textContent = ys.join(", ") || "(choose)";
     const series = [], events = [], spans = [];
     const results = [r, ...S.held];
@@ -353,7 +380,7 @@
       res.runs.forEach((run, k) => {
         const colour = MimicPlot.COLOURS[k % MimicPlot.COLOURS.length];
         ys.forEach((y, j) => {
-          if (!res.names.includes(y)) return;
+          if (!res.sent.includes(y) || (x !== "T" && !res.sent.includes(x))) return;
           series.push({ x: column(run, x), y: column(run, y), colour, dash: h ? "3 3" : MimicPlot.DASHES[j % MimicPlot.DASHES.length],
                         opacity: h ? 0.55 : 1, width: h ? 1.2 : 1.6,
                         label: (ys.length > 1 ? y + ", " : "") + run.label + (h ? " (earlier)" : "") });
@@ -389,7 +416,7 @@
   const stem = () => S.name.split("/").pop().replace(/\.[^.]*$/, "") || "deck";
 
   function load(deck) {
-    S.name = deck.name; S.example = !!deck.example; S.saved = deck.example ? "" : deck.text;
+    S.name = deck.name; S.example = !!deck.example; S.saved = deck.text;
     $("name").value = deck.name;
     editor.setMode(/\.csmp$/i.test(deck.name) ? "csmp" : "mimic", false);
     editor.value = deck.text;
@@ -461,7 +488,7 @@
     $("values").addEventListener("input", (e) => { if (e.target.type === "range") onSlide(e); });
     $("values").addEventListener("change", (e) => { if (e.target.type === "range") onSlide(e); else onField(e); });
     $("reset").addEventListener("click", () => { S.overrides = {}; $("values").dataset.key = ""; buildValues(); run(); });
-    $("preset").addEventListener("change", (e) => { S.zoom = null; applyPreset(e.target.value); });
+    $("preset").addEventListener("change", () => { S.zoom = null; applyPreset(); });
     $("xvar").addEventListener("change", () => { S.zoom = null; $("preset").value = "custom"; drawPlot(); });
     $("yvars").addEventListener("change", () => { S.zoom = null; $("preset").value = "custom"; drawPlot(); });
     $("window").addEventListener("change", () => { S.zoom = null; drawPlot(); });
@@ -472,6 +499,7 @@
     $("csv-all").addEventListener("click", () => csv(true));
     $("png").addEventListener("click", () => MimicPlot.toPNG($("plot"), (blob) => download(blob, `${stem()}.png`)));
     $("graph-constants").addEventListener("change", showGraph);
+    document.querySelectorAll("details.printed").forEach((d) => d.addEventListener("toggle", showListing));
     $("graph").addEventListener("click", (e) => { const n = e.target.closest(".node"); if (n) selectNode(n); });
     $("translate").addEventListener("click", translate);
     $("translate-open").addEventListener("click", () => {
