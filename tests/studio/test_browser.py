@@ -28,7 +28,10 @@ WAIT_S = 20
 _why = studio_browser.missing()
 if _why and studio_browser.required():
     pytest.fail(f"MIMIC_BROWSER_TESTS=required, but {_why}", pytrace=False)
-pytestmark = pytest.mark.skipif(_why is not None, reason=f"no browser for the studio's browser tests: {_why}")
+pytestmark = [
+    pytest.mark.skipif(_why is not None, reason=f"no browser for the studio's browser tests: {_why}"),
+    pytest.mark.xdist_group("studio_browser"),  # the steps share one page, in order, on one worker
+]
 
 
 @pytest.fixture(scope="module")
