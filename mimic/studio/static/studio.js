@@ -376,9 +376,10 @@
     $("ynames").textContent = ys.join(", ") || "(choose)";
     const series = [], events = [], spans = [];
     const results = [r, ...S.held];
+    let n = 0;  // runs drawn so far: each run its own colour, the earlier ones after the latest
     results.forEach((res, h) => {
-      res.runs.forEach((run, k) => {
-        const colour = MimicPlot.COLOURS[k % MimicPlot.COLOURS.length];
+      res.runs.forEach((run) => {
+        const colour = MimicPlot.COLOURS[n++ % MimicPlot.COLOURS.length];
         ys.forEach((y, j) => {
           if (!res.sent.includes(y) || (x !== "T" && !res.sent.includes(x))) return;
           series.push({ x: column(run, x), y: column(run, y), colour, dash: h ? "3 3" : MimicPlot.DASHES[j % MimicPlot.DASHES.length],
