@@ -106,6 +106,7 @@ def main() -> None:
         print(figures("  of which the server (simulate, reply)", [1000 * r["server_s"] for r in runs]))
         print(figures("  of which the simulation", [1000 * r["simulate_s"] for r in runs]))
         print(f"load average {os.getloadavg()[0]:.2f} after")
+        reference(studio, args.repeat)
 
         if args.screenshots:
             out = Path(args.screenshots)
@@ -115,6 +116,27 @@ def main() -> None:
         driver.quit()
         server.shutdown()
         server.server_close()
+
+
+def reference(studio, repeat: int) -> None:
+    """The same work in this process, at the same moment (the ratios hold on a noisy machine):
+    the API's check alone, and Model.simulate of the four runs alone."""
+    import time
+
+    import mimic
+
+    text = (ROOT / "decks" / "polynomial.deck").read_text()
+    checks, sims = [], []
+    model = mimic.loads(text, "polynomial.deck")
+    for _ in range(repeat):
+        t = time.perf_counter()
+        studio.check({"text": text, "name": "polynomial.deck"})
+        checks.append(1000 * (time.perf_counter() - t))
+        t = time.perf_counter()
+        model.simulate()
+        sims.append(1000 * (time.perf_counter() - t))
+    print(figures("reference, in process: the API's check of the polynomial deck", checks))
+    print(figures("reference, in process: Model.simulate() of its four runs", sims))
 
 
 def shots(driver, out: Path, ActionChains, Keys, Select) -> None:

@@ -205,10 +205,12 @@
   }
 
   // ------------------------------------------------------------------ values (sliders) and runs
-  // A slider spans a tenth to ten times a positive value on a log scale, or +-10 around others.
+  // A slider spans a tenth of the deck's smallest value to ten times its largest on a log
+  // scale (positive values), or +-10 times around others.
   const SLIDER_STEPS = 1000;
-  function sliderScale(v) {
-    if (v > 0) return { log: true, lo: Math.log(v / 10), hi: Math.log(v * 10) };
+  function sliderScale(values) {
+    const v = values[0], lo = Math.min(...values), hi = Math.max(...values);
+    if (lo > 0) return { log: true, lo: Math.log(lo / 10), hi: Math.log(hi * 10) };
     const span = Math.max(1, 10 * Math.abs(v));
     return { log: false, lo: v - span, hi: v + span };
   }
@@ -246,7 +248,7 @@
     if (!slider) return;
     const given = S.overrides[name];
     const values = given === undefined ? deckValues(name) : [].concat(given);
-    const sc = sliderScale(deckValues(name)[0]);
+    const sc = sliderScale(deckValues(name));
     slider.value = toSlider(sc, values[0]);
     field.value = values.map(num).join(", ");
     field.classList.toggle("changed", given !== undefined);
@@ -254,7 +256,7 @@
 
   function onSlide(e) {
     const name = e.target.dataset.name;
-    S.overrides[name] = fromSlider(sliderScale(deckValues(name)[0]), Number(e.target.value));
+    S.overrides[name] = fromSlider(sliderScale(deckValues(name)), Number(e.target.value));
     showValue(name);
     scheduleRun(e.type === "change" ? 0 : RERUN_DELAY_MS);
   }
