@@ -178,7 +178,7 @@ def shots(driver, out: Path, ActionChains, Keys, Select) -> None:
     tab(driver, "code")
     wait(driver, "return document.getElementById('code').textContent.length > 100")
     driver.execute_script("""const c = document.getElementById('code');
-        const at = c.textContent.indexOf('def rhs_scalar'); c.scrollTop = 15 * c.textContent.slice(0, at).split('\\n').length;""")
+        const at = c.textContent.indexOf('def rhs_scalar'); c.scrollTop = 15 * (c.textContent.slice(0, at).split("\\n").length - 1);""")
     save("code")
     Select(driver.find_element("id", "open")).select_by_value("e:csmp/spring_mass.csmp")
     wait(driver, "return document.getElementById('dialect').textContent === 'CSMP III'")

@@ -135,6 +135,10 @@ def test_a_run_draws_every_output_point_of_every_run(page):
     assert [s["drawn"] for s in plotted(page)] == [len(r.t) for r in mimic.load(DECKS / "polynomial.deck").simulate()]
     page.find_element("id", "window").click()
     assert css(page, "#plot line.event") and len(css(page, "#stats tr")) == 5
+    png = page.execute_async_script("""const done = arguments[arguments.length - 1];
+        MimicPlot.toPNG(document.getElementById('plot'), (blob) => blob.arrayBuffer().then((b) =>
+            done({type: blob.type, size: blob.size, magic: Array.from(new Uint8Array(b).slice(1, 4))})));""")
+    assert png["type"] == "image/png" and png["size"] > 10_000 and bytes(png["magic"]) == b"PNG"
     page.find_element("css selector", "details.printed summary").click()
     wait_for(page, "return document.getElementById('listing').textContent.includes('RUN 4 OF 4')")
     runs = page.execute_script("return window.studio.timings.runs")
