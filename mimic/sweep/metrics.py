@@ -32,7 +32,7 @@ from typing import ClassVar, Sequence
 
 import numpy as np
 
-from mimic.errors import UsageError, closest
+from mimic.errors import UsageError, meant
 from mimic.sweep.specs import parse_number
 
 COLUMN = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
@@ -200,7 +200,7 @@ def check_metrics(metrics: Sequence[Metric], variables: Sequence[str], parameter
     names: set[str] = set(n.upper() for n in parameters)
     for metric in metrics:
         if metric.variable not in known:
-            hint = closest(metric.variable, sorted(known))
+            hint = meant(metric.variable, sorted(known))
             raise UsageError(f"--metric {metric.text}: {metric.variable} is not a variable of {path}"
                              + (f" (did you mean {hint}?)" if hint else ""))
         if metric.name.upper() in names:
