@@ -15,6 +15,7 @@ import contextlib
 import logging
 import math
 import os
+import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -142,8 +143,6 @@ def main_module_left_out():
     module's ``__file__`` and ``__spec__``, which tell multiprocessing what to re-run, are
     hidden for the cluster's life (a worker restarted after a crash starts the same way).
     """
-    import sys
-
     main = sys.modules.get("__main__")
     hidden = {name: getattr(main, name) for name in ("__file__", "__spec__") if main is not None and hasattr(main, name)}
     for name in hidden:
