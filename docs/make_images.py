@@ -2,6 +2,7 @@
 
     python docs/make_images.py                                        # the quick ones (seconds)
     python docs/make_images.py --sweeps KOSTER.parquet TOLERANCE.parquet   # and the sweep figures
+    python docs/make_images.py --studio                               # and the studio's screenshots
 
 The quick images are drawn from runs made here: the lens displacement error of the
 polynomial deck for its four cam-drive stiffnesses (``mimic run decks/polynomial.deck
@@ -11,7 +12,9 @@ need the two showcase datasets (10,000 runs each, docs/sweep.md): Koster's desig
 residual vibration ratio (lens p-p over the start of scan, t = .2 .. .3 s, divided by twice
 the stroke H: the zero-to-peak amplitude over the stroke, Koster's u0/hm) over the (tau, Fa)
 plane with Table 5's three runs marked; and the tolerance study, a histogram of the lens p-p
-with the share above .001 in. ``docs/img/images.json`` records, per image, the command
+with the share above .001 in. The studio's screenshots are taken in headless Chromium by
+``benchmarks/bench_studio.py --screenshots`` (Debian's chromium and chromium-driver).
+``docs/img/images.json`` records, per image, the command
 that drew it and the digest of its deck's statements and data cards (comments left out),
 which the test holds to the decks as they are.
 """
@@ -149,10 +152,26 @@ def sweep_images(koster: Path, tolerance: Path, out: Path) -> dict[str, dict]:
     return records
 
 
+STUDIO_VIEWS = ("diagnostics", "sort", "graph", "code", "run", "translate")
+
+
+def studio_images(out: Path) -> dict[str, dict]:
+    """The studio's screenshots, one a view, on the polynomial deck; their records."""
+    import subprocess
+
+    command = [sys.executable, str(ROOT / "benchmarks" / "bench_studio.py"), "--repeat", "1", "--screenshots", str(out)]
+    if subprocess.run(command).returncode != 0:
+        raise SystemExit("benchmarks/bench_studio.py --screenshots failed")
+    deck = ROOT / "decks" / "polynomial.deck"
+    return {f"studio_{view}.png": {"made_by": "benchmarks/bench_studio.py --screenshots DIR", "deck": "decks/polynomial.deck",
+                                   "deck_sha256": deck_digest(deck)} for view in STUDIO_VIEWS}
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description="Draw the images of the README and docs/ into docs/img.")
     parser.add_argument("--sweeps", nargs=2, metavar=("KOSTER", "TOLERANCE"), type=Path,
                         help="also the sweep figures, from the two showcase datasets (Parquet folders)")
+    parser.add_argument("--studio", action="store_true", help="also the studio's screenshots (headless Chromium)")
     parser.add_argument("--out", type=Path, default=IMAGES, help="where to draw them (default docs/img)")
     args = parser.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
@@ -160,6 +179,8 @@ def main(argv: list[str] | None = None) -> int:
     record.update(quick_images(args.out))
     if args.sweeps:
         record.update(sweep_images(*args.sweeps, args.out))
+    if args.studio:
+        record.update(studio_images(args.out))
     if args.out == IMAGES:
         RECORD.write_text(json.dumps(dict(sorted(record.items())), indent=2) + "\n")
     return 0

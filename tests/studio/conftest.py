@@ -35,8 +35,9 @@ class Log:
             return "".join(self.lines)
 
 
-def serve(folder: Path, initial: str | None = None, limits: Limits = Limits()):
-    """A started :class:`StudioServer` on a free port (call ``stop`` on it)."""
+def serve(folder: Path, initial: str | None = None, limits: Limits = Limits(run_seconds=600.0)):
+    """A started :class:`StudioServer` on a free port (call ``stop`` on it); the run-time
+    limit far above a run's cost, so that a loaded machine does not stop the runs compared."""
     studio = Studio(Workspace.open(folder, limits.deck_bytes), limits, initial=initial)
     server = StudioServer(studio, 0, log=Log())
     thread = threading.Thread(target=server.serve_forever, kwargs={"poll_interval": 0.05}, daemon=True)

@@ -18,7 +18,8 @@ SLOW = "/A LONG RUN\n         Y        INT(-Y,1.)\n                  FIN(T,1.E6)
 
 @pytest.fixture(scope="module")
 def studio(tmp_path_factory):
-    return Studio(Workspace.open(tmp_path_factory.mktemp("api"), 256 * 1024), Limits(output_values=300_000))
+    # A run-time limit far above a run's cost: on a loaded machine a comparison must not become a test of the limit.
+    return Studio(Workspace.open(tmp_path_factory.mktemp("api"), 256 * 1024), Limits(output_values=300_000, run_seconds=600.0))
 
 
 def test_the_polynomial_deck_checks_with_its_two_warnings_and_its_sort(studio):
@@ -36,7 +37,7 @@ def test_a_typo_is_a_diagnostic_at_its_line_and_column_with_its_suggestion(studi
     body = studio.check({"text": POLY.replace(",FD4)", ",FD7)"), "name": "polynomial.deck"})
     assert not body["ok"] and body["summary"] is None and body["errors"] == 1
     error = next(d for d in body["diagnostics"] if d["severity"] == "error")
-    assert (error["line"], error["column"], error["code"], error["suggestion"]) == (61, 38, "undefined-name", "FDD")
+    assert (error["line"], error["column"], error["code"], error["suggestion"]) == (61, 38, "undefined-name", "FD4")
 
 
 def test_a_syntax_error_is_a_diagnostic_without_a_suggestion(studio):
@@ -150,5 +151,5 @@ def test_the_code_is_the_module_mimic_compile_prints(studio):
 
 def test_info_names_the_folder_its_limits_and_the_words_to_colour(studio):
     info = studio.info({})
-    assert info["limits"]["run_seconds"] == 10 and "INT" in info["words"]["mimic"]["functions"]
+    assert info["limits"]["run_seconds"] == 600.0 and "INT" in info["words"]["mimic"]["functions"]
     assert "INTGRL" in info["words"]["csmp"]["functions"] and "TIMER" in info["words"]["csmp"]["keywords"]

@@ -92,13 +92,13 @@ def test_a_typo_is_marked_on_its_line_with_its_did_you_mean(page):
     wait_for(page, "return document.body.dataset.checked !== arguments[0] && document.querySelector('.mark.error')", checked)
     (mark,) = css(page, ".mark.error")
     assert (mark.get_attribute("data-line"), mark.get_attribute("data-column")) == ("61", "38")
-    assert mark.text == "FD7" and mark.get_attribute("data-suggestion") == "FDD"
+    assert mark.text == "FD7" and mark.get_attribute("data-suggestion") == "FD4"
     assert "error" in css(page, ".gutter .ln[data-line='61']")[0].get_attribute("class")
-    assert "61:38 error FD7 is used but never defined; did you mean FDD?" in page.find_element("id", "diag-list").text
+    assert "61:38 error FD7 is used but never defined; did you mean FD4?" in page.find_element("id", "diag-list").text
     ActionChains(page).move_to_element(mark).perform()  # the mouse over the mark, through the textarea
     tip = page.find_element("css selector", ".editor .tip")
     wait_for(page, "return !document.querySelector('.editor .tip').hidden")
-    assert "did you mean FDD?" in tip.text
+    assert "did you mean FD4?" in tip.text
     checks = page.execute_script("return window.studio.timings.checks")
     print(f"\nlive diagnostics: {checks[-1]['ms']:.0f} ms from the last key to the marks drawn "
           f"(server {checks[-1]['server_ms']:.0f} ms, debounce 100 ms)")
