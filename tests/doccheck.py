@@ -37,6 +37,7 @@ ROOT = Path(__file__).resolve().parents[1]
 DOCUMENTS = (ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md")))
 MARKER = re.compile(r"^<!--\s*doc-test:\s*(slow|skip)\b.*-->\s*$")
 FENCE = re.compile(r"^```\s*([A-Za-z]*)\s*$")
+COMMAND_TIMEOUT_S = 600  # a command that runs longer is a server or a slow block without its marker
 #: What differs from run to run: wall-clock times and rates.
 VARIABLE = (
     (re.compile(r"\bwall \d+(\.\d+)? s\b"), "wall <t> s"),
@@ -210,8 +211,13 @@ def run_document(document: Path, *, slow: bool = False) -> list[Step]:
                 continue
             if step.commands:
                 for command in step.commands:
-                    result = subprocess.run(["bash", "-c", command.text + " 2>&1"], capture_output=True, text=True,
-                                            env=env, cwd=folder, timeout=3600)
+                    try:
+                        result = subprocess.run(["bash", "-c", command.text + " 2>&1"], capture_output=True, text=True,
+                                                env=env, cwd=folder, timeout=COMMAND_TIMEOUT_S)
+                    except subprocess.TimeoutExpired:
+                        step.problems.append(f"{document.name}:{command.line}: `{command.text}` did not end within "
+                                             f"{COMMAND_TIMEOUT_S} s (a server or a slow block wants a doc-test marker)")
+                        continue
                     printed = result.stdout.splitlines()
                     if "Traceback (most recent call last)" in result.stdout:
                         step.problems.append(f"{document.name}:{command.line}: `{command.text}` raised:\n{result.stdout}")
