@@ -23,12 +23,21 @@ def register(subparsers) -> None:
     options.add_out(parser, "output directory", required=True)
     parser.add_argument("--decks", help="folder holding polynomial.deck, cycloidal.deck, surface_error.deck (default: the repository's decks/)")
     parser.add_argument("--no-sim", action="store_true", help="closed-form items only (no simulation)")
+    parser.add_argument("--explain-points", type=int, default=None, metavar="N",
+                        help="values per deck constant in the explanation search of the open numbers "
+                             "(default 5, about 200 runs; 0 skips it)")
     parser.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     from mimic.reproduce.gunzelmann import reproduce
 
-    summary = reproduce(args.out, args.decks, with_simulations=not args.no_sim)
+    from mimic.errors import UsageError
+    from mimic.reproduce import explain
+
+    points = explain.DEFAULT_POINTS if args.explain_points is None else args.explain_points
+    if points < 0 or points == 1:
+        raise UsageError(f"--explain-points must be 0 (no search) or at least 2, not {points}")
+    summary = reproduce(args.out, args.decks, with_simulations=not args.no_sim, explain_points=points)
     print(f"wrote {summary['out']}/report.md and reproduce.json: {summary['items']} items in {summary['seconds']:.1f} s")
     return 0

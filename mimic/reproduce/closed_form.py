@@ -44,8 +44,10 @@ def table7_items(tr: float, vs: float, h: float) -> list[Item]:
     profile = cams.monster(tr, vs, h)
     items = [
         Item(f"table7.{name}", section, f"MONSTER coefficient {name}", td.TABLE7_COEFFICIENTS[name], profile.coefficients[name], "",
-             f"Gauss-Jordan on equations (7)-(10); the thesis prints {td.TABLE7_COEFFICIENTS[name]:.16E}: "
-             "its trailing digits are MONSTER's double-precision rounding.", 10)
+             f"Gauss-Jordan on equations (7)-(10); the thesis prints {td.TABLE7_COEFFICIENTS[name]:.16E}. The exact value "
+             f"is {round(td.TABLE7_COEFFICIENTS[name]):.0f}: the digits past the 14th are double-precision rounding, the 1108's "
+             "and ours differ in them (4e-14 relative), so the comparison is to 1e-13 relative.", 10,
+             tolerance=1e-13 * abs(td.TABLE7_COEFFICIENTS[name]))
         for name in ("C2", "C3", "C4", "C5")
     ]
     table = cams.tabulate(profile)
@@ -84,7 +86,7 @@ def table8_items(tr: float, vs: float, h: float) -> list[Item]:
     items += [
         Item("table8.ymax", "Section I.B (25)", "y max (largest table row)", td.PEAKS_CYCLOIDAL["ymax"], float(table.disp.max()), "in",
              f"the table's largest row is 6.05578 (t = .015 s), which the thesis truncates to 6.055; the curve peaks at "
-             f"{peaks.y_max[1]:.4f} in, t = {peaks.y_max[0]:.4f} s."),
+             f"{peaks.y_max[1]:.4f} in, t = {peaks.y_max[0]:.4f} s.", truncated=True),
         Item("table8.vmax", "Section I.B (26)", "|velocity| max", td.PEAKS_CYCLOIDAL["vmax"], peaks.vel_max[1], "in/s"),
         Item("table8.amax_g", "Section I.B (27)", "|acceleration| max", td.PEAKS_CYCLOIDAL["amax_g"], peaks.accel_max_g[1], "g",
              f"{peaks.accel_max_g[1] * cams.G_MONSTER:.1f} in/s^2 = (H + Vs tr) 2 pi / tr^2."),
@@ -118,12 +120,12 @@ def peaks_g(profile: cams.ReturnProfile) -> float:
 
 
 def resonance_items(c: dict[str, float]) -> list[Item]:
-    """Section III.D, equations (64)-(72), and the 3-DOF modes for the same stiffnesses."""
+    """Section III.D, equations (64)-(72): the single-degree-of-freedom frequencies."""
     section = "Section III.D"
     sdof = dynamics.sdof_frequency
     items = [
         Item("resonance.lens_kcd2000", section + " (65)", "lens on KCD = 2000 (SDOF)", td.RESONANCES["lens_kcd2000"],
-             sdof(2000.0, c["MD"]), "Hz", "sqrt(2000/.003)/2 pi = 129.95 Hz: the thesis truncates to 129."),
+             sdof(2000.0, c["MD"]), "Hz", "sqrt(2000/.003)/2 pi = 129.95 Hz: the thesis truncates to 129.", truncated=True),
         Item("resonance.lens_kcd5000", section + " (66)", "lens on KCD = 5000 (SDOF)", td.RESONANCES["lens_kcd5000"], sdof(5000.0, c["MD"]), "Hz"),
         Item("resonance.photoreceptor", section + " (68)", "photoreceptor on KPC (SDOF)", td.RESONANCES["photoreceptor"], sdof(c["KPC"], c["MPR"]), "Hz"),
         Item("resonance.cam_kmc10000", section + " (69)", "cam on KMC = 10000 (SDOF)", td.RESONANCES["cam_kmc10000"], sdof(10000.0, c["MC"]), "Hz"),
@@ -135,16 +137,52 @@ def resonance_items(c: dict[str, float]) -> list[Item]:
              td.RESONANCES["cam_lens_photoreceptor"], sdof(10000.0, c["MC"] + c["MD"] + c["MPR"]), "Hz",
              f"the text says KMC = 20,000, which gives {sdof(20000.0, c['MC'] + c['MD'] + c['MPR']):.0f} Hz; 117 Hz is KMC = 10,000."),
     ]
-    for kmc in (10000.0, 50000.0):
-        for kcd in (2000.0, 5000.0):
-            modes = dynamics.natural_modes(c["MC"], c["MPR"], c["MD"], kmc, c["KPC"], kcd, c.get("KDG", 0.0))
-            for mode in modes:
-                items.append(Item(
-                    f"modes3dof.kmc{kmc:.0f}.kcd{kcd:.0f}.{mode.dominant}", section, f"3-DOF mode led by the {mode.dominant} (KMC = {kmc:.0f}, KCD = {kcd:.0f})",
-                    None, mode.frequency, "Hz", "eigenvalues of K phi = w^2 M phi for cam, photoreceptor and lens "
-                    "(KMC to the motor, KPC, KCD, KDG). The lens mode sits below its SDOF value because the cam moves with it; "
-                    "this is the 120 Hz the thesis sees in its runs.", absent=EXTRA,
-                ))
+    return items
+
+
+MASSES = {"XC": "cam", "XP": "photoreceptor", "XD": "lens"}
+MODE_POINTS = ((2000.0, 2000.0), (5000.0, 2000.0), (10000.0, 2000.0), (50000.0, 2000.0), (10000.0, 5000.0), (50000.0, 5000.0))
+
+
+def scan_point(model, values: dict[str, float], t: float = 0.3) -> tuple[list[float], list[float]]:
+    """An operating point of the thesis decks on the scan: every mass at the scan velocity V,
+    cam and photoreceptor at V t, the lens .005 in inside the profile (the follower spring
+    compressed, so the contact F4 = FD4 is closed). Returns (p, y) in the system's orders.
+    The deck is linear on the scan line, so its Jacobian does not depend on the point chosen."""
+    system = model.system
+    x = values["V"] * t
+    state = {"XC": x, "1DXC": values["V"], "XP": x, "1DXP": values["V"], "XD": x - values["TR"] * values["V"] - 0.005, "1DXD": values["V"]}
+    return [float(values[n]) for n in system.param_names], [state[n] for n in system.state_names]
+
+
+def deck_modes(model, values: dict[str, float], t: float = 0.3):
+    """:func:`mimic.reproduce.linear.linearise` of a thesis deck at :func:`scan_point`."""
+    from mimic.reproduce import linear
+
+    p, y = scan_point(model, values, t)
+    return linear.linearise(model.system, p, t, y)
+
+
+def deck_mode_items(model) -> list[Item]:
+    """The natural modes of the deck itself: eigenvalues of the Jacobian of its right-hand
+    side on the scan, contacts closed, for the drive and follower stiffnesses the thesis runs."""
+    section = "Section III.D"
+    items = []
+    c = model.constants
+    for kmc, kcd in MODE_POINTS:
+        values = {**c, "KMC": kmc, "KCD": kcd}
+        lin = deck_modes(model, values)
+        contact = "closed" if all(m > 0 for m in lin.switch_modes) else f"modes {lin.switch_modes}"
+        by_hand = {m.dominant: m.frequency for m in dynamics.natural_modes(c["MC"], c["MPR"], c["MD"], kmc, c["KPC"], kcd, c.get("KDG", 0.0))}
+        for mode in lin.modes:
+            name = MASSES.get(mode.dominant, mode.dominant)
+            items.append(Item(
+                f"modes.kmc{kmc:.0f}.kcd{kcd:.0f}.{name}", section, f"deck mode led by the {name}, KMC = {kmc:.0f}, KCD = {kcd:.0f}: undamped natural frequency",
+                None, mode.undamped, "Hz",
+                f"damped {mode.damped:.2f} Hz (zeta {mode.zeta:.3f}): eigenvalues of the deck's Jacobian at the scan (t = .3 s, "
+                f"switches {contact}); the 3-DOF K, M written by hand give {by_hand.get(name, float('nan')):.2f} Hz undamped.",
+                absent="not in the thesis: it gives the single-mass values (64)-(72)",
+            ))
     return items
 
 
@@ -162,8 +200,9 @@ def damping_items(c: dict[str, float]) -> list[Item]:
         cc = dynamics.critical_damping(k, m)
         if key in td.CRITICAL_DAMPING:
             items.append(Item(f"damping.critical.{key}", section, f"critical damping, {label.split(' over ')[1]}", td.CRITICAL_DAMPING[key], cc, "lbf-s/in"))
-        note = "the thesis rounds 4.91 % up to 5.0 %" if key == "photoreceptor" else ""
-        items.append(Item(f"damping.ratio.{key}", section, f"damping ratio, {label}", td.DAMPING_RATIOS[key], damping / cc, "", note))
+        note = "the thesis prints 5.0 % for 4.91 % (its 'approximately')" if key == "photoreceptor" else ""
+        items.append(Item(f"damping.ratio.{key}", section, f"damping ratio, {label}", td.DAMPING_RATIOS[key], damping / cc, "", note,
+                          printed="0.050" if key == "photoreceptor" else None))
     return items
 
 
@@ -201,7 +240,8 @@ def surface_error_closed_items(c: dict[str, float], vs: float) -> list[Item]:
         Item("surface_error.wavenumber_1deg", section + " (76)", "2 pi / B at 1 deg increments", 161.5676, 2 * math.pi / b1, "1/in", "B = 7 in / 180 = .03888 in"),
         Item("surface_error.wavenumber_05deg", section + " (77)", "2 pi / B at .5 deg increments", 323.13598, 2 * math.pi / b05, "1/in"),
         Item("surface_error.freq_1deg", section + " (76)", "error frequency at 1 deg increments", td.SURFACE_ERROR["freq_1deg"],
-             dynamics.surface_error_frequency(2 * math.pi / b1, vs), "Hz"),
+             dynamics.surface_error_frequency(2 * math.pi / b1, vs), "Hz", "161.5676 x 5 / 2 pi = 128.57 Hz: the thesis truncates "
+             "to 128.5 (as 129.95 to 129 in (65)).", truncated=True),
         Item("surface_error.freq_05deg", section + " (77)", "error frequency at .5 deg increments", td.SURFACE_ERROR["freq_05deg"],
              dynamics.surface_error_frequency(2 * math.pi / b05, vs), "Hz"),
         Item("surface_error.accel_error", section + " (30)", "follower acceleration error, .001 in dips every 1 deg", td.SURFACE_ERROR["accel_error"],

@@ -51,10 +51,17 @@ def sine_amplitude(t: np.ndarray, x: np.ndarray, frequency: float, lo: float, hi
     return float(np.hypot(coef[0], coef[1]))
 
 
-def sign_changes(t: np.ndarray, x: np.ndarray, lo: float = -np.inf, hi: float = np.inf) -> list[float]:
-    """Times (linearly interpolated) where ``x`` changes sign within ``[lo, hi]``."""
+def sign_changes(t: np.ndarray, x: np.ndarray, lo: float = -np.inf, hi: float = np.inf, rule: str = "interpolate") -> list[float]:
+    """Times where ``x`` changes sign within ``[lo, hi]``: linearly interpolated between the
+    samples (``rule="interpolate"``), or the midpoint of the two samples (``"midpoint"``, how a
+    reader of a printed table every DT would place it)."""
+    if rule not in ("interpolate", "midpoint"):
+        raise ValueError(f"rule must be 'interpolate' or 'midpoint', not {rule!r}")
     tw, w = in_window(t, x, lo, hi)
     out = []
     for i in np.nonzero(np.sign(w[:-1]) * np.sign(w[1:]) < 0)[0]:
-        out.append(float(tw[i] - w[i] * (tw[i + 1] - tw[i]) / (w[i + 1] - w[i])))
+        if rule == "midpoint":
+            out.append(float(0.5 * (tw[i] + tw[i + 1])))
+        else:
+            out.append(float(tw[i] - w[i] * (tw[i + 1] - tw[i]) / (w[i + 1] - w[i])))
     return out

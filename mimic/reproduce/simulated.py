@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from mimic.cams import dynamics
-from mimic.reproduce import signals
+from mimic.reproduce import closed_form, signals
 from mimic.reproduce import thesis_data as td
 
 SAMPLE = 1e-4  # s: 39 samples a cycle at 257 Hz (p-p within 0.3 %)
@@ -130,6 +130,27 @@ def run_all(decks: Path, batch: bool | None = None) -> dict[str, Runs]:
 # --------------------------------------------------------------------------- measurements
 
 
+class AtDT:
+    """A run as MIMIC's output every DT showed it: its samples at the multiples of ``dt``
+    (default the deck's DT, the print and plot interval), with the run's ``params``."""
+
+    def __init__(self, run, dt: float | None = None):
+        self.run = run
+        self.dt = float(dt if dt is not None else run.params["DT"])
+        k = run.t / self.dt
+        self._mask = np.abs(k - np.round(k)) < 1e-6
+        self.t = run.t[self._mask]
+        self.params = run.params
+        self.ok = run.ok
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        return self.run[name][self._mask]
+
+
+def at_dt(run, dt: float | None = None) -> AtDT:
+    return AtDT(run, dt)
+
+
 def contact(run) -> tuple[bool, float, float, float | None]:
     """(jumped, min F4 after first contact (lbf), its time (s), first time contact is lost).
 
@@ -166,29 +187,42 @@ def lens_mode_frequency(run, window=SCAN) -> float:
     return signals.dominant_frequency(run.t, run["DCF"] - run["XD"], *window, f_min=60.0)
 
 
-def friction_steps(run, tr: float = 0.2) -> tuple[float | None, float | None, list[float]]:
+def friction_steps(run, tr: float = 0.2, rule: str = "interpolate") -> tuple[float | None, float | None, list[float]]:
     """When the friction force FD6 steps: the lens velocity 1DXD changes sign.
 
     Returns (the last reversal before mid-return, the first after it, every reversal
     after contact is made): the follower's settling at t = 0 and brief touches of zero
-    velocity are listed but are not the two steps the thesis names.
+    velocity are listed but are not the two steps the thesis names. ``rule`` as
+    :func:`~mimic.reproduce.signals.sign_changes` ('midpoint' for a table every DT).
     """
     t0 = float(run.t[np.argmax(run["F4"] > run.params.get("PL", 0.0))])
-    changes = signals.sign_changes(run.t, run["1DXD"], t0, tr + 0.01)
+    changes = signals.sign_changes(run.t, run["1DXD"], t0, tr + 0.01, rule=rule)
     before = [x for x in changes if x < tr / 2]
     after = [x for x in changes if x >= tr / 2]
     return (before[-1] if before else None), (after[0] if after else None), changes
+
+
+def _deck_mode(run, mass: str):
+    """The deck's own mode led by ``mass`` ('XP', 'XD') at this run's constants (Section III.D)."""
+    return closed_form.deck_modes(run.model, run.params).mode(mass)
+
+
+def _pct(x: float) -> str:
+    return f"{100 * x:+.1f} %"
 
 
 # --------------------------------------------------------------------------- items
 
 from mimic.reproduce.items import Item  # noqa: E402  (kept beside the functions that use it)
 
+Q = td.QUOTES
 
-def jump_items(sims: dict[str, Runs]) -> list[Item]:
-    """Section IV.A: follower jump and the minimum contact force, Figure 28."""
+
+def jump_items(sims: dict[str, Runs], search=None) -> list[Item]:
+    """Section IV.A: follower jump and the minimum contact force, Figure 28; ``search`` the
+    explanation search (:mod:`mimic.reproduce.explain`) whose findings the margin's note cites."""
     items = []
-    minima: dict[tuple[str, float], float] = {}
+    minima: dict[tuple[str, float], tuple[float, float]] = {}
     for deck in ("cycloidal", "polynomial"):
         for kmc in KMCS:
             run = _find(sims, deck, KMC=kmc, CF=1.0)
@@ -199,37 +233,44 @@ def jump_items(sims: dict[str, Runs]) -> list[Item]:
                                   thesis, None, "", failed(run), absent="not stated in the thesis"))
                 continue
             jumped, f4_min, t_min, t_lost = contact(run)
-            minima[(deck, kmc)] = f4_min
+            jumped_dt, f4_dt, _, _ = contact(at_dt(run))
+            minima[(deck, kmc)] = (f4_min, f4_dt)
             if thesis == jumped:
                 note = "agrees with the thesis" + (" (implied: it names the jumps at KMC = 2000 and 5000 only)." if implied else ".")
             else:
                 note = _jump_disagreement(deck, kmc, jumped, f4_min)
             where = f"contact first lost at t = {t_lost:.4f} s; " if t_lost is not None else ""
-            items.append(Item(f"jump.{deck}.kmc{kmc:.0f}", "Section IV.A, Figure 28", f"follower jump, {deck}, KMC = {kmc:.0f}",
+            items.append(Item(f"jump.{deck}.kmc{kmc:.0f}", "Section IV.A, Figure 28", f"follower jump (F4 <= 0 after contact), {deck}, KMC = {kmc:.0f}",
                               thesis, jumped, "", f"{where}min F4 = {f4_min:.3f} lbf at t = {t_min:.4f} s. {note}",
-                              absent="not stated in the thesis"))
-            items.append(Item(f"contact_min.{deck}.kmc{kmc:.0f}", "Section IV.A, Figure 28", f"minimum contact force F4 after first contact, {deck}, KMC = {kmc:.0f}",
+                              absent="not stated in the thesis", at_dt=jumped_dt, quote=Q["jump"]))
+            items.append(Item(f"contact_min.{deck}.kmc{kmc:.0f}", "Section IV.A, Figure 28",
+                              f"minimum follower force F4 after first contact, t = 0-.4 s, {deck}, KMC = {kmc:.0f}, KCD = 2000, CF = 1.0",
                               td.CONTACT_MIN_CYCLOIDAL_KMC5000 if (deck, kmc) == ("cycloidal", 5000.0) else None, f4_min, "lbf",
-                              "", absent="not given in the thesis"))
-    _contact_note(items, minima)
+                              "", absent="not given in the thesis", at_dt=f4_dt,
+                              quote=Q["jump"] if (deck, kmc) == ("cycloidal", 5000.0) else ""))
+    _contact_note(items, minima, search)
     return items
 
 
-def _contact_note(items: list[Item], minima: dict) -> None:
-    """Explain the cycloidal KMC = 5000 contact margin against the thesis's +.7 lbf."""
+def _contact_note(items: list[Item], minima: dict, search=None) -> None:
+    """The cycloidal KMC = 5000 contact margin against the thesis's +.7 lbf: the difference
+    and each candidate cause with the runs that tested it."""
     item = next((i for i in items if i.id == "contact_min.cycloidal.kmc5000"), None)
     lo, hi = minima.get(("cycloidal", 2000.0)), minima.get(("cycloidal", 5000.0))
     if item is None or lo is None or hi is None:
         return
     target = td.CONTACT_MIN_CYCLOIDAL_KMC5000
-    text = "the thesis: 'the follower force did go to +.7 lbf, almost opening' (read off the printer plot of Figure 28)."
-    if abs(hi - target) > 0.5:
-        k = 2000.0 + (target - lo) * (5000.0 - 2000.0) / (hi - lo) if hi != lo else float("nan")
-        text += (f" DISAGREES: ours keeps {hi:.2f} lbf. Our margin falls to {lo:.2f} lbf at KMC = 2000; interpolating, it is "
-                 f"+.7 lbf near KMC = {k:.0f}. So both models jump at 2000 and not at 5000, as the thesis says, but the thesis's "
-                 "was closer to jumping at 5000. No constant of the deck explains it (the cycloid's constants are printed to 8 "
-                 "digits, unlike the polynomial's A4); the unknown error control of MIMIC's Runge-Kutta and the plot's "
-                 "resolution (about 1 lbf a character) are the candidates.")
+    if item.within_printed:
+        item.note = "read off the printer plot of Figure 28; ours rounds to the printed +.7 lbf."
+        return
+    k = 2000.0 + (target - lo[0]) * (5000.0 - 2000.0) / (hi[0] - lo[0]) if hi[0] != lo[0] else float("nan")
+    text = (f"ours keeps {hi[0]:.3f} lbf ({hi[1]:.3f} at the DT samples the plot was drawn from) against "
+            f"'+.7 lbf, almost opening', read off the printer plot of Figure 28. Both decks jump at KMC = 2000 and not at 5000, "
+            f"as the thesis says; ours falls to {lo[0]:.2f} lbf at 2000 and, interpolating, to +.7 lbf near KMC = {k:.0f}. ")
+    if search is None:
+        text += "The explanation search (integrator, sampling, constants) was not run (mimic reproduce --explain-points 0)."
+    else:
+        text += search.summary()
     item.note = text
 
 
@@ -255,33 +296,50 @@ def scan_items(sims: dict[str, Runs]) -> list[Item]:
                 items.append(Item(f"pp.{tag}", "Section IV.A, Table 6", f"motions at the start of scan, {deck}, KMC = {kmc:.0f}",
                                   None, None, "", failed(run)))
                 continue
+            sampled = at_dt(run)
             for name, label in labels.items():
-                value = pp(run, name)
-                thesis, note = None, ""
+                value, value_dt = pp(run, name), pp(sampled, name)
+                thesis, note, kind, quote = None, "", "value", Q["pp_definition"] if name == "XD1" else ""
                 if (deck, kmc, name) == ("polynomial", 10000.0, "XD1"):
-                    thesis = td.LENS_PP_POLYNOMIAL_KMC10000
-                    note = ("the thesis: '.0018 in peak to peak at 120 Hz on the lens'. DISAGREES with the deck as transcribed; "
-                            "see pp.polynomial_a4listed.kmc10000.XD1 for the explanation")
+                    thesis, quote = td.LENS_PP_POLYNOMIAL_KMC10000, Q["lens_poly"]
+                    note = ("the deck with MONSTER's A4 = -2.296875E+08 leaves little residual (its p-p is the 30 Hz "
+                            "motion the lens rides on); candidate cause tested: A4 as Appendix C's listing prints it, in "
+                            "pp.polynomial_a4listed.kmc10000.XD1")
                 if (deck, kmc, name) == ("cycloidal", 10000.0, "XD1"):
-                    thesis = td.LENS_PP_CYCLOIDAL_KMC10000_BELOW
-                    note = "the thesis: 'less than .0002 in' (an upper bound for its 120 Hz motion); " + (
-                        "ours is below it." if value < thesis else
-                        f"ours is the p-p of all of XD1, which carries the cam's 30 Hz motion too; its 120 Hz part is "
-                        f"{2 * signals.sine_amplitude(run.t, run['XD1'], lens_mode_frequency(run), *SCAN):.2g} in p-p")
-                items.append(Item(f"pp.{tag}.{name}", "Section IV.A, Table 6", f"{label} p-p, t = .2-.3 s, {deck}, KMC = {kmc:.0f}",
-                                  thesis, value, "in", note))
-                f_thesis = td.PHOTORECEPTOR_FREQUENCY if name == "XP1" else None
+                    thesis, kind, quote = td.LENS_PP_CYCLOIDAL_KMC10000_BELOW, "bound", Q["lens_cyc"]
+                    part = 2 * signals.sine_amplitude(run.t, run["XD1"], lens_mode_frequency(run), *SCAN)
+                    note = ("the thesis gives an upper bound ('less than .0002 in'). " + (
+                        "Ours is below it." if value < thesis else
+                        f"The p-p of the plotted XD1 is above it: it carries the cam's 30 Hz motion; its 120 Hz part alone is "
+                        f"{part:.2g} in p-p, below the bound (the thesis may have read only the lens vibration)."))
+                items.append(Item(f"pp.{tag}.{name}", "Section IV.A, Table 6",
+                                  f"{label} p-p, t = .2-.3 s, {deck}, KMC = {kmc:.0f}, KCD = 2000, CF = 1.0",
+                                  thesis, value, "in", note, at_dt=value_dt, kind=kind, quote=quote))
+                f_thesis, f_note, f_printed, f_quote = None, "strongest spectral peak above 10 Hz, t = .2-.4 s", None, ""
+                if name == "XP1":
+                    mode = _deck_mode(run, "XP")
+                    f_thesis, f_printed, f_quote = td.PHOTORECEPTOR_FREQUENCY, "30.", Q["modes_observed"]
+                    f_note += (f"; the deck's photoreceptor mode (Section III.D) is {mode.undamped:.2f} Hz undamped, "
+                               f"{mode.damped:.2f} Hz damped: the run shows the deck's mode. The thesis's 30 Hz is the "
+                               f"single-mass (68), 29.94 Hz, which leaves out the cam's compliance on KMC")
                 items.append(Item(f"freq.{tag}.{name}", "Section IV.A, Table 6", f"{label} dominant frequency, {deck}, KMC = {kmc:.0f}",
-                                  f_thesis, frequency(run, name), "Hz", "strongest spectral peak above 10 Hz, t = .2-.4 s",
-                                  absent="lost in the OCR (Table 6)"))
-            items.append(Item(f"freq.{tag}.lens_mode", "Section IV.A, Table 6", f"lens (follower spring) vibration frequency, {deck}, KMC = {kmc:.0f}",
-                              120.0 if kmc in (10000.0, 50000.0) else None, lens_mode_frequency(run), "Hz",
-                              "strongest peak above 60 Hz of DCF - XD, t = .2-.3 s; compare the 3-DOF lens mode of Section III.D",
+                                  f_thesis, frequency(run, name), "Hz", f_note, at_dt=frequency(sampled, name),
+                                  printed=f_printed, quote=f_quote, absent="lost in the OCR (Table 6)"))
+            mode = _deck_mode(run, "XD")
+            thesis_120 = 120.0 if kmc in (10000.0, 50000.0) else None
+            items.append(Item(f"freq.{tag}.lens_mode", "Section IV.A, Table 6",
+                              f"lens (follower spring) vibration frequency, {deck}, KMC = {kmc:.0f}",
+                              thesis_120, lens_mode_frequency(run), "Hz",
+                              f"strongest peak above 60 Hz of DCF - XD, t = .2-.3 s; the deck's lens mode is {mode.undamped:.2f} Hz "
+                              f"undamped, {mode.damped:.2f} Hz damped (Section III.D), the single-mass (65) 129.95 Hz"
+                              + ("; the thesis gives one figure, 120 Hz, for KMC = 10,000 and 50,000, and its runs' plots span "
+                                 ".1 s (one cycle more or less is 10 Hz)" if kmc == 50000.0 else ""),
+                              at_dt=lens_mode_frequency(sampled), quote=Q["lens_120"] if kmc == 50000.0 else (Q["lens_poly"] if thesis_120 else ""),
                               absent="lost in the OCR (Table 6)"))
     pr = _find(sims, "cycloidal", KMC=10000.0, CF=1.0)
-    items.append(Item("photoreceptor_pp.cycloidal.kmc10000", "Section IV.A", "photoreceptor p-p, cycloidal, KMC = 10000",
+    items.append(Item("photoreceptor_pp.cycloidal.kmc10000", "Section IV.A", "photoreceptor p-p (XP1), t = .2-.3 s, cycloidal, KMC = 10000",
                       td.PHOTORECEPTOR_PP_CYCLOIDAL_KMC10000, None if failed(pr) else pp(pr, "XP1"), "in",
-                      failed(pr) or "'the cycloidal has an amplitude of .002 in' at 30 Hz"))
+                      failed(pr) or "at 30 Hz", at_dt=None if failed(pr) else pp(at_dt(pr), "XP1"), quote=Q["photoreceptor_pp"]))
     items += _a4_items(sims)
     return items
 
@@ -298,79 +356,113 @@ def _a4_items(sims: dict[str, Runs]) -> list[Item]:
         if failed(run):
             items.append(Item(f"pp.polynomial_a4listed.kmc{kmc:.0f}.XD1", "Section IV.A, Table 6", "lens p-p, A4 as listed", None, None, "", failed(run)))
             continue
-        value = pp(run, "XD1")
+        value, value_dt = pp(run, "XD1"), pp(at_dt(run), "XD1")
         thesis = td.LENS_PP_POLYNOMIAL_KMC10000 if kmc == 10000.0 else None
+        note = (f"Appendix C's listing prints A4 = -2.29687+08 for MONSTER's -2.296875E+08. Run with -2.29687E+08 the return "
+                f"ends {abs(step):.5f} in off the scan line (and {abs((A4_AS_LISTED - exact) * 0.2**5 / 5):.3f} in/s too fast): a "
+                f"step the lens answers at its own mode ({lens_mode_frequency(run):.0f} Hz here).")
+        if thesis is not None:
+            verdict = "rounds to the printed .0018" if abs(value - thesis) <= 5e-5 else "does not reach the printed .0018"
+            note += (f" The lens p-p is then {value:.6f} in, {_pct(value / thesis - 1)} against .0018 ({_pct(value_dt / thesis - 1)} "
+                     f"at DT): it {verdict}, but it makes the polynomial's residual a 120 Hz vibration of the thesis's size, "
+                     "4.7 times the deck's. Whether the runs used the six-digit A4 the listing cannot show: a six-digit print of "
+                     "the exact -2.296875E+08 reads -2.29687+08 if it truncates (-2.29688+08 if it rounds), and every other "
+                     "constant of the listing has six digits or fewer.")
         items.append(Item(
-            f"pp.polynomial_a4listed.kmc{kmc:.0f}.XD1", "Section IV.A, Table 6", f"lens p-p, polynomial deck with A4 = -2.29687E+08, KMC = {kmc:.0f}",
-            thesis, value, "in",
-            f"Appendix C's constants listing prints A4 = -2.29687+08 instead of MONSTER's -2.296875E+08. With it the return "
-            f"ends {abs(step):.5f} in off the scan line (and {abs((A4_AS_LISTED - exact) * 0.2**5 / 5):.3f} in/s too fast): a step the "
-            f"lens answers at its own mode ({lens_mode_frequency(run):.0f} Hz here) with about twice the step p-p. That reproduces "
-            f"the thesis's .0018 in at 120 Hz, so the thesis's runs most likely used the 6-digit A4; the cycloid has no such step.",
-            absent="not in the thesis"))
+            f"pp.polynomial_a4listed.kmc{kmc:.0f}.XD1", "Section IV.A, Table 6",
+            f"lens p-p, t = .2-.3 s, polynomial deck with A4 = -2.29687E+08, KMC = {kmc:.0f}, KCD = 2000, CF = 1.0",
+            thesis, value, "in", note, absent="not in the thesis", at_dt=value_dt,
+            quote=(Q["lens_poly"] + " " + Q["a4_listing"]) if thesis is not None else ""))
         items.append(Item(f"freq.polynomial_a4listed.kmc{kmc:.0f}.lens_mode", "Section IV.A, Table 6", f"lens vibration frequency, A4 as listed, KMC = {kmc:.0f}",
-                          120.0, lens_mode_frequency(run), "Hz", "strongest peak above 60 Hz of DCF - XD, t = .2-.3 s"))
+                          120.0, lens_mode_frequency(run), "Hz", "strongest peak above 60 Hz of DCF - XD, t = .2-.3 s",
+                          at_dt=lens_mode_frequency(at_dt(run)), quote=Q["lens_poly"] if kmc == 10000.0 else Q["lens_120"]))
     return items
 
 
 def friction_items(sims: dict[str, Runs]) -> list[Item]:
     """Section IV.B: when the friction force steps, and what CF = .05 vs 1.0 changes."""
     from mimic import cams
+    from mimic.reproduce import reversals
 
     items = []
+    printed_vel = {"polynomial": td.TABLE7_VEL, "cycloidal": td.TABLE8_VEL}
     for deck in ("polynomial", "cycloidal"):
         run = _find(sims, deck, KMC=10000.0, CF=1.0)
-        first, second, every = friction_steps(run) if not failed(run) else (None, None, [])
-        steps = [first, second]
+        lens = friction_steps(run) if not failed(run) else (None, None, [])
+        lens_dt = friction_steps(at_dt(run), rule="midpoint") if not failed(run) else (None, None, [])
         profile = cams.monster() if deck == "polynomial" else cams.cycloidal()
-        kinematic = signals.sign_changes(*_profile_velocity(profile), 0.0, profile.tr)
+        rule = reversals.table_rule(profile)
+        law = reversals.velocity_zeros(profile)
+        rows = np.arange(len(printed_vel[deck])) * 0.005
+        on_print = signals.sign_changes(rows, np.asarray(printed_vel[deck]), rule="midpoint")
+        table = "Table 7" if deck == "polynomial" else "Table 8"
         printed = td.FRICTION_STEPS[deck]
         for k in range(2):
-            ours = steps[k]
-            note = f"the profile's own velocity changes sign at {kinematic[k]:.4f} s; the lens's at " + ", ".join(f"{x:.4f}" for x in every)
-            if failed(run):
-                note = f"{failed(run)}; {note}"
+            note = (f"the thesis's rule: the midpoint of the .005 s rows of {table} between which the profile's velocity changes "
+                    f"sign ({table} as printed gives {on_print[k]:.4f} s too). The cam law's own zero is {law[k]:.5f} s; the lens "
+                    f"velocity 1DXD, which switches FD6, reverses at {_fmt_s(lens[k])} s ({_fmt_s(lens_dt[k])} s by the same rule "
+                    f"on the DT rows): the thesis's figures are the profile table's, not the lens motion's.")
             if deck == "polynomial" and k == 1:
-                note += "; the thesis's .1625 is not symmetric with its .0225 about .1 s (the return is): probably .1775 mis-typed or mis-read"
+                note += (" '.1625' matches neither second step of the rule (.1775 here, .1825 for the cycloid): a misprint. "
+                         "The cycloid's '.1?75' ends in 75 like .1775, so the print may have swapped the two second steps.")
             if deck == "cycloidal" and k == 1:
-                note += "; the OCR kept only '.1?75' (by symmetry .1825)"
-            items.append(Item(f"friction.step{k + 1}.{deck}", "Section IV.B", f"friction force step {k + 1}, {deck}, KMC = 10000",
-                              printed[k], ours, "s", note, absent="lost in the OCR"))
-    for key, kmc in (("polynomial", 10000.0), ("polynomial", 50000.0), ("polynomial_a4listed", 10000.0), ("polynomial_a4listed", 50000.0)):
-        runs = _find(sims, key, KMC=kmc, CF=1.0), _find(sims, key, KMC=kmc, CF=0.05)
-        why = failed(runs[0]) or failed(runs[1])
-        ident = "friction.residual_change_cf005_cf1" + ("" if kmc == 10000.0 else f".kmc{kmc:.0f}") + ("" if key == "polynomial" else ".a4listed")
-        change, note = None, why
-        if not why:
-            strong, weak = pp(runs[0], "XD1"), pp(runs[1], "XD1")
-            change = (strong - weak) / weak
-            note = f"p-p {weak:.3g} in at CF = .05, {strong:.3g} in at CF = 1.0 (t = .2-.3 s)"
-        items.append(Item(ident, "Section IV.B", f"lens residual p-p change from CF = .05 to 1.0, {sims[key].name}, KMC = {kmc:.0f}",
-                          td.FRICTION_RESIDUAL_CHANGE if ident == "friction.residual_change_cf005_cf1" else None, change, "", note,
-                          absent="the thesis gives one figure, 'approximately 20 %', for its four runs"))
-    _friction_note(items)
+                note += " The OCR kept only '.1?75'."
+            items.append(Item(f"friction.step{k + 1}.{deck}", "Section IV.B",
+                              f"friction force step {k + 1}, {deck}: profile velocity reversal, rows of {table}",
+                              printed[k], rule[k], "s", note, absent="lost in the OCR", quote=Q["friction_steps"]))
+            items.append(Item(f"friction.step{k + 1}.{deck}.cam_law", "Section IV.B", f"profile velocity zero {k + 1}, {deck} law (exact)",
+                              None, law[k], "s", "root of the law's velocity (Brent)", digits=5, absent="not in the thesis"))
+            items.append(Item(f"friction.step{k + 1}.{deck}.lens", "Section IV.B", f"lens velocity reversal {k + 1} (FD6 steps), {deck}, KMC = 10000, CF = 1.0",
+                              None, lens[k], "s", failed(run) or "interpolated between 1e-4 s samples; at DT: the midpoint of the DT rows",
+                              digits=5, at_dt=lens_dt[k], absent="not in the thesis"))
+    items += _friction_change_items(sims)
     return items
 
 
-def _friction_note(items: list[Item]) -> None:
-    """Why the deck as transcribed and the thesis differ on the friction effect, if they do."""
-    by_id = {i.id: i for i in items}
-    main = by_id.get("friction.residual_change_cf005_cf1")
-    listed = [(kmc, by_id.get(f"friction.residual_change_cf005_cf1{s}.a4listed")) for kmc, s in (("10000", ""), ("50000", ".kmc50000"))]
-    listed = [(kmc, i) for kmc, i in listed if i is not None and i.ours is not None]
-    if main is None or main.ours is None or not listed:
-        return
-    if abs(main.ours - main.thesis) > 0.1:
-        changes = " and ".join(f"{100 * i.ours:+.0f} % (KMC {kmc})" for kmc, i in listed)
-        main.note += (f". DISAGREES: with the exact A4 the residual is tiny (a few 1e-4 in), of the size of the cam's own 30 Hz "
-                      f"motion, and the friction reversal shifts it either way. With A4 as Appendix C lists it (the .a4listed "
-                      f"items) the residual is the .002 in response to the profile's step and CF = 1.0 changes it by "
-                      f"{changes}: like the thesis's 'approximately 20 %', a small, secondary effect.")
+def _fmt_s(x) -> str:
+    return "?" if x is None else f"{x:.4f}"
 
 
-def _profile_velocity(profile):
-    t = np.linspace(0, profile.tr, 20001)
-    return t, profile.derivatives(t)[1]
+def _friction_change_items(sims: dict[str, Runs]) -> list[Item]:
+    """'A small difference in residual vibration of approximately 20 %' (no sign) and the CF = .05
+    'very small increase for a stiffer cam drive'."""
+    items = []
+    weak = {}
+    for key in ("polynomial", "polynomial_a4listed"):
+        suffix = "" if key == "polynomial" else ".a4listed"
+        for kmc in (10000.0, 50000.0):
+            strong_run, weak_run = _find(sims, key, KMC=kmc, CF=1.0), _find(sims, key, KMC=kmc, CF=0.05)
+            ident = "friction.residual_change_cf005_cf1" + ("" if kmc == 10000.0 else f".kmc{kmc:.0f}") + suffix
+            why = failed(strong_run) or failed(weak_run)
+            what = f"lens residual p-p change from CF = .05 to 1.0, t = .2-.3 s, {sims[key].name if key in sims else key}, KMC = {kmc:.0f}"
+            if why:
+                items.append(Item(ident, "Section IV.B", what, td.FRICTION_RESIDUAL_CHANGE, None, "%", why, kind="magnitude"))
+                continue
+            change = {}
+            for label, window, sample in (("cont", SCAN, lambda r: r), ("dt", SCAN, at_dt), ("long", TAIL, lambda r: r)):
+                s, w = pp(sample(strong_run), "XD1", window), pp(sample(weak_run), "XD1", window)
+                change[label] = (100 * (s - w) / w, s, w)
+            weak[(key, kmc)] = (change["cont"][2], change["dt"][2])
+            pct, s, w = change["cont"]
+            note = (f"p-p {w:.3g} in at CF = .05, {s:.3g} in at CF = 1.0. The thesis gives no sign: compared by size "
+                    f"(printed '20': 15-25 %). Over t = .2-.4 s ('after t = .2 sec'): {change['long'][0]:+.1f} %.")
+            items.append(Item(ident, "Section IV.B", what, td.FRICTION_RESIDUAL_CHANGE, pct, "%", note, digits=3, kind="magnitude",
+                              at_dt=change["dt"][0], quote=Q["friction_change"]))
+    for key in ("polynomial", "polynomial_a4listed"):
+        suffix = "" if key == "polynomial" else ".a4listed"
+        pair = weak.get((key, 10000.0)), weak.get((key, 50000.0))
+        ident = f"friction.cf005_increases_with_kmc{suffix}"
+        what = f"CF = .05: lens residual p-p larger at KMC = 50000 than at 10000, {sims[key].name if key in sims else key}"
+        if None in pair:
+            items.append(Item(ident, "Section IV.B", what, td.FRICTION_CF005_INCREASES_WITH_KMC, None, "", "a run failed"))
+            continue
+        (c10, d10), (c50, d50) = pair
+        note = (f"p-p {c10:.3g} in at KMC = 10000, {c50:.3g} in at 50000 ({_pct(c50 / c10 - 1)}; at DT {_pct(d50 / d10 - 1)}). "
+                + ("Agrees." if (c50 > c10) == td.FRICTION_CF005_INCREASES_WITH_KMC else
+                   "Stays open: the thesis's 'very small increase' is a decrease in ours with either A4."))
+        items.append(Item(ident, "Section IV.B", what, td.FRICTION_CF005_INCREASES_WITH_KMC, bool(c50 > c10), "", note,
+                          at_dt=bool(d50 > d10), absent="not stated", quote=Q["friction_stiffer"]))
+    return items
 
 
 def table5_sim_items(sims: dict[str, Runs], stroke: float, tr: float, md: float) -> tuple[list[Item], list]:
@@ -388,9 +480,11 @@ def table5_sim_items(sims: dict[str, Runs], stroke: float, tr: float, md: float)
         items.append(Item(f"table5.pp_lens.kcd{kcd:.0f}", "Section III.D, Table 5", f"lens residual p-p, cycloidal deck, KMC = 50000, KCD = {kcd:.0f}",
                           None, value, "in", f"DCD = {c:.3f} lbf-s/in (10.4 % of critical), CF = 1.0; without friction {shown}; "
                           f"damped SDOF prediction {damped_pp:.3g} in" + (f"; {failed(with_friction)}" if failed(with_friction) else ""),
-                          absent="the MIMIC P-P column is lost in the OCR"))
+                          absent="the MIMIC P-P column is lost in the OCR",
+                          at_dt=None if value is None else pp(at_dt(with_friction), "XD1")))
         items.append(Item(f"table5.pp_lens_nofriction.kcd{kcd:.0f}", "Section III.D, Table 5", f"lens residual p-p without friction (CF = 0), KCD = {kcd:.0f}",
-                          None, value_free, "in", failed(free) or "", absent="not in the thesis"))
+                          None, value_free, "in", failed(free) or "", absent="not in the thesis",
+                          at_dt=None if value_free is None else pp(at_dt(free), "XD1")))
         items.append(Item(f"table5.pp_sdof_damped.kcd{kcd:.0f}", "Section III.D, Table 5", f"damped SDOF p-p after the cycloidal return, KCD = {kcd:.0f}",
                           None, damped_pp, "in", "z'' + 2 zeta w z' + w^2 z = -y'', zeta = .104, measured over t = tr .. tr + .1 s",
                           absent="the P-P prediction column is lost in the OCR"))
@@ -400,9 +494,12 @@ def table5_sim_items(sims: dict[str, Runs], stroke: float, tr: float, md: float)
 def surface_error_sim_items(sims: dict[str, Runs]) -> list[Item]:
     """Section IV.C: lens response to the cam surface error and its amplification.
 
-    Amplification as the thesis states it: the lens p-p over the error's p-p (.002 in for
-    .001 in zero to peak). Beside it the response alone: the p-p of XD(with error) -
-    XD(without), which removes the return's own residual vibration.
+    The thesis's amplification, 5.56, is the lens p-p with the error over its own no-error
+    lens p-p, .0018 in (Table 6 p. 83): 5.56 x .0018 = .0100 in, the 'about [lost] at 128 Hz'.
+    Ours on that definition twice: over the thesis's .0018 (our numerator against its .010)
+    and over our own no-error p-p (the whole definition on our runs). Beside them, not
+    compared, the lens p-p over the error's p-p (.002 in) and the response alone, the p-p of
+    XD(with error) - XD(without), which removes the return's own residual vibration.
     """
     items = []
     error_pp = 0.002
@@ -421,25 +518,42 @@ def surface_error_sim_items(sims: dict[str, Runs]) -> list[Item]:
                                   failed(run) or failed(base)))
             continue
         value, without = pp(run, "XD1"), pp(base, "XD1")
+        value_dt, without_dt = pp(at_dt(run), "XD1"), pp(at_dt(base), "XD1")
         response = signals.peak_to_peak(run.t, run["XD"] - base["XD"], *SCAN)
-        thesis_pp = td.SURFACE_ERROR["pp_lens_05deg"] if (tag, suffix) in (("05deg", ""), ("05deg", ".a4listed")) else None
+        at10000 = kmc == 10000.0
+        thesis_pp = td.SURFACE_ERROR["pp_lens_05deg"] if tag == "05deg" and at10000 else None
         retried = " (retried at rtol 1e-7)" if run.label in sims[key].retried else ""
-        items.append(Item(f"surface_error.pp_lens_{tag}{suffix}", "Section IV.C, Table 6", f"lens p-p, t = .2-.3 s, with the {what}",
-                          thesis_pp, value, "in", f"without the error {without:.3g} in; dominant frequency "
-                          f"{signals.dominant_frequency(run.t, run['XD1'], *SCAN, f_min=60.0):.0f} Hz{retried}", absent="lost in the OCR (Table 6)"))
-        thesis_amp = td.SURFACE_ERROR["amplification_1deg"] if (tag, suffix) == ("1deg", "") else None
-        note = ""
-        if thesis_amp is not None:
-            note = (f"lens p-p / error p-p. Ours is {100 * (value / error_pp / thesis_amp - 1):+.0f} % off: with the deck's exact A4 "
-                    f"the return leaves almost no residual, so the lens p-p is the error response alone (the SDOF "
-                    f"resonance curve gives {dynamics.base_excitation_amplification(128.57, 2000.0, 0.003, 0.51):.2f} at 128.6 Hz); with "
-                    f"A4 as listed (surface_error.amplification_1deg.a4listed) the return's step adds its residual.")
-        if (tag, suffix) == ("05deg", "") and thesis_pp is not None and abs(value - thesis_pp) > 0.3 * thesis_pp:
-            items[-1].note += (". DISAGREES with the deck as transcribed: the 257 Hz error is far above the lens mode and is barely "
-                               "transmitted; the thesis's .002 in, 'at both 120 Hz and 257 Hz', is the return's 120 Hz step response "
-                               "(A4 as listed) plus the error's: see surface_error.pp_lens_05deg.a4listed")
-        items.append(Item(f"surface_error.amplification_{tag}{suffix}", "Section IV.C", f"lens p-p / error p-p (.002 in), {what}",
-                          thesis_amp, value / error_pp, "", note, absent="not given in the thesis"))
+        note = f"without the error {without:.3g} in; dominant frequency {signals.dominant_frequency(run.t, run['XD1'], *SCAN, f_min=60.0):.0f} Hz{retried}"
+        if thesis_pp is not None and suffix == "":
+            note += (". The 257 Hz error is far above the lens mode and barely transmitted; candidate cause tested: A4 as "
+                     "listed, whose return step adds its 120 Hz residual (surface_error.pp_lens_05deg.a4listed), as the thesis's "
+                     "'at both 120 Hz and 257 Hz' describes")
+        items.append(Item(f"surface_error.pp_lens_{tag}{suffix}", "Section IV.C, Table 6",
+                          f"lens p-p, t = .2-.3 s, with the {what}, KCD = 2000, CF = 1.0",
+                          thesis_pp, value, "in", note, absent="lost in the OCR (Table 6)", at_dt=value_dt,
+                          quote=Q["surface_05deg"] if thesis_pp is not None else ""))
+        if tag != "1deg":
+            continue
+        compared = at10000
+        items.append(Item(f"surface_error.amplification_{tag}{suffix}", "Section IV.C",
+                          f"lens p-p with the error / the thesis's no-error .0018 in, {what}",
+                          td.SURFACE_ERROR["amplification_1deg"] if compared else None, value / td.AMPLIFICATION_DENOMINATOR, "",
+                          (f"our {value:.4f} in against the thesis's implied 5.56 x .0018 = .0100 in (its 'about [lost] at 128 Hz')"
+                           + ("; A4 as listed adds the return's step residual" if suffix.endswith("a4listed") else "")),
+                          absent="the thesis gives 5.56 at KMC = 10000", at_dt=value_dt / td.AMPLIFICATION_DENOMINATOR,
+                          quote=Q["amplification"] if compared else ""))
+        items.append(Item(f"surface_error.amplification_own_{tag}{suffix}", "Section IV.C",
+                          f"lens p-p with the error / our lens p-p without it, {what}",
+                          td.SURFACE_ERROR["amplification_1deg"] if compared else None, value / without, "",
+                          f"the thesis's definition on our runs: {value:.4f} / {without:.4g} in"
+                          + ("; with MONSTER's exact A4 our no-error residual is a quarter of the thesis's .0018, so the ratio is large"
+                             if not suffix.endswith("a4listed") else ""),
+                          absent="the thesis gives 5.56 at KMC = 10000", at_dt=value_dt / without_dt,
+                          quote=Q["amplification"] if compared else ""))
+        items.append(Item(f"surface_error.error_amplification_{tag}{suffix}", "Section IV.C", f"lens p-p / error p-p (.002 in), {what}",
+                          None, value / error_pp, "", (f"another definition, not the thesis's (the SDOF resonance curve gives "
+                          f"{dynamics.base_excitation_amplification(128.57, 2000.0, 0.003, 0.51):.2f} at 128.6 Hz)" if compared and not suffix else ""),
+                          absent="not the thesis's definition", at_dt=value_dt / error_pp))
         items.append(Item(f"surface_error.response_amplification_{tag}{suffix}", "Section IV.C", f"error response p-p / error p-p, {what}",
                           None, response / error_pp, "", "response = XD(with error) - XD(without), t = .2-.3 s", absent="not in the thesis"))
     return items

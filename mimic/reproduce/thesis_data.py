@@ -103,7 +103,8 @@ TABLE5 = {100: (0.172, 0.072), 500: (0.0769, 0.36), 2000: (0.0385, 1.44)}  # KCD
 
 # Section IV.B: times of the friction-force steps (s); OCR '.1^75' is the cycloidal's second.
 FRICTION_STEPS = {"polynomial": (0.0225, 0.1625), "cycloidal": (0.0175, None)}
-FRICTION_RESIDUAL_CHANGE = 0.20
+FRICTION_RESIDUAL_CHANGE = 20.0  # %, 'approximately 20%', no sign given
+FRICTION_CF005_INCREASES_WITH_KMC = True  # 'A very small increase for a stiffer cam drive' (CF = .05, KMC 10000 -> 50000)
 FRICTION_FDD = {1.0: 1.16, 0.05: 0.06}  # lbf, equation (78)
 
 # Section III.F / IV.C.
@@ -120,3 +121,46 @@ LENS_PP_POLYNOMIAL_KMC10000 = 0.0018  # in, at 120 Hz
 LENS_PP_CYCLOIDAL_KMC10000_BELOW = 0.0002  # in ('less than')
 LENS_FREQUENCY = (120.0, 129.0)  # Hz, the lens mode seen in the runs
 PHOTORECEPTOR_FREQUENCY = 30.0
+
+# The thesis's own words for what each simulated number is (OCR errors corrected; a number
+# the OCR lost is shown as [lost]). Page numbers are the thesis's (printed at the top of a page).
+QUOTES = {
+    "pp_definition": "p. 70: \u201cThe numbers recorded are the maximum values for the peak-to-peak, vibratory motion at the "
+                     "\u2018start of scan\u2019 (t = .2 sec) of the cam cycle.\u201d Table 6 (pp. 83-86): \u201cDisplacements At The Start "
+                     "Of Scan, t = .2 sec, P-P max (inches) / Frequency (Hz), KCD = 2000 lbf/inch ... Plotted t = .2-.3\u201d; p. 68: "
+                     "\u201cthe plotted data are excursions from the theoretic values (i.e., errors) ... XC - 5.0*t\u201d.",
+    "lens_poly": "p. 82: \u201c[Table 6 shows] a maximum amplitude of .0018\u2033 peak to peak at 120 Hz on the lens mass for the case "
+                 "of the polynomial with KMC = 10,000 lbf/in, and KCD = 2000 lb/in.\u201d",
+    "lens_cyc": "p. 82: \u201cThe similar case of the cycloidal has a lens mass maximum amplitude of less than .0002\u2033.\u201d",
+    "photoreceptor_pp": "pp. 82, 87: \u201cthe polynomial has a maximum P-P amplitude of [lost] where the Cycloidal has an amplitude "
+                        "of .002\u2033.\u201d",
+    "modes_observed": "p. 73: \u201cthe resonant behavior of the photoreceptor mass was clearly observable at 30 Hz in all the runs, "
+                      "as was the resonance of the lens mass-follower spring at 120 and 200 Hz.\u201d p. 82: \u201cThe photoreceptor "
+                      "mass is vibrating at its resonant frequency of 30 Hz in both the above cases\u201d (the 30 Hz of (68)).",
+    "lens_120": "p. 87 (KMC = 50,000): \u201cthe polynomial vibratory amplitudes appear higher, [lost] peak to peak at 120 Hz on the "
+                "lens mass versus the Cycloidal amplitude of [lost] at 120 Hz.\u201d",
+    "jump": "pp. 87, 89: \u201cthe Cycloidal profile caused \u2018follower jump\u2019 ... for values of cam drive spring stiffness of 2000 "
+            "lbf/in, but at 5000 lbf/in this did not occur, see Figure 28. With KMC = 5000 the follower force did go to +.7 lbf, "
+            "however, almost opening with the cycloidal. The seventh order equation had follower \u2018jump\u2019 at a value of "
+            "KMC = 2000 and 5000 lbf/in.\u201d",
+    "friction_steps": "p. 90: \u201cThe result of this simulation is a step in force that takes place at approximately t = .0225 sec "
+                      "and again at .1625 sec for the 7th order curves, and at t = .0175 sec and again at .1[?]75 sec for the "
+                      "cycloidal curve.\u201d FD6 = FSW(1DXD, FDD, 0., -FDD) steps where the lens velocity 1DXD changes sign.",
+    "friction_change": "p. 92: \u201cthe effect of a wide variation in friction CF = .05 to 1.0 yielded a small difference in residual "
+                       "vibration of approximately 20%. (Residual vibration being the effect of the frictional force reversal as "
+                       "observed after t = .2 sec).\u201d p. 91: KMC 10,000 and 50,000, 7th order curve, Table 6 p. 84.",
+    "friction_stiffer": "p. 91: \u201cThe results show a residual P-P value of [lost] at 120 Hz for CF = .05 KMC = 10,000 and [lost] at "
+                        "120 Hz for CF = .05 KMC = 50,000. A very small increase for a stiffer cam drive.\u201d",
+    "amplification": "p. 93: \u201cThe results of this model show a peak to peak vibration level of the lens mass to be about [lost] at "
+                     "128 Hz with a [lost] zero to peak displacement error at 1.0 degree cutting increments for values of KCD = 2000 "
+                     "lbf/inch KMC = 10,000 or 50,000 lbf/inch (See Table 6 pg. 84). This error is far in excess of the similar runs "
+                     "... without surface error. The error for this case listed in Table 6, pg. 83 is approximately [lost] at 120 Hz "
+                     "... Amplification of the surface error is 5.56:1.\u201d The case of Table 6 p. 83 is the .0018 in of p. 82.",
+    "surface_05deg": "p. 94: \u201cFrom Table 6, Pg. 84, for KCD = 2000 lb/in, KMC = 10,000 lb/in, the P-P lens amplitude in "
+                     "displacement was .002\u2033, as compared to [lost] without surface error ... This run showed lens vibration at "
+                     "both 120 Hz (the frequency of the lens-follower system) and the 257 Hz of the error source.\u201d",
+    "a4_listing": "p. 116, Appendix C \u2018Program Constants\u2019: \u201cA5 4.59375+08  A4 -2.29687+08  A3 3.67500+07  A2 "
+                  "-1.83750+06\u201d (six significant digits for every constant).",
+}
+# The thesis's no-error lens p-p of Table 6 p. 83 (polynomial, KMC 10000), the denominator of its 5.56.
+AMPLIFICATION_DENOMINATOR = LENS_PP_POLYNOMIAL_KMC10000

@@ -1,12 +1,14 @@
 """The closed-form items of the reproduction, to the thesis's printed digits."""
 
 import math
+from pathlib import Path
 
 import pytest
 
+import mimic
 from mimic.reproduce import closed_form
-from mimic.reproduce.items import Item
 
+DECKS = Path(__file__).resolve().parents[2] / "decks"
 DECK = dict(TR=0.2, V=5.0, H=6.0, MC=0.0026, MPR=0.013, MD=0.003, KPC=460.0, KCD=2000.0, KDG=1.0, DMC=0.53, DPC=0.24, DCD=0.51)
 
 
@@ -44,8 +46,7 @@ def test_resonances_follow_the_deck_constants():
     assert round(items["resonance.photoreceptor"].ours) == 30
     assert round(items["resonance.cam_kmc10000"].ours) == 312
     assert math.floor(items["resonance.lens_kcd2000"].ours) == 129
-    lens = items["modes3dof.kmc10000.kcd2000.lens"].ours
-    assert 115 < lens < 120
+    assert items["resonance.lens_kcd2000"].within_printed  # 129.95 truncated, as the thesis does
     heavier = _by_id(closed_form.resonance_items({**DECK, "MD": 0.006}))
     assert heavier["resonance.lens_kcd2000"].ours == pytest.approx(items["resonance.lens_kcd2000"].ours / math.sqrt(2))
 
@@ -73,9 +74,19 @@ def test_surface_error_items():
     assert abs(items["surface_error.freq_05deg"].ours - 257.0) < 0.2
 
 
-def test_item_contract():
-    assert Item("x", "s", "q", None, 1.0).rel_diff is None
-    assert Item("x", "s", "q", True, False).rel_diff is None
-    assert Item("x", "s", "q", 2.0, 3.0).rel_diff == pytest.approx(0.5)
-    d = Item("x", "s", "q", None, float("nan"), note="n").to_dict()
-    assert d["ours"] is None and d["thesis"] is None and "lost in the OCR" in d["note"]
+def test_the_deck_modes_are_the_issue_figures_and_the_hand_built_chain():
+    model = mimic.load(DECKS / "polynomial.deck")
+    items = _by_id(closed_form.deck_mode_items(model))
+    for kmc, printed in ((2000, 26.78), (5000, 28.60), (10000, 29.26), (50000, 29.80)):
+        assert round(items[f"modes.kmc{kmc}.kcd2000.photoreceptor"].ours, 2) == printed
+    assert round(items["modes.kmc50000.kcd2000.lens"].ours, 1) == 127.4
+    assert items["modes.kmc10000.kcd2000.lens"].thesis is None  # the thesis gives single-mass values only
+    assert "damped 117.47 Hz" in items["modes.kmc10000.kcd2000.lens"].note
+    assert "switches closed" in items["modes.kmc10000.kcd2000.lens"].note
+
+
+def test_the_coefficients_compare_to_a_stated_machine_tolerance():
+    items = _by_id(closed_form.table7_items(0.2, 5.0, 6.0))
+    c2 = items["table7.C2"]
+    assert c2.within_printed and c2.tolerance == pytest.approx(1e-13 * 1837500.0)
+    assert "1e-13 relative" in c2.note

@@ -4,33 +4,9 @@ These are computed, not copied: the A4 test changes one deck constant and the it
 where our model disagrees with the thesis the tests check that the item explains why.
 """
 
-from pathlib import Path
-
 import pytest
 
-import mimic
 from mimic.reproduce import simulated as sim
-
-DECKS = Path(__file__).resolve().parents[2] / "decks"
-
-
-@pytest.fixture(scope="module")
-def sims():
-    poly = mimic.load(DECKS / "polynomial.deck")
-    cyc = mimic.load(DECKS / "cycloidal.deck")
-    surf = mimic.load(DECKS / "surface_error.deck")
-    a4 = poly.constants["A4"]
-    both = sim._simulate(poly, "polynomial", KMC=[2000.0, 5000.0, 10000.0, 10000.0, 10000.0, 10000.0],
-                         CF=[1.0, 1.0, 1.0, 0.05, 1.0, 0.05], A4=[a4] * 4 + [sim.A4_AS_LISTED] * 2)
-    md = cyc.constants["MD"]
-    return {
-        "polynomial": sim.Runs("polynomial", poly, both.runs[:4], both.params[:4]),
-        "polynomial_a4listed": sim.Runs("polynomial, A4 as listed", poly, both.runs[4:], both.params[4:]),
-        "cycloidal": sim._simulate(cyc, "cycloidal", KMC=[2000.0, 5000.0, 10000.0]),
-        "table5": sim._simulate(cyc, "table5", KMC=50000.0, KCD=list(sim.TABLE5_KCD),
-                                DCD=[sim.TABLE5_ZETA * sim.dynamics.critical_damping(k, md) for k in sim.TABLE5_KCD], CF=[1.0] * 3),
-        "surface_1deg": sim._simulate(surf, "surface 1 deg", KMC=[10000.0], A4=[a4]),
-    }
 
 
 def _by_id(items):
@@ -46,8 +22,10 @@ def test_follower_jump_section_IV_A(sims):
     assert items["jump.polynomial.kmc10000"].ours is False
     margin = items["contact_min.cycloidal.kmc5000"]
     assert margin.ours > 0  # 'almost opening', but not open
-    if abs(margin.ours - margin.thesis) > 0.5:
-        assert "DISAGREES" in margin.note and "KMC =" in margin.note
+    assert margin.at_dt > margin.ours  # the DT samples miss the bottom of the dip
+    if not margin.within_printed:
+        assert margin.verdict == "differs" and f"{margin.ours:.3f}" in margin.note and f"{margin.at_dt:.3f}" in margin.note
+        assert "explanation search" in margin.note and "reproduces" not in margin.note
 
 
 def test_lens_residual_moves_with_a4_and_explains_the_thesis(sims):
@@ -56,7 +34,12 @@ def test_lens_residual_moves_with_a4_and_explains_the_thesis(sims):
     listed = items["pp.polynomial_a4listed.kmc10000.XD1"]
     assert listed.ours > 2.5 * exact.ours  # one constant, six digits instead of seven
     assert listed.ours == pytest.approx(0.0018, rel=0.25)
-    assert "DISAGREES" in exact.note and "a4listed" in exact.note
+    assert exact.verdict == "differs" and "a4listed" in exact.note
+    # .002001 in is +11 % against the printed .0018: the size of the thesis's residual, not its digits
+    assert not listed.within_printed and listed.verdict == "differs"
+    assert f"{listed.ours:.6f}" in listed.note and f"{100 * listed.rel_diff:+.1f} %" in listed.note
+    assert f"{100 * listed.rel_diff_at_dt:+.1f} % at DT" in listed.note
+    assert "truncates" in listed.note and "reproduces" not in listed.note
     assert "step" in listed.note
     assert 110 < items["freq.polynomial_a4listed.kmc10000.lens_mode"].ours < 130
     assert items["photoreceptor_pp.cycloidal.kmc10000"].ours == pytest.approx(0.002, rel=0.2)
@@ -65,13 +48,23 @@ def test_lens_residual_moves_with_a4_and_explains_the_thesis(sims):
 
 def test_friction_section_IV_B(sims):
     items = _by_id(sim.friction_items(sims))
-    assert items["friction.step1.polynomial"].ours == pytest.approx(0.0225, abs=0.003)
-    assert items["friction.step1.cycloidal"].ours == pytest.approx(0.0175, abs=0.002)
-    assert items["friction.step2.polynomial"].ours == pytest.approx(0.2 - 0.0225, abs=0.003)
+    # like with like: the thesis's rule (table rows) on our profiles gives its printed figures
+    assert items["friction.step1.polynomial"].ours == pytest.approx(0.0225, abs=1e-12)
+    assert items["friction.step1.polynomial"].verdict == "reproduces"
+    assert items["friction.step1.cycloidal"].ours == pytest.approx(0.0175, abs=1e-12)
+    second = items["friction.step2.polynomial"]
+    assert second.ours == pytest.approx(0.1775, abs=1e-12) and second.verdict == "differs" and "misprint" in second.note
+    assert items["friction.step2.cycloidal"].ours == pytest.approx(0.1825, abs=1e-12)
+    # the lens's own reversals are not the thesis's figures, and are listed beside them
+    lens = items["friction.step1.polynomial.lens"]
+    assert lens.thesis is None and 0.0235 < lens.ours < 0.0245 and lens.at_dt == pytest.approx(0.0235)
     change = items["friction.residual_change_cf005_cf1"]
-    if abs(change.ours - 0.2) > 0.1:
-        assert "DISAGREES" in change.note
-    assert abs(items["friction.residual_change_cf005_cf1.a4listed"].ours) < 0.3  # 'a small difference'
+    assert change.kind == "magnitude" and change.unit == "%" and "no sign" in change.note
+    if not change.within_printed:
+        assert change.verdict == "differs"
+    assert abs(items["friction.residual_change_cf005_cf1.a4listed"].ours) < 30  # 'a small difference'
+    stiffer = items["friction.cf005_increases_with_kmc"]  # KMC 50000 at CF .05 is not in this selection
+    assert stiffer.ours is None
 
 
 def test_table5_residuals(sims):
@@ -87,10 +80,14 @@ def test_table5_residuals(sims):
 
 def test_surface_error_amplification(sims):
     items = _by_id(sim.surface_error_sim_items(sims))
-    amp = items["surface_error.amplification_1deg"]
-    assert amp.ours == pytest.approx(5.56, rel=0.2)
-    assert 4.0 < items["surface_error.response_amplification_1deg"].ours < 6.0
+    amp = items["surface_error.amplification_1deg"]  # the thesis's definition: over its no-error .0018 in
+    assert amp.ours == pytest.approx(items["surface_error.pp_lens_1deg"].ours / 0.0018)
+    assert amp.ours == pytest.approx(5.56, rel=0.1)
+    own = items["surface_error.amplification_own_1deg"]
     without = sim.pp(sims["polynomial"].find(KMC=10000.0, CF=1.0), "XD1")
+    assert own.ours == pytest.approx(items["surface_error.pp_lens_1deg"].ours / without)
+    assert items["surface_error.error_amplification_1deg"].thesis is None  # another definition, not compared
+    assert 4.0 < items["surface_error.response_amplification_1deg"].ours < 6.0
     assert items["surface_error.pp_lens_1deg"].ours > 10 * without  # 'far in excess of the similar runs without surface error'
 
 
