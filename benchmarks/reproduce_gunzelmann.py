@@ -2,10 +2,13 @@
 
     /tmp/venv/bin/python benchmarks/reproduce_gunzelmann.py [OUT_DIR]
 
-Prints the wall time of the whole report, then of the polynomial deck's four KMC runs
-as one ``simulate`` call and as four.
+Prints the wall time of the whole report and of its parts (the report's runs, the
+explanation search of the contact margin at its default size), then of the polynomial
+deck's four KMC runs as one ``simulate`` call and as four.
 """
 
+import json
+import os
 import sys
 import tempfile
 import time
@@ -19,7 +22,10 @@ from mimic.reproduce.gunzelmann import find_decks, reproduce
 def main() -> None:
     out = Path(sys.argv[1]) if len(sys.argv) > 1 else Path(tempfile.mkdtemp(prefix="gunzelmann-"))
     summary = reproduce(out)
-    print(f"report: {summary['items']} items in {summary['seconds']:.1f} s (target <= 60 s) -> {out}")
+    print(f"report: {summary['items']} items in {summary['seconds']:.1f} s (target <= 60 s) -> {out}; load {os.getloadavg()[0]:.1f}")
+    facts = json.loads((out / "reproduce.json").read_text())["facts"]
+    print(f"  its {facts['runs']} runs: {facts['simulation_s']:.1f} s; the explanation search, {facts.get('explain_runs', 0)} runs: "
+          f"{facts.get('explain_s', 0.0):.1f} s ({facts.get('explain_s', 0.0) / summary['seconds']:.0%} of the report)")
     model = mimic.load(find_decks() / "polynomial.deck")
     kmcs = list(simulated.KMCS)
     for batch in (True, False):

@@ -110,7 +110,8 @@ def table8_items(tr: float, vs: float, h: float) -> list[Item]:
         p = cams.RISE_LAWS[name].peaks()
         items.append(Item(f"table1.Ca.{name}", "Section I.C, Table 1", f"peak acceleration factor Ca of the {name} law",
                           as_printed.get(name), p.acceleration, "h/beta^2",
-                          "as the OCR prints it" if name in as_printed else "standard value of the law",
+                          ("as the OCR prints it; no standard law has 7.3: Table 1 printed 7.5(2), see table1.estimate_g"
+                           if name == "4-5-6-7" else "as the OCR prints it") if name in as_printed else "standard value of the law",
                           absent="Table 1 is lost in the OCR"))
     return items
 
@@ -212,8 +213,11 @@ def table5_closed_items(c: dict[str, float], tr: float, stroke: float) -> list[I
     items = []
     for kcd, (tau_thesis, fa_thesis) in td.TABLE5.items():
         tau = dynamics.koster_tau(kcd, c["MD"], tr)
-        items.append(Item(f"table5.tau.kcd{kcd}", section, f"tau = lens period / tr, KCD = {kcd}", tau_thesis, tau, "",
-                          "column identified: .172/.0769/.0385 are 1/(f_lens tr), f_lens = sqrt(KCD/MD)/2 pi."))
+        note = "column identified: .172/.0769/.0385 are 1/(f_lens tr), f_lens = sqrt(KCD/MD)/2 pi."
+        if kcd == 500:
+            note += " The thesis truncates .07695 to .0769 here (and rounds .03848 to .0385 at KCD = 2000)."
+        items.append(Item(f"table5.tau.kcd{kcd}", section, f"tau = lens period / tr, KCD = {kcd}", tau_thesis, tau, "", note,
+                          truncated=kcd == 500))
         items.append(Item(f"table5.fa.kcd{kcd}", section, f"Fa = (KCD/KMC)(h_m/R theta_m)^2, KCD = {kcd}", fa_thesis,
                           dynamics.koster_fa(kcd, 50000.0, 6.0, 1.0), "", "column identified: .072/.36/1.44 are Fa."))
         exact = 2 * dynamics.cycloidal_residual_amplitude(stroke, tau)
@@ -238,7 +242,8 @@ def surface_error_closed_items(c: dict[str, float], vs: float) -> list[Item]:
     amax = cams.peaks(cams.monster(c["TR"], c["V"], c["H"])).accel_max_g[1] * cams.G_MONSTER
     return [
         Item("surface_error.wavenumber_1deg", section + " (76)", "2 pi / B at 1 deg increments", 161.5676, 2 * math.pi / b1, "1/in", "B = 7 in / 180 = .03888 in"),
-        Item("surface_error.wavenumber_05deg", section + " (77)", "2 pi / B at .5 deg increments", 323.13598, 2 * math.pi / b05, "1/in"),
+        Item("surface_error.wavenumber_05deg", section + " (77)", "2 pi / B at .5 deg increments", 323.13598, 2 * math.pi / b05, "1/in",
+             "differs in the 7th digit: the thesis doubles 2 pi / .0388888 = 161.56799 (B to 7 digits); 2 pi x 360/7 = 323.13524."),
         Item("surface_error.freq_1deg", section + " (76)", "error frequency at 1 deg increments", td.SURFACE_ERROR["freq_1deg"],
              dynamics.surface_error_frequency(2 * math.pi / b1, vs), "Hz", "161.5676 x 5 / 2 pi = 128.57 Hz: the thesis truncates "
              "to 128.5 (as 129.95 to 129 in (65)).", truncated=True),

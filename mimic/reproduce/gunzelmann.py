@@ -148,7 +148,7 @@ def explain_text(search: explain.Search) -> list[str]:
         "the report reproduces that those runs measure (the photoreceptor's .002 in and the lens's 120 Hz at KMC = 10000, "
         "the photoreceptor's 30 Hz at 50000). "
         f"{search.runs} runs, {search.seconds:.1f} s (`mimic reproduce gunzelmann --explain-points N` sets the values per constant; "
-        "0 skips the search; a wider, joint scan is a `mimic sweep` of the cycloidal deck, docs/tour.md)."
+        "0 skips the search; a wider, joint scan is a `mimic sweep` of the cycloidal deck, docs/reproduction.md)."
     )
     scans = ["| constant | range | why this range | value: margin (lbf) | reaches .7 |", "|---|---|---|---|---|"]
     for s in search.scans:

@@ -325,15 +325,10 @@ def scan_items(sims: dict[str, Runs]) -> list[Item]:
                 items.append(Item(f"freq.{tag}.{name}", "Section IV.A, Table 6", f"{label} dominant frequency, {deck}, KMC = {kmc:.0f}",
                                   f_thesis, frequency(run, name), "Hz", f_note, at_dt=frequency(sampled, name),
                                   printed=f_printed, quote=f_quote, absent="lost in the OCR (Table 6)"))
-            mode = _deck_mode(run, "XD")
             thesis_120 = 120.0 if kmc in (10000.0, 50000.0) else None
             items.append(Item(f"freq.{tag}.lens_mode", "Section IV.A, Table 6",
                               f"lens (follower spring) vibration frequency, {deck}, KMC = {kmc:.0f}",
-                              thesis_120, lens_mode_frequency(run), "Hz",
-                              f"strongest peak above 60 Hz of DCF - XD, t = .2-.3 s; the deck's lens mode is {mode.undamped:.2f} Hz "
-                              f"undamped, {mode.damped:.2f} Hz damped (Section III.D), the single-mass (65) 129.95 Hz"
-                              + ("; the thesis gives one figure, 120 Hz, for KMC = 10,000 and 50,000, and its runs' plots span "
-                                 ".1 s (one cycle more or less is 10 Hz)" if kmc == 50000.0 else ""),
+                              thesis_120, lens_mode_frequency(run), "Hz", _lens_mode_note(run, kmc),
                               at_dt=lens_mode_frequency(sampled), quote=Q["lens_120"] if kmc == 50000.0 else (Q["lens_poly"] if thesis_120 else ""),
                               absent="lost in the OCR (Table 6)"))
     pr = _find(sims, "cycloidal", KMC=10000.0, CF=1.0)
@@ -342,6 +337,16 @@ def scan_items(sims: dict[str, Runs]) -> list[Item]:
                       failed(pr) or "at 30 Hz", at_dt=None if failed(pr) else pp(at_dt(pr), "XP1"), quote=Q["photoreceptor_pp"]))
     items += _a4_items(sims)
     return items
+
+
+def _lens_mode_note(run, kmc: float) -> str:
+    mode = _deck_mode(run, "XD")
+    note = (f"strongest peak above 60 Hz of DCF - XD, t = .2-.3 s; the deck's lens mode is {mode.undamped:.2f} Hz undamped, "
+            f"{mode.damped:.2f} Hz damped (Section III.D), the single-mass (65) 129.95 Hz")
+    if kmc == 50000.0:
+        note += ("; the thesis gives one figure, 120 Hz, for KMC = 10,000 and 50,000: the lens mode rises with the drive's "
+                 "stiffness (the cam moves less), and its plots span .1 s (one cycle more or less is 10 Hz)")
+    return note
 
 
 def _a4_items(sims: dict[str, Runs]) -> list[Item]:
@@ -374,7 +379,7 @@ def _a4_items(sims: dict[str, Runs]) -> list[Item]:
             thesis, value, "in", note, absent="not in the thesis", at_dt=value_dt,
             quote=(Q["lens_poly"] + " " + Q["a4_listing"]) if thesis is not None else ""))
         items.append(Item(f"freq.polynomial_a4listed.kmc{kmc:.0f}.lens_mode", "Section IV.A, Table 6", f"lens vibration frequency, A4 as listed, KMC = {kmc:.0f}",
-                          120.0, lens_mode_frequency(run), "Hz", "strongest peak above 60 Hz of DCF - XD, t = .2-.3 s",
+                          120.0, lens_mode_frequency(run), "Hz", _lens_mode_note(run, kmc),
                           at_dt=lens_mode_frequency(at_dt(run)), quote=Q["lens_poly"] if kmc == 10000.0 else Q["lens_120"]))
     return items
 
@@ -538,8 +543,10 @@ def surface_error_sim_items(sims: dict[str, Runs]) -> list[Item]:
         items.append(Item(f"surface_error.amplification_{tag}{suffix}", "Section IV.C",
                           f"lens p-p with the error / the thesis's no-error .0018 in, {what}",
                           td.SURFACE_ERROR["amplification_1deg"] if compared else None, value / td.AMPLIFICATION_DENOMINATOR, "",
-                          (f"our {value:.4f} in against the thesis's implied 5.56 x .0018 = .0100 in (its 'about [lost] at 128 Hz')"
-                           + ("; A4 as listed adds the return's step residual" if suffix.endswith("a4listed") else "")),
+                          (f"our {value:.5f} in against the thesis's implied 5.56 x .0018 = .0100 in (its 'about [lost] at 128 Hz', "
+                           "lost in the OCR)" + ("; A4 as listed adds the return's step residual" if suffix.endswith("a4listed") else
+                           ("; candidate causes tested: A4 as listed (.a4listed), KMC = 50000 (.kmc50000), sampling at DT"
+                            if compared else ""))),
                           absent="the thesis gives 5.56 at KMC = 10000", at_dt=value_dt / td.AMPLIFICATION_DENOMINATOR,
                           quote=Q["amplification"] if compared else ""))
         items.append(Item(f"surface_error.amplification_own_{tag}{suffix}", "Section IV.C",
