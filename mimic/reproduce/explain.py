@@ -176,6 +176,45 @@ def _brackets(values, margins):
             yield i
 
 
+@dataclass
+class _Bracket:
+    """A crossing of the target between two scanned values, narrowed by regula falsi."""
+
+    dimension: Dimension
+    lo: float
+    m_lo: float
+    hi: float
+    m_hi: float
+    best: tuple[float, float] | None = None  # (value, margin) nearest the target so far
+    failed: bool = False  # a trial run failed: the bracket is given up
+
+    @property
+    def found(self) -> bool:
+        return self.best is not None and abs(self.best[1] - TARGET) <= TOLERANCE
+
+    @property
+    def open(self) -> bool:
+        return not (self.failed or self.found)
+
+    def trial(self) -> float:
+        """The regula-falsi point, kept a tenth of the bracket away from its ends (a margin
+        that bends steeply near one end would otherwise creep toward it)."""
+        x = self.lo + (TARGET - self.m_lo) * (self.hi - self.lo) / (self.m_hi - self.m_lo)
+        width = self.hi - self.lo
+        return min(max(x, self.lo + 0.1 * width), self.hi - 0.1 * width)
+
+    def update(self, x: float, margin: float | None) -> None:
+        if margin is None:
+            self.failed = True
+            return
+        if self.best is None or abs(margin - TARGET) < abs(self.best[1] - TARGET):
+            self.best = (x, margin)
+        if (margin - TARGET) * (self.m_lo - TARGET) > 0:
+            self.lo, self.m_lo = x, margin
+        else:
+            self.hi, self.m_hi = x, margin
+
+
 def _margins(model, settings: list[dict[str, float]], kmc: float, rtol: float, atol: float) -> tuple[list, list]:
     """(margins, runs) of the cycloidal deck at ``kmc`` for each set of constant values, one call."""
     if not settings:
@@ -205,30 +244,18 @@ def scan(cycloidal, polynomial, points: int = DEFAULT_POINTS, dimensions=DIMENSI
         scans.append(Scanned(dim, [v for v, _ in pairs], [m for _, m in pairs]))
     deck_margin = next((m for s in scans for v, m in zip(s.values, s.margins) if v == s.dimension.deck_value(deck)), None)
     # Stage 2: refine every crossing (regula falsi kept inside the bracket), all brackets per call.
-    brackets = [[s.dimension, s.values[i], s.margins[i], s.values[i + 1], s.margins[i + 1], None] for s in scans
+    brackets = [_Bracket(s.dimension, s.values[i], s.margins[i], s.values[i + 1], s.margins[i + 1]) for s in scans
                 for i in _brackets(s.values, s.margins)]
     for _ in range(refine_rounds):
-        open_ = [b for b in brackets if b[5] is None or abs(b[5][1] - TARGET) > TOLERANCE]
+        open_ = [b for b in brackets if b.open]
         if not open_:
             break
-        trials = []
-        for dim, lo, m_lo, hi, m_hi, _ in open_:
-            x = lo + (TARGET - m_lo) * (hi - lo) / (m_hi - m_lo)
-            trials.append(min(max(x, lo + 0.1 * (hi - lo)), hi - 0.1 * (hi - lo)))
-        found, _ = _margins(cycloidal, [b[0].values(deck, x) for b, x in zip(open_, trials)], 5000.0, rtol, atol)
+        trials = [b.trial() for b in open_]
+        found, _ = _margins(cycloidal, [b.dimension.values(deck, x) for b, x in zip(open_, trials)], 5000.0, rtol, atol)
         count += len(trials)
         for b, x, m in zip(open_, trials, found):
-            if m is None:
-                b[1] = b[3] = x  # a failed run closes the bracket
-                continue
-            if b[5] is None or abs(m - TARGET) < abs(b[5][1] - TARGET):
-                b[5] = (x, m)
-            if (m - TARGET) * (b[2] - TARGET) > 0:
-                b[1], b[2] = x, m
-            else:
-                b[3], b[4] = x, m
-    candidates = [Candidate(b[0], b[5][0], b[0].values(deck, b[5][0]), b[5][1]) for b in brackets
-                  if b[5] is not None and abs(b[5][1] - TARGET) <= TOLERANCE]
+            b.update(x, m)
+    candidates = [Candidate(b.dimension, b.best[0], b.dimension.values(deck, b.best[0]), b.best[1]) for b in brackets if b.found]
     # Stage 3: each candidate at every KMC of both decks.
     count += _check_jumps(cycloidal, polynomial, candidates, rtol, atol)
     for cand in candidates:
