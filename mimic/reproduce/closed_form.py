@@ -241,9 +241,10 @@ def surface_error_closed_items(c: dict[str, float], vs: float) -> list[Item]:
     accel = dynamics.rothbart_acceleration_error(omega, math.radians(1.0), 0.001)
     amax = cams.peaks(cams.monster(c["TR"], c["V"], c["H"])).accel_max_g[1] * cams.G_MONSTER
     return [
-        Item("surface_error.wavenumber_1deg", section + " (76)", "2 pi / B at 1 deg increments", 161.5676, 2 * math.pi / b1, "1/in", "B = 7 in / 180 = .03888 in"),
+        Item("surface_error.wavenumber_1deg", section + " (76)", "2 pi / B at 1 deg increments", 161.5676, 2 * math.pi / b1, "1/in",
+             "B = 7 in / 180 = .03888 in", 8),
         Item("surface_error.wavenumber_05deg", section + " (77)", "2 pi / B at .5 deg increments", 323.13598, 2 * math.pi / b05, "1/in",
-             "differs in the 7th digit: the thesis doubles 2 pi / .0388888 = 161.56799 (B to 7 digits); 2 pi x 360/7 = 323.13524."),
+             "differs in the 7th digit: the thesis doubles 2 pi / .0388888 = 161.56799 (B to 7 digits); 2 pi x 360/7 = 323.13524.", 9),
         Item("surface_error.freq_1deg", section + " (76)", "error frequency at 1 deg increments", td.SURFACE_ERROR["freq_1deg"],
              dynamics.surface_error_frequency(2 * math.pi / b1, vs), "Hz", "161.5676 x 5 / 2 pi = 128.57 Hz: the thesis truncates "
              "to 128.5 (as 129.95 to 129 in (65)).", truncated=True),

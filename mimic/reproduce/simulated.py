@@ -236,7 +236,7 @@ def jump_items(sims: dict[str, Runs], search=None) -> list[Item]:
             jumped_dt, f4_dt, _, _ = contact(at_dt(run))
             minima[(deck, kmc)] = (f4_min, f4_dt)
             if thesis == jumped:
-                note = "agrees with the thesis" + (" (implied: it names the jumps at KMC = 2000 and 5000 only)." if implied else ".")
+                note = "Agrees with the thesis" + (" (implied: it names the jumps at KMC = 2000 and 5000 only)." if implied else ".")
             else:
                 note = _jump_disagreement(deck, kmc, jumped, f4_min)
             where = f"contact first lost at t = {t_lost:.4f} s; " if t_lost is not None else ""
