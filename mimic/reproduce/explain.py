@@ -144,6 +144,19 @@ class Search:
     def keeping(self) -> list[Candidate]:
         return [c for c in self.candidates if c.keeps_jump_findings]
 
+    def to_dict(self) -> dict:
+        """JSON-safe: what ``reproduce.json`` carries of the search."""
+        return {
+            "target_lbf": self.target, "tolerance_lbf": self.tolerance, "deck_margin_lbf": self.deck_margin,
+            "points": self.points, "rtol": self.rtol, "runs": self.runs, "seconds": self.seconds,
+            "scans": [{"dimension": s.dimension.name, "constants": list(s.dimension.constants), "relative": s.dimension.relative,
+                       "reason": s.dimension.reason, "values": s.values, "margins_lbf": s.margins} for s in self.scans],
+            "candidates": [{"label": c.label, "constants": c.constants, "margin_lbf": c.margin, "margin_at_dt_lbf": c.margin_at_dt,
+                            "jump_findings_kept": c.jumps_kept, "jump_findings": len(c.jumps), "moves": c.moved}
+                           for c in self.candidates],
+            "probes": [{"label": p.label, "margin_lbf": p.margin, "time_s": p.time, "message": p.message} for p in self.probes],
+        }
+
     def summary(self) -> str:
         """One paragraph for the contact-margin item: what was tried and what reaches the target."""
         text = (f"Candidate causes tested ({self.runs} runs of the explanation search, the last sections): "

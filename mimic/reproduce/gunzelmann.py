@@ -106,6 +106,7 @@ def build(out: Path, decks: Path, with_simulations: bool = True, explain_points:
         if explain_points > 0:
             search = explain.scan(sims["cycloidal"].model, polynomial, points=explain_points)
             facts["explain_runs"], facts["explain_s"] = search.runs, search.seconds
+            facts["explanation"] = search.to_dict()
         table5_items, points = simulated.table5_sim_items(sims, stroke, tr, constants["MD"])
         sections[4].items += table5_items
         sections[4].text.append(_table5_reading(sections[4].items))

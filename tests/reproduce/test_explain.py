@@ -53,3 +53,11 @@ def test_a_changed_constant_lists_the_printed_figures_it_moves():
     moved = explain.moved_figures(deck, {"MD": deck["MD"] * 1.23})
     assert any(m.startswith("resonance.lens_kcd2000 129 -> ") for m in moved)
     assert explain.moved_figures(deck, {"PL": 9.0}) == []
+
+
+def test_the_search_is_carried_in_json(search):
+    import json
+
+    data = json.loads(json.dumps(search.to_dict(), allow_nan=False))
+    assert data["candidates"][0]["label"] == search.candidates[0].label
+    assert [s["dimension"] for s in data["scans"]] == ["KDG", "CF"] and data["target_lbf"] == 0.7
