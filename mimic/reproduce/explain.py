@@ -5,10 +5,11 @@ opening", Figure 28; the deck keeps ~6 lbf). Each constant of the deck is scanne
 over a physical range (:data:`DIMENSIONS`), the damping also as one group; where the margin
 crosses the target the crossing is refined, and each value that gives the target within the
 printed digit (.65-.75 lbf) is run at every KMC of both decks to see whether it keeps the
-thesis's jump findings (Section IV.A) and which of the thesis's printed closed-form figures
-(Sections III.D-E, Table 5) and simulated findings (the photoreceptor's .002 in, the lens's
-120 Hz, the photoreceptor's 30 Hz at KMC 50000) it would move. Beside them, probes of the other candidate causes:
-the integrator's tolerance and a fixed-step Runge-Kutta, and the output interval DT.
+thesis's jump findings (Section IV.A) and which reproduced figures it would move out of their
+digits: the printed closed-form ones (Sections III.D-E, Table 5) and the simulated ones those
+runs measure (the photoreceptor's .002 in and the lens's 120 Hz at KMC 10000, the
+photoreceptor's 30 Hz at 50000). Beside them, probes of the other candidate causes: the
+integrator's tolerance, a fixed-step Runge-Kutta, and the output interval DT.
 
 The results are candidates, not corrections: every constant is printed in Appendix C's
 listing, and a candidate says which printed figures it contradicts. All runs of a stage go
@@ -29,7 +30,7 @@ from mimic.reproduce.items import Item
 
 TARGET = td.CONTACT_MIN_CYCLOIDAL_KMC5000  # lbf
 TOLERANCE = 0.05  # lbf: half the unit of the printed '.7'
-RTOL, ATOL = 1e-6, 1e-9  # the margin at 1e-6 and at the report's 1e-8 agree to 1e-5 lbf (the probes show it)
+RTOL, ATOL = 1e-6, 1e-9  # the deck's margin: 5.965382 lbf at 1e-6, 5.965380 at the report's 1e-8
 DEFAULT_POINTS = 5
 REFINE_ROUNDS = 6
 
@@ -85,7 +86,7 @@ class Scanned:
 
     @property
     def crosses(self) -> bool:
-        return any(_brackets(self.values, self.margins))
+        return next(_brackets(self.values, self.margins), None) is not None
 
 
 @dataclass

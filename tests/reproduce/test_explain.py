@@ -48,6 +48,12 @@ def test_the_summary_names_the_candidates_and_calls_them_candidates(search):
     assert "reproduces" not in text
 
 
+def test_a_crossing_between_the_first_two_values_counts():
+    dim = explain.DIMENSIONS[0]
+    assert explain.Scanned(dim, [0.0, 0.5, 1.0], [0.0, 2.8, 6.0]).crosses
+    assert not explain.Scanned(dim, [0.0, 0.5, 1.0], [5.0, None, 6.0]).crosses
+
+
 def test_a_changed_constant_lists_the_printed_figures_it_moves():
     deck = mimic.load(DECKS / "cycloidal.deck").constants
     moved = explain.moved_figures(deck, {"MD": deck["MD"] * 1.23})
