@@ -229,7 +229,7 @@ def render(sections: list[Section], facts: dict) -> str:
                      + (f"; retried at rtol 1e-7 after the engine declared the friction switch chattering: {', '.join(facts['retried'])}"
                         if facts.get("retried") else "")
                      + (f"; the explanation search: {facts['explain_runs']} runs in {facts['explain_s']:.1f} s." if "explain_runs" in facts else "."))
-    found = findings({i.id: i for i in items})
+    found = findings({i.id: i for i in items}, facts.get("explanation"))
     if found:
         lines += ["", "## What we found", ""] + [f"- {f}" for f in found]
     for number, section in enumerate(sections, start=1):
@@ -285,8 +285,9 @@ def _dt(by_id: dict, ident: str):
     return None if item is None else item.at_dt
 
 
-def findings(by_id: dict[str, Item]) -> list[str]:
-    """The report's headline sentences, each from the items it summarises (absent items are skipped)."""
+def findings(by_id: dict[str, Item], explanation: dict | None = None) -> list[str]:
+    """The report's headline sentences, each from the items it summarises (absent items are
+    skipped); ``explanation`` the explanation search (``Search.to_dict()``), if it was run."""
     out = []
     rows7, rows8 = _value(by_id, "table7.rows"), _value(by_id, "table8.rows")
     if rows7 is not None and rows8 is not None:
@@ -334,8 +335,7 @@ def findings(by_id: dict[str, Item]) -> list[str]:
         out.append(f"Follower jump: {agree} of {len(jumps)} of the thesis's findings agree ({len(jumps) - implied} stated, {implied} "
                    "implied by its naming only 2000 and 5000: cycloid jumps at KMC = 2000 and not at 5000; polynomial at 2000 "
                    f"and 5000). The cycloid's contact margin at KMC = 5000 stays open: {margin.ours:.3f} lbf ({fmt(margin.at_dt)} at DT) "
-                   "against 'about +.7 lbf'; no integrator setting or sampling reaches it, the explanation search's constants "
-                   "that do are in the last sections.")
+                   "against 'about +.7 lbf'. " + _explanation_sentence(explanation))
     steps = [by_id.get(f"friction.step{k}.{d}") for k, d in ((1, "polynomial"), (1, "cycloidal"), (2, "polynomial"))]
     if None not in steps:
         out.append(f"Friction steps: the thesis's .0225 and .0175 s are the rows of Tables 7 and 8 where the profile velocity "
@@ -366,6 +366,18 @@ def findings(by_id: dict[str, Item]) -> list[str]:
                    + ", ".join(big) + f" (the contact margin {margin.ours:.3f} -> {margin.at_dt:.3f} lbf; column 'ours at DT'), "
                    "and the short negative force spikes of a jump fall mostly between the samples.")
     return out
+
+
+def _explanation_sentence(explanation: dict | None) -> str:
+    if explanation is None:
+        return "The explanation search was not run (--explain-points 0)."
+    probes = [p["margin_lbf"] for p in explanation["probes"] if p["margin_lbf"] is not None and p["margin_lbf"] > -100]
+    text = (f"No integrator setting or sampling tried reaches it ({min(probes):.2f} to {max(probes):.2f} lbf over the probes that "
+            "do not diverge)" if probes else "No integrator setting tried reaches it")
+    keep = [c["label"] for c in explanation["candidates"] if c["jump_findings_kept"] == c["jump_findings"] == 8]
+    if keep:
+        return text + "; constants that do, each alone and keeping every jump finding: " + "; ".join(keep) + " (candidates, not corrections: the explanation search section says which reproduced figures each moves)."
+    return text + "; no constant alone, over its physical range, reaches it and keeps every jump finding."
 
 
 def _table5_reading(items: list[Item]) -> str:
