@@ -82,3 +82,14 @@ def test_the_report_shows_both_views_the_verdicts_and_the_thesis_words(sims):
 def test_explain_points_must_be_zero_or_a_scan(tmp_path, capsys):
     assert main(["reproduce", "gunzelmann", "--out", str(tmp_path), "--no-sim", "--explain-points", "1"]) == 2
     assert "--explain-points" in capsys.readouterr().err
+
+
+def test_the_jump_finding_says_what_the_explanation_search_found():
+    from mimic.reproduce import gunzelmann
+
+    search = {"probes": [{"margin_lbf": 6.05}, {"margin_lbf": 3.42}, {"margin_lbf": -2340.0}, {"margin_lbf": None}],
+              "candidates": [{"label": "KDG = 3.97", "jump_findings_kept": 8, "jump_findings": 8},
+                             {"label": "MD = 0.0045", "jump_findings_kept": 6, "jump_findings": 8}]}
+    text = gunzelmann._explanation_sentence(search)
+    assert "3.42 to 6.05 lbf" in text and "KDG = 3.97" in text and "MD = 0.0045" not in text
+    assert "not run" in gunzelmann._explanation_sentence(None)
