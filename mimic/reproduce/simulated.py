@@ -136,7 +136,7 @@ class AtDT:
 
     def __init__(self, run, dt: float | None = None):
         self.run = run
-        self.dt = float(dt if dt is not None else run.params["DT"])
+        self.dt = float(dt if dt is not None else run.params.get("DT", run.settings.get("dt")))
         k = run.t / self.dt
         self._mask = np.abs(k - np.round(k)) < 1e-6
         self.t = run.t[self._mask]
