@@ -23,7 +23,7 @@ from typing import Callable, Iterable, Sequence
 import numpy as np
 
 from mimic import ir
-from mimic.errors import DeckError, Diagnostic, UsageError, closest
+from mimic.errors import DeckError, Diagnostic, UsageError, closest, meant
 
 #: Defaults where neither the deck, the API nor the command line says otherwise.
 DEFAULT_RTOL = 1e-6
@@ -163,8 +163,8 @@ class Run:
         if key not in values:
             if key in self.params:
                 return np.full(self.t.shape, self.params[key])
-            hint = closest(key, list(values) + list(self.params))
-            raise KeyError(f"no variable {name!r} in this deck" + (f" (did you mean {hint!r}?)" if hint else ""))
+            hint = meant(key, list(values) + list(self.params))
+            raise KeyError(f"no variable {name!r} in this deck" + (f" (did you mean {hint}?)" if hint else ""))
         return values[key]
 
     def __contains__(self, name: str) -> bool:
@@ -188,6 +188,11 @@ class Model:
     @property
     def titles(self) -> tuple[str, ...]:
         return self.deck.titles
+
+    @property
+    def title(self) -> str:
+        """The deck's title card (:attr:`mimic.ir.Deck.title`), else its path."""
+        return self.deck.title or self.path
 
     @property
     def constants(self) -> dict[str, float]:
@@ -238,7 +243,7 @@ class Model:
         known = list(self.constant_names) + list(self.parameter_names)
         for name in names:
             if name.upper() not in known:
-                hint = closest(name.upper(), known)
+                hint = meant(name.upper(), known)
                 where = "" if not hint else f" (did you mean {hint}?)"
                 raise UsageError(f"{name} is not a CON or PAR name of {self.path}{where}")
 
@@ -592,7 +597,7 @@ def _runs_html(runs: list[Run]) -> str:
                  str(r.stats.get("rejected", 0)), str(r.stats.get("events", 0)), str(r.t.shape[0]),
                  _fmt(float(r.t[-1])) if r.t.size else ""]
         rows.append("<tr>" + "".join(f"<td>{escape(c)}</td>" for c in cells) + "</tr>")
-    title = escape(runs[0].model.titles[0] if runs[0].model.titles else runs[0].model.path)
+    title = escape(runs[0].model.title)
     return (f"<div><b>{title}</b> ({escape(runs[0].model.path)})<table><thead><tr>{head}</tr></thead>"
             f"<tbody>{''.join(rows)}</tbody></table></div>")
 
@@ -667,10 +672,12 @@ def plot(runs, *names: str, ax=None, x: str = "T", **line_kwargs):
         for n in chosen:
             label = f"{n}, {r.label}" if several else n
             ax.plot(r[x], r[n], label=label, **line_kwargs)
-    from mimic.report.plots import axis_label
+    from mimic.report.plots import axis_label, equal_scales
 
     units = runs[0].model.units if runs else {}
     ax.set_xlabel(axis_label(x.upper(), units))
+    if chosen_all and equal_scales(x, chosen_all, units):
+        ax.set_aspect("equal", adjustable="datalim")
     if len(chosen_all) == 1:
         ax.set_ylabel(axis_label(chosen_all[0], units))
     if several or len(chosen_all) > 1:
