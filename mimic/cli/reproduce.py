@@ -15,8 +15,10 @@ def register(subparsers) -> None:
         help="reproduce a study's results (gunzelmann: the 1982 cam thesis)",
         description=(
             "Run the thesis decks and the cam-law library and write DIR/report.md (with its PNG "
-            "figures) and DIR/reproduce.json: for each item the thesis value, ours, the relative "
-            "difference and a note where they differ."
+            "figures) and DIR/reproduce.json: for each item the thesis value (its words quoted), ours "
+            "as the continuous run gives it and at the deck's output interval DT, the difference, "
+            "whether it is within the printed digits, and a note with the causes tested where it is "
+            "not; then the explanation search of the open contact margin (docs/reproduction.md)."
         ),
     )
     parser.add_argument("study", choices=STUDIES, help="which study")
@@ -24,16 +26,15 @@ def register(subparsers) -> None:
     parser.add_argument("--decks", help="folder holding polynomial.deck, cycloidal.deck, surface_error.deck (default: the repository's decks/)")
     parser.add_argument("--no-sim", action="store_true", help="closed-form items only (no simulation)")
     parser.add_argument("--explain-points", type=int, default=None, metavar="N",
-                        help="values per deck constant in the explanation search of the open numbers "
-                             "(default 5, about 200 runs; 0 skips it)")
+                        help="values per deck constant in the explanation search of the open contact margin "
+                             "(default 5: about 110 runs, 2.4x the report's own; 0 skips it)")
     parser.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    from mimic.reproduce.gunzelmann import reproduce
-
     from mimic.errors import UsageError
     from mimic.reproduce import explain
+    from mimic.reproduce.gunzelmann import reproduce
 
     points = explain.DEFAULT_POINTS if args.explain_points is None else args.explain_points
     if points < 0 or points == 1:
