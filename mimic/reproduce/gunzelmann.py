@@ -155,7 +155,7 @@ def explain_text(search: explain.Search) -> list[str]:
     for s in search.scans:
         d = s.dimension
         rng = f"x {d.lo:g} - {d.hi:g}" if d.relative else f"{d.lo:g} - {d.hi:g}"
-        margins = ", ".join(f"{v:.3g}: " + ("failed" if m is None else f"{m:.2f}") for v, m in zip(s.values, s.margins))
+        margins = ", ".join(f"{v:.4g}: " + ("failed" if m is None else f"{m:.2f}") for v, m in zip(s.values, s.margins))
         scans.append(f"| {d.name} | {rng} | {d.reason} | {margins} | {'yes' if s.crosses else 'no'} |")
     blocks = [intro, "\n".join(scans), "Candidates (each gives the printed digit at KMC = 5000):"]
     if search.candidates:
