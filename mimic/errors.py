@@ -135,7 +135,7 @@ def nearest(name: str, candidates, *, prefer=(), most: int = 3) -> list[str]:
     among the nearest, it is the one answer: ``FD7`` in a deck that defines FD1 ... FD6
     and FDD and never reads FD4 means FD4.
     """
-    import difflib
+    import difflib  # start-up time: only a failing command needs it
 
     key = str(name).upper()
     preferred = {str(p).upper() for p in prefer}
