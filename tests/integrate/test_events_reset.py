@@ -61,7 +61,7 @@ def test_zeno_accumulation_stops_the_run_with_a_message_naming_the_event():
     t_rest = np.sqrt(2 * H0 / G) + 2 * np.sqrt(2 * G * H0) / G * e / (1 - e)
     for run in model.simulate(E=[e, e]):  # two runs: the scalar engine twice, each alone
         assert not run.ok
-        assert run.message.startswith("Zeno behaviour: the crossing of the event line 13: WHEN(X .LT. 0.0)")
+        assert run.message.startswith("Zeno behaviour: the crossing of the event line 14: WHEN(X .LT. 0.0)")
         assert "accumulate" in run.message and "FIN" in run.message
         stopped = float(run.message.split("up to T=")[1].split(";")[0])
         assert stopped == pytest.approx(t_rest, abs=1e-4)
