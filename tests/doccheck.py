@@ -212,15 +212,14 @@ def run_document(document: Path, *, slow: bool = False) -> list[Step]:
             if step.commands:
                 for command in step.commands:
                     try:
-                        result = subprocess.run(["bash", "-c", command.text + " 2>&1"], capture_output=True, text=True,
-                                                env=env, cwd=folder, timeout=COMMAND_TIMEOUT_S)
+                        output = _run_command(command.text, env, folder)
                     except subprocess.TimeoutExpired:
                         step.problems.append(f"{document.name}:{command.line}: `{command.text}` did not end within "
                                              f"{COMMAND_TIMEOUT_S} s (a server or a slow block wants a doc-test marker)")
                         continue
-                    printed = result.stdout.splitlines()
-                    if "Traceback (most recent call last)" in result.stdout:
-                        step.problems.append(f"{document.name}:{command.line}: `{command.text}` raised:\n{result.stdout}")
+                    printed = output.splitlines()
+                    if "Traceback (most recent call last)" in output:
+                        step.problems.append(f"{document.name}:{command.line}: `{command.text}` raised:\n{output}")
                     elif command.expected and not matches(command.expected, printed):
                         step.problems.append(f"{document.name}:{command.line}: `{command.text}` prints otherwise than "
                                              f"shown\n{first_difference(command.expected, printed)}")
@@ -228,6 +227,31 @@ def run_document(document: Path, *, slow: bool = False) -> list[Step]:
                 step.problems.extend(_run_python(step, namespace))
             done.append(step)
     return done
+
+
+SHELL_WORDS = re.compile(r"[|&;<>()$`*?]")
+
+
+def _run_command(text: str, env: dict, folder: str) -> str:
+    """What ``text`` prints, stdout and stderr together. A plain ``mimic ...`` command runs
+    in this process (``mimic.cli.main``: the same program, without a second interpreter's
+    start-up of about a second); anything else, or a command with shell syntax, in bash."""
+    import shlex
+
+    words = shlex.split(text, comments=True)
+    if words and words[0] == "mimic" and not SHELL_WORDS.search(text.split("#")[0]):
+        from mimic.cli import main
+
+        printed = io.StringIO()
+        with contextlib.redirect_stdout(printed), contextlib.redirect_stderr(printed):
+            try:
+                main(words[1:])
+            except SystemExit:  # argparse's own exit on a usage error: its message is printed
+                pass
+        return printed.getvalue()
+    result = subprocess.run(["bash", "-c", text + " 2>&1"], capture_output=True, text=True, env=env, cwd=folder,
+                            timeout=COMMAND_TIMEOUT_S)
+    return result.stdout
 
 
 @contextlib.contextmanager
