@@ -16,14 +16,24 @@ from __future__ import annotations
 
 import math
 import re
+from collections import Counter
 from dataclasses import dataclass, field
+from html import escape
 from pathlib import Path
 from typing import Callable, Iterable, Sequence
 
 import numpy as np
 
 from mimic import ir
-from mimic.errors import DeckError, Diagnostic, UsageError, closest
+from mimic.compile import compile_model
+from mimic.compile.interpret import evaluate, fault_message
+from mimic.errors import DeckError, Diagnostic, UsageError, closest, meant
+from mimic.integrate import integrate
+from mimic.integrate.methods import METHOD_NAMES
+from mimic.irwalk import expr_text, statement_reads
+from mimic.parse import parse_source
+from mimic.report.plots import axis_label, equal_scales
+from mimic.sort import sort_deck
 
 #: Defaults where neither the deck, the API nor the command line says otherwise.
 DEFAULT_RTOL = 1e-6
@@ -49,10 +59,6 @@ def load(path: str | Path, dialect: str | None = None, *, strict: bool = False) 
 
 def loads(text: str, path: str = "<deck>", dialect: str | None = None, *, strict: bool = False) -> "Model":
     """Like :func:`load` for a deck given as text."""
-    from mimic.compile import compile_model
-    from mimic.parse import parse_source
-    from mimic.sort import sort_deck
-
     deck, listing = parse_source(text, path, dialect)
     sorted_model = sort_deck(deck, strict=strict)
     system = compile_model(sorted_model)
@@ -163,15 +169,15 @@ class Run:
         if key not in values:
             if key in self.params:
                 return np.full(self.t.shape, self.params[key])
-            hint = closest(key, list(values) + list(self.params))
-            raise KeyError(f"no variable {name!r} in this deck" + (f" (did you mean {hint!r}?)" if hint else ""))
+            hint = meant(key, list(values) + list(self.params))
+            raise KeyError(f"no variable {name!r} in this deck" + (f" (did you mean {hint}?)" if hint else ""))
         return values[key]
 
     def __contains__(self, name: str) -> bool:
         return name.upper() in self.values() or name.upper() in self.params
 
 
-@dataclass
+@dataclass(repr=False)
 class Model:
     """A loaded deck: its IR, sorted block graph and compiled system."""
 
@@ -188,6 +194,11 @@ class Model:
     @property
     def titles(self) -> tuple[str, ...]:
         return self.deck.titles
+
+    @property
+    def title(self) -> str:
+        """The deck's title card (:attr:`mimic.ir.Deck.title`), else its path."""
+        return self.deck.title or self.path
 
     @property
     def constants(self) -> dict[str, float]:
@@ -232,13 +243,37 @@ class Model:
     def variable_names(self) -> tuple[str, ...]:
         return ("T",) + self.sorted.state_names + self.sorted.algebraic_names
 
+    # ----------------------------------------------------------------- notebook
+    def __repr__(self) -> str:
+        """One line: deck, title, states, constants, runs, switches (not the whole IR)."""
+        title = f" {_shortened(self.titles[0], 60)!r}" if self.titles and self.titles[0] else ""
+        counts = ", ".join(f"{n} {what if n != 1 else _ONE[what]}" for what, n, _ in self._facts())
+        return f"<Model {self.path}:{title} {counts}>"
+
+    def _facts(self) -> list[tuple[str, int, str]]:
+        """(what, how many, the names or values) of the deck, for the reprs."""
+        s = self.sorted
+        sets = self.parameter_sets
+        runs = "; ".join(" ".join(f"{k}={_fmt(v)}" for k, v in p.items()) for p in sets if p)
+        kinds = ", ".join(f"{f} {n}" for f, n in Counter(sw.func for sw in s.switches).items())
+        return [("states", len(s.states), ", ".join(s.state_names)),
+                ("constants", len(self.constants), ", ".join(f"{k}={_fmt(v)}" for k, v in self.constants.items())),
+                ("runs", len(sets), runs),
+                ("switches", len(s.switches), kinds + (f"; {len(s.crossings)} crossings" if s.crossings else ""))]
+
+    def _repr_html_(self) -> str:
+        rows = "".join(f"<tr><th>{what}</th><td>{n}</td><td>{escape(_shortened(detail))}</td></tr>"
+                       for what, n, detail in self._facts())
+        title = escape(self.titles[0] if self.titles and self.titles[0] else self.path)
+        return f"<div><b>{title}</b> ({escape(self.path)})<table><tbody>{rows}</tbody></table></div>"
+
     # ----------------------------------------------------------------- runs
     def check_overrides(self, names: Iterable[str]) -> None:
         """Raise :class:`UsageError` for a name that is neither a CON nor a PAR of the deck."""
         known = list(self.constant_names) + list(self.parameter_names)
         for name in names:
             if name.upper() not in known:
-                hint = closest(name.upper(), known)
+                hint = meant(name.upper(), known)
                 where = "" if not hint else f" (did you mean {hint}?)"
                 raise UsageError(f"{name} is not a CON or PAR name of {self.path}{where}")
 
@@ -301,10 +336,6 @@ class Model:
         ``"batch"`` or ``"scalar"`` (``mimic.integrate.integrate``). ``until`` ends the runs
         at that time when it comes before the FIN time (a fit on the first part of a record).
         """
-        from mimic.integrate import integrate
-
-        from mimic.integrate.methods import METHOD_NAMES
-
         if method not in METHOD_NAMES:
             hint = closest(str(method), list(METHOD_NAMES))
             raise UsageError(f"unknown method {method!r}" + (f"; did you mean {hint}?" if hint else f" (choose {', '.join(METHOD_NAMES)})"))
@@ -429,8 +460,6 @@ class Model:
 
     def _fail_at_output(self, run: Run, k: int) -> None:
         """Stop ``run`` at its output ``k``, where a computed variable is not finite."""
-        from mimic.compile.interpret import fault_message
-
         tk = float(run.t[k])
         if not run.ok and run.message and len(run.t) and k >= len(run.t) - 1 and "not finite" in run.message:
             return  # the engine's own fault at (or before) this output already names the origin
@@ -469,8 +498,6 @@ class Model:
                 i, k = (int(v) for v in bad[0])
                 state = self.sorted.states[i]
                 stmt = state.statement
-                from mimic.parse.unparse import expr_text
-
                 k = min(k, len(runs_params) - 1)
                 raise DeckError([Diagnostic(
                     "error", "bad-initial-value",
@@ -501,9 +528,6 @@ class Model:
         fault = getattr(res, "fault", None)
         if fault is None or message.startswith(STOPPED):  # stopped from outside: nothing to diagnose
             return message
-        from mimic.compile.interpret import evaluate, fault_message
-        from mimic.compile.plan import statement_reads
-
         t, y, p_run, m, lam = fault
         try:
             bad = fault_message(self.sorted, t, y, p_run, m, lam, res.context,
@@ -539,6 +563,18 @@ def _label(params: dict[str, float]) -> str:
 
 def _fmt(value: float) -> str:
     return f"{value:g}"
+
+
+_ONE = {"states": "state", "constants": "constant", "runs": "run", "switches": "switch"}
+
+
+def _shortened(text: str, at_most: int = 240) -> str:
+    """``text`` cut at a separator before ``at_most`` characters, with '...' where it was cut."""
+    if len(text) <= at_most:
+        return text
+    head = text[: at_most - 3]
+    cut = max(head.rfind(", "), head.rfind("; "), head.rfind(" "))
+    return (head[:cut] if cut > 0 else head) + " ..."
 
 
 def _positive(name: str, value):
@@ -583,8 +619,6 @@ class Runs(list):
 
 
 def _runs_html(runs: list[Run]) -> str:
-    from html import escape
-
     if not runs:
         return "<p>no runs</p>"
     params = list(dict.fromkeys(k for r in runs for k in r.parameters))
@@ -596,7 +630,7 @@ def _runs_html(runs: list[Run]) -> str:
                  str(r.stats.get("rejected", 0)), str(r.stats.get("events", 0)), str(r.t.shape[0]),
                  _fmt(float(r.t[-1])) if r.t.size else ""]
         rows.append("<tr>" + "".join(f"<td>{escape(c)}</td>" for c in cells) + "</tr>")
-    title = escape(runs[0].model.titles[0] if runs[0].model.titles else runs[0].model.path)
+    title = escape(runs[0].model.title)
     return (f"<div><b>{title}</b> ({escape(runs[0].model.path)})<table><thead><tr>{head}</tr></thead>"
             f"<tbody>{''.join(rows)}</tbody></table></div>")
 
@@ -624,7 +658,7 @@ def to_pandas(runs, *names: str, form: str = "wide"):
     if form not in ("wide", "long"):
         raise UsageError(f"form must be 'wide' or 'long', got {form!r}")
     try:
-        import pandas as pd
+        import pandas as pd  # an optional dependency (the cluster extra)
     except ImportError:
         raise UsageError("to_pandas needs pandas: pip install pandas") from None
     runs = list(runs) if not isinstance(runs, Run) else [runs]
@@ -660,7 +694,7 @@ def plot(runs, *names: str, ax=None, x: str = "T", **line_kwargs):
     """
     runs = list(runs) if not isinstance(runs, Run) else [runs]
     if ax is None:
-        import matplotlib.pyplot as plt
+        import matplotlib.pyplot as plt  # start-up time: pyplot only when a plot is drawn
 
         _, ax = plt.subplots()
     several = len(runs) > 1
@@ -671,10 +705,10 @@ def plot(runs, *names: str, ax=None, x: str = "T", **line_kwargs):
         for n in chosen:
             label = f"{n}, {r.label}" if several else n
             ax.plot(r[x], r[n], label=label, **line_kwargs)
-    from mimic.report.plots import axis_label
-
     units = runs[0].model.units if runs else {}
     ax.set_xlabel(axis_label(x.upper(), units))
+    if chosen_all and equal_scales(x, chosen_all, units):
+        ax.set_aspect("equal", adjustable="datalim")
     if len(chosen_all) == 1:
         ax.set_ylabel(axis_label(chosen_all[0], units))
     if several or len(chosen_all) > 1:

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from mimic import ir
-from mimic.parse.unparse import expr_text
+from mimic.irwalk import expr_text
 from mimic.sort.evaluate import NotConstant, evaluate
 
 START_TIME = 0.0  # initial values are shown at T = 0, where FIN(T, ...) runs start
@@ -40,11 +40,8 @@ def describe(model: ir.SortedModel) -> dict:
 
 
 def title(deck: ir.Deck) -> str:
-    """The first '/' title card's text, else the first comment, else the file name."""
-    for line in deck.lines:
-        if line.startswith("/") and line[1:].strip():
-            return line[1:].strip()
-    return deck.titles[0] if deck.titles else deck.path
+    """The deck's title (:attr:`mimic.ir.Deck.title`), else the file name."""
+    return deck.title or deck.path
 
 
 def start_values(model: ir.SortedModel, parameters: dict[str, float]) -> dict[str, float]:
