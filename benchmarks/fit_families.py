@@ -11,8 +11,10 @@ seed per instance. The truth is the system's equations written out by hand and i
 or ``mimic synth``. The fit gets the plain deck and the noisy record.
 
 An instance is drawn again (up to 40 times) until its effect is identifiable at all: the
-effect's change of the record, summed over the samples in noise units, at least 40 (a
-one-parameter effect then known to 2.5 %), and at least 1.5 noise sigmas RMS on some channel.
+effect's change of the record (the root of its squares summed over the samples, in noise
+units) at least 100 (a one-parameter effect then known to 1 %: effects barely above the
+noise are confused with others that leave the same residual at the noise, whatever the
+method), and at least 1.5 noise sigmas RMS on some channel.
 
 **Recovered** means: every expected effect reported with the right kind and target and its
 parameters within 10 % (a missing term: the reported terms on its derivative, and named
@@ -55,7 +57,7 @@ from classes import CLASSES, Draw, Expect, ExpectTerm  # noqa: E402
 from systems import SYSTEMS  # noqa: E402
 from truth import TruthError, evaluate  # noqa: E402
 
-MIN_CHI = 40.0  # the effect's change of the record, root of its summed squares in noise units
+MIN_CHI = 100.0  # the effect's change of the record, root of its summed squares in noise units
 MIN_RMS = 1.5  # ... and its RMS in noise sigmas on some channel
 ATTEMPTS = 40
 NOISE = (0.005, 0.05)  # noise sigma, share of the channel's standard deviation
@@ -336,6 +338,27 @@ def table(rows: list[dict]) -> str:
     return "\n".join(lines)
 
 
+def show(cls: str, index: int, seed: int, cheap: bool) -> int:
+    """One instance in full: its deck, what it injected, the fit's printed report, the verdict."""
+    import mimic
+    from mimic.fit.data import Record
+    from mimic.fit.loop import Options, fit
+    from mimic.fit.report import text, to_json
+
+    inst = instance(cls, index, seed, cheap)
+    print(inst.deck)
+    print(f"{inst.system}, {inst.t.size} samples ({inst.times}), noise {inst.level:.2%}, chi {inst.chi:.0f}; truth: "
+          + "; ".join(f"{x.show()} {x.params if isinstance(x, Expect) else x.text}" for x in inst.draw.expects), inst.draw.fx.keys())
+    start = time.perf_counter()
+    result = fit(mimic.loads(inst.deck, path=f"{inst.system}.deck"), Record(f"{inst.system}.csv", inst.t, inst.data),
+                 options=Options(max_effects=inst.draw.max_effects, progress=lambda s: print(f"  {time.perf_counter() - start:6.1f} s {s}"[:160])
+                                 if "cost" not in str(s) else None))
+    print(text(result))
+    verdict = judge(inst, to_json(result))
+    print(f"{time.perf_counter() - start:.1f} s; true noise " + ", ".join(f"{c} {v:.3g}" for c, v in inst.sigma.items()), verdict)
+    return 0
+
+
 def check_systems() -> int:
     """The by-hand plain truth of every system against mimic's run of its plain deck."""
     import mimic
@@ -368,9 +391,12 @@ def main() -> int:
     ap.add_argument("--check", action="store_true", help="compare each system's by-hand truth with mimic's run of its deck")
     ap.add_argument("--verbose", action="store_true", help="a line per instance")
     ap.add_argument("--cheap", action="store_true", help="the suite's sample: quick systems only, at most 240 samples")
+    ap.add_argument("--show", nargs=2, metavar=("CLASS", "INDEX"), help="fit one instance (of --seed) and print its deck, truth and report")
     args = ap.parse_args()
     if args.check:
         return check_systems()
+    if args.show:
+        return show(args.show[0], int(args.show[1]), args.seed, args.cheap)
     if args.report:
         rows = [json.loads(line) for f in args.report for line in Path(f).read_text().splitlines() if line.strip()]
         print(table(rows))

@@ -49,6 +49,11 @@ from mimic.fit.structure import Structure
 STRENGTH_MIN = 4.0  # standard deviations from "absent"
 SCREEN_MIN = 0.01  # least share of the residual power a candidate must explain to be refitted
 RIVAL_SHARE = 0.2  # ... and at least this share of what the best-screened candidate explains
+#: A rival screened at least this share of the leader's is refitted even when the leader's
+#: refit leaves only noise: two effects can both leave a weak residual at the noise, and
+#: only their refits tell them apart (the criterion then decides).
+CLOSE_RIVAL = 0.8
+EXTRA_RIVALS = 2  # close rivals refitted beyond Options.n_full
 HELDOUT_FACTOR = 2.0  # held-out chi-square must fall by this many units per added parameter
 AT_NOISE = signals.AT_NOISE  # weighted RSS per point below which a fit leaves only noise (white: 1)
 UNEXPLAINED = 2.0  # a residual RMS above this many noise sigmas is unexplained
@@ -546,14 +551,15 @@ def _refit_named(state: FitState, rnd: Round) -> None:
     ranked = sorted((c for c in rnd.tried if c.start), key=lambda c: -c.screen)
     leader = ranked[0].screen if ranked else 0.0
     at_noise = False
-    chosen = ranked[: state.options.n_full]
+    n_full = state.options.n_full
+    chosen = ranked[:n_full] + [c for c in ranked[n_full : n_full + EXTRA_RIVALS] if c.screen >= CLOSE_RIVAL * leader]
     for i, cand in enumerate(chosen):
         e = cand.effect
         stage = f"round {rnd.number}: refitting {e.label()}"
         if cand.screen < max(SCREEN_MIN, RIVAL_SHARE * leader):
             cand.note = "explains too little of the residual to refit"
             continue
-        if at_noise:
+        if at_noise and cand.screen < CLOSE_RIVAL * leader:
             cand.note = "not refitted: a stronger candidate already leaves only noise"
             continue
         if not state.room(len(e.param_names)):
