@@ -78,9 +78,12 @@ def rms(x):
 def surface(rng, s, p, plain):
     # a profile error a fraction of the lift shows on the follower only against a quiet
     # sensor: its size is drawn in units of the record's noise (plain["__level__"])
-    a = logu(rng, 2.0, 15.0) * plain["__level__"] * float(np.std(plain["XD"]))
+    a = logu(rng, 1.5, 10.0) * plain["__level__"] * float(np.std(plain["XD"]))
     speed = p["VM"] if "VM" in p else p["W"]
-    k = u(rng, 15.0, 110.0) * 5.0 / speed  # 12-90 Hz at the cam's speed
+    # 8-90 Hz at the cam's speed, the error's slope at most a fifth of the profile's (waviness
+    # of a cam, not a second lift)
+    k_lo, k_hi = 10.0 * 5.0 / speed, min(110.0 * 5.0 / speed, 0.2 * (p["H"] * p["WP"] / 2) / a)
+    k = u(rng, k_lo, max(k_lo, k_hi))
     fx = {"surface": {"amplitude": a, "wavenumber": k, "phase": u(rng, -math.pi, math.pi)}}
     return Draw(fx, [Expect("surface_error", "DCF", {"amplitude": a, "wavenumber": k}, "XC")])
 
