@@ -5,7 +5,8 @@ measurement chain; two effects at once; partial observation; null records; recor
 effect no kind or term can express) the benchmark draws instances: a system of
 ``benchmarks/families/systems.py`` (several per class, not only the thesis's decks), its
 parameters and the effect's size from physical ranges, white noise of 0.5-5 % of each
-channel's standard deviation, 15 to 4000 samples, uniform, jittered or random times, a fresh
+channel's standard deviation, 15 to 4000 samples (and at least 8 a period of the system's
+fastest motion: a record that resolves what it measures), uniform, jittered or random times, a fresh
 seed per instance. The truth is the system's equations written out by hand and integrated by
 ``scipy.integrate.solve_ivp`` at rtol 1e-10 (``families/truth.py``), never by mimic's engine
 or ``mimic synth``. The fit gets the plain deck and the noisy record.
@@ -54,7 +55,7 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE / "families"))
 
 from classes import CLASSES, Draw, Expect, ExpectTerm  # noqa: E402
-from systems import SYSTEMS  # noqa: E402
+from systems import RESOLUTION, SYSTEMS  # noqa: E402
 from truth import TruthError, evaluate  # noqa: E402
 
 MIN_CHI = 100.0  # the effect's change of the record, root of its summed squares in noise units
@@ -94,6 +95,8 @@ CHEAP_SAMPLES = 240
 
 def _times(rng, system, p, delay_samples: float | None, cheap: bool = False):
     lo, hi = system.samples
+    lo = max(lo, int(math.ceil(RESOLUTION * system.fastest(p) * p["TFIN"])))  # a record that resolves its motion
+    hi = max(lo, hi)
     if cheap:
         hi = max(lo, min(hi, CHEAP_SAMPLES))
     n = int(round(math.exp(rng.uniform(math.log(lo), math.log(hi)))))

@@ -19,6 +19,7 @@ import numpy as np
 from truth import TWO_PI, Switch, dzn, integrate
 
 SURGE_ZETA = 0.02  # the modal damping ratio the fit's grounded surge assumes (docs/architecture.md)
+RESOLUTION = 8  # samples a period of the fastest motion, at least
 
 
 def num(v: float) -> str:
@@ -62,6 +63,11 @@ class System:
 
     def draw(self, rng) -> dict:
         raise NotImplementedError
+
+    def fastest(self, p) -> float:
+        """The frequency (Hz) of the system's fastest motion: a record resolves it with at
+        least :data:`RESOLUTION` samples a period."""
+        return 0.0
 
     def cons(self) -> list[tuple[str, ...]]:
         raise NotImplementedError
@@ -160,6 +166,9 @@ class Oscillator(System):
     samples = (40, 2000)
     bodies = {"A": Body("V", "M")}
 
+    def fastest(self, p):
+        return max(math.sqrt(p["K"] / p["M"]), p["WF"]) / TWO_PI
+
     def draw(self, rng):
         m = rng.uniform(0.5, 2.0)
         wn = TWO_PI * rng.uniform(0.5, 2.0)
@@ -219,6 +228,9 @@ class Shaker(System):
     measured = ("X",)
     samples = (60, 2000)
     bodies = {"A": Body("V", "M")}
+
+    def fastest(self, p):
+        return max(math.sqrt(p["K"] / p["M"]), p["WB"]) / TWO_PI
 
     def draw(self, rng):
         m = rng.uniform(0.2, 2.0)
@@ -312,6 +324,9 @@ class DriveTrain(System):
     measured = ("X1", "X2")
     samples = (80, 2000)
     bodies = {"2DX1": Body("1DX1", "M1"), "2DX2": Body("1DX2", "M2")}
+
+    def fastest(self, p):
+        return max(math.sqrt((p["K1"] + p["K2"]) / p["M1"]), math.sqrt((p["K2"] + p["K3"]) / p["M2"])) / TWO_PI
 
     def draw(self, rng):
         m1, m2 = rng.uniform(0.005, 0.02), rng.uniform(0.01, 0.04)
@@ -434,6 +449,9 @@ class Cam(System):
     samples = (400, 4000)
     bodies = {"2DXD": Body("1DXD", "MD"), "2DXC": Body("1DXC", "MC")}
     contact = False  # camjump: the contact opens
+
+    def fastest(self, p):
+        return max(math.sqrt(p["KCD"] / p["MD"]), math.sqrt(p["KMC"] / p["MC"])) / TWO_PI
 
     def draw(self, rng):
         return {"MC": rng.uniform(0.007, 0.015), "KMC": rng.uniform(1500, 3000), "DMC": rng.uniform(0.3, 0.7),
@@ -629,6 +647,9 @@ class CamRigid(System):
     samples = (300, 3000)
     bodies = {"2DXD": Body("1DXD", "MD")}
 
+    def fastest(self, p):
+        return math.sqrt(p["KCD"] / p["MD"]) / TWO_PI
+
     def draw(self, rng):
         return {"W": rng.uniform(3.0, 6.0), "MD": rng.uniform(0.003, 0.008), "KCD": rng.uniform(2000, 6000),
                 "DCD": rng.uniform(0.1, 0.4), "KDG": rng.uniform(20, 80), "PL": rng.uniform(2.0, 6.0),
@@ -704,6 +725,9 @@ class GearPlay(System):
     samples = (200, 2000)
     bodies = {"2DX2": Body("1DX2", "M")}
 
+    def fastest(self, p):
+        return math.sqrt(p["K"] / p["M"]) / TWO_PI
+
     def draw(self, rng):
         return {"M": rng.uniform(0.008, 0.012), "K": rng.uniform(800, 1200), "D": rng.uniform(0.15, 0.25),
                 "C": rng.uniform(0.0015, 0.0025), "A": rng.uniform(0.008, 0.012), "W": TWO_PI * rng.uniform(4.0, 6.0), "TFIN": 0.4}
@@ -744,6 +768,9 @@ class Valve(System):
     measured = ("XV",)
     samples = (300, 3000)
     bodies = {"2DXV": Body("1DXV", "MV")}
+
+    def fastest(self, p):
+        return math.sqrt((p["KT"] + p["KV"]) / p["MV"]) / TWO_PI
 
     def draw(self, rng):
         kt, kv = rng.uniform(1500, 2500), rng.uniform(150, 250)
@@ -840,6 +867,9 @@ class Pendulum(System):
     measured = ("TH",)
     samples = (30, 1500)
     bodies = {"2DTH": Body("1DTH", None)}
+
+    def fastest(self, p):
+        return math.sqrt(p["G"] / p["L"]) / TWO_PI
 
     def draw(self, rng):
         L = rng.uniform(0.3, 2.0)
@@ -1019,6 +1049,9 @@ class RLC(System):
     measured = ("I",)
     samples = (60, 2000)
     bodies = {"DI": Body("I", "L")}
+
+    def fastest(self, p):
+        return max(1 / math.sqrt(p["L"] * p["CAP"]), p["WS"]) / TWO_PI
 
     def draw(self, rng):
         L = rng.uniform(0.05, 0.5)

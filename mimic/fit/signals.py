@@ -24,6 +24,8 @@ DIFFERENCE_ORDERS = tuple(range(2, 9))
 SETTLED = 0.85
 #: Fewer samples than this: the differences' median is too rough; the smoothing fit decides.
 DENSE_MIN = 100
+#: Fewest samples for the periodogram's floor (:func:`spectral_noise`).
+SPECTRAL_MIN = 32
 #: Most knots of the smoothing fit (a penalised cubic spline, Eilers & Marx 1996).
 SMOOTH_KNOTS = 300
 #: Most degrees of freedom of the smoothing fit, a share of the samples: cross-validation on
@@ -35,8 +37,8 @@ SMOOTH_DOF_SHARE = 0.6
 @dataclass(frozen=True)
 class Noise:
     """A channel's measurement-noise estimate from the record alone: ``sigma`` (channel units),
-    how it was found (``method``: ``"differences"`` of ``order``, or ``"smoothing"`` with its
-    degrees of freedom ``dof`` of ``samples``), and the other estimate beside it."""
+    how it was found (``method``: ``"differences"`` of ``order``, ``"smoothing"`` with its
+    degrees of freedom ``dof`` of ``samples``, or ``"spectrum"``), and the next estimate."""
 
     sigma: float
     method: str
@@ -50,6 +52,8 @@ class Noise:
             return f"divided differences of order {self.order} over {self.samples} samples"
         if self.method == "smoothing":
             return f"a smoothing fit with {self.dof:.1f} degrees of freedom of {self.samples} samples"
+        if self.method == "spectrum":
+            return f"the floor of the periodogram of {self.samples} samples"
         return self.method
 
     def to_dict(self) -> dict:
@@ -148,23 +152,56 @@ def smoothing_noise(t: np.ndarray, x: np.ndarray, knots: int = SMOOTH_KNOTS) -> 
     return float(scale * math.sqrt(rss / (n - dof))), dof
 
 
+def spectral_noise(t: np.ndarray, x: np.ndarray) -> float | None:
+    """Noise sigma from the floor of the periodogram of a (nearly) uniformly sampled record:
+    the median of its bins over ``ln 2`` and the window's energy (a white-noise bin is
+    exponentially distributed). A signal of a few spectral lines (a forced or ringing system)
+    leaves most bins at the floor even when its lines sit near the Nyquist frequency, where a
+    record does not resolve them for differences or a smoothing fit. None for irregular
+    times (interpolation would colour the noise) or fewer than :data:`SPECTRAL_MIN` samples."""
+    t, x = np.asarray(t, dtype=float), np.asarray(x, dtype=float)
+    n = t.size
+    if n < SPECTRAL_MIN:
+        return None
+    dt = np.diff(t)
+    mean = float(dt.mean())
+    if not mean > 0 or float(np.max(np.abs(dt - mean))) > 0.5 * mean:
+        return None
+    k = np.arange(n)
+    x = x - np.polyval(np.polyfit(k, x, 1), k)
+    w = np.hanning(n)
+    p = np.abs(np.fft.rfft(w * x)) ** 2
+    p = p[3:-1]  # the mean's and the trend's leakage, and the Nyquist bin
+    return float(math.sqrt(float(np.median(p)) / (math.log(2.0) * float(w @ w))))
+
+
 def noise_estimate(t: np.ndarray, x: np.ndarray) -> Noise:
     """Measurement-noise standard deviation of samples ``x`` at times ``t``, from the record alone.
 
-    Two estimators, both biased upwards by signal they cannot tell from noise: divided
+    Three estimators, each biased upwards by signal it cannot tell from noise: divided
     differences (:func:`difference_noise`: dense records, where a smooth signal vanishes in
-    a high enough difference) and a smoothing fit with its degrees of freedom
-    (:func:`smoothing_noise`: sparse records). The smaller is taken; a record of fewer than
-    :data:`DENSE_MIN` samples gets the smoothing fit alone.
+    a high enough difference), a smoothing fit with its degrees of freedom
+    (:func:`smoothing_noise`: sparse records) and the periodogram's floor
+    (:func:`spectral_noise`: nearly uniform records of a few spectral lines, resolved or
+    not). The smallest is taken; the differences need :data:`DENSE_MIN` samples. A record
+    that resolves its signal by none of them gets an upper bound.
     """
     t, x = np.asarray(t, dtype=float), np.asarray(x, dtype=float)
+    found = []
     smooth = smoothing_noise(t, x)
-    diff = difference_noise(t, x) if t.size >= DENSE_MIN else None
-    if diff is not None and (smooth is None or diff[0] <= smooth[0]):
-        return Noise(diff[0], "differences", int(t.size), order=diff[1], other=smooth[0] if smooth else math.nan)
     if smooth is not None:
-        return Noise(smooth[0], "smoothing", int(t.size), dof=smooth[1], other=diff[0] if diff else math.nan)
-    return Noise(noise_sigma(x), "differences", int(t.size), order=3)
+        found.append((smooth[0], Noise(smooth[0], "smoothing", int(t.size), dof=smooth[1])))
+    diff = difference_noise(t, x) if t.size >= DENSE_MIN else None
+    if diff is not None:
+        found.append((diff[0], Noise(diff[0], "differences", int(t.size), order=diff[1])))
+    spectral = spectral_noise(t, x)
+    if spectral is not None:
+        found.append((spectral, Noise(spectral, "spectrum", int(t.size))))
+    if not found:
+        return Noise(noise_sigma(x), "differences", int(t.size), order=3)
+    found.sort(key=lambda f: f[0])
+    best = found[0][1]
+    return Noise(best.sigma, best.method, best.samples, best.order, best.dof, found[1][0] if len(found) > 1 else math.nan)
 
 
 def noise_sigma(samples: np.ndarray) -> float:
