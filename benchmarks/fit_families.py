@@ -11,7 +11,9 @@ seed per instance. The truth is the system's equations written out by hand and i
 ``scipy.integrate.solve_ivp`` at rtol 1e-10 (``families/truth.py``), never by mimic's engine
 or ``mimic synth``. The fit gets the plain deck and the noisy record.
 
-An instance is drawn again (up to 40 times) until its effect is identifiable at all: the
+An instance is drawn again (up to 40 times) until its effect is identifiable: each checked
+parameter's Cramer-Rao relative standard error (from the by-hand truth's finite differences,
+the nuisance parameters such as a phase fitted too) at most a third of its tolerance, and the
 effect's change of the record (the root of its squares summed over the samples, in noise
 units) at least 100 (a one-parameter effect then known to 1 %: effects barely above the
 noise are confused with others that leave the same residual at the noise, whatever the
@@ -64,6 +66,9 @@ ATTEMPTS = 40
 NOISE = (0.005, 0.05)  # noise sigma, share of the channel's standard deviation
 PARAM_TOL = 0.10
 TERM_TOL = 0.15
+#: An instance's checked parameters must be determinable: their Cramer-Rao relative standard
+#: errors (from the by-hand truth's finite differences) at most a third of the tolerance.
+IDENTIFIABLE = 3.0
 TARGET = {"null": 0.95, "out_of_library": 0.95}
 DEFAULT_TARGET = 0.90
 
@@ -168,10 +173,54 @@ def instance(cls: str, index: int, seed: int, cheap: bool = False) -> Instance:
             best = max(best, float(np.sqrt(np.mean(change**2))))
         if cls != "null" and (math.sqrt(chi2) < MIN_CHI or best < MIN_RMS):
             continue
+        if cls != "null" and not _identifiable(system, p, draw, t + delay, truth, channels, sigma):
+            continue
         data = {c: clean[c] + rng.normal(0.0, sigma[c], t.size) for c in channels}
         env = {k: np.asarray(v, dtype=float) for k, v in truth.items()}
         return Instance(cls, index, seed, system.name, system.deck(p), t, data, sigma, draw, env, p, kind, level, math.sqrt(chi2))
     raise RuntimeError(f"{cls} #{index}: no identifiable instance in {ATTEMPTS} draws (last: {last})")
+
+
+def _identifiable(system, p, draw, times, truth, channels, sigma) -> bool:
+    """Whether the expected parameters are determinable from such a record: the Cramer-Rao
+    bound of each (its relative standard error, the nuisance parameters fitted too) at most
+    a third of its tolerance. Columns are the truth's change per relative step of each."""
+    import copy
+
+    columns, checked = [], []
+
+    def column(fx2, step):
+        moved = system.run(p, fx2, times)
+        return np.concatenate([(moved[c] - truth[c]) / (step * sigma[c]) for c in channels])
+
+    for x in draw.expects:
+        if isinstance(x, Expect) and x.source:
+            for k in list(x.params) + list(x.nuisance):
+                fx2 = copy.deepcopy(draw.fx)
+                value = fx2[x.source][k]
+                relative = k not in x.nuisance
+                step = 1e-3 * abs(value) if relative else 1e-3
+                fx2[x.source][k] = value + step
+                columns.append(column(fx2, 1e-3 if relative else step))
+                checked.append(PARAM_TOL if relative else None)
+        elif isinstance(x, ExpectTerm):
+            for i, term in enumerate(draw.fx.get("terms", ())):
+                if term["target"] != x.target:
+                    continue
+                fx2 = copy.deepcopy(draw.fx)
+                fx2["terms"][i]["coefficient"] *= 1.001
+                columns.append(column(fx2, 1e-3))
+                checked.append(TERM_TOL)
+    if not columns:
+        return True
+    J = np.column_stack(columns)
+    if not np.all(np.isfinite(J)):
+        return False
+    try:
+        cov = np.linalg.inv(J.T @ J)
+    except np.linalg.LinAlgError:
+        return False
+    return all(tol is None or math.sqrt(max(cov[j, j], 0.0)) <= tol / IDENTIFIABLE for j, tol in enumerate(checked))
 
 
 # ------------------------------------------------------------------------------ judging

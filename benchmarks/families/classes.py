@@ -19,12 +19,16 @@ from systems import SYSTEMS, TWO_PI, logu
 
 @dataclass
 class Expect:
-    """A named effect the fit must report: kind, target, parameters within 10 %."""
+    """A named effect the fit must report: kind, target, parameters within 10 %. ``source``
+    is the truth's entry of ``fx`` holding them (for the identifiability gate), ``nuisance``
+    its other fitted parameters (a sinusoid's phase)."""
 
     kind: str
     target: str
     params: dict
     along: str | None = None
+    source: str = ""
+    nuisance: tuple = ()
 
     def show(self) -> str:
         return f"{self.kind}@{self.target}"
@@ -85,7 +89,7 @@ def surface(rng, s, p, plain):
     k_lo, k_hi = 10.0 * 5.0 / speed, min(110.0 * 5.0 / speed, 0.2 * (p["H"] * p["WP"] / 2) / a)
     k = u(rng, k_lo, max(k_lo, k_hi))
     fx = {"surface": {"amplitude": a, "wavenumber": k, "phase": u(rng, -math.pi, math.pi)}}
-    return Draw(fx, [Expect("surface_error", "DCF", {"amplitude": a, "wavenumber": k}, "XC")])
+    return Draw(fx, [Expect("surface_error", "DCF", {"amplitude": a, "wavenumber": k}, "XC", "surface", ("phase",))])
 
 
 def drive(target, lo_hz, hi_hz, amp):
@@ -93,56 +97,56 @@ def drive(target, lo_hz, hi_hz, amp):
         f = u(rng, lo_hz(p), hi_hz(p))
         a = logu(rng, *amp(p))
         fx = {"drive": {"amplitude": a, "frequency": f, "phase": u(rng, -math.pi, math.pi)}}
-        return Draw(fx, [Expect("drive_variation", target, {"amplitude": a, "frequency": f})])
+        return Draw(fx, [Expect("drive_variation", target, {"amplitude": a, "frequency": f}, source="drive", nuisance=("phase",))])
     return make
 
 
 def coulomb(target, size):
     def make(rng, s, p, plain):
         f = logu(rng, *size(p, plain))
-        return Draw({"coulomb": {"target": target, "force": f}}, [Expect("coulomb_friction", target, {"force": f})])
+        return Draw({"coulomb": {"target": target, "force": f}}, [Expect("coulomb_friction", target, {"force": f}, source="coulomb")])
     return make
 
 
 def viscous(target, size):
     def make(rng, s, p, plain):
         c = logu(rng, *size(p))
-        return Draw({"viscous": {"target": target, "damping": c}}, [Expect("viscous_damping", target, {"damping": c})])
+        return Draw({"viscous": {"target": target, "damping": c}}, [Expect("viscous_damping", target, {"damping": c}, source="viscous")])
     return make
 
 
 def backlash(target, stretch):
     def make(rng, s, p, plain):
         c = u(rng, 0.05, 0.3) * rms(stretch(plain, p))
-        return Draw({"backlash": {"target": target, "clearance": c}}, [Expect("backlash", target, {"clearance": c})])
+        return Draw({"backlash": {"target": target, "clearance": c}}, [Expect("backlash", target, {"clearance": c}, source="backlash")])
     return make
 
 
 def hysteresis(target):
     def make(rng, s, p, plain):
         eta = logu(rng, 0.02, 0.15)
-        return Draw({"hysteresis": {"target": target, "loss_factor": eta}}, [Expect("hysteresis", target, {"loss_factor": eta})])
+        return Draw({"hysteresis": {"target": target, "loss_factor": eta}}, [Expect("hysteresis", target, {"loss_factor": eta}, source="hysteresis")])
     return make
 
 
 def surge(target, hz):
     def make(rng, s, p, plain):
         f = logu(rng, *hz(p))
-        return Draw({"surge": {"target": target, "frequency": f}}, [Expect("spring_surge", target, {"frequency": f})])
+        return Draw({"surge": {"target": target, "frequency": f}}, [Expect("spring_surge", target, {"frequency": f}, source="surge")])
     return make
 
 
 def squeeze(target, damping, film):
     def make(rng, s, p, plain):
         c, h = logu(rng, *damping(p)), u(rng, *film(p, plain))
-        return Draw({"squeeze": {"damping": c, "film": h}}, [Expect("squeeze_film", target, {"damping": c, "film": h})])
+        return Draw({"squeeze": {"damping": c, "film": h}}, [Expect("squeeze_film", target, {"damping": c, "film": h}, source="squeeze")])
     return make
 
 
 def motor(rng, s, p, plain):
     q, tau = logu(rng, 0.01, 0.05), logu(rng, 0.004, 0.03)
     return Draw({"motor": {"compliance": q, "slip_time": tau, "torque": 0.0}},
-                [Expect("drive_motor", "XM", {"compliance": q, "slip_time": tau})])
+                [Expect("drive_motor", "XM", {"compliance": q, "slip_time": tau}, source="motor")])
 
 
 def chain_delay(rng, s, p, plain):
