@@ -271,6 +271,8 @@ def judge(inst: Instance, report: dict) -> dict:
             claimed.add(i)
             for k, v in x.params.items():
                 got = found[i]["params"].get(k)
+                if x.kind == "sensor_gain" and got is not None:  # a gain's size is its distance from 1
+                    got, v = got - 1.0, v - 1.0
                 if got is None or not abs(got - v) <= PARAM_TOL * abs(v):
                     misses.append(f"{x.kind} {k} {got:.4g} for {v:.4g}" if got is not None else f"{x.kind} no {k}")
         else:
