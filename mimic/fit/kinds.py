@@ -1238,24 +1238,52 @@ class SqueezeFilm(Kind):
             return [widest * 4.0**-j for j in range(4)]
         return [float(np.ptp(gap)) or 1.0]
 
+    #: Dampings of the screen's finite trials, shares of the damping whose force at the
+    #: contact's RMS relative speed equals the contact force's range (see :meth:`screen`).
+    FINITE = (0.02, 0.1, 0.5)
+
     def probes(self, effect, values, scales, trials):
+        """A small damping at each film thickness (the linear screen); each entry of the plan
+        also holds the finite trials at that thickness (:data:`FINITE`), run by
+        :meth:`screen` only where the linear screen finds nothing."""
         base = {**values, **effect.absent()}
         c, t = effect.param_names
-        return [{**base, c: scales[c], t: h} for h in trials], list(trials)
+        unit = 1e3 * scales[c]  # the scales' probe is 1e-3 of this unit
+        sets = [{**base, c: scales[c], t: h} for h in trials]
+        plan = [(h, None, [{**base, c: share * unit, t: h} for share in self.FINITE]) for h in trials]
+        return sets, plan
 
     def _gains(self, problem, r0, effect, outs, scales, plan) -> tuple[float, dict]:
+        """The best of the plan's runs: a linear gain where its size is None (the step on
+        the damping by least squares, at least 0), else the true cost's drop at that size."""
         c, t = effect.param_names
         best: tuple[float, dict] = (0.0, {})
-        for o, h in zip(outs, plan):
+        total = float(r0 @ r0) or 1e-300
+        for o, (h, size, _) in zip(outs, plan):
             if o is None:
                 continue
-            gain, d = linear_gain(r0, [(problem.weighted(o) - r0) / scales[c]], [True])
+            if size is None:
+                gain, d = linear_gain(r0, [(problem.weighted(o) - r0) / scales[c]], [True])
+                found = {c: max(float(d[0]), 0.0), t: h}
+            else:
+                rest = problem.weighted(o)
+                gain, found = max(0.0, 1.0 - float(rest @ rest) / total), {c: size, t: h}
             if gain > best[0]:
-                best = (gain, {c: max(float(d[0]), 0.0), t: h})
+                best = (gain, found)
         return best
 
     def screen(self, problem, r0, effect, outs, scales, plan):
-        return self._gains(problem, r0, effect, outs, scales, plan)
+        """The linear gain of a small damping at each film thickness; where no thickness
+        wants a positive damping, the true cost of finite dampings (one more batched call):
+        around a deck far from the record (its follower's jumps out of phase with the
+        record's) the linear estimate's sign is wrong at every thickness, and the damping's
+        true effect shows only at a finite size (issue 22: a squeeze film never refitted)."""
+        gain, found = self._gains(problem, r0, effect, outs, scales, plan)
+        if gain > 0:
+            return gain, found
+        sets = [ps for _, _, fin in plan for ps in fin]
+        finite = [(ps[effect.param_names[1]], ps[effect.param_names[0]], ()) for ps in sets]
+        return self._gains(problem, r0, effect, problem.simulate(sets), scales, finite) if sets else (gain, found)
 
     def refine(self, problem, r0, effect, values, scales, start, scene, say):
         """Scan the film thickness on a ratio-sqrt(2) grid around the start (linear in C)."""
@@ -1266,6 +1294,8 @@ class SqueezeFilm(Kind):
         say(f"scanning the film thickness of {effect.label()}")
         hs = [start[t] * 2 ** (j / 2) for j in range(-2, 3)]
         sets, plan = self.probes(effect, values, scales, hs)
+        sets += [{**values, **effect.absent(), c: start[c], t: h} for h in hs]  # the start's size, true cost
+        plan += [(h, start[c], ()) for h in hs]
         gain, found = self._gains(problem, r0, effect, problem.simulate(sets), scales, plan)
         start = found or start
         return (gain if found else None), start, {**scales, t: 1e-3 * start[t]}

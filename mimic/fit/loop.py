@@ -53,7 +53,7 @@ RIVAL_SHARE = 0.2  # ... and at least this share of what the best-screened candi
 #: refit leaves only noise: two effects can both leave a weak residual at the noise, and
 #: only their refits tell them apart (the criterion then decides).
 CLOSE_RIVAL = 0.8
-EXTRA_RIVALS = 2  # close rivals refitted beyond Options.n_full
+EXTRA_RIVALS = 2  # refitted beyond Options.n_full: close rivals, or any while no refit leaves only noise
 HELDOUT_FACTOR = 2.0  # held-out chi-square must fall by this many units per added parameter
 AT_NOISE = signals.AT_NOISE  # weighted RSS per point below which a fit leaves only noise (white: 1)
 UNEXPLAINED = 2.0  # a residual RMS above this many noise sigmas is unexplained
@@ -552,7 +552,10 @@ def _refit_named(state: FitState, rnd: Round) -> None:
     leader = ranked[0].screen if ranked else 0.0
     at_noise = False
     n_full = state.options.n_full
-    chosen = ranked[:n_full] + [c for c in ranked[n_full : n_full + EXTRA_RIVALS] if c.screen >= CLOSE_RIVAL * leader]
+    # beyond n_full, up to EXTRA_RIVALS more: a close rival always, any other while no refit
+    # leaves only noise (a large backlash screened linearly from zero clearance at 79 % of a
+    # drive variation that, refitted, left the record unexplained had not been refitted)
+    chosen = ranked[: n_full + EXTRA_RIVALS]
     for i, cand in enumerate(chosen):
         e = cand.effect
         stage = f"round {rnd.number}: refitting {e.label()}"
@@ -588,7 +591,7 @@ def _refit_named(state: FitState, rnd: Round) -> None:
             cand.note = "the refit runs failed"
             continue
         judge(cand, state, rnd)
-        at_noise = cand.significant and rnd.at_noise(cand.solution.rss)
+        at_noise = at_noise or (cand.significant and rnd.at_noise(cand.solution.rss))
 
 
 def _consider(rnd: Round, cands) -> None:
@@ -639,7 +642,12 @@ def _accept(state: FitState, rnd: Round, best: Candidate) -> None:
         state.effects = state.effects + [e for e in added if e not in state.effects]
         state.problem = best.problem
     state.scales.update(best.scales)
-    state.values, state.cov, state.cov_names = dict(sol.values), sol.cov, list(sol.names)
+    # a group's members dropped in its refit stay in its problem's deck at absent (its CON
+    # default) but are no effects of the state: their names must not reach the next round's
+    # trial decks, built from the state's effects (each of their runs would fail)
+    placed = {n for e in state.effects for n in e.constant_names(working=True)} | set(state.vary)
+    state.values = {n: v for n, v in sol.values.items() if n in placed}
+    state.cov, state.cov_names = sol.cov, list(sol.names)
     refit = _drop_faded(state, added, rnd.number)
     out = state.problem.simulate([state.values], extra=state.watch)[0] or refit or {**state.outputs, **sol.outputs}
     state.outputs = out
@@ -931,7 +939,9 @@ def confirm_group(state: FitState, rnd: Round, problem: Problem, group: list[tup
                          horizons if sol is None else (1.0,), lambda m: state.say(stage, m))
         problem.progress = None
         if sol.outputs is None or sol.cov is None:
-            cand.note = "the refit of the group failed (a run failed or no covariance)"
+            cand.note = ("every run of the group's refit failed, from its start and pulled back toward absent "
+                         "(the deck blows up or stalls)" if sol.outputs is None else
+                         f"the group's refit has no covariance ({len(names)} parameters, {problem.points()} fit points)")
             cand.members = effects
             return cand
         strengths = {}
@@ -971,10 +981,34 @@ def staged_fit(problem: Problem, names, start, bounds, steps, base, max_iteratio
             continue
         if say:
             say(f"the first {share:.0%} of the record")
-        sol = least_squares(part, names, values, bounds, steps, base=base, max_iterations=max_iterations)
+        sol = _runnable_fit(part, names, values, bounds, steps, base, max_iterations)
         if sol.outputs is not None:
             values = dict(sol.values)
-    return least_squares(problem, names, values, bounds, steps, base=base, max_iterations=max_iterations)
+    return _runnable_fit(problem, names, values, bounds, steps, base, max_iterations)
+
+
+#: Shares of the way from the values without the change (``base``) to a start whose run
+#: fails, tried in one batched call when it does (:func:`_runnable_fit`).
+PULLBACK = tuple(2.0 ** -k for k in range(1, 11))
+
+
+def _runnable_fit(problem: Problem, names, start, bounds, steps, base, max_iterations) -> Solution:
+    """Least squares of ``names`` from ``start``; where the start's run fails (five terms
+    estimated one by one from the record blow the deck up together, a stiffness of the
+    wrong sign grows without bound), every trial fails alike, the gradient is zero and the
+    optimiser stops where it began: the candidate could not be judged. The start is then
+    pulled back toward ``base`` (the values without the change) along the segment between
+    them, the best-cost point of :data:`PULLBACK` that runs is refitted from."""
+    sol = least_squares(problem, names, start, bounds, steps, base=base, max_iterations=max_iterations)
+    if sol.outputs is not None:
+        return sol
+    origin = {n: float(base.get(n, 0.0)) for n in names}
+    trials = [{**base, **{n: origin[n] + s * (start[n] - origin[n]) for n in names}} for s in PULLBACK]
+    costs = [problem.rss(o) if o is not None else math.inf for o in problem.simulate(trials)]
+    j = int(np.argmin(costs))
+    if not math.isfinite(costs[j]):
+        return sol
+    return least_squares(problem, names, {n: trials[j][n] for n in names}, bounds, steps, base=base, max_iterations=max_iterations)
 
 
 # --------------------------------------------------------------------------- evidence

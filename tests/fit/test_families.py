@@ -1,0 +1,84 @@
+"""A small fixed sample of the random families of ``benchmarks/fit_families.py``.
+
+The benchmark judges the fit over at least 30 drawn instances per class, with truths from
+equations written out by hand and integrated by ``scipy.integrate.solve_ivp`` (never by
+mimic's engine); its run takes hours. Here one instance per class of those whose fit takes
+seconds (the systems of ``fit_families.CHEAP``, at most 240 samples) is drawn with a fixed
+seed and judged by the benchmark's own rule, so that a regression of the loop on any of
+these families shows in CI. The classes whose decks take minutes a fit (the cam decks:
+surface error, squeeze film, drive motor) are left to the benchmark; their instances'
+generation is still checked here on the cheap systems where a class has one.
+"""
+
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(ROOT / "benchmarks"))
+sys.path.insert(0, str(ROOT / "benchmarks" / "families"))
+
+import fit_families as ff  # noqa: E402
+
+import mimic  # noqa: E402
+from mimic.fit.data import Record  # noqa: E402
+from mimic.fit.loop import Options, fit  # noqa: E402
+from mimic.fit.report import to_json  # noqa: E402
+
+#: (class, index, seed) of the suite's sample: each fits in seconds on the quick systems (the
+#: out-of-library, two-effect and partial-observation classes take tens of seconds, the cam
+#: classes minutes: they are the benchmark's).
+SAMPLE = [(cls, 0, 71) for cls in ("null", "coulomb_friction", "viscous_damping", "time_offset", "sensor_offset",
+                                    "chain", "term_power", "term_product", "term_vabsv", "term_sign", "term_trig")]
+
+
+def _fitted(cls, index, seed):
+    inst = ff.instance(cls, index, seed, cheap=True)
+    model = mimic.loads(inst.deck, path=f"{inst.system}.deck")
+    result = fit(model, Record(f"{inst.system}.csv", inst.t, inst.data), options=Options(max_effects=inst.draw.max_effects))
+    return inst, ff.judge(inst, to_json(result))
+
+
+@pytest.mark.parametrize("cls,index,seed", SAMPLE, ids=[s[0] for s in SAMPLE])
+def test_a_drawn_instance_of_the_family_is_recovered_as_the_benchmark_judges(cls, index, seed):
+    inst, verdict = _fitted(cls, index, seed)
+    assert inst.system in ff.CHEAP
+    assert verdict["ok"], (inst.system, inst.t.size, verdict)
+
+
+def test_the_by_hand_truth_of_a_quick_system_matches_mimics_own_run_of_its_deck():
+    # the families' truths are independent of mimic's engine; the plain decks they hand the
+    # fit must still be the same systems (else every verdict would judge a different deck)
+    from systems import SYSTEMS
+
+    for name in ("oscillator", "pendulum", "lotka", "shaker"):
+        system = SYSTEMS[name]
+        p = system.draw(np.random.default_rng(0))
+        t = np.linspace(0.0, p["TFIN"], 201)
+        truth = system.run(p, {}, t)
+        run = mimic.loads(system.deck(p)).simulate(times=t, rtol=1e-10, atol=1e-13)[0]
+        for s in system.states:
+            scale = float(np.max(np.abs(truth[s]))) or 1.0
+            assert float(np.max(np.abs(run[s] - truth[s]))) <= 1e-5 * scale, (name, s)
+
+
+def test_an_instance_is_reproducible_from_its_class_index_and_seed():
+    a = ff.instance("null", 1, 71, cheap=True)
+    b = ff.instance("null", 1, 71, cheap=True)
+    assert a.system == b.system and np.array_equal(a.t, b.t)
+    assert all(np.array_equal(a.data[c], b.data[c]) for c in a.data)
+
+
+def test_the_judge_refuses_an_extra_effect_and_a_wrong_size():
+    inst = ff.instance("coulomb_friction", 0, 71, cheap=True)
+    (x,) = inst.draw.expects
+    channels = list(inst.data)
+    clean = {"effects": [{"kind": x.kind, "target": x.target, "params": dict(x.params)}], "unexplained": False,
+             "channels": channels, "after": {"rms": {c: inst.sigma[c] for c in channels}}, "candidates": []}
+    assert ff.judge(inst, clean)["ok"]
+    wrong = {**clean, "effects": [{"kind": x.kind, "target": x.target, "params": {k: 1.3 * v for k, v in x.params.items()}}]}
+    assert not ff.judge(inst, wrong)["ok"]
+    extra = {**clean, "effects": clean["effects"] + [{"kind": "sensor_offset", "target": channels[0], "params": {"offset": 0.1}}]}
+    assert not ff.judge(inst, extra)["ok"]
