@@ -32,20 +32,25 @@ class Diagnostic:
     path: str = ""
 
     def format(self) -> str:
-        where = self.path or "deck"
+        """The diagnostic as lines for a terminal: deck text is shown through
+        :func:`mimic.text.terminal_text` (a control character as its escape, ``\\x1b``),
+        the caret still under the character it points at."""
+        from mimic.text import terminal_text, terminal_width
+
+        where = terminal_text(self.path or "deck")
         if self.line:
             where += f":{self.line}"
             if self.column:
                 where += f":{self.column}"
-        out = [f"{where}: {self.severity}: {self.message}"]
+        out = [f"{where}: {self.severity}: {terminal_text(self.message)}"]
         if self.line and self.card:
             gutter = f"{self.line:>5} | "
-            out.append(gutter + self.card.rstrip("\n"))
+            out.append(gutter + terminal_text(self.card.rstrip("\n")))
             if self.column:
                 # Tabs are kept so that the caret lines up under the same character.
-                pad = "".join("\t" if c == "\t" else " " for c in self.card[: self.column - 1])
+                pad = "".join("\t" if c == "\t" else " " * terminal_width(c) for c in self.card[: self.column - 1])
                 out.append(" " * (len(gutter) - 2) + "| " + pad + "^")
-        out.extend(f"      = {n}" for n in self.notes)
+        out.extend(f"      = {terminal_text(n)}" for n in self.notes)
         return "\n".join(out)
 
     def to_dict(self) -> dict:

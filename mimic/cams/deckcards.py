@@ -19,6 +19,7 @@ from mimic.cams.laws import RiseLaw
 from mimic.cams.returns import cycloidal_constants, gauss_jordan, get_rise_law, monster_system
 from mimic.cams.terms import deck_number
 from mimic.errors import UsageError
+from mimic.text import split_lines
 
 PROFILE_CONSTANTS = ({"A5", "A4", "A3", "A2"}, {"C1", "C2", "C3", "C4"})
 
@@ -139,7 +140,7 @@ def swap_profile(deck_text: str, law: str, tr: float | None = None, vs: float | 
     BOX`` comment card up to the next comment card, as in the thesis decks. ``tr``, ``vs``,
     ``h`` default to the deck's own ``CON(TR,V,H)`` data card.
     """
-    lines = deck_text.splitlines()
+    lines = split_lines(deck_text)
     end = next((i for i, line in enumerate(lines) if line.strip().upper() == "END"), None)
     if end is None:
         raise UsageError("the deck has no END card, so its data cards cannot be found")

@@ -76,9 +76,13 @@ def parse_mimic(text: str, path: str = "<deck>") -> ir.Deck:
     """Parse MIMIC deck text into an ``ir.Deck``; raises DeckError carrying all errors found."""
     raw = C.read_cards(text)
     program, data_cards, end_line, diagnostics = _split_program(raw, path)
+    unsafe = C.bad_character_diagnostics(raw, path)
+    diagnostics.extend(unsafe.values())
     titles = _titles(raw)
     statements = []
     for card in program:
+        if card.line in unsafe:
+            continue  # reported once, as the character it holds
         statement = _statement(card, path, diagnostics)
         if statement is not None:
             statements.append(statement)

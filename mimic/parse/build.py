@@ -208,6 +208,25 @@ def _balanced(terms: list, loc: ir.Loc) -> ir.Expr:
     return ir.Binary(op, left, _balanced(right, loc), loc)
 
 
+def chain_expr(kind: str, first: ir.Expr, terms: list) -> ir.Expr:
+    """The IR of a sum (``kind`` ADDOP) or product (MULOP) ``first op1 e1 op2 e2 ...``
+    (``terms`` = [(op, expr)...]): left to right as written up to :data:`CHAIN_KEEP`
+    operands, else a balanced tree (both dialects)."""
+    if len(terms) + 1 > CHAIN_KEEP:
+        if kind == "ADDOP":
+            return _balanced([("+", first), *terms], first.loc)
+        # A product: (the factors) / (the divisors), each balanced; no factor becomes a
+        # divisor (A*T must not turn into A/(1/T), which fails at T = 0).
+        factors = [("*", first)] + [("*", e) for o, e in terms if o == "*"]
+        divisors = [("*", e) for o, e in terms if o == "/"]
+        top = _balanced(factors, first.loc)
+        return ir.Binary("/", top, _balanced(divisors, first.loc), first.loc) if divisors else top
+    out = first
+    for o, e in terms:
+        out = ir.Binary(o, out, e, first.loc)
+    return out
+
+
 def _heading(match: re.Match, card: ir.Card, line: int, lcv: str | None) -> ir.Hdr:
     if lcv is not None:
         raise CardSyntaxError(1, "a control statement (HDR) cannot have a logical-control field", "lcv-on-control")
@@ -365,20 +384,7 @@ class _Builder:
             items.append((inner_op, inner_right))
         items.reverse()
         first = self.expr(left)
-        terms = [(o.value, self.expr(r)) for o, r in items]
-        if len(terms) + 1 > CHAIN_KEEP:
-            if op.type == "ADDOP":
-                return _balanced([("+", first), *terms], first.loc)
-            # A product: (the factors) / (the divisors), each balanced; no factor becomes a
-            # divisor (A*T must not turn into A/(1/T), which fails at T = 0).
-            factors = [("*", first)] + [("*", e) for o, e in terms if o == "*"]
-            divisors = [("*", e) for o, e in terms if o == "/"]
-            top = _balanced(factors, first.loc)
-            return ir.Binary("/", top, _balanced(divisors, first.loc), first.loc) if divisors else top
-        out = first
-        for o, e in terms:
-            out = ir.Binary(o, out, e, first.loc)
-        return out
+        return chain_expr(op.type, first, [(o.value, self.expr(r)) for o, r in items])
 
     def _unary(self, children) -> ir.Unary:
         op, operand = children

@@ -13,6 +13,9 @@ from __future__ import annotations
 import re
 from dataclasses import dataclass
 
+from mimic.parse.codes import diagnostic
+from mimic.text import bad_character, bad_character_message, split_lines
+
 COMMENT, TITLE, BLANK, EOR, EOF, CARD = "comment", "title", "blank", "eor", "eof", "card"
 
 _NAME = re.compile(r"[A-Z0-9_]*[A-Z_][A-Z0-9_]*", re.IGNORECASE | re.ASCII)
@@ -53,8 +56,9 @@ def classify(text: str) -> str:
 
 
 def read_cards(text: str) -> list[RawCard]:
-    """Split deck text into classified cards (line endings of any platform)."""
-    return [RawCard(n, line, classify(line)) for n, line in enumerate(text.splitlines(), start=1)]
+    """Split deck text into classified cards: lines end at ``\\n``, ``\\r\\n`` or ``\\r``
+    only (:func:`mimic.text.split_lines`)."""
+    return [RawCard(n, line, classify(line)) for n, line in enumerate(split_lines(text), start=1)]
 
 
 def split_lcv_field(text: str) -> tuple[str | None, str]:
@@ -86,3 +90,15 @@ def split_lcv_field(text: str) -> tuple[str | None, str]:
 def title_text(card: RawCard) -> str:
     """The text of a comment or title card without its column-1 marker."""
     return card.text[1:].strip()
+
+
+def bad_character_diagnostics(lines, path: str) -> dict:
+    """line -> the ``bad-character`` error of every line (a :class:`~mimic.parse.cards.RawCard`
+    or a plain string) holding a character :func:`mimic.text.bad_character` refuses."""
+    found = {}
+    for number, line in enumerate(lines, start=1):
+        text = line.text if isinstance(line, RawCard) else line
+        bad = bad_character(text)
+        if bad is not None:
+            found[number] = diagnostic("bad-character", bad_character_message(bad[1]), number, bad[0] + 1, text, path=path)
+    return found

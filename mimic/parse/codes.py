@@ -10,6 +10,7 @@ from mimic.errors import Diagnostic
 
 #: code -> (severity, what it means); the list that docs/language.md shows.
 CODES: dict[str, tuple[str, str]] = {
+    "bad-character": ("error", "a control character (ESC, NUL, a form feed...), a line or paragraph separator (U+2028, U+2029, U+0085) or a bidirectional control in a card: lines end at a line end only"),
     "syntax-error": ("error", "a statement card that does not follow the grammar (what was expected is named)"),
     "expression-too-deep": ("error", "an expression nested more than 200 levels deep (calls, signs, powers, parenthesised operands; a flat sum or product counts once)"),
     "number-out-of-range": ("error", "a number that overflows (beyond 1.8E308) or underflows to zero or a denormal (below 2.2E-308)"),
@@ -54,12 +55,7 @@ def diagnostic(
     notes: tuple[str, ...] = (),
     path: str = "",
 ) -> Diagnostic:
-    """A Diagnostic whose severity comes from :data:`CODES` (so a code is always one severity)."""
+    """A Diagnostic whose severity comes from :data:`CODES` (so a code is always one severity).
+    ``card`` is kept as the deck holds it; :meth:`Diagnostic.format` shows it terminal-safe."""
     severity, _ = CODES[code]
-    return Diagnostic(severity, code, message, line, column, printable(card), tuple(notes), path)
-
-
-def printable(text: str) -> str:
-    """The card as it may be shown on a terminal: control characters (a binary file, an
-    escape sequence) become U+FFFD one for one, so the caret still lines up."""
-    return "".join(c if c.isprintable() or c == "\t" else "\ufffd" for c in text)
+    return Diagnostic(severity, code, message, line, column, card, tuple(notes), path)

@@ -203,8 +203,12 @@ def test_control_characters_never_reach_the_terminal():
     with pytest.raises(DeckError) as info:
         parse_deck("Y = \x1b[31mX\nFIN(T,1.)\nEND\n")
     (d,) = info.value.errors
-    assert d.code == "syntax-error" and d.column == 5
-    assert "\x1b" not in d.card and len(d.card) == len("Y = \x1b[31mX")
+    assert d.code == "bad-character" and (d.line, d.column) == (1, 5)
+    shown = d.format()
+    assert "\x1b" not in shown and "Y = \\x1b[31mX" in shown
+    # The caret stands under the escape's first character.
+    card, caret = shown.splitlines()[1:3]
+    assert caret.index("^") == card.index("\\x1b")
 
 
 def test_an_incomplete_last_par_set_is_reported_once():

@@ -27,6 +27,7 @@ from mimic.parse.csmp.lines import Statement, read_statements
 from mimic.parse.csmp.lower import TIME, Lowering, unknown_function
 from mimic.parse.csmp.macros import Expander, Macro, check_definition
 from mimic.parse.csmp.syntax import AssignStmt, CsmpSyntaxError
+from mimic.text import split_lines
 
 __all__ = ["read", "detect", "Listing", "CsmpSource", "KEYWORDS"]
 
@@ -93,14 +94,18 @@ class CsmpSource:
 
 # ------------------------------------------------------------------------------ detection
 
-_CSMP_WORD = re.compile(r"^\s*(?:\d+\s+)?(TIMER|PARAMETER|PARAM|CONSTANT|CONST|INCON|DYNAMIC|PRTPLT|ENDJOB)\s", re.IGNORECASE | re.MULTILINE)
-_INTGRL = re.compile(r"\bINTGRL\s*\(", re.IGNORECASE)
-_MIMIC_WORD = re.compile(r"^[^*/].*?\b(CON|PAR|CFN|FIN|OUT|PLO)\s*\(|\bINT\s*\(", re.IGNORECASE | re.MULTILINE)
+# Blanks within a line only ([ \t], never \s, which crosses line ends): from every line
+# start, \s* would scan all the blank lines that follow, quadratic in a deck of blank lines.
+_CSMP_WORD = re.compile(r"^[ \t]*(?:\d+[ \t]+)?(TIMER|PARAMETER|PARAM|CONSTANT|CONST|INCON|DYNAMIC|PRTPLT|ENDJOB)\s",
+                        re.IGNORECASE | re.MULTILINE)
+_INTGRL = re.compile(r"\bINTGRL[ \t]*\(", re.IGNORECASE)
+_MIMIC_WORD = re.compile(r"^[^*/\r\n].*?\b(CON|PAR|CFN|FIN|OUT|PLO)[ \t]*\(|\bINT[ \t]*\(", re.IGNORECASE | re.MULTILINE)
 
 
 def detect(text: str) -> str | None:
     """'csmp' when the deck's words are CSMP's (INTGRL, TIMER, PARAMETER, ...) and none are
     MIMIC's (CON(, FIN(, INT( ...), 'mimic' for the opposite, None when it cannot tell."""
+    text = "\n".join(split_lines(text))  # '^' of the patterns: the start of every line, whatever its end
     csmp = bool(_CSMP_WORD.search(text) or _INTGRL.search(text))
     mimic = bool(_MIMIC_WORD.search(text))
     if csmp and not mimic:
@@ -132,8 +137,11 @@ class _Located:
 class _Reader:
     def __init__(self, text: str, path: str):
         self.path = path
-        self.lines, self.statements, self.dangling = read_statements(text)
-        self.diagnostics: list[Diagnostic] = []
+        from mimic.parse.cards import bad_character_diagnostics
+
+        unsafe = bad_character_diagnostics(split_lines(text), path)
+        self.lines, self.statements, self.dangling = read_statements(text, skip=set(unsafe))
+        self.diagnostics: list[Diagnostic] = list(unsafe.values())
         self.assigns: list[_Located] = []
         self.data: list[_Data] = []
         self.reruns: list[list[_Data]] = []

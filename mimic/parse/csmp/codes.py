@@ -8,7 +8,7 @@ for a CSMP deck; the list is ``mimic.parse.codes.CODES``.
 from __future__ import annotations
 
 from mimic.errors import Diagnostic
-from mimic.parse.codes import printable
+from mimic.parse.codes import CODES as SHARED_CODES
 
 CODES: dict[str, tuple[str, str]] = {
     "csmp-syntax": ("error", "a statement that does not follow CSMP's syntax (what was expected is named)"),
@@ -36,5 +36,7 @@ CODES: dict[str, tuple[str, str]] = {
 
 
 def diagnostic(code: str, message: str, line: int = 0, column: int = 0, card: str = "", notes=(), path: str = "") -> Diagnostic:
-    severity, _ = CODES[code]
-    return Diagnostic(severity, code, message, line, column, printable(card), tuple(notes), path)
+    """A Diagnostic whose severity comes from :data:`CODES`, or from the shared codes
+    (``duplicate-name``, ``bad-character``, ``number-out-of-range`` ...) of ``mimic.parse.codes``."""
+    severity, _ = CODES[code] if code in CODES else SHARED_CODES[code]
+    return Diagnostic(severity, code, message, line, column, card, tuple(notes), path)

@@ -16,10 +16,12 @@ continued statement points at the right line and column.
 
 from __future__ import annotations
 
+import bisect
 import re
 from dataclasses import dataclass
 
 from mimic import ir
+from mimic.text import split_lines
 
 CONTINUATION = "..."
 _FIRST_WORD = re.compile(r"(\s*)(\d+\s+)?([A-Z][A-Z0-9]*)", re.IGNORECASE)
@@ -58,10 +60,10 @@ class Statement:
 
     def where(self, offset: int) -> tuple[int, int]:
         """(line, column) of character ``offset`` of :attr:`text` (both 1-based)."""
-        piece = self.pieces[0]
-        for candidate in self.pieces:
-            if candidate.start <= offset:
-                piece = candidate
+        # The last piece starting at or before offset (bisect: a statement continued over
+        # thousands of lines has as many pieces, and every token asks).
+        k = max(bisect.bisect_right(self.pieces, offset, key=lambda p: p.start) - 1, 0)
+        piece = self.pieces[k]
         return piece.line, piece.column + (offset - piece.start)
 
     def loc(self, offset: int) -> ir.Loc:
@@ -76,29 +78,36 @@ def is_comment(text: str) -> bool:
     return text.lstrip().startswith("*")
 
 
-def read_statements(text: str) -> tuple[tuple[str, ...], list[Statement], int | None]:
+def read_statements(text: str, skip=()) -> tuple[tuple[str, ...], list[Statement], int | None]:
     """The deck's lines, its logical statements, and the line of a continuation that never
-    ended (a last statement ending in '...'), or None."""
-    lines = tuple(text.splitlines())
+    ended (a last statement ending in '...'), or None. Lines end at ``\\n``, ``\\r\\n`` or
+    ``\\r`` only (:func:`mimic.text.split_lines`); the line numbers in ``skip`` (lines
+    already reported) are passed over like comments."""
+    lines = tuple(split_lines(text))
     statements: list[Statement] = []
-    joined, pieces = "", []
+    parts: list[str] = []  # of the statement being joined (a list: continuations cost linear time)
+    pieces: list[Piece] = []
+    length = 0
     for number, line in enumerate(lines, start=1):
+        if number in skip:
+            continue
         if not pieces and (not line.strip() or is_comment(line)):
             continue
         if pieces and is_comment(line):
             continue  # a comment between continued lines is allowed, as between statements
         cut = line.find(CONTINUATION)
-        part = line if cut < 0 else line[:cut]
-        pieces.append(Piece(len(joined), number, 1))
-        joined += part
+        part = line if cut < 0 else line[:cut] + " "
+        pieces.append(Piece(length, number, 1))
+        parts.append(part)
+        length += len(part)
         if cut >= 0:
-            joined += " "
             continue
-        statements.append(_statement(joined, tuple(pieces), lines))
-        joined, pieces = "", []
+        statements.append(_statement("".join(parts), tuple(pieces), lines))
+        parts, pieces, length = [], [], 0
     dangling = None
     if pieces:
         dangling = pieces[-1].line
+        joined = "".join(parts)
         if joined.strip():
             statements.append(_statement(joined, tuple(pieces), lines))
     return lines, statements, dangling

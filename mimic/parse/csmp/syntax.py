@@ -14,7 +14,7 @@ from functools import lru_cache
 from pathlib import Path
 
 from mimic import ir
-from mimic.parse.build import MAX_EXPRESSION_DEPTH, _tree_depth
+from mimic.parse.build import CHAIN_OPERATORS, MAX_EXPRESSION_DEPTH, _chain_kind, _tree_depth, chain_expr
 from mimic.parse.csmp.lines import Statement
 
 GRAMMAR_PATH = Path(__file__).with_name("csmp.lark")
@@ -264,10 +264,20 @@ class _Builder:
         func, *args = children
         return ir.Call(func.value.upper(), tuple(self.expr(a) for a in args if a is not None), self.loc(func))
 
-    def _x_binary(self, children) -> ir.Binary:
+    def _x_binary(self, children) -> ir.Expr:
         left, op, right = children
-        left_expr = self.expr(left)
-        return ir.Binary(op.value, left_expr, self.expr(right), left_expr.loc)
+        if op.type not in CHAIN_OPERATORS:  # '**': right-associative, real nesting (depth-checked)
+            left_expr = self.expr(left)
+            return ir.Binary(op.value, left_expr, self.expr(right), left_expr.loc)
+        # A chain A op B op C ... (a flat sum of 1,000 terms, continued over 1,000 lines):
+        # walked down its left spine without recursion, regrouped as the MIMIC dialect does.
+        items = [(op, right)]
+        while _chain_kind(left) == op.type:
+            left, inner_op, inner_right = left.children
+            items.append((inner_op, inner_right))
+        items.reverse()
+        first = self.expr(left)
+        return chain_expr(op.type, first, [(o.value, self.expr(r)) for o, r in items])
 
     def _x_unary(self, children) -> ir.Unary:
         op, operand = children
