@@ -8,6 +8,7 @@ run are :class:`RunError` (exit code 3 on the command line).
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass, field
 
 
@@ -100,7 +101,35 @@ class OutputError(UsageError):
 
 class RunStopped(MimicError):
     """Raised by a progress callback to stop the runs early (``--timeout``, Ctrl-C); the
-    engine keeps the output computed so far and marks the unfinished runs failed."""
+    engine keeps the output computed so far and marks the unfinished runs failed, their
+    message beginning with the stop's (``stopped: ...``, :func:`stop_reason` reads it)."""
+
+    @classmethod
+    def timeout(cls, seconds: float) -> "RunStopped":
+        return cls(f"{_TIMEOUT} {seconds:g} s ran out")
+
+    @classmethod
+    def interrupted(cls) -> "RunStopped":
+        return cls(_INTERRUPTED)
+
+
+#: How the message of a run stopped by RunStopped begins.
+STOPPED = "stopped:"
+_TIMEOUT = f"{STOPPED} the --timeout of"
+_INTERRUPTED = f"{STOPPED} interrupted (Ctrl-C)"
+_MAX_STEPS = re.compile(r"more than \d+ steps before T=")  # the engines' step-limit message
+
+
+def stop_reason(message: str) -> str | None:
+    """Why a run that did not finish was stopped: ``"timeout"``, ``"interrupted"``,
+    ``"max-steps"``, or None (it failed: a NaN, a step-size underflow, ...)."""
+    if message.startswith(_TIMEOUT):
+        return "timeout"
+    if message.startswith(_INTERRUPTED):
+        return "interrupted"
+    if _MAX_STEPS.match(message):
+        return "max-steps"
+    return None
 
 
 class RunError(MimicError):

@@ -23,13 +23,12 @@ from typing import Callable, Iterable, Sequence
 import numpy as np
 
 from mimic import ir
-from mimic.errors import DeckError, Diagnostic, UsageError, closest
+from mimic.errors import STOPPED, DeckError, Diagnostic, UsageError, closest, stop_reason
 
 #: Defaults where neither the deck, the API nor the command line says otherwise.
 DEFAULT_RTOL = 1e-6
 DEFAULT_ATOL = 1e-9
 DEFAULT_OUTPUT_POINTS = 100  # DT = (TFIN - T0) / 100 when the deck defines no DT
-STOPPED = "stopped:"  # how the message of a run stopped by RunStopped (timeout, Ctrl-C) begins
 
 
 def load(path: str | Path, dialect: str | None = None, *, strict: bool = False) -> "Model":
@@ -263,13 +262,17 @@ class Model:
             detail = ", ".join(f"{k} has {len(v)}" for k, v in lists.items())
             raise UsageError(f"value lists of different lengths cannot be paired run by run ({detail})")
         n_keyword_runs = lengths.pop() if lengths else 1
-        keyword_runs = [
-            {**scalars, **{k: (v[i] if len(v) > 1 else v[0]) for k, v in lists.items()}} for i in range(n_keyword_runs)
-        ]
         given = set(scalars) | set(lists)
         par_sets = self.deck.parameter_sets or ({},)
         if set(self.parameter_names) <= given or len(par_sets) == 1:
             par_sets = par_sets[:1]
+        from mimic import limits
+
+        limits.check("runs", len(par_sets) * n_keyword_runs,
+                     f"{len(par_sets)} PAR set(s) x {n_keyword_runs} value(s) give {{n}} runs")
+        keyword_runs = [
+            {**scalars, **{k: (v[i] if len(v) > 1 else v[0]) for k, v in lists.items()}} for i in range(n_keyword_runs)
+        ]
         base = dict(self.deck.constants)
         return [{**base, **dict(ps), **kw} for ps in par_sets for kw in keyword_runs]
 
@@ -348,6 +351,7 @@ class Model:
         self._check_run_values(runs_params, kwargs, p)
         if max_steps is not None:
             kwargs["max_steps"] = int(max_steps)
+        self._check_history(p, t_end, n, kwargs.get("max_steps"))
         if method == "rk4":
             # A fixed step is a step, never the output interval: h, else the deck's DTMAX.
             step = np.full(n, float(h)) if h is not None else kwargs["dtmax"]
@@ -387,6 +391,8 @@ class Model:
             )
             if not run.ok:
                 run.message = self._explain_fault(res)
+                if stop_reason(run.message):  # --timeout, Ctrl-C, max steps: the part done is kept
+                    run.status = "stopped"
             runs.append(run)
         self._stop_at_nonfinite(runs)
         return Runs(runs)
@@ -458,6 +464,18 @@ class Model:
             if bad.size:
                 k = int(bad[0])
                 raise UsageError(f"{name} must be a positive finite number; run {k + 1} ({_label(runs_params[k])}) has {values[k]:g}")
+        from mimic.sort.values import reads_parameters, run_call_problems
+
+        if reads_parameters(self.sorted):  # LIM/DZN bounds, noise seeds an override may have made bad
+            seen = set()
+            for k, rp in enumerate(runs_params):
+                key = tuple(sorted(rp.items()))
+                if key in seen:
+                    continue
+                seen.add(key)
+                problems = run_call_problems(self.sorted, rp, f" (run {k + 1}: {_label(rp)})")
+                if problems:
+                    raise DeckError(problems)
         if self.system.n_states:
             y0 = np.asarray(self.system.initial_state(p), dtype=float).reshape(self.system.n_states, -1)
             bad = np.argwhere(~np.isfinite(y0))
@@ -473,6 +491,25 @@ class Model:
                     f"the initial value of {state.name}, {expr_text(state.initial)}, is {y0[i, k]:g} "
                     f"in run {k + 1} ({_label(runs_params[k])})",
                     stmt.card.line, state.initial.loc.column or stmt.loc.column, stmt.card.text, path=self.path)])
+
+    def _check_history(self, p, t_end, n_runs: int, max_steps: int | None) -> None:
+        """The DLY history the runs will keep, within the limit ``history`` (bytes), before
+        any is allocated: a step never exceeds a delay, so a run keeps at least
+        (FIN - T0) / TAU points per delayed argument, up to its step limit."""
+        system = self.system
+        if not getattr(system, "has_memory", False):
+            return
+        from mimic import limits
+        from mimic.integrate.driver import DEFAULT_MAX_STEPS
+
+        cap = float(max_steps or DEFAULT_MAX_STEPS)
+        taus = [np.broadcast_to(np.asarray(v, dtype=float), (n_runs,)) for v in system.delay_times(p)]
+        if not taus:
+            return
+        with np.errstate(all="ignore"):
+            points = sum(np.minimum(np.where(tau > 0, t_end / tau, 1.0), cap).sum() for tau in taus)
+        limits.check("history", points * limits.HISTORY_POINT_BYTES,
+                     f"the {len(taus)} delay(s) of {n_runs} run(s) keep {points:,.0f} history points, {{n}} bytes")
 
     def _varying_names(self, runs_params: list[dict[str, float]], given=()) -> list[str]:
         """PAR names, the names given as keywords (``CF=0.05`` of a KMC sweep labels

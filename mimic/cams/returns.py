@@ -183,7 +183,7 @@ def cycloidal(tr: float = 0.2, vs: float = 5.0, h: float = 6.0) -> ReturnProfile
 def from_law(law: RiseLaw | str, tr: float = 0.2, vs: float = 5.0, h: float = 6.0) -> ReturnProfile:
     """The return shaped by a rise law: ``y = H + Vs t - (H + Vs tr) s(t / tr)``."""
     _check(tr, vs, h)
-    rise = law if isinstance(law, RiseLaw) else get_rise_law(law)
+    rise = law if isinstance(law, RiseLaw) else get_rise_law(law, returns=True)
     stroke = h + vs * tr
 
     def derivatives(t):
@@ -194,16 +194,30 @@ def from_law(law: RiseLaw | str, tr: float = 0.2, vs: float = 5.0, h: float = 6.
     return ReturnProfile(rise.name, tr, vs, h, derivatives, {})
 
 
-def get_rise_law(name: str) -> RiseLaw:
+def get_rise_law(name: str, *, returns: bool = False) -> RiseLaw:
+    """The rise law ``name``; a :class:`UsageError` with the closest name otherwise. With
+    ``returns`` the name was given for a return, whose laws include the thesis's two."""
     key = name.strip().lower().replace("_", "-").replace(" ", "-")
     for law in RISE_LAWS.values():
         if key == law.name or key in law.aliases:
             return law
     known = ", ".join(RISE_LAWS)
-    names = ["polynomial", *RISE_LAWS, *(a for law in RISE_LAWS.values() for a in law.aliases)]
+    if returns:
+        names = ["polynomial", "cycloidal", *RISE_LAWS, *(a for law in RISE_LAWS.values() for a in law.aliases)]
+        hint = closest(key, names)
+        meant = f"; did you mean {hint}?" if hint else ""
+        raise UsageError(f"unknown cam law '{name}'{meant} (known laws: polynomial, {known})")
+    if key in RETURN_ONLY:  # a return law of the thesis, not a rise: "did you mean polynomial?" would be no help
+        raise UsageError(f"'{name}' is a return law of the thesis, not a rise law: drop --rise to tabulate its return, "
+                         f"or name a rise law ({known}; 4-5-6-7 is the polynomial rise)")
+    names = [*RISE_LAWS, *(a for law in RISE_LAWS.values() for a in law.aliases)]
     hint = closest(key, names)
     meant = f"; did you mean {hint}?" if hint else ""
-    raise UsageError(f"unknown cam law '{name}'{meant} (known laws: polynomial, {known})")
+    raise UsageError(f"unknown rise law '{name}'{meant} (known rise laws: {known})")
+
+
+#: Laws that name only a return (``mimic cam LAW`` without ``--rise``).
+RETURN_ONLY = ("polynomial", "monster", "7th-order")
 
 
 def get_return(name: str, tr: float = 0.2, vs: float = 5.0, h: float = 6.0) -> ReturnProfile:

@@ -39,8 +39,11 @@ def tabulate(profile: ReturnProfile, step: float = 0.005) -> ProfileTable:
     """Sample the return at ``0, step, ..., tr`` as MONSTER's ``DO 500 F=0.0,T,.005``."""
     if not (math.isfinite(step) and step > 0):
         raise UsageError(f"the table step must be a positive number of seconds (got {step})")
-    count = int(math.floor(profile.tr / step + 1e-9)) + 1
-    t = np.arange(count) * step
+    from mimic import limits
+
+    rows = math.floor(profile.tr / step + 1e-9) + 1
+    limits.check("table_rows", rows, f"a table every {step:g} s over {profile.tr:g} s has {{n}} rows (a larger --step)")
+    t = np.arange(int(rows)) * step
     disp, vel, acc, jerk = profile.derivatives(t)
     return ProfileTable(t, disp, vel, acc / G_MONSTER, jerk)
 

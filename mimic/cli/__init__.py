@@ -11,7 +11,10 @@ from __future__ import annotations
 import argparse
 import importlib
 import sys
+import warnings
 
+from mimic import limits
+from mimic.cli import options
 from mimic.errors import DeckError, MimicError, RunError, UsageError
 
 SUBCOMMANDS = ("check", "compile", "run", "graph", "cam", "reproduce", "fit", "synth", "translate", "sweep")
@@ -37,14 +40,39 @@ def build_parser() -> argparse.ArgumentParser:
                 continue
             raise
         module.register(sub)
+    for command in sub.choices.values():  # every command reads a deck or makes runs: the limits of mimic.limits
+        options.add_limits(command)
     return parser
 
 
+#: numpy's floating-point warnings: a run's NaN or overflow is reported in mimic's own words
+#: (the run fails naming the statement), so numpy's line about it is noise on stderr.
+FLOATING_POINT_WARNINGS = r"(overflow|invalid value|divide by zero|underflow) encountered"
+
+
 def main(argv: list[str] | None = None) -> int:
+    _closed_streams_to_devnull()
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message=FLOATING_POINT_WARNINGS, category=RuntimeWarning)
+        return _main(argv)
+
+
+def _closed_streams_to_devnull() -> None:
+    """``mimic run deck >&-``: Python starts with ``sys.stdout`` None; what would be printed
+    goes nowhere (the files of ``--out`` are still written, the exit code still tells)."""
+    import os
+
+    for name in ("stdout", "stderr"):
+        if getattr(sys, name) is None:
+            setattr(sys, name, open(os.devnull, "w", encoding="utf-8"))
+
+
+def _main(argv: list[str] | None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        return int(args.func(args) or 0)
+        with limits.raised(**dict(args.limit or ())):
+            return int(args.func(args) or 0)
     except DeckError as exc:
         print(exc.format(), file=sys.stderr)
         return EXIT_DECK

@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 import math
 
+from mimic.cli import options
+
 
 def register(subparsers) -> None:
     parser = subparsers.add_parser(
@@ -19,10 +21,10 @@ def register(subparsers) -> None:
     )
     parser.add_argument("law", nargs="?", help="law name (see --list); 'polynomial' is MONSTER's 7th order")
     parser.add_argument("--list", action="store_true", help="list the laws with their peak-value coefficients")
-    parser.add_argument("--tr", type=float, default=0.2, help="return time tr, s (default .2)")
-    parser.add_argument("--vs", type=float, default=5.0, help="scan velocity Vs, in/s (default 5)")
-    parser.add_argument("--h", type=float, default=6.0, help="scan stroke H, in (default 6)")
-    parser.add_argument("--step", type=float, default=0.005, help="table interval, s (default .005)")
+    parser.add_argument("--tr", type=options.number, default=0.2, help="return time tr, s (default .2)")
+    parser.add_argument("--vs", type=options.number, default=5.0, help="scan velocity Vs, in/s (default 5)")
+    parser.add_argument("--h", type=options.number, default=6.0, help="scan stroke H, in (default 6)")
+    parser.add_argument("--step", type=options.number, default=0.005, help="table interval, s (default .005)")
     parser.add_argument("--rise", action="store_true", help="tabulate the plain rise of stroke H over tr instead of the return")
     parser.set_defaults(func=run)
 
@@ -53,15 +55,25 @@ def run(args: argparse.Namespace) -> int:
         return 0
     if not args.law:
         raise UsageError("name a law (or use --list to see them)")
+    try:
+        print(render(_profile(args), args.step, rise=args.rise))
+    except (OverflowError, ZeroDivisionError, FloatingPointError):
+        raise UsageError(f"--tr {args.tr:g}, --vs {args.vs:g}, --h {args.h:g}: the profile's coefficients are beyond "
+                         "the range of a double; give a return time, velocity and stroke a cam can have") from None
+    return 0
+
+
+def _profile(args):
+    from mimic import cams
+    from mimic.errors import UsageError
+
     if args.rise:
         law = cams.get_rise_law(args.law)
-        profile = cams.ReturnProfile(law.name + " rise", args.tr, 0.0, args.h, lambda t: law.motion(t, args.h, args.tr))
         if not (args.tr > 0 and math.isfinite(args.tr)):
             raise UsageError(f"the rise duration --tr must be positive (got {args.tr})")
-    else:
-        profile = cams.get_return(args.law, args.tr, args.vs, args.h)
-    print(render(profile, args.step, rise=args.rise))
-    return 0
+        profile = cams.ReturnProfile(law.name + " rise", args.tr, 0.0, args.h, lambda t: law.motion(t, args.h, args.tr))
+        return profile
+    return cams.get_return(args.law, args.tr, args.vs, args.h)
 
 
 def render(profile, step: float, rise: bool = False) -> str:

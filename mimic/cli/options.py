@@ -32,17 +32,63 @@ def add_json(parser: argparse.ArgumentParser, what: str) -> None:
                         help=f"{what}: on stdout, or into FILE when one is given")
 
 
+def number(text: str) -> float:
+    """An option's number in the one grammar (:mod:`mimic.numbers`: finite, no ``1_0``, no
+    ``٣``), or argparse's one-line usage error."""
+    from mimic.numbers import NumberError, value_of
+
+    try:
+        return value_of(text)
+    except NumberError as exc:
+        raise argparse.ArgumentTypeError(exc.reason) from None
+
+
+def whole(low: int = 0, high: int | None = None):
+    """An argparse type: a whole number from ``low`` to ``high`` in the one grammar."""
+    from mimic.numbers import NumberError, whole_number
+
+    def whole_option(text: str) -> int:
+        try:
+            return whole_number(text, low=low, high=high)
+        except NumberError as exc:
+            raise argparse.ArgumentTypeError(exc.reason) from None
+
+    return whole_option
+
+
+#: The largest random seed a command takes (numpy's generators take 0 .. 2**63 - 1).
+MAX_SEED = 2**63 - 1
+
+
+def add_limits(parser: argparse.ArgumentParser) -> None:
+    """``--limit NAME=N`` (repeatable): raise one of the sizes :mod:`mimic.limits` bounds."""
+    from mimic.limits import NAMES
+
+    parser.add_argument("--limit", action="append", type=limit_setting, metavar="NAME=N",
+                        help="raise a size limit (" + ", ".join(n.replace("_", "-") for n in NAMES) + "), e.g. --limit runs=1000000")
+
+
+def limit_setting(text: str) -> tuple[str, int]:
+    """A ``--limit`` value, or argparse's one-line usage error."""
+    from mimic.limits import parse_setting
+
+    try:
+        return parse_setting(text)
+    except UsageError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
 def add_solver(parser: argparse.ArgumentParser, *, rtol_default: float | None = None) -> None:
     """The integrator's options: tolerances, method and the fixed step."""
     group = parser.add_argument_group("integrator")
     shown = f"{rtol_default:g}" if rtol_default is not None else "the deck's RTOL, else 1e-6"
-    group.add_argument("--rtol", type=float, default=rtol_default, help=f"relative error tolerance (default: {shown})")
-    group.add_argument("--atol", type=float, help="absolute error tolerance (default: the deck's ATOL, else 1e-9)")
+    group.add_argument("--rtol", type=number, default=rtol_default, help=f"relative error tolerance (default: {shown})")
+    group.add_argument("--atol", type=number, help="absolute error tolerance (default: the deck's ATOL, else 1e-9)")
     group.add_argument("--method", default="auto", type=method_name,
                        help="auto (default): Dormand-Prince 5(4), moving each run to Radau IIA where it is stiff "
                             "and back; dp5: Dormand-Prince alone; radau: Radau IIA order 5 (implicit, for stiff "
                             "decks); rk4: classical RK4 with the fixed step --step")
-    group.add_argument("--step", type=float, metavar="H",
+    group.add_argument("--step", type=number, metavar="H",
                        help="the fixed step of --method rk4 (default: the deck's DTMAX); not the output interval --dt")
 
 
@@ -53,8 +99,8 @@ def add_adaptive_solver(parser: argparse.ArgumentParser, *, rtol: float, atol: f
     """Tolerances and method of a command whose runs must follow the data's times closely
     (``fit``, ``synth``): adaptive methods only (a fixed step has no error control)."""
     group = parser.add_argument_group("integrator")
-    group.add_argument("--rtol", type=float, default=rtol, help=f"relative error tolerance of {what} (default {rtol:g})")
-    group.add_argument("--atol", type=float, default=atol, help=f"absolute error tolerance of {what} (default {atol:g})")
+    group.add_argument("--rtol", type=number, default=rtol, help=f"relative error tolerance of {what} (default {rtol:g})")
+    group.add_argument("--atol", type=number, default=atol, help=f"absolute error tolerance of {what} (default {atol:g})")
     group.add_argument("--method", default="auto", type=adaptive_method_name,
                        help="auto (default): Dormand-Prince 5(4), moving a run to Radau IIA where it is stiff; "
                             "dp5: Dormand-Prince alone; radau: Radau IIA order 5")

@@ -10,17 +10,18 @@ reports and writes what it computed up to the failure, and the exit code is 3.
 from __future__ import annotations
 
 import argparse
-import math
 import re
 import sys
 from pathlib import Path
 
 from mimic.cli import options
-from mimic.errors import UsageError
+from mimic.errors import UsageError, stop_reason
 
 METHODS = options.METHODS
 OVERRIDE = re.compile(r"^([A-Za-z0-9_]+)=(.*)$")
 EXIT_RUN_FAILED = 3
+#: The deck's warnings that `run` shows too: they say the run itself will be slow or stop.
+RUN_WARNINGS = ("short-delay",)
 
 
 # --------------------------------------------------------------------------- arguments
@@ -58,14 +59,14 @@ def collect_late_overrides(parser: argparse.ArgumentParser) -> None:
 
 
 def parse_number(text: str, name: str) -> float:
-    """A FORTRAN-style number (``5.``, ``.05``, ``1.0E-3``, ``1D4``) or a :class:`UsageError`."""
+    """A number of the one grammar (:mod:`mimic.numbers`: ``5.``, ``.05``, ``1.0E-3``,
+    ``1D4``; no ``1_0``, no ``٣``, nothing infinite) or a :class:`UsageError`."""
+    from mimic.numbers import NumberError, value_of
+
     try:
-        value = float(text.strip().upper().replace("D", "E"))
-    except ValueError:
-        raise UsageError(f"{name}={text}: {text!r} is not a number") from None
-    if not math.isfinite(value):
-        raise UsageError(f"{name}={text}: a deck value must be a finite number")
-    return value
+        return value_of(text)
+    except NumberError as exc:
+        raise UsageError(f"{name}={text}: {exc.reason}") from None
 
 
 def parse_overrides(words) -> dict[str, float | list[float]]:
@@ -118,12 +119,12 @@ def register(subparsers) -> None:
     parser.add_argument("--all", action="store_true", help="CSV columns for every deck variable, not only OUT/PLO ones")
     parser.add_argument("--printer-plot", action="store_true", help="print the PLO output as line-printer plots")
     options.add_solver(parser)
-    parser.add_argument("--dt", type=float, help="output interval (default: the deck's DT); never the integration step")
+    parser.add_argument("--dt", type=options.number, help="output interval (default: the deck's DT); never the integration step")
     parser.add_argument("--quiet", action="store_true", help="print only the one-line summary per run")
     parser.add_argument("--strict", action="store_true", help="refuse algebraic loops as MIMIC did (default: solve them by Newton)")
-    parser.add_argument("--max-steps", type=int, metavar="N",
+    parser.add_argument("--max-steps", type=options.whole(1), metavar="N",
                         help="stop a run after N integration steps (it fails, its output so far kept); default 1000000")
-    parser.add_argument("--timeout", type=float, metavar="SECONDS",
+    parser.add_argument("--timeout", type=options.number, metavar="SECONDS",
                         help="stop the runs after SECONDS of wall-clock time (output so far kept, exit 3)")
     one_line_errors(parser)
     collect_late_overrides(parser)
@@ -170,6 +171,8 @@ def output_folder(path: str, stem: str = "") -> Path:
 LONG_RUN_S = 2.0
 #: Exit status after Ctrl-C (128 + SIGINT), the output computed so far written.
 EXIT_INTERRUPTED = 130
+#: Exit status when --timeout stopped the runs (timeout(1)'s), the output so far written.
+EXIT_TIMEOUT = 124
 
 
 class Watchdog:
@@ -194,9 +197,9 @@ class Watchdog:
         from mimic.errors import RunStopped
 
         if self.interrupted:
-            raise RunStopped("stopped: interrupted (Ctrl-C)")
+            raise RunStopped.interrupted()
         if self.deadline is not None and self.clock() > self.deadline:
-            raise RunStopped(f"stopped: the --timeout of {self.timeout:g} s ran out")
+            raise RunStopped.timeout(self.timeout)
         self.bar(*args)
 
     def interrupt(self, signum=None, frame=None) -> None:
@@ -427,6 +430,9 @@ def run_command(args) -> int:
         model = mimic.load(str(deck), dialect=args.dialect, strict=args.strict)
         model.check_overrides(overrides)
         options.solver_keywords(args, model)  # checked before the run, in words
+        for warning in model.sorted.warnings:
+            if warning.code in RUN_WARNINGS:
+                print(warning.format(), file=sys.stderr)
         try:
             runs = simulate(model, overrides, args, watchdog)
         finally:
@@ -475,7 +481,17 @@ def report_runs(args, model, runs, overrides, folder, watchdog) -> int:
     failed = [run for run in data if not run.ok]
     for run in failed:
         reached = f" (output up to T = {float(run.t[-1]):.6g} kept)" if len(run.t) else ""
-        print(f"mimic run: {run.label}: failed: {run.message}{reached}", file=sys.stderr)
-    if watchdog.interrupted:
+        how = "stopped" if run.status == "stopped" else "failed"
+        print(f"mimic run: {run.label}: {how}: {run.message.removeprefix('stopped: ')}{reached}", file=sys.stderr)
+    return exit_status(data, watchdog)
+
+
+def exit_status(data, watchdog=None) -> int:
+    """130 after Ctrl-C, 124 when --timeout stopped a run (as timeout(1)), 3 when a run failed
+    or reached --max-steps, else 0; the output of every run is written either way."""
+    reasons = {stop_reason(run.message) for run in data if run.status == "stopped"}
+    if (watchdog is not None and watchdog.interrupted) or "interrupted" in reasons:
         return EXIT_INTERRUPTED
-    return EXIT_RUN_FAILED if failed else 0
+    if "timeout" in reasons:
+        return EXIT_TIMEOUT
+    return EXIT_RUN_FAILED if any(not run.ok for run in data) else 0

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import sys
 
+from mimic.cli import options
 from mimic.cli.run import collect_late_overrides, existing_deck, one_line_errors
 
 
@@ -31,17 +32,22 @@ def register(subparsers) -> None:
                         help="a column: pp, max, min, mean, rms, final of VAR over [T0, T1], or cross:VAR:VALUE "
                              "(the first time VAR reaches VALUE); repeat for more")
     parser.add_argument("-o", "--out", required=True, metavar="FOLDER", help="the Parquet dataset (a folder) to write")
-    parser.add_argument("--samples", type=int, help="draws of the distribution SPECs")
-    parser.add_argument("--seed", type=int, default=0, help="random seed of the draws (default 0)")
-    parser.add_argument("--workers", type=int, help="LocalCluster worker processes (default: one per core; 0: no cluster, this process)")
+    parser.add_argument("--samples", type=options.whole(1), help="draws of the distribution SPECs")
+    parser.add_argument("--seed", type=options.whole(0, options.MAX_SEED), default=0, help="random seed of the draws (default 0)")
+    parser.add_argument("--workers", type=options.whole(0), help="LocalCluster worker processes (default: one per core; 0: no cluster, this process)")
     parser.add_argument("--scheduler", metavar="ADDRESS", help="run on an existing Dask cluster (tcp://host:8786)")
-    parser.add_argument("--chunk", type=int, metavar="R", help="runs per chunk (default: about 3 s of work each)")
+    parser.add_argument("--chunk", type=options.whole(1), metavar="R", help="runs per chunk (default: about 3 s of work each)")
     parser.add_argument("--resume", action="store_true", help="skip the chunks already in the dataset")
     parser.add_argument("--overwrite", action="store_true", help="remove a dataset already at --out first")
-    parser.add_argument("--retries", type=int, default=3, help="times a failing chunk is tried again (default 3)")
-    parser.add_argument("--rtol", type=float, help="relative error tolerance (default: the deck's RTOL, else 1e-6)")
-    parser.add_argument("--atol", type=float, help="absolute error tolerance (default: the deck's ATOL, else 1e-9)")
-    parser.add_argument("--dt", type=float, help="output interval the metrics read (default: the deck's DT)")
+    parser.add_argument("--retries", type=options.whole(0), default=3, help="times a failing chunk is tried again (default 3)")
+    parser.add_argument("--rtol", type=options.number, help="relative error tolerance (default: the deck's RTOL, else 1e-6)")
+    parser.add_argument("--atol", type=options.number, help="absolute error tolerance (default: the deck's ATOL, else 1e-9)")
+    parser.add_argument("--dt", type=options.number, help="output interval the metrics read (default: the deck's DT)")
+    parser.add_argument("--max-steps", type=options.whole(1), metavar="N",
+                        help="stop a run after N integration steps (a row with ok false); default 1000000")
+    parser.add_argument("--timeout", type=options.number, metavar="SECONDS",
+                        help="stop a run still going SECONDS after its chunk started (the runs of a chunk are "
+                             "integrated together; a row with ok false)")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
     one_line_errors(parser)
     collect_late_overrides(parser)
@@ -73,7 +79,7 @@ def sweep_command(args) -> int:
         metrics.parse_metric(text)
     deck = existing_deck(args.deck)
     settings, manifest = plan(deck, args.overrides, args.metric, samples=args.samples, seed=args.seed,
-                              rtol=args.rtol, atol=args.atol, dt=args.dt)
+                              rtol=args.rtol, atol=args.atol, dt=args.dt, max_steps=args.max_steps, timeout=args.timeout)
     from mimic.sweep import execution
 
     try:

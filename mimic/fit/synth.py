@@ -8,11 +8,13 @@ small time offset, from a seeded random generator.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from mimic.errors import RunError, UsageError
+from mimic.numbers import NumberError, value_of
 from mimic.fit.effects import KINDS, Effect, discover, find, rewrite
 from mimic.fit.kinds import REGISTRY
 from mimic.fit.structure import Structure
@@ -46,9 +48,9 @@ def parse_effect(text: str) -> EffectSpec:
             target = value.strip().upper()
             continue
         try:
-            values[key] = float(value)
-        except ValueError:
-            raise UsageError(f"--effect {text!r}: {value!r} is not a number")
+            values[key] = value_of(value)
+        except NumberError as exc:
+            raise UsageError(f"--effect {text!r}: {key}={value.strip()}: {exc.reason}") from None
     return EffectSpec(kind, target, values)
 
 
@@ -78,10 +80,15 @@ def place(model, specs: list[EffectSpec], run: dict[str, float] | None = None) -
 
 
 def sample_times(t_end: float, rate: float, t_start: float = 0.0) -> np.ndarray:
-    """Sample instants t_start + k/rate up to t_end (s)."""
-    if rate <= 0:
-        raise UsageError("--rate must be positive")
-    n = int(np.floor((t_end - t_start) * rate * (1 + 1e-12))) + 1
+    """Sample instants t_start + k/rate up to t_end (s); their number is checked against
+    the limit ``outputs`` before any is made."""
+    from mimic import limits
+
+    if not (math.isfinite(rate) and rate > 0):
+        raise UsageError(f"--rate must be a positive number, got {rate:g}")
+    count = (t_end - t_start) * rate * (1 + 1e-12)
+    limits.check("outputs", count, f"--rate {rate:g} over {t_end - t_start:g} s makes {{n}} samples")
+    n = int(np.floor(count)) + 1
     return t_start + np.arange(n) / rate
 
 
@@ -118,6 +125,11 @@ def synthesize(
     text = rewrite(model.deck, effects, struct, values, given=fixed)
     injected = loads(text, path=model.path)
     t_end = _t_end(model, {**model.constants, **fixed})
+    if not (math.isfinite(offset) and abs(offset) < t_end):
+        raise UsageError(f"--offset must be a number of seconds shorter than the run (FIN time {t_end:g}), got {offset:g}")
+    if not all(math.isfinite(v) and v >= 0 for v in (noise.values() if isinstance(noise, dict) else (noise,))) \
+            or not (math.isfinite(quantum) and quantum >= 0):
+        raise UsageError("--noise and --quantum must be finite numbers, not negative")
     t = sample_times(t_end - max(offset, 0.0), rate)
     t_sys = np.clip(t + offset, 0.0, t_end)
     runs = injected.simulate(times=t_sys, rtol=rtol, atol=atol, method=method, **fixed, **values)

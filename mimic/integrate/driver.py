@@ -17,7 +17,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from mimic.errors import UsageError
+from mimic.errors import STOPPED, RunStopped, UsageError
 from mimic.integrate import events as ev, switching as sw
 from mimic.integrate.methods import METHOD_NAMES, method_named
 from mimic.integrate.result import RunResult, output_times
@@ -167,15 +167,29 @@ def integrate(system: System, p, *, t0=0.0, t_end, dt_out, rtol=1e-6, atol=1e-9,
         from mimic.integrate.scalar import run_scalar
 
         results = []
+        stopped = None  # a RunStopped (--timeout, Ctrl-C): the runs after it are not started
         for r in range(R):
+            if stopped is None and progress is not None and r > 0:
+                try:
+                    progress(r, R, 0.0)
+                except RunStopped as stop:
+                    stopped = str(stop)
+            if stopped is not None:
+                results.append(_not_started(system, settings[r], stopped))
+                continue
             p_run = [float(v) if np.ndim(v) == 0 else float(v[r]) for v in p]
             y0 = np.asarray(system.initial_state(p_run), dtype=float).reshape(-1)
             cfg = settings[r]
             if progress is not None and R > 1:  # one bar over all runs: (done, total, T fraction)
                 cfg = replace(cfg, progress=_run_progress(progress, r, R, cfg.t0))
             results.append(run_scalar(system, y0, p_run, cfg))
-        if progress is not None and R > 1:
-            progress(R, R, 1.0)
+            if results[-1].message.startswith(STOPPED):
+                stopped = results[-1].message.split(" (at T=")[0]
+        if progress is not None and R > 1 and stopped is None:
+            try:
+                progress(R, R, 1.0)
+            except RunStopped:  # every run is done: nothing is left to stop
+                pass
         return results
     from mimic.integrate.batch import run_batch
 
@@ -189,6 +203,15 @@ def integrate(system: System, p, *, t0=0.0, t_end, dt_out, rtol=1e-6, atol=1e-9,
     else:
         results = run_batch(system, y0, p_batch, settings)
     return _stiff_runs_alone(system, y0, p_batch, settings, results)
+
+
+def _not_started(system: System, cfg: RunSettings, stopped: str) -> RunResult:
+    """A run the stop came before: no output, its message says why (the runs before it keep theirs)."""
+    N, M = system.n_states, len(cfg.flags)
+    stats = {"steps": 0, "rejected": 0, "nfev": 0, "events": 0, "sliding_time": 0.0, "wall_s": 0.0, "h_min": 0.0,
+             "h_max": 0.0}
+    return RunResult(t=np.empty(0), y=np.empty((N, 0)), m=np.zeros((M, 0), dtype=int), lam=np.empty((M, 0)),
+                     stats=stats, status="failed", message=f"{stopped} before this run started (T={cfg.t0:.9g})")
 
 
 def _stiff_runs_alone(system, y0, p, settings, results) -> list[RunResult]:

@@ -8,10 +8,7 @@ import math
 
 import numpy as np
 
-from mimic.errors import UsageError
 
-#: The most output times a run may ask for (each holds every state; 1e7 is ~80 MB per state).
-MAX_OUTPUT_POINTS = 10_000_000
 
 
 @dataclass
@@ -64,13 +61,13 @@ def output_times(t0: float, t_end: float, dt_out: float, times=None) -> np.ndarr
 
 
 def output_count(t0: float, t_end: float, dt_out: float) -> float:
-    """``(t_end - t0) / dt_out``, the number of output intervals, or a :class:`UsageError`
-    when it is not a finite number of at most :data:`MAX_OUTPUT_POINTS`."""
+    """``(t_end - t0) / dt_out``, the number of output intervals, or a
+    :class:`~mimic.limits.LimitExceeded` (a usage error) when it is not a finite number
+    within the limit ``outputs`` (each output time holds every state)."""
+    from mimic import limits
+
     with np.errstate(all="ignore"):
         count = (float(t_end) - float(t0)) / float(dt_out)
-    if not math.isfinite(count) or count > MAX_OUTPUT_POINTS:
-        raise UsageError(
-            f"an output every {float(dt_out):g} from T = {float(t0):g} to {float(t_end):g} makes "
-            f"{count:g} output times; at most {MAX_OUTPUT_POINTS:,} are allowed (a larger DT, or a finite FIN time)"
-        )
+    limits.check("outputs", count, f"an output every {float(dt_out):g} from T = {float(t0):g} to {float(t_end):g} "
+                                   "makes {n} output times (a larger DT, or a finite FIN time)")
     return count

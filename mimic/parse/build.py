@@ -8,14 +8,13 @@ is parsed whole (a card-form logical-control field is blanked, not cut away).
 
 from __future__ import annotations
 
-import math
 import re
-import sys
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
 
 from mimic import ir
+from mimic.numbers import range_problem  # noqa: F401 - the statements' literals, as every number
 
 GRAMMAR_PATH = Path(__file__).with_name("deck.lark")
 
@@ -272,22 +271,6 @@ def _terminal_word(terminal: str) -> str:
     if terminal.startswith("$") or "END-OF" in terminal:
         return TERMINAL_WORDS["$END"]
     return terminal if terminal.isalpha() else f"'{terminal}'"
-
-
-def range_problem(value: float, text: str) -> str | None:
-    """Why the number written ``text`` (read as ``value``) is out of the float range, or None.
-
-    An overflow reads as inf, an underflow as 0 or a denormal (fewer significant bits):
-    both would silently change the deck, so they are errors, not values.
-    """
-    if math.isinf(value) or math.isnan(value):
-        return f"the number {text} is too large: the largest is about 1.8E308"
-    mantissa = re.split(r"[EeDd]|(?<=\d)[+-]", text.lstrip("+-"), maxsplit=1)[0]
-    if value == 0.0 and any(c in "123456789" for c in mantissa):
-        return f"the number {text} is too small: it would read as 0 (the smallest normal number is about 2.2E-308)"
-    if 0.0 < abs(value) < sys.float_info.min:
-        return f"the number {text} is too small: it would lose precision below about 2.2E-308 (a denormal)"
-    return None
 
 
 def _loc(line: int, token) -> ir.Loc:

@@ -21,14 +21,11 @@ from dataclasses import dataclass
 
 from mimic import ir
 from mimic.errors import Diagnostic
-from mimic.parse.build import range_problem
+from mimic.numbers import FORTRAN_INPUT, NumberError, split_exponent, range_problem, value_of
 from mimic.parse.cards import RawCard
 from mimic.parse.codes import diagnostic
 
 FIXED_FIELD_WIDTH = 10
-# A FORTRAN real: optional sign, mantissa, optional exponent with E or D, or a bare
-# signed exponent as FORTRAN E-format input allows ('2.5+08').
-_FORTRAN_REAL = re.compile(r"[+-]?(\d+\.?\d*|\.\d+)([ED][+-]?\d+|[+-]\d+)?", re.IGNORECASE | re.ASCII)
 _FIELD = re.compile(r"[^\s,]+")
 
 
@@ -39,14 +36,17 @@ class BadValue(Exception):
 
 
 def fortran_float(text: str) -> float | None:
-    """The value of a FORTRAN real constant, or None if ``text`` is not one."""
-    match = _FORTRAN_REAL.fullmatch(text)
-    if not match:
+    """The value of a FORTRAN real constant (:data:`mimic.numbers.FORTRAN_INPUT`: the one
+    number grammar, plus E-format input's bare exponent ``2.5+08``), or None if ``text``
+    is not one. A value out of the double's range is returned as read (inf, 0.0); the
+    caller reports it (:func:`mimic.numbers.range_problem`)."""
+    if not FORTRAN_INPUT.fullmatch(text):
         return None
-    exponent = match.group(2)
-    if not exponent:
-        return float(text)
-    return float(text[: match.start(2)] + "e" + exponent.lstrip("EeDd"))
+    try:
+        return value_of(text, fortran_input=True)
+    except NumberError:  # out of range: read as the float it would silently become
+        mantissa, exponent = split_exponent(text)
+        return float(mantissa + ("e" + exponent if exponent else ""))
 
 
 def card_values(text: str) -> tuple[float, ...]:

@@ -14,6 +14,7 @@ import math
 import os
 from typing import Mapping, Sequence
 
+from mimic.errors import stop_reason
 from mimic.report.atomic import write_text
 from mimic.report.series import RunData
 
@@ -41,6 +42,7 @@ def run_record(run: RunData) -> dict:
         "params": dict(run.params),
         "ok": run.ok,
         "status": run.status,
+        "stopped": stop_reason(run.message) if run.status == "stopped" else None,
         "message": run.message,
         "parameters": dict(run.parameters),
         "settings": dict(run.settings),
@@ -75,6 +77,7 @@ def stats_document(runs: Sequence[RunData], deck: str = "", constants: Mapping[s
             "constants": dict(constants or {}),
             "settings": used_settings(runs, settings),
             "all_ok": all(r.ok for r in runs),
+            "stopped": next((stop_reason(r.message) for r in runs if r.status == "stopped"), None),
             "runs": [run_record(r) for r in runs],
         }
     )

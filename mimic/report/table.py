@@ -98,6 +98,10 @@ def summary_line(run: RunData) -> str:
         f"sliding {float(s.get('sliding_time', 0.0)):.4g} s",
         f"wall {float(s.get('wall_s', 0.0)):.3f} s",
     ]
-    status = "" if run.status in ("", "failed") else f" ({run.status})"
-    verdict = "ok" if run.ok else f"FAILED{status}: {run.message}"
+    if run.ok:
+        verdict = "ok"
+    elif run.status == "stopped":
+        verdict = f"STOPPED: {run.message.removeprefix('stopped: ')}"
+    else:
+        verdict = "FAILED" + ("" if run.status in ("", "failed") else f" ({run.status})") + f": {run.message}"
     return f"{run.label or 'run'}: " + ", ".join(parts) + f"; {verdict}"

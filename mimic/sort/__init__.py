@@ -123,9 +123,15 @@ def sort_deck(deck: ir.Deck, *, strict: bool = False) -> ir.SortedModel:
     )
     from mimic.sort.values import value_problems  # imported here: it needs the sorted model's summary
 
-    bad_values = value_problems(model)
+    found = value_problems(model)
+    bad_values = [d for d in found if d.severity == "error"]
+    late_warnings = tuple(d for d in found if d.severity != "error")
     if bad_values:
-        raise DeckError(sorted(bad_values, key=lambda d: (d.line, d.column)) + list(checker.warnings))
+        raise DeckError(sorted(bad_values, key=lambda d: (d.line, d.column)) + list(checker.warnings) + list(late_warnings))
+    if late_warnings:
+        from dataclasses import replace
+
+        model = replace(model, warnings=model.warnings + late_warnings)
     return model
 
 

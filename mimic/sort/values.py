@@ -3,10 +3,14 @@
 Evaluated per parameter set at the start time (:func:`mimic.sort.summary.start_values`):
 
 * the engine's settings RTOL, ATOL, DT, DTMAX, DTMIN must be finite and positive, and
-  DT must give at most :data:`~mimic.integrate.result.MAX_OUTPUT_POINTS` output times;
+  DT must give at most the limit ``outputs`` of output times (:mod:`mimic.limits`);
 * a ``FIN(T, TMAX)`` time must be a finite number after the start (T = 0);
 * an initial value of INT must be a finite number (``INT(1.0, LOG(-1.0))`` is not);
-* ``STP(X, LO, HI)`` needs LO < HI.
+* ``STP(X, LO, HI)`` needs LO < HI; ``LIM(X, LO, HI)`` and ``DZN(X, LO, HI)`` need LO <= HI;
+* the SEED of ``GAUSS``/``UNIF`` is a whole number of at most 2**53 in size (a larger
+  one, or 1.5, would be truncated and wrapped: seed 1E300 would be seed 0);
+* a ``DLY(X, TAU)`` whose TAU forces more than :data:`SHORT_DELAY_STEPS` steps (a step never
+  exceeds the delay, so a run takes at least (FIN - T0) / TAU of them) is a warning naming it.
 
 Each problem is a located error (the statement, or the CON/PAR name that holds the value).
 Values that depend on the states or on memory are not known here and not checked.
@@ -16,16 +20,18 @@ from __future__ import annotations
 
 import math
 
-from mimic import ir
+from mimic import ir, limits
 from mimic.errors import Diagnostic
 from mimic.parse.codes import diagnostic
 from mimic.parse.unparse import expr_text
 from mimic.sort.evaluate import BadArithmetic, NotConstant, evaluate
 from mimic.sort.summary import START_TIME, start_values
 
-#: Kept in step with mimic.integrate.result.MAX_OUTPUT_POINTS (not imported: check stays light).
-MAX_OUTPUT_POINTS = 10_000_000
 CHECKED_SETTINGS = ("RTOL", "ATOL", "DT", "DTMAX", "DTMIN")
+#: A delay forcing more steps than this gets a warning (at ~3,000 steps/s, a minute of work).
+SHORT_DELAY_STEPS = 100_000
+#: The largest seed magnitude: every whole number up to it is exact in a double.
+MAX_SEED = 2**53
 
 
 def value_problems(model: ir.SortedModel) -> list[Diagnostic]:
@@ -39,6 +45,7 @@ def value_problems(model: ir.SortedModel) -> list[Diagnostic]:
         tfin = _fin_problems(model, values, run, found)
         _setting_problems(model, values, run, tfin, found)
         _initial_problems(model, values, run, found)
+        _call_problems(model, values, run, tfin, found)
     for stp in deck.of_type(ir.Stp):
         if not stp.low < stp.high:
             found[("stp", stp.loc.line)] = diagnostic(
@@ -61,11 +68,13 @@ def _setting_problems(model, values, run, tfin, found) -> None:
             continue
         else:
             if math.isfinite(value) and value > 0.0:
-                if name == "DT" and tfin is not None and (tfin - START_TIME) / value > MAX_OUTPUT_POINTS:
-                    message = (f"DT = {value:g} makes {(tfin - START_TIME) / value:.3g} output times up to the FIN "
-                               f"time {tfin:g}; at most {MAX_OUTPUT_POINTS:,} are allowed{run}")
-                else:
-                    continue
+                count = (tfin - START_TIME) / value if name == "DT" and tfin is not None else 0.0
+                if count > limits.active().outputs:
+                    message = limits.active().exceeded(
+                        "outputs", count, f"DT = {value:g} makes {{n}} output times up to the FIN time {tfin:g}").sentence() + run
+                    found.setdefault(("setting", name), diagnostic("limit-exceeded", message, line, column, card,
+                                                                   path=model.deck.path))
+                continue
             else:
                 hint = "; leave DTMIN out for no smallest step" if name == "DTMIN" else ""
                 message = f"{name} must be a positive number, not {value:g}{run}{hint}"
@@ -139,3 +148,64 @@ def _word_column(text: str, name: str) -> int:
     match = re.search(r"(?<![A-Z0-9_])" + re.escape(name) + r"(?![A-Z0-9_])", text.upper())
     return match.start() + 1 if match else 0
 
+
+def _calls(model):
+    """(statement, call) for every call of the deck's sorted statements and states."""
+    for statement in (*model.order, *(state.statement for state in model.states)):
+        for node in ir.walk(statement.expr):
+            if isinstance(node, ir.Call):
+                yield statement, node
+
+
+def _call_problems(model, values, run, tfin, found) -> None:
+    """LIM/DZN bounds, GAUSS/UNIF seeds and DLY times that constant folding knows."""
+    from mimic.parse.unparse import expr_text
+
+    path = model.deck.path
+    for statement, call in _calls(model):
+        key = (call.func, statement.card.line, call.loc.column)
+        if key in found:
+            continue
+        where = (statement.card.line, call.loc.column or statement.loc.column, statement.card.text)
+        try:
+            if call.func in ("LIM", "DZN") and len(call.args) == 3:
+                low, high = (evaluate(a, values, model.deck.tables) for a in call.args[1:])
+                if low > high:
+                    shown = f"{call.func}({', '.join(expr_text(a) for a in call.args)})"
+                    found[key] = diagnostic("bad-limits", f"{shown}: LO = {low:g} is above HI = {high:g}; the bounds "
+                                            f"need LO <= HI{run}", *where, path=path)
+            elif call.func in ("GAUSS", "UNIF") and call.args:
+                seed = evaluate(call.args[0], values, model.deck.tables)
+                if not (math.isfinite(seed) and seed == math.floor(seed) and abs(seed) <= MAX_SEED):
+                    shown = expr_text(call.args[0]) + ("" if isinstance(call.args[0], ir.Num) else f" = {seed:g}")
+                    found[key] = diagnostic("bad-seed", f"{call.func}: the seed {shown} is not a whole number of at most "
+                                            f"2**53 = {MAX_SEED:,} in size{run}", *where, path=path)
+            elif call.func == "DLY" and len(call.args) >= 2 and tfin is not None:
+                tau = evaluate(call.args[1], values, model.deck.tables)
+                if tau > 0 and (tfin - START_TIME) / tau > SHORT_DELAY_STEPS:
+                    steps = (tfin - START_TIME) / tau
+                    found[key] = diagnostic(
+                        "short-delay", f"DLY({', '.join(expr_text(a) for a in call.args)}): the delay {tau:g} is far below "
+                        f"the run's span ({tfin - START_TIME:g}); a step never exceeds the delay, so the run takes at least "
+                        f"{steps:,.3g} steps{run}", *where,
+                        notes=("the run stops at --max-steps (default 1,000,000); is the delay meant in other units?",),
+                        path=path)
+        except NotConstant:
+            continue
+
+
+def run_call_problems(model: ir.SortedModel, parameters: dict[str, float], run: str = "") -> list[Diagnostic]:
+    """The LIM/DZN bounds and GAUSS/UNIF seeds of one run's CON/PAR values (``parameters``,
+    overrides applied): :meth:`mimic.Model.simulate` checks what overrides change."""
+    found: dict[tuple, Diagnostic] = {}
+    _call_problems(model, start_values(model, parameters), run, None, found)
+    return list(found.values())
+
+
+def reads_parameters(model: ir.SortedModel) -> bool:
+    """Whether a checked call's bounds or seed is more than literals (overrides may change it)."""
+    for _, call in _calls(model):
+        checked = call.args[1:3] if call.func in ("LIM", "DZN") else call.args[:1] if call.func in ("GAUSS", "UNIF") else ()
+        if any(not isinstance(a, ir.Num) for a in checked):
+            return True
+    return False

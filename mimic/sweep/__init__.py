@@ -60,7 +60,7 @@ def _metric_texts(metrics) -> list[str]:
 
 
 def plan(deck, specs, metrics, *, samples: int | None = None, seed: int = 0, rtol: float | None = None,
-         atol: float | None = None, dt: float | None = None):
+         atol: float | None = None, dt: float | None = None, max_steps: int | None = None, timeout: float | None = None):
     """Check everything and return ``(settings, manifest)``; nothing runs yet.
 
     Raises :class:`UsageError` for a bad SPEC or metric (checked before the deck is
@@ -74,9 +74,11 @@ def plan(deck, specs, metrics, *, samples: int | None = None, seed: int = 0, rto
     parsed_metrics = tuple(metric_mod.parse_metric(m) for m in metric_texts)
     if not parsed_metrics:
         raise UsageError("a sweep needs at least one metric (--metric NAME=KIND:VAR[:T0:T1], e.g. pp_lens=pp:XD1:.2:.3)")
-    for name, value in (("rtol", rtol), ("atol", atol), ("dt", dt)):
+    for name, value in (("rtol", rtol), ("atol", atol), ("dt", dt), ("timeout", timeout)):
         if value is not None and not value > 0:
             raise UsageError(f"--{name} must be positive (got {value:g})")
+    if max_steps is not None and not (isinstance(max_steps, int) and max_steps >= 1):
+        raise UsageError(f"--max-steps must be a whole number of at least 1 (got {max_steps!r})")
     if isinstance(deck, mimic.Model):
         source = chunks.DeckSource("\n".join(deck.deck.lines) + "\n", deck.path)
     else:
@@ -91,19 +93,23 @@ def plan(deck, specs, metrics, *, samples: int | None = None, seed: int = 0, rto
     model.check_overrides([s.name for s in parsed_specs])
     design = spec_mod.build_design(parsed_specs, samples, seed, model.parameter_sets, model.parameter_names)
     metric_mod.check_metrics(parsed_metrics, model.variable_names, design.names, model.path)
-    settings = chunks.Settings(source, design, parsed_metrics, rtol, atol, dt)
+    settings = chunks.Settings(source, design, parsed_metrics, rtol, atol, dt, max_steps, timeout)
     manifest = {
         "deck": source.path, "deck_sha256": source.digest, "specs": spec_texts,
         "metrics": [m.text for m in parsed_metrics], "samples": samples, "seed": seed,
         "rtol": rtol, "atol": atol, "dt": dt, "design": spec_mod.describe(design),
     }
+    # A run's limits belong to the sweep it is part of (a resumed sweep keeps them); not
+    # written when absent, so that a sweep of before they existed still resumes.
+    manifest.update({k: v for k, v in (("max_steps", max_steps), ("timeout", timeout)) if v is not None})
     return settings, manifest
 
 
 def sweep(deck, specs, metrics, client=None, *, out: str | Path | None = None, workers: int | None = None,
           scheduler: str | None = None, chunk: int | None = None, samples: int | None = None, seed: int = 0,
           rtol: float | None = None, atol: float | None = None, dt: float | None = None, resume: bool = False,
-          overwrite: bool = False, progress: bool = False, lazy: bool = False, retries: int | None = None):
+          overwrite: bool = False, progress: bool = False, lazy: bool = False, retries: int | None = None,
+          max_steps: int | None = None, timeout: float | None = None):
     """Run a sweep and return its rows: a pandas DataFrame sorted by ``run`` (a dask DataFrame if ``lazy``).
 
     ``deck``: a path or a loaded :class:`mimic.Model`. ``specs``: SPEC strings
@@ -112,14 +118,17 @@ def sweep(deck, specs, metrics, client=None, *, out: str | Path | None = None, w
     ``client``: a ``distributed.Client`` to run on; without it ``scheduler`` (an address)
     or a new LocalCluster of ``workers`` processes (default one per core); ``workers=0``
     runs the chunks in this process, without Dask. ``out``: the Parquet folder (default a
-    temporary one, removed after reading; ``lazy`` needs ``out``). The rest as ``mimic sweep``.
+    temporary one, removed after reading; ``lazy`` needs ``out``). ``max_steps``: each run's
+    step limit; ``timeout`` (s): a run still going that long after its chunk started is
+    stopped (a row with ``ok`` false). The rest as ``mimic sweep``.
     """
     from mimic.sweep import dataset, execution
 
     require_cluster_packages()
     if lazy and out is None:
         raise UsageError("lazy=True reads the dataset from disk: give out=FOLDER")
-    settings, manifest = plan(deck, specs, metrics, samples=samples, seed=seed, rtol=rtol, atol=atol, dt=dt)
+    settings, manifest = plan(deck, specs, metrics, samples=samples, seed=seed, rtol=rtol, atol=atol, dt=dt,
+                              max_steps=max_steps, timeout=timeout)
     kwargs = dict(client=client, workers=workers, scheduler=scheduler, chunk=chunk, resume=resume, overwrite=overwrite,
                   progress=progress, retries=execution.RETRIES if retries is None else retries)
     if out is None:

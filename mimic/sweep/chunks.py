@@ -12,11 +12,13 @@ from __future__ import annotations
 import hashlib
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+from mimic import limits
+from mimic.limits import Limits
 from mimic.sweep import dataset
 from mimic.sweep.specs import Design
 
@@ -43,6 +45,9 @@ class Settings:
     rtol: float | None = None
     atol: float | None = None
     dt: float | None = None
+    max_steps: int | None = None  # per run (None: the engine's default)
+    timeout: float | None = None  # s: a run still going this long after its chunk started is stopped
+    limits: Limits = field(default_factory=limits.active)  # the driver's, in force on every worker
 
     @property
     def parameter_columns(self) -> tuple[str, ...]:
@@ -83,20 +88,43 @@ def model_for(deck: DeckSource):
     return model
 
 
+class Deadline:
+    """The batch engine's progress callback that stops the chunk's runs still going
+    ``seconds`` after it was made (each run of a chunk starts with the chunk)."""
+
+    def __init__(self, seconds: float):
+        self.seconds = seconds
+        self.end = time.monotonic() + seconds
+
+    def __call__(self, *args) -> None:
+        if time.monotonic() > self.end:
+            from mimic.errors import RunStopped
+
+            raise RunStopped.timeout(self.seconds)
+
+
 def make_runs(settings: Settings, index):
     """The runs ``index`` (integers) through the batch engine, and their CON/PAR values."""
-    model = model_for(settings.deck)
-    index = np.asarray(index, dtype=np.int64)
-    values = settings.design.values_at(index)
-    options = {k: v for k, v in (("rtol", settings.rtol), ("atol", settings.atol), ("dt", settings.dt)) if v is not None}
+    with limits.raised(**asdict(settings.limits)):
+        model = model_for(settings.deck)
+        index = np.asarray(index, dtype=np.int64)
+        values = settings.design.values_at(index)
+        return _simulated(model, settings, index, values), values
+
+
+def _simulated(model, settings: Settings, index, values):
+    options = {k: v for k, v in (("rtol", settings.rtol), ("atol", settings.atol), ("dt", settings.dt),
+                                 ("max_steps", settings.max_steps)) if v is not None}
+    if settings.timeout is not None:
+        options["progress"] = Deadline(settings.timeout)
     # Always the batch engine: a run's row must not depend on how many runs share its chunk
     # (the float engine, which "auto" takes below 32 runs, differs in the last digits).
     if index.size == 0:
-        return [], values
+        return []
     if index.size == 1:  # the integrator takes a lone run on floats whatever the engine: make it a pair
         runs = model.simulate(**options, engine="batch", **{k: np.repeat(v, 2) for k, v in values.items()})
-        return runs[:1], values
-    return model.simulate(**options, engine="batch", **values), values
+        return runs[:1]
+    return model.simulate(**options, engine="batch", **values)
 
 
 def rows_of(settings: Settings, index, runs, values) -> dict[str, list]:

@@ -66,7 +66,13 @@ def done_chunks(folder: Path, sizes: dict[int, int]) -> set[int]:
         if not match:
             continue
         chunk = int(match.group(1))
-        if chunk in sizes and pq.read_metadata(entry).num_rows == sizes[chunk]:
+        if chunk not in sizes:
+            continue
+        try:
+            rows = pq.read_metadata(entry).num_rows
+        except Exception:  # noqa: BLE001 - a damaged part (pyarrow's errors vary) is made again
+            continue
+        if rows == sizes[chunk]:
             done.add(chunk)
     return done
 
@@ -84,7 +90,7 @@ def prepare(folder: Path, manifest: dict, resume: bool, overwrite: bool) -> dict
     old_path = folder / MANIFEST
     parts = [e for e in folder.iterdir() if PART.match(e.name)] if folder.is_dir() else []
     if resume and old_path.exists():
-        old = json.loads(old_path.read_text())
+        old = read_manifest(old_path)
         differs = [k for k in manifest if k != "chunk" and old.get(k) != manifest[k]]
         if differs:
             raise UsageError(f"--resume: {folder} holds another sweep ({', '.join(differs)} differ); "
@@ -99,6 +105,34 @@ def prepare(folder: Path, manifest: dict, resume: bool, overwrite: bool) -> dict
     folder.mkdir(parents=True, exist_ok=True)
     write_text(old_path, json.dumps(manifest, indent=1) + "\n")
     return manifest
+
+
+def read_manifest(path: Path) -> dict:
+    """The manifest at ``path`` (a sweep's ``_sweep.json``), checked: a JSON object with a
+    whole ``chunk`` of at least 1 (and ``total``, when present, too); else a :class:`UsageError` in
+    words (a damaged file is never resumed from, nor a traceback)."""
+    path = Path(path)
+
+    def refuse(why: str) -> UsageError:
+        return UsageError(f"not a mimic sweep manifest: {path} {why}; delete it or choose another -o")
+
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise refuse(f"cannot be read ({getattr(exc, 'strerror', None) or exc})") from None
+    try:
+        document = json.loads(text)
+    except ValueError as exc:
+        raise refuse(f"is not JSON ({exc})") from None
+    if not isinstance(document, dict):
+        raise refuse(f"holds {type(document).__name__ if document is not None else 'null'}, not a JSON object")
+    for key in ("chunk", "total"):
+        value = document.get(key)
+        if key == "total" and "total" not in document:
+            continue  # written by every sweep, but only the chunk size is needed to resume
+        if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+            raise refuse(f"has {key} = {json.dumps(value)}, not a whole number of at least 1")
+    return document
 
 
 def read(folder: Path, lazy: bool = False):
@@ -118,4 +152,4 @@ def read(folder: Path, lazy: bool = False):
     return frame.sort_values("run", kind="stable").reset_index(drop=True)
 
 
-__all__ = ["MANIFEST", "part_path", "schema", "write_part", "done_chunks", "prepare", "read", "atomic_open"]
+__all__ = ["MANIFEST", "part_path", "schema", "write_part", "done_chunks", "prepare", "read", "read_manifest", "atomic_open"]

@@ -33,21 +33,21 @@ from typing import Callable, ClassVar, Protocol, Sequence
 
 import numpy as np
 
+from mimic import limits
 from mimic.errors import UsageError
+from mimic.numbers import NumberError, value_of
 
 DRAW_BLOCK = 1024  # draws per independent random stream
 NAME = re.compile(r"^[A-Za-z][A-Za-z0-9]*$")
 
 
 def parse_number(text: str, where: str) -> float:
-    """A FORTRAN-style number (``5.``, ``.05``, ``1.0E-3``, ``1D4``) or a :class:`UsageError`."""
+    """A number of the one grammar (:mod:`mimic.numbers`: ``5.``, ``.05``, ``1.0E-3``,
+    ``1D4``; no ``1_0``, no ``٣``, nothing infinite) or a :class:`UsageError`."""
     try:
-        value = float(text.strip().upper().replace("D", "E"))
-    except ValueError:
-        raise UsageError(f"{where}: {text.strip()!r} is not a number") from None
-    if not math.isfinite(value):
-        raise UsageError(f"{where}: {text.strip()!r} is not a finite number")
-    return value
+        return value_of(text)
+    except NumberError as exc:
+        raise UsageError(f"{where}: {exc.reason}") from None
 
 
 # --------------------------------------------------------------------------- the kinds of SPEC
@@ -62,7 +62,9 @@ class Listed:
 
     @classmethod
     def parse(cls, name: str, fields: list[str], text: str) -> "Listed":
-        return cls(name, tuple(parse_number(f, text) for f in ",".join(fields).split(",")))
+        items = ",".join(fields).split(",")
+        limits.check("sweep_values", len(items), f"{name}= lists {{n}} values")
+        return cls(name, tuple(parse_number(f, text) for f in items))
 
 
 @dataclass(frozen=True)
@@ -119,6 +121,7 @@ def _grid_fields(fields: list[str], text: str, kind: str) -> tuple[float, float,
     count = parse_number(fields[2], text)
     if count != int(count) or count < 1:
         raise UsageError(f"{text}: COUNT must be a whole number of at least 1 (got {fields[2]})")
+    limits.check("sweep_values", count, f"{text}: COUNT asks for {{n}} values")  # before any is made
     return start, stop, int(count)
 
 
@@ -328,6 +331,8 @@ def build_design(specs: Sequence, samples: int | None = None, seed: int = 0,
         raise UsageError("--samples was given but no SPEC is a distribution (uniform:, normal:, lognormal:)")
     if samples is not None and samples < 1:
         raise UsageError(f"--samples must be at least 1 (got {samples})")
+    if samples is not None:
+        limits.check("sweep_runs", samples, "--samples asks for {n} draws")
     factors: list = []
     par_names = tuple(n.upper() for n in parameter_names)
     if parameter_sets and len(parameter_sets) > 1 and not set(par_names) <= seen:
@@ -341,7 +346,9 @@ def build_design(specs: Sequence, samples: int | None = None, seed: int = 0,
                 placed = True
         else:
             factors.append(Factor((spec.name,), tuple((v,) for v in spec.points)))
-    return Design(tuple(factors))
+    design = Design(tuple(factors))
+    limits.check("sweep_runs", design.total, f"the sweep ({' x '.join(str(f.size) for f in factors)}) makes {{n}} runs")
+    return design
 
 
 def describe(design: Design) -> str:

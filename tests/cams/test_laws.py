@@ -82,6 +82,14 @@ def test_motion_in_time_and_angle_agree():
 
 
 def test_unknown_law_is_a_usage_error():
-    with pytest.raises(UsageError, match="known laws"):
+    with pytest.raises(UsageError, match="known rise laws"):
         get_rise_law("elliptical-gear")
     assert get_rise_law("SHM").name == "simple-harmonic"
+
+
+def test_a_return_law_asked_for_as_a_rise_is_named_as_such():
+    # It used to say "unknown cam law 'polynomial'; did you mean polynomial?".
+    with pytest.raises(UsageError) as info:
+        get_rise_law("polynomial")
+    message = str(info.value)
+    assert "return law" in message and "did you mean" not in message and "4-5-6-7" in message

@@ -64,7 +64,10 @@ def test_bad_values_are_located_deck_errors_for_check_and_run(tmp_path, capsys, 
 
 
 def test_a_denormal_dt_option_is_a_usage_error(tmp_path, capsys):
-    code, _, err = cli(capsys, "run", deck(tmp_path, "X = INT(1.0, 1.0)\nFIN(T, 1.0)\nEND\n"), "--dt", "5e-324")
+    with pytest.raises(SystemExit) as info:
+        main(["run", str(deck(tmp_path, "X = INT(1.0, 1.0)\nFIN(T, 1.0)\nEND\n")), "--dt", "5e-324"])
+    assert info.value.code == 2 and "denormal" in capsys.readouterr().err
+    code, _, err = cli(capsys, "run", deck(tmp_path, "X = INT(1.0, 1.0)\nFIN(T, 1.0)\nEND\n"), "--dt", "1e-300")
     assert code == 2 and "output times" in err
 
 
@@ -146,10 +149,12 @@ def test_max_steps_and_timeout_stop_a_runaway_run_with_its_output(tmp_path, caps
     assert code == 3 and "more than 3000 steps" in err
     start = time.monotonic()
     code, out, err = cli(capsys, "run", path, "--timeout", "0.5", "--quiet", "--out", tmp_path / "o")
-    assert code == 3 and "--timeout of 0.5 s ran out" in err and time.monotonic() - start < 20
+    assert code == 124 and "--timeout of 0.5 s ran out" in err and time.monotonic() - start < 20
     assert verify_set(tmp_path / "o", "d") == []
-    for bad in (["--max-steps", "0"], ["--timeout", "-1"]):
-        assert cli(capsys, "run", path, *bad)[0] == 2
+    assert cli(capsys, "run", path, "--timeout", "-1")[0] == 2
+    with pytest.raises(SystemExit) as info:
+        main(["run", str(path), "--max-steps", "0"])
+    assert info.value.code == 2
 
 
 def test_ctrl_c_stops_cleanly_with_the_output_so_far_written_as_a_set(tmp_path):

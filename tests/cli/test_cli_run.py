@@ -55,7 +55,7 @@ def sweep(tmp_path_factory):
         (["run", POLYNOMIAL, "--method", "euler"], ["unknown method 'euler' (known: auto, dp5, rk4, radau)"]),
         (["run", POLYNOMIAL, "--bogus"], ["unrecognized arguments: --bogus"]),
         (["run", POLYNOMIAL, "--rtol=-1e-6"], ["--rtol must be positive"]),
-        (["run", POLYNOMIAL, "--dt", "x"], ["invalid float value: 'x'"]),
+        (["run", POLYNOMIAL, "--dt", "x"], ["argument --dt: 'x' is not a number"]),
         (["graph", "no/such.deck"], ["no such deck file"]),
         (["graph", POLYNOMIAL, "-o", "no/such/folder/g.dot"], ["no folder no/such/folder"]),
     ],

@@ -36,7 +36,11 @@ def no_work(monkeypatch):
     (["K=1,2", "-m", "p=pp:XX"], "XX is not a variable"),
     (["K=1,2", "-m", "p=peak:X"], "unknown metric kind 'peak'"),
     (["K=1,2", "-m", "p=pp:X:2:1"], "must come after its start"),
-    (["K=1,2", "--chunk", "0"], "--chunk must be at least 1"),
+    (["K=1,2", "--chunk", "0"], "--chunk: 0 is out of range: it must be at least 1"),
+    (["K=1,2", "--chunk", "1_0"], "--chunk: '1_0' is not a number"),
+    (["K=1,2", "--seed", "-5"], "--seed: -5 is out of range"),
+    (["K=lin:1:2:99999999999999999999"], "COUNT asks for 1e+20 values; at most 1,000,000"),
+    (["K=1_0"], "'1_0' is not a number"),
     (["K=1,2", "--resume", "--overwrite"], "contradict"),
     ([], "no SPEC"),
 ])
@@ -44,7 +48,10 @@ def test_a_bad_spec_or_metric_is_exit_2_before_any_work_starts(words, message, n
     argv = ["sweep", DECK] + words + ["-o", str(tmp_path / "r.parquet")]
     if "-m" not in words:
         argv += ["-m", "p=pp:X"]
-    code = main(argv)
+    try:
+        code = main(argv)
+    except SystemExit as exc:  # an option argparse refuses
+        code = exc.code
     err = capsys.readouterr().err
     assert code == 2 and message in err and "Traceback" not in err
     assert not (tmp_path / "r.parquet").exists()

@@ -48,7 +48,16 @@ def test_csv_keeps_nan_of_a_failed_run():
     t = np.array([0.0, 0.1, 0.2])
     failed = RunData("K=1", t, {"X": np.array([1.0, 2.0, np.nan])}, ok=False)
     lines = csv_text([failed], ["X"]).splitlines()
-    assert lines[-1] == "K=1,0.2,nan"
+    assert lines[0] == "RUN,T,X,STATUS" and lines[-1] == "K=1,0.2,nan,failed"
+
+
+def test_csv_marks_the_rows_of_a_stopped_run_and_of_the_runs_done():
+    t = np.array([0.0, 0.1])
+    done = RunData("K=1", t, {"X": np.array([1.0, 2.0])})
+    stopped = RunData("K=2", t[:1], {"X": np.array([1.0])}, ok=False, status="stopped")
+    lines = csv_text([done, stopped], ["X"]).splitlines()
+    assert lines == ["RUN,T,X,STATUS", "K=1,0.0,1.0,ok", "K=1,0.1,2.0,ok", "K=2,0.0,1.0,stopped"]
+    assert csv_text([done], ["X"]).splitlines()[0] == "RUN,T,X"  # a file of whole runs: no STATUS column
 
 
 def test_atomic_write_leaves_the_old_file_when_writing_fails(tmp_path):

@@ -58,7 +58,7 @@ def test_a_setting_from_a_con_card_points_at_its_name():
 
 def test_a_dt_giving_too_many_output_times_is_a_deck_error():
     d = one_error(FALL.format(extra="DT = 1.0E-300\n", fin="1.0", data=""))
-    assert d.code == "bad-setting" and "output times" in d.message
+    assert d.code == "limit-exceeded" and "output times" in d.message and "--limit outputs=N" in d.message
 
 
 @pytest.mark.parametrize("fin", ["0.0", "-1.0", "1E300*1E300"])

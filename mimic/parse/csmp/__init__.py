@@ -17,7 +17,7 @@ from __future__ import annotations
 import re
 from dataclasses import dataclass, field
 
-from mimic import ir
+from mimic import ir, limits
 from mimic.errors import DeckError, Diagnostic, closest
 from mimic.library import SPECIAL_NAMES
 from mimic.parse.csmp import syntax
@@ -59,8 +59,6 @@ NOT_TAKEN = {
     "CONTIN": "CONTINUE runs (CONTIN) are not supported",
     "RESET": "RESET is not supported; each run after END starts from the deck's data",
 }
-#: A PRDEL or OUTDEL that would print more rows than this is a mistake, not a wish.
-MAX_OUTPUT_ROWS = 1_000_000
 #: Names the IR gives a meaning of its own; a CSMP deck's variable of that name is renamed.
 IR_RESERVED = ("T", *SPECIAL_NAMES)
 
@@ -117,6 +115,8 @@ def detect(text: str) -> str | None:
 
 # ------------------------------------------------------------------------------ the reader
 
+_GIVEN_NAME = re.compile(r"([A-Z][A-Z0-9]*)\s*=", re.IGNORECASE)
+
 
 @dataclass
 class _Data:
@@ -152,6 +152,7 @@ class _Reader:
         self.method = "RKS"
         self.method_source: Statement | None = None
         self.end_line: int | None = None
+        self.unparsed: set[str] = set()  # names a data statement that failed to parse would give (no second error)
 
     def error(self, code: str, message: str, source: Statement | None, offset: int = 0, notes=()) -> None:
         if source is None:
@@ -280,7 +281,10 @@ class _Reader:
         try:
             return syntax.parse(st, start, text)
         except CsmpSyntaxError as exc:
-            self.error(exc.code, exc.message, st, exc.offset, self._syntax_notes(st, start))
+            notes = () if exc.code == "limit-exceeded" else self._syntax_notes(st, start)
+            self.error(exc.code, exc.message, st, exc.offset, notes)
+            if start in ("value_list", "param_list"):
+                self.unparsed |= {m.upper() for m in _GIVEN_NAME.findall(st.body)}
             return None
 
     @staticmethod
@@ -352,7 +356,7 @@ class _Builder:
         taken |= defined_by_statements
         rename = {n: self._new_name(n, taken) for n in sorted((defined_by_statements | set(user_names)) & set(IR_RESERVED))}
         self._reserved_targets(expanded)
-        self._check_reads(expanded, user_names | defined_by_statements, set(tables))
+        self._check_reads(expanded, user_names | defined_by_statements | r.unparsed, set(tables))
         lowering = Lowering(taken, tables, rename, r.lines, _sample_interval(timer))
         lowered: list[tuple[ir.Assign, _Located]] = []
         for located in expanded:
@@ -609,10 +613,11 @@ class _Builder:
             return out
         fintim, named, source = timer["FINTIM"]
         for key in ("PRDEL", "OUTDEL"):
-            if key in timer and fintim / timer[key][0] > MAX_OUTPUT_ROWS:
+            if key in timer and fintim / timer[key][0] > limits.active().outputs:
                 value, interval_name, _ = timer[key]
-                self.r.error_at("csmp-bad-value", f"TIMER {key} = {value:g} gives {fintim / value:.3g} output rows up to "
-                                f"FINTIM = {fintim:g}; at most {MAX_OUTPUT_ROWS:,} are allowed", interval_name.loc)
+                self.r.error_at("limit-exceeded", limits.active().exceeded(
+                    "outputs", fintim / value, f"TIMER {key} = {value:g} gives {{n}} output rows up to FINTIM = {fintim:g}"
+                ).sentence(), interval_name.loc)
                 return out
         out.append((source.line, ir.Fin("T", ir.Num(fintim, repr(fintim), named.loc), source.card, named.loc)))
         specials = {}

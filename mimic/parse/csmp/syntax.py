@@ -13,7 +13,7 @@ from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
 
-from mimic import ir
+from mimic import ir, limits
 from mimic.parse.build import CHAIN_OPERATORS, MAX_EXPRESSION_DEPTH, _chain_kind, _tree_depth, chain_expr
 from mimic.parse.csmp.lines import Statement
 
@@ -187,6 +187,11 @@ class _Builder:
                     value, text = self.signed(signed)
                     if int(count.value) < 1:
                         raise CsmpSyntaxError(count.start_pos, f"a repeat count must be at least 1, not {count.value}", "csmp-bad-value")
+                    # The list's size before it is made: one run per value.
+                    wanted = len(values) + int(count.value)
+                    if wanted > limits.active().runs:
+                        raise CsmpSyntaxError(count.start_pos, limits.active().exceeded(
+                            "runs", wanted, f"PARAMETER {name.value.upper()} gives {{n}} runs").sentence(), "limit-exceeded")
                     values += [value] * int(count.value)
                     texts += [text] * int(count.value)
                 else:
