@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import math
+from decimal import Decimal
 
 import numpy as np
 
@@ -43,21 +44,60 @@ class RunResult:
 
 
 def output_times(t0: float, t_end: float, dt_out: float, times=None) -> np.ndarray:
-    """Output times: exactly ``t0 + k*dt_out`` (not accumulated) up to ``t_end``, plus
-    ``t_end`` itself when it is off the grid; or the caller's ``times`` within
-    ``[t0, t_end]``, sorted."""
+    """Output times: ``t0 + k*dt_out`` (not accumulated; on the decimal grid the numbers
+    name, :func:`decimal_grid`) up to ``t_end``, plus ``t_end`` itself when it is off the
+    grid; or the caller's ``times`` within ``[t0, t_end]``, sorted."""
     if times is not None:
         arr = np.unique(np.asarray(times, dtype=float))
         return arr[(arr >= t0) & (arr <= t_end)]
     count = output_count(t0, t_end, dt_out)
     n = int(np.floor(count * (1 + 1e-12) + 1e-9))
-    grid = t0 + dt_out * np.arange(n + 1)
+    grid = decimal_grid(t0, dt_out, n + 1)
     grid = grid[grid <= t_end * (1 + 1e-15) + 1e-300]
     if grid.size and abs(grid[-1] - t_end) <= 1e-9 * dt_out:
         grid[-1] = t_end
     elif grid.size == 0 or grid[-1] < t_end:
         grid = np.append(grid, t_end)
     return grid
+
+
+#: Decimal digits a DT may have and still name a grid (a DT of 16-17 digits, 1/3 or 0.1 + 0.2,
+#: names no shorter decimal: its grid is t0 + k*dt as computed).
+GRID_DIGITS = 15
+
+
+def decimal_grid(t0: float, dt: float, n: int) -> np.ndarray:
+    """``t0 + k*dt`` for ``k = 0 .. n-1``, each the double nearest to the decimal value the
+    numbers name: DT = 0.01 gives 2.43 at k = 243, not ``0.01*243 = 2.4299999999999997``
+    (which a CSV filter ``T == 2.43`` misses and a printed table truncates to 2.42999).
+
+    When ``t0`` and ``dt`` are decimals of at most :data:`GRID_DIGITS` significant digits
+    (their shortest ``repr``), ``t0 + k*dt = N_k / 10**E`` with ``N_k`` a whole number:
+    exact in a double while below 2**53, and the division by ``10**E`` (exact for E <= 22)
+    is correctly rounded. Otherwise the plain product."""
+    k = np.arange(n, dtype=np.int64)
+    scaled = [_decimal(v) for v in (float(t0), float(dt))]
+    if None not in scaled:
+        (m0, e0), (m1, e1) = scaled
+        e = max(e0, e1)
+        start, step = m0 * 10 ** (e - e0), m1 * 10 ** (e - e1)
+        if e <= 22 and abs(start) + abs(step) * max(n - 1, 0) < 2**53:
+            return (start + step * k).astype(float) / 10.0**e
+    return t0 + dt * k
+
+
+def _decimal(x: float) -> tuple[int, int] | None:
+    """``(m, e)`` with ``x == m / 10**e`` exactly in decimal (``e >= 0``), from the shortest
+    repr of ``x``; None when that has more than :data:`GRID_DIGITS` digits or is not finite."""
+    if not math.isfinite(x):
+        return None
+    sign, digits, exponent = Decimal(repr(x)).as_tuple()
+    if len(digits) > GRID_DIGITS:
+        return None
+    m = int("".join(map(str, digits)) or "0") * (-1 if sign else 1)
+    if exponent >= 0:
+        return m * 10**exponent, 0
+    return m, -exponent
 
 
 def output_count(t0: float, t_end: float, dt_out: float) -> float:

@@ -154,7 +154,8 @@ def test_output_times_are_exact_multiples_plus_the_end():
 
     grid = output_times(0.0, 0.4, 1e-3)
     assert grid.size == 401 and grid[-1] == 0.4
-    np.testing.assert_array_equal(grid[:-1], 1e-3 * np.arange(400))  # t0 + k*DT, not accumulated
+    # t0 + k*DT, not accumulated, on the decimal grid DT names: k/1000, correctly rounded
+    np.testing.assert_array_equal(grid[:-1], np.arange(400) / 1000.0)
     off = output_times(1.0, 2.05, 0.1)
     assert off[-1] == 2.05 and off[-2] == pytest.approx(2.0) and off.size == 12
     np.testing.assert_array_equal(output_times(0.0, 1.0, 0.1, times=[0.5, 0.25, 2.0]), [0.25, 0.5])
