@@ -704,14 +704,14 @@ def plot(runs, *names: str, ax=None, x: str = "T", **line_kwargs):
         for n in chosen:
             label = f"{n}, {r.label}" if several else n
             ax.plot(r[x], r[n], label=label, **line_kwargs)
-    from mimic.report.plots import axis_label
+    from mimic.report.plots import AS_WRITTEN, as_written, axis_label
 
     units = runs[0].model.units if runs else {}
-    ax.set_xlabel(axis_label(x.upper(), units))
+    ax.set_xlabel(axis_label(x.upper(), units), **AS_WRITTEN)
     if len(chosen_all) == 1:
-        ax.set_ylabel(axis_label(chosen_all[0], units))
+        ax.set_ylabel(axis_label(chosen_all[0], units), **AS_WRITTEN)
     if several or len(chosen_all) > 1:
-        ax.legend()
+        as_written(ax.legend())
     return ax
 
 

@@ -206,13 +206,13 @@ def draw_graph(graph: BlockGraph):
     for n in graph.nodes:
         x, y = positions[n.name]
         label = n.name + (f"\n{n.note}" if n.note else "")
-        axes.text(x, y, label, ha="center", va="center", fontsize=7, bbox=BOX_STYLE_PNG[n.kind], zorder=3)
+        axes.text(x, y, label, ha="center", va="center", fontsize=7, bbox=BOX_STYLE_PNG[n.kind], zorder=3, parse_math=False)
     for level in range(n_levels):
         axes.text(level, 0.9, f"level {level}", ha="center", va="bottom", fontsize=8, color="#444444")
     axes.set_xlim(-0.6, n_levels - 0.4)
     axes.set_ylim(-tallest, 1.4)
     axes.set_title(f"{graph.title}: block graph (boxes: INT states; orange: switches; red dashed: feedback)",
-                   fontsize=9)
+                   fontsize=9, parse_math=False)  # the deck's title as written, never mathtext
     figure.subplots_adjust(left=0.01, right=0.99, bottom=0.01, top=0.93)  # the axes are off: no labels to fit
     return figure
 

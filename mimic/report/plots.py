@@ -118,6 +118,20 @@ def plot_file_name(stem: str, plot: Sequence[str], taken: set[str] | None = None
     return name
 
 
+#: Text keywords that draw a deck's words as written: a title card ``/ $\\frac{$ title``, a
+#: unit ``* UNITS: Y = $x^$`` or a CSMP TITLE with ``$...$`` is text, never matplotlib's
+#: mathtext (which would fail to parse it, or draw something else than was written).
+AS_WRITTEN = {"parse_math": False}
+
+
+def as_written(legend):
+    """A legend whose entries (run labels, names) are drawn as written (see :data:`AS_WRITTEN`)."""
+    if legend is not None:
+        for text in legend.get_texts():
+            text.set_parse_math(False)
+    return legend
+
+
 def draw_plot(runs: Sequence[RunData], plot: Sequence[str], window=None, title: str = "", units=None):
     """A matplotlib Figure of ``plot = (X, Y1, ...)`` for all ``runs`` (Agg, no display);
     ``units``: name -> unit for the axis labels."""
@@ -146,15 +160,15 @@ def draw_plot(runs: Sequence[RunData], plot: Sequence[str], window=None, title: 
                       linewidth=1.0, label=label or y_name)
     if window is not None and window[0] == x_name and _usable_limits(window[1], window[2]):
         axes.set_xlim(window[1], window[2])
-    axes.set_xlabel(axis_label(x_name, units))
-    axes.set_ylabel(", ".join(axis_label(n, units) for n in y_names))
+    axes.set_xlabel(axis_label(x_name, units), **AS_WRITTEN)
+    axes.set_ylabel(", ".join(axis_label(n, units) for n in y_names), **AS_WRITTEN)
     # A fixed title height: matplotlib's automatic one measures every tick label (~25% of a draw).
-    axes.set_title(title or f"PLO({', '.join(plot)})", y=1.0, pad=6)
+    axes.set_title(title or f"PLO({', '.join(plot)})", y=1.0, pad=6, **AS_WRITTEN)
     axes.grid(True, linewidth=0.4, alpha=0.6)
     # "6.0008" reads better than "0.0008 +6" for a displacement near its stroke.
     axes.ticklabel_format(axis="y", useOffset=False)
     if any(run.label for run in runs) or len(y_names) > 1:
-        axes.legend(fontsize="small", loc="best")
+        as_written(axes.legend(fontsize="small", loc="best"))
     # Fixed margins: tight_layout would lay out (draw) the figure once more, +40% time.
     figure.subplots_adjust(**MARGINS)
     return figure

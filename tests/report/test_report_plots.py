@@ -81,3 +81,33 @@ def test_thinning_keeps_the_first_least_and_greatest_finite_value_of_every_bucke
             expected |= {lo + int(np.nanargmin(seg)), lo + int(np.nanargmax(seg))}
     xs, _ = decimate_minmax(x, y, max_points)
     assert xs.tolist() == sorted(float(i) for i in expected)
+
+
+MATHTEXT_TRAPS = ["$\\frac{$ title", "$x^$", "a $ b", "\\$5 \\\\ ^_{", "$\\alpha$"]
+
+
+def test_a_decks_titles_units_and_labels_are_drawn_as_written():
+    # Each of these made matplotlib's mathtext fail (or draw other text) at savefig.
+    import io
+
+    t = np.linspace(0.0, 1.0, 5)
+    for text in MATHTEXT_TRAPS:
+        runs = [RunData(f"K={text}", t, {"X": t}), RunData("K=2", t, {"X": 2 * t})]
+        figure = draw_plot(runs, ("T", "X"), title=text, units={"X": text, "T": text})
+        figure.savefig(io.BytesIO(), format="png")
+        axes = figure.axes[0]
+        assert axes.get_title() == text and axes.get_ylabel() == f"X [{text}]"
+        assert [t.get_text() for t in axes.get_legend().get_texts()][0] == f"K={text}"
+
+
+def test_mimic_run_draws_a_csmp_title_and_a_units_card_with_dollars(tmp_path):
+    from mimic.cli import main
+
+    csmp = tmp_path / "t.csmp"
+    csmp.write_text("TITLE $\\frac{$ A LAG $x^$\nY = INTGRL(0.0, 1.0)\nTIMER FINTIM = 1.0, PRDEL = 0.5\n"
+                    "PRTPLT Y\nOUTPUT Y\nEND\nSTOP\n")
+    deck = tmp_path / "u.deck"
+    deck.write_text("* UNITS: Y = $x^$\n/ $\\frac{$ title\nY = INT(1.0, 0.0)\nFIN(T, 1.0)\nPLO(T, Y)\nEND\n")
+    for path in (csmp, deck):
+        assert main(["run", str(path), "-o", str(tmp_path / "o"), "--quiet"]) == 0
+    assert main(["graph", str(deck), "-o", str(tmp_path / "g.png")]) == 0
