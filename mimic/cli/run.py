@@ -149,19 +149,23 @@ def output_folder(path: str, stem: str = "") -> Path:
     import os
     import tempfile
 
-    from mimic.report.atomic import SET_SUFFIX, recover
+    from mimic.report.atomic import SET_SUFFIX, recover, remove_dead_staging, staging_prefix
 
     folder = Path(path)
     try:
         folder.mkdir(parents=True, exist_ok=True)
         # A staging folder made and removed: the folder is writable (a killed probe is a
         # stale staging folder, which the next run's recovery removes).
-        os.rmdir(tempfile.mkdtemp(prefix=f".{stem or 'mimic'}.", suffix=SET_SUFFIX, dir=folder))
+        os.rmdir(tempfile.mkdtemp(prefix=staging_prefix(stem or "mimic"), suffix=SET_SUFFIX, dir=folder))
+        remove_dead_staging(folder)  # a killed run's staging folder (of any deck) goes now, not at its next write
         if stem:
             recover(folder, stem)
+            from mimic.report.atomic import resolve_target
+
             for suffix in (".csv", ".json"):
                 if (folder / f"{stem}{suffix}").is_dir():
                     raise UsageError(f"cannot use --out {path}: a directory {folder / (stem + suffix)} is in the way")
+                resolve_target(folder / f"{stem}{suffix}")  # a socket there: refused before the run
     except OSError as exc:
         raise UsageError(f"cannot use --out {path}: {exc.strerror or exc}") from None
     return folder
@@ -425,6 +429,10 @@ def run_command(args) -> int:
     watchdog = Watchdog(progress, args.timeout)
     # From here a Ctrl-C asks for a clean stop: the runs stop at the engine's next check
     # and what they computed is printed and written, then the exit status is 130.
+    if args.json not in (None, "-"):
+        from mimic.report.atomic import check_target
+
+        check_target(args.json)  # before the run, not after it
     with catching_interrupts(watchdog):
         folder = output_folder(args.out, deck.stem) if args.out else None
         model = mimic.load(str(deck), dialect=args.dialect, strict=args.strict)

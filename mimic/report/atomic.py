@@ -8,8 +8,8 @@ target (a killed writer's) are removed by the next write.
 
 **A set of files** (:class:`OutputSet`, what ``mimic run --out`` writes: CSV, PNGs, JSON):
 
-1. every file is written into a staging folder ``.<stem>.<random>.set.tmp`` beside the
-   targets and fsynced; nothing visible has changed yet;
+1. every file is written into a staging folder ``.<stem>.<pid>-<random>.set.tmp`` beside
+   the targets and fsynced; nothing visible has changed yet;
 2. the commit record ``.<stem>.commit`` (the staged names, and the previous set's files
    that the new set drops) is written atomically: **the commit point**;
 3. the staged files are renamed onto their targets, the dropped ones removed, then the
@@ -18,7 +18,9 @@ target (a killed writer's) are removed by the next write.
 A kill before step 2 leaves the previous set intact (the staging folder is a stale
 temporary); a kill after it leaves a commit record, and :func:`recover` (called by the next
 write of the same stem, and by readers before they read a set) finishes the renames: the
-new set, complete. ``recover`` also removes stale staging folders and temporaries.
+new set, complete. ``recover`` also removes stale staging folders and temporaries, and
+every new set removes the staging folders of any deck whose writer (the ``<pid>`` in the
+name) is dead: a SIGKILL's leftover goes at the next write into the folder.
 One writer per stem and folder at a time is assumed (two concurrent runs of one deck into
 one folder are not serialised).
 """
@@ -32,6 +34,7 @@ import json
 import os
 import re
 import shutil
+import stat
 import tempfile
 from pathlib import Path
 from typing import IO, Iterator
@@ -70,17 +73,51 @@ def output_error(path, exc: OSError) -> OutputError:
     return OutputError(f"cannot write {path}: {reason} (nothing there was changed)")
 
 
+REGULAR, STREAM = "regular", "stream"
+
+
+def resolve_target(path: str | os.PathLike) -> tuple[Path, str]:
+    """Where a write of ``path`` goes and how: ``(the path, symlinks followed to their
+    target, REGULAR)`` for a regular file or a new one (written to a temporary sibling and
+    renamed: the atomic replace), ``(path, STREAM)`` for a FIFO or a device (written in
+    place: renaming a file onto ``/dev/null`` would replace the device). Anything else is
+    refused with an :class:`OutputError`: a directory, a socket, a symlink loop."""
+    target = Path(path)
+    if target.is_symlink():
+        try:
+            target = Path(os.path.realpath(target, strict=False))
+        except OSError as exc:  # pragma: no cover - realpath(strict=False) raises only on odd systems
+            raise OutputError(f"cannot write {path}: {exc.strerror or exc}") from None
+        if target.is_symlink():  # realpath stops at a loop
+            raise OutputError(f"cannot write {path}: a loop of symbolic links")
+    try:
+        mode = os.stat(target).st_mode
+    except FileNotFoundError:
+        return target, REGULAR
+    except OSError as exc:
+        raise OutputError(f"cannot write {path}: {exc.strerror or exc}") from None
+    if stat.S_ISREG(mode):
+        return target, REGULAR
+    if stat.S_ISFIFO(mode) or stat.S_ISCHR(mode) or stat.S_ISBLK(mode):
+        return target, STREAM
+    if stat.S_ISDIR(mode):
+        raise OutputError(f"cannot write {path}: a directory is in the way")
+    what = "a socket" if stat.S_ISSOCK(mode) else "not a regular file"
+    raise OutputError(f"cannot write {path}: it is {what} (mimic writes regular files, FIFOs and devices only)")
+
+
 def check_target(path: str | os.PathLike) -> Path:
     """``path`` as a Path, or an :class:`OutputError` when a file cannot go there: its
-    folder is missing or not a folder, or a directory stands where the file would."""
-    target = Path(path)
-    if target.is_dir():
-        raise OutputError(f"cannot write {target}: a directory is in the way")
+    folder is missing or not a folder, a directory stands where the file would, or it is
+    something other than a regular file, a FIFO or a device (:func:`resolve_target`)."""
+    target, kind = resolve_target(path)
+    if kind == STREAM:
+        return Path(path)
     parent = target.parent if str(target.parent) else Path(".")
     if not parent.is_dir():
         reason = f"{parent} is not a folder" if parent.exists() else f"no folder {parent}"
-        raise OutputError(f"cannot write {target}: {reason}")
-    return target
+        raise OutputError(f"cannot write {path}: {reason}")
+    return Path(path)
 
 
 def remove_stale_temporaries(target: Path) -> None:
@@ -105,10 +142,14 @@ def atomic_open(path: str | os.PathLike, mode: str = "w", **kwargs) -> Iterator[
     """
     if mode not in ("w", "wb"):
         raise ValueError(f"atomic_open writes only, not mode {mode!r}")
-    target = Path(path)
+    target, kind = resolve_target(path)
     if "b" not in mode:
         kwargs.setdefault("encoding", "utf-8")
         kwargs.setdefault("newline", "")  # callers (csv) choose their own line ends
+    if kind == STREAM:
+        with _in_place(path, target, mode, kwargs) as handle:
+            yield handle
+        return
     tmp_name = None
     try:
         if target.is_dir():
@@ -129,6 +170,16 @@ def atomic_open(path: str | os.PathLike, mode: str = "w", **kwargs) -> Iterator[
         if tmp_name is not None:
             with contextlib.suppress(OSError):
                 os.unlink(tmp_name)
+
+
+@contextlib.contextmanager
+def _in_place(shown, target: Path, mode: str, kwargs) -> Iterator[IO]:
+    """A FIFO or a device, written in place (no temporary, no rename, no fsync)."""
+    try:
+        with open(target, mode, **kwargs) as handle:
+            yield handle
+    except OSError as exc:
+        raise output_error(shown, exc) from None
 
 
 def write_text(path: str | os.PathLike, text: str) -> None:
@@ -181,7 +232,7 @@ def recover(folder: str | os.PathLike, stem: str) -> None:
             for name in record.get("files", []):
                 source = staging / Path(name).name
                 if source.exists():
-                    os.replace(source, folder / Path(name).name)
+                    _place(source, folder / Path(name).name)
             for name in record.get("dropped", []):
                 with contextlib.suppress(FileNotFoundError):
                     os.unlink(folder / Path(name).name)
@@ -204,6 +255,58 @@ def recover(folder: str | os.PathLike, stem: str) -> None:
                 if rest[:1] in (".", "_"):
                     with contextlib.suppress(OSError):
                         os.unlink(entry.path)
+
+
+def _place(source: Path, destination: Path) -> None:
+    """Move a staged file onto ``destination``: renamed onto it (a symlink's target, when it
+    is one), copied in place into a FIFO or a device, copied then renamed across file
+    systems (a symlink into another one)."""
+    target, kind = resolve_target(destination)
+    if kind == STREAM:
+        with open(source, "rb") as data, open(target, "wb") as out:
+            shutil.copyfileobj(data, out)
+        os.unlink(source)
+        return
+    try:
+        os.replace(source, target)
+    except OSError as exc:
+        if exc.errno != errno.EXDEV:
+            raise
+        with atomic_open(target, "wb") as out, open(source, "rb") as data:
+            shutil.copyfileobj(data, out)
+        os.unlink(source)
+
+
+_STAGING = re.compile(r"\.(?P<stem>.+)\.(?P<pid>\d+)-[A-Za-z0-9_]+" + re.escape(SET_SUFFIX))
+
+
+def staging_prefix(stem: str) -> str:
+    """The name a staging folder of ``stem`` starts with: it holds the writer's process id,
+    so that any later write into the folder can tell a killed writer's folder from a live one."""
+    return f".{stem}.{os.getpid()}-"
+
+
+def remove_dead_staging(folder: str | os.PathLike) -> None:
+    """Remove the staging folders in ``folder``, of any deck, whose writer is dead (killed
+    by SIGKILL before its commit point: a whole set's files, tens of MB): a live writer's
+    (another mimic run writing there now) is left alone."""
+    with contextlib.suppress(OSError):
+        for entry in os.scandir(folder):
+            match = _STAGING.fullmatch(entry.name)
+            if match and entry.is_dir(follow_symlinks=False) and not _alive(int(match.group("pid"))):
+                shutil.rmtree(entry.path, ignore_errors=True)
+
+
+def _alive(pid: int) -> bool:
+    if pid == os.getpid():
+        return True
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except (PermissionError, OverflowError, OSError):
+        return True  # another user's process, or a pid we cannot ask about: keep its folder
+    return True
 
 
 def read_manifest(folder: str | os.PathLike, stem: str) -> dict | None:
@@ -257,7 +360,8 @@ class OutputSet:
         try:
             self.folder.mkdir(parents=True, exist_ok=True)  # it may have vanished during the run
             recover(self.folder, self.stem)
-            self.staging = Path(tempfile.mkdtemp(prefix=f".{self.stem}.", suffix=SET_SUFFIX, dir=self.folder))
+            remove_dead_staging(self.folder)
+            self.staging = Path(tempfile.mkdtemp(prefix=staging_prefix(self.stem), suffix=SET_SUFFIX, dir=self.folder))
         except OSError as exc:
             raise output_error(self.folder / self.stem, exc) from None
         return self
@@ -265,10 +369,11 @@ class OutputSet:
     def path(self, name: str) -> Path:
         """The staged path of the set's file ``name`` (a plain file name)."""
         name = Path(name).name
-        target = self.folder / name
-        if target.is_dir() and not target.is_symlink():
+        try:
+            resolve_target(self.folder / name)  # a directory, a socket: refused before anything is written
+        except OutputError:
             self.discard()
-            raise OutputError(f"cannot write {target}: a directory is in the way")
+            raise
         if name not in self.names:
             self.names.append(name)
         return self.staging / name
@@ -311,10 +416,12 @@ class OutputSet:
         umask = _umask()
         for name in self.names:
             os.chmod(staging / name, 0o666 & ~umask)
-        for name in self.names:  # a directory created in the way during the run
-            if (self.folder / name).is_dir() and not (self.folder / name).is_symlink():
+        for name in self.names:  # a directory (a socket...) put in the way during the run
+            try:
+                resolve_target(self.folder / name)
+            except OutputError:
                 self.discard()
-                raise OutputError(f"cannot write {self.folder / name}: a directory is in the way")
+                raise
         _fsync_folder(staging)
         dropped = [n for n in self._previous_files() if n not in self.names]
         record = {"staging": staging.name, "files": self.names, "dropped": dropped}

@@ -182,3 +182,77 @@ def test_sigkill_at_random_moments_leaves_the_previous_set_or_the_new_one_comple
         start = being_written + 10
     write_set(folder, "deck", start)
     assert leftovers(folder) == []
+
+
+# --------------------------------------------------------------------------- what is at the path
+
+
+def test_a_write_goes_through_a_symlink_to_its_target(tmp_path):
+    (tmp_path / "real").mkdir()
+    link = tmp_path / "out.json"
+    link.symlink_to(tmp_path / "real" / "data.json")
+    write_text(link, "one\n")
+    write_text(link, "two\n")
+    assert link.is_symlink() and (tmp_path / "real" / "data.json").read_text() == "two\n"
+
+
+def test_a_fifo_is_written_in_place_and_stays_a_fifo(tmp_path):
+    import stat
+    import threading
+
+    fifo = tmp_path / "pipe"
+    os.mkfifo(fifo)
+    received = []
+    reader = threading.Thread(target=lambda: received.append(fifo.read_text()))
+    reader.start()
+    write_text(fifo, "through the pipe\n")
+    reader.join(10)
+    assert received == ["through the pipe\n"] and stat.S_ISFIFO(os.stat(fifo).st_mode)
+
+
+def test_a_device_is_written_in_place_and_never_replaced():
+    import stat
+
+    before = os.stat(os.devnull)
+    write_text(os.devnull, "nothing\n")
+    after = os.stat(os.devnull)
+    assert stat.S_ISCHR(after.st_mode) and (before.st_ino, before.st_rdev) == (after.st_ino, after.st_rdev)
+
+
+def test_a_socket_and_a_symlink_loop_are_refused_in_words(tmp_path):
+    import socket
+
+    server = socket.socket(socket.AF_UNIX)
+    server.bind(str(tmp_path / "sock"))
+    try:
+        with pytest.raises(OutputError, match="socket"):
+            write_text(tmp_path / "sock", "x")
+    finally:
+        server.close()
+    (tmp_path / "a").symlink_to(tmp_path / "b")
+    (tmp_path / "b").symlink_to(tmp_path / "a")
+    with pytest.raises(OutputError, match="loop"):
+        write_text(tmp_path / "a", "x")
+
+
+def test_a_set_follows_a_symlinked_file_into_another_folder(tmp_path):
+    folder, elsewhere = tmp_path / "out", tmp_path / "elsewhere"
+    folder.mkdir()
+    elsewhere.mkdir()
+    (folder / "d.csv").symlink_to(elsewhere / "d.csv")
+    write_set(folder, "d", 1)
+    assert (folder / "d.csv").is_symlink() and (elsewhere / "d.csv").read_text().startswith("gen 1")
+
+
+def test_a_killed_writers_staging_folder_goes_at_the_next_write_of_any_deck(tmp_path):
+    from mimic.report.atomic import SET_SUFFIX
+
+    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True, text=True)
+    pid = int(dead.stdout)
+    stale = tmp_path / f".polynomial.{pid}-abc123{SET_SUFFIX}"
+    stale.mkdir()
+    (stale / "polynomial.csv").write_bytes(b"x" * 1000)
+    live = tmp_path / f".other.{os.getppid()}-def456{SET_SUFFIX}"  # a live process's: kept
+    live.mkdir()
+    write_set(tmp_path, "cycloidal", 1)
+    assert not stale.exists() and live.exists()
