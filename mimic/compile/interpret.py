@@ -122,9 +122,16 @@ class Interpreter:
                 moved[q] += h
                 jac[:, q] = (residual(moved) - r) / h
             with np.errstate(all="ignore"):
-                if not np.isfinite(np.linalg.cond(jac)):
-                    raise LoopNotSolved(self.plan, loop, float(self.t), z, r, "singular" if np.all(np.isfinite(jac)) else "diverged")
-                step = np.linalg.solve(jac, r)
+                # A NaN in the Jacobian (SQR of a negative guess) would make the SVD of cond fail.
+                if not (np.all(np.isfinite(jac)) and np.all(np.isfinite(r))):
+                    raise LoopNotSolved(self.plan, loop, float(self.t), z, r, "diverged")
+                try:
+                    singular = not np.isfinite(np.linalg.cond(jac))
+                    step = None if singular else np.linalg.solve(jac, r)
+                except np.linalg.LinAlgError:
+                    singular = True
+                if singular:
+                    raise LoopNotSolved(self.plan, loop, float(self.t), z, r, "singular")
             point, full, last, damping = z, step, norm, 1.0
             z = z - step
             r = residual(z)

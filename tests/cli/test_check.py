@@ -102,3 +102,12 @@ def test_the_lcv_example_shows_its_gate():
     text = format_summary(describe(model), model.warnings)
     assert "[while MOVES]" in text
     assert f"[1] GT   in MOVES (line {line}, column 19): g1 = ABS(1DX)-VEPS" in text
+
+
+def test_a_loop_whose_newton_guess_is_not_a_number_is_a_located_error(tmp_path):
+    # A = SQR(A - 5.0): the first guess makes a NaN Jacobian; numpy's SVD failed with a traceback.
+    deck = tmp_path / "sqr.deck"
+    deck.write_text("A = SQR(A - 5.0)\nY = INT(A, 0.0)\nFIN(T, 1.0)\nOUT(T, Y)\nEND\n")
+    result = mimic_check(str(deck))
+    assert result.returncode == 1 and "Traceback" not in result.stderr
+    assert f"{deck}:1:1: error: the implicit loop A -> A" in result.stderr

@@ -114,3 +114,13 @@ def test_triggered_pulses_chain_three_per_period_and_modint_resets_as_its_contro
     inside = np.abs(np.cos(6 * t)) > 1e-6
     assert np.allclose(run["M"][inside], np.where(phase < np.pi / 6, np.minimum(phase, t), 0.0)[inside], atol=1e-7)
     assert run.stats["nfev"] < 20000
+
+
+def test_a_user_name_beside_a_macro_call_is_never_taken_for_a_generated_name():
+    # The call's inner lag used to be named Y1M1 too, and the user's Y1M1 was blamed as defined twice.
+    text = (DECKS / "macro.csmp").read_text().replace("YB = LAG2(TC, TD, U)", "YB = LAG2(TC, TD, U)\nY1M1 = 2.0*U")
+    run = mimic.loads(text, "macro.csmp").simulate(rtol=RTOL, atol=ATOL)[0]
+    t = run.t
+    np.testing.assert_allclose(run["Y1M1"], 2.0 * (t >= 0))
+    expected = 1 - (1.0 * np.exp(-t / 1.0) - 0.25 * np.exp(-t / 0.25)) / (1.0 - 0.25)
+    np.testing.assert_allclose(run["YA"], expected, rtol=1e-6, atol=1e-8)

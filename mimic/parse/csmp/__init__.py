@@ -350,7 +350,10 @@ class _Builder:
         tables = self._tables()
         constants, param_items, timer, finish = self._values()
         user_names = set(constants) | set(param_items)
-        taken = set(user_names) | set(tables) | set(IR_RESERVED) | {TIME}
+        # Every name the deck's own statements give is taken before any MACRO call is expanded,
+        # so that a call's generated names (Y1M1) never meet a user's name written beside it.
+        written = {t.name for located in r.assigns for t in located.stmt.targets}
+        taken = set(user_names) | set(tables) | set(IR_RESERVED) | {TIME} | written
         expanded = self._expand(taken)
         defined_by_statements = {t.name for loc in expanded for t in loc.stmt.targets}
         taken |= defined_by_statements
