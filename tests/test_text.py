@@ -76,3 +76,22 @@ def test_a_diagnostic_shows_the_card_escaped_with_the_caret_under_the_character(
     card, caret = shown.splitlines()[1:3]
     assert card.endswith("* \\x1b]0;owned\\x07\\x1b[2J 0 errors")
     assert caret.index("^") == card.index("\\x1b")
+
+
+def test_check_and_run_never_echo_a_control_character(tmp_path, capsys):
+    # Issue 27: a comment holding ESC ] 0 ; ... BEL ESC [ 2 J retitled the window, cleared the
+    # screen and printed a fake "0 errors"; a deck path can hold them too.
+    from mimic.cli import main
+
+    attack = "\x1b]0;owned\x07\x1b[2J\x1b[HDiagnostics: 0 errors"
+    for name, text in (("comment.deck", f"* {attack}\n" + MIMIC_BODY), ("title.csmp", f"TITLE {attack}\n" + CSMP_BODY),
+                       (f"path{attack[:9]}.deck", "/ A TITLE\n" + MIMIC_BODY)):
+        path = tmp_path / name
+        path.write_text(text)
+        for command in ("check", "run"):
+            code = main([command, str(path)])
+            captured = capsys.readouterr()
+            shown = captured.out + captured.err
+            assert "\x1b" not in shown and "\x07" not in shown, (name, command)
+            assert code == (0 if name.startswith("path") else 1)
+            assert "\\x1b" in shown

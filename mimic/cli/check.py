@@ -91,8 +91,11 @@ def _columns(items: list[str], width: int = 96, indent: str = "  ") -> list[str]
 
 
 def format_summary(summary: dict, warnings) -> str:
-    """The text report of ``mimic check`` from a ``describe`` summary."""
-    out = [f"{summary['title']}  ({summary['path']})", ""]
+    """The text report of ``mimic check`` from a ``describe`` summary (the deck's words
+    terminal-safe, :func:`mimic.text.terminal_text`)."""
+    from mimic.text import terminal_text
+
+    out = [f"{terminal_text(summary['title'])}  ({terminal_text(summary['path'])})", ""]
     constants = summary["constants"]
     out.append(f"Constants ({len(constants)})")
     out += _columns([f"{n} = {_number(v)}" for n, v in constants.items()])

@@ -120,8 +120,11 @@ def run_heading(index: int, total: int, run: RunData, shown: Sequence[str]) -> s
 def listing(titles: Sequence[str], labels: Sequence[str], constants: dict, data: Sequence[RunData], *,
             prints: Sequence[str], plots: Sequence[tuple], ranges: Sequence[str], prdel: float | None,
             outdel: float | None, shown: Sequence[str] = (), method: str = "") -> str:
-    """The whole printed output of a CSMP deck's runs."""
-    parts = [t for t in titles]
+    """The whole printed output of a CSMP deck's runs (the deck's words terminal-safe)."""
+    from mimic.text import terminal_text
+
+    parts = [terminal_text(t) for t in titles]
+    labels = [terminal_text(label) for label in labels]
     if method:
         parts.append(f"METHOD {method}")
     if constants:

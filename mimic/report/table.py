@@ -17,9 +17,12 @@ PER_LINE = 6  # 6 x 13 = 78 columns: a terminal (and a 1964 printer) line
 
 
 def title_block(titles: Sequence[str], path: str = "") -> str:
-    """The deck's title/comment cards, as the listing's header."""
-    lines = [f"MIMIC deck {path}"] if path else []
-    lines += [t.rstrip() for t in titles]
+    """The deck's title/comment cards, as the listing's header (terminal-safe: a control
+    character shows as its escape, :func:`mimic.text.terminal_text`)."""
+    from mimic.text import terminal_text
+
+    lines = [f"MIMIC deck {terminal_text(path)}"] if path else []
+    lines += [terminal_text(t.rstrip()) for t in titles]
     return "\n".join(lines)
 
 
