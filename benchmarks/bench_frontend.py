@@ -1,10 +1,22 @@
-"""Front-end speed: parse and sort the thesis decks and a large synthetic deck; prints figures.
+"""Front-end speed: parse and sort the thesis decks and a large synthetic deck, and
+``mimic check`` from 10^3 to 10^5 cards of every kind (blank, comment, MIMIC statements,
+CSMP statements, one CSMP statement continued over every line); prints figures.
 
-    /tmp/venv/bin/python benchmarks/bench_frontend.py
+    .venv/bin/python benchmarks/bench_frontend.py            # everything
+    .venv/bin/python benchmarks/bench_frontend.py --scaling  # the 10^3..10^5 table only
+
+The scaling table gives the time per card at each size and ``growth``: the time per card
+at 10^5 over that at 10^3 (1.0 is linear; a quadratic step shows as ~100). Issue 21: a
+deck of 30,000 blank lines took 100 s (the dialect sniff's regex scanned every following
+blank line from every line start).
 """
 
 from __future__ import annotations
 
+import contextlib
+import io
+import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -24,6 +36,55 @@ def synthetic_deck(n: int) -> str:
         lines.append(f"X{i} = {expr}")
     lines += ["X0 = INT(-K*X0, 1.)", f"OUT(X{n - 1})", "FIN(T, 1.)", "END", "0.5"]
     return "\n".join(lines) + "\n"
+
+
+def scaling_decks(n: int) -> dict[str, tuple[str, str]]:
+    """Decks of ``n`` cards of each kind: name -> (file name, text)."""
+    body = "Y = INT(1.0, 0.0)\nFIN(T, 1.0)\nOUT(T, Y)\nEND\n"
+    csmp_tail = "TIMER FINTIM = 1.0, PRDEL = 0.5\nPRINT Y\nEND\nSTOP\n"
+    csmp_chain = ["CONSTANT K = 0.5", "X0 = INTGRL(1., -K*X0)"]
+    csmp_chain += [f"X{i} = X{i - 1}*K + TIME" for i in range(1, n - 1)] + [f"Y = X{n - 2}"]
+    return {
+        "blank lines": ("blank.deck", "Y = INT(1.0, 0.0)\n" + "\n" * n + "FIN(T, 1.0)\nOUT(T, Y)\nEND\n"),
+        "comment cards": ("comment.deck", "* a comment card of the deck, as long as a real one\n" * n + body),
+        "MIMIC statements": ("chain.deck", synthetic_deck(n)),
+        "CSMP statements": ("chain.csmp", "\n".join(csmp_chain) + "\n" + csmp_tail),
+        "CSMP continuation": ("cont.csmp", "CONSTANT K = 1.0\nY = INTGRL(0.0, K ...\n" + "   + K ...\n" * n + ")\n" + csmp_tail),
+    }
+
+
+def check_seconds(path: Path) -> float:
+    """Wall seconds of ``mimic check PATH`` in this process (its report discarded)."""
+    from mimic.cli import main as cli_main
+
+    began = time.perf_counter()
+    with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(io.StringIO()):
+        code = cli_main(["check", str(path)])
+    if code not in (0, 1):
+        raise SystemExit(f"mimic check {path} exited {code}")
+    return time.perf_counter() - began
+
+
+def scaling(sizes=(1_000, 10_000, 100_000)) -> None:
+    print(f"mimic check, seconds (us per card) from {sizes[0]:,} to {sizes[-1]:,} cards; growth = per-card time "
+          f"at {sizes[-1]:,} / at {sizes[0]:,} (1.0: linear)")
+    print(f"{'kind':<20}" + "".join(f"{n:>22,}" for n in sizes) + f"{'growth':>9}")
+    with tempfile.TemporaryDirectory() as folder:
+        check_seconds(_write(Path(folder), *scaling_decks(10)["MIMIC statements"]))  # imports, grammar tables
+        for kind in scaling_decks(10):
+            row, per_card = [], []
+            for n in sizes:
+                path = _write(Path(folder), *scaling_decks(n)[kind])
+                seconds = check_seconds(path)
+                row.append(f"{seconds:9.2f} s ({1e6 * seconds / n:6.1f} us)")
+                per_card.append(seconds / n)
+            print(f"{kind:<20}" + "".join(f"{cell:>22}" for cell in row) + f"{per_card[-1] / per_card[0]:9.2f}", flush=True)
+
+
+def _write(folder: Path, name: str, text: str) -> Path:
+    path = folder / name
+    path.write_text(text)
+    return path
 
 
 def main() -> None:
@@ -47,4 +108,7 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    if "--scaling" not in sys.argv:
+        main()
+        print()
+    scaling()

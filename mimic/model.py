@@ -49,12 +49,13 @@ def load(path: str | Path, dialect: str | None = None, *, strict: bool = False) 
 def loads(text: str, path: str = "<deck>", dialect: str | None = None, *, strict: bool = False) -> "Model":
     """Like :func:`load` for a deck given as text."""
     from mimic.compile import compile_model
-    from mimic.parse import parse_source
+    from mimic.parse import bulk, parse_source
     from mimic.sort import sort_deck
 
-    deck, listing = parse_source(text, path, dialect)
-    sorted_model = sort_deck(deck, strict=strict)
-    system = compile_model(sorted_model)
+    with bulk():
+        deck, listing = parse_source(text, path, dialect)
+        sorted_model = sort_deck(deck, strict=strict)
+        system = compile_model(sorted_model)
     return Model(deck=deck, sorted=sorted_model, system=system, listing=listing)
 
 
@@ -464,18 +465,12 @@ class Model:
             if bad.size:
                 k = int(bad[0])
                 raise UsageError(f"{name} must be a positive finite number; run {k + 1} ({_label(runs_params[k])}) has {values[k]:g}")
-        from mimic.sort.values import reads_parameters, run_call_problems
+        from mimic.sort.values import run_call_problems
 
-        if reads_parameters(self.sorted):  # LIM/DZN bounds, noise seeds an override may have made bad
-            seen = set()
-            for k, rp in enumerate(runs_params):
-                key = tuple(sorted(rp.items()))
-                if key in seen:
-                    continue
-                seen.add(key)
-                problems = run_call_problems(self.sorted, rp, f" (run {k + 1}: {_label(rp)})")
-                if problems:
-                    raise DeckError(problems)
+        # LIM/DZN bounds and noise seeds an override may have made bad (the deck's own: the sort)
+        problems = run_call_problems(self.sorted, runs_params, lambda k: f" (run {k + 1}: {_label(runs_params[k])})")
+        if problems:
+            raise DeckError(problems)
         if self.system.n_states:
             y0 = np.asarray(self.system.initial_state(p), dtype=float).reshape(self.system.n_states, -1)
             bad = np.argwhere(~np.isfinite(y0))
@@ -549,7 +544,8 @@ class Model:
         if message.startswith(("chattering", "Zeno")):
             return message  # the message names the switch or event itself
         rtol, atol = DEFAULT_RTOL, DEFAULT_ATOL
-        rates = [abs(d) / (atol + rtol * abs(v)) for d, v in zip(point.derivatives, y)]
+        with np.errstate(all="ignore"):  # a derivative of 1e308 is the point here, not a warning
+            rates = [abs(d) / (atol + rtol * abs(v)) for d, v in zip(point.derivatives, y)]
         if not rates:
             return message
         state = self.sorted.states[max(range(len(rates)), key=rates.__getitem__)]

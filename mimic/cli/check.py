@@ -33,11 +33,12 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
-    from mimic.parse import parse_file
+    from mimic.parse import bulk, parse_file
     from mimic.sort import describe, sort_deck
 
     try:
-        model = sort_deck(parse_file(args.deck, args.dialect), strict=args.strict)
+        with bulk():
+            model = sort_deck(parse_file(args.deck, args.dialect), strict=args.strict)
         if model.loops:
             from mimic.compile.interpret import loop_diagnostics
 

@@ -11,6 +11,7 @@ The language is described in ``docs/language.md``.
 
 from __future__ import annotations
 
+import contextlib
 import re
 from pathlib import Path
 
@@ -23,13 +24,32 @@ from mimic.parse.codes import diagnostic
 from mimic.parse.data import assign_data
 from mimic.parse.unparse import expr_text
 
-__all__ = ["parse_deck", "parse_file", "parse_source", "dialect_of", "DIALECTS", "expr_text"]
+__all__ = ["parse_deck", "parse_file", "parse_source", "dialect_of", "DIALECTS", "expr_text", "bulk"]
 
 #: The deck languages mimic reads; each gives the same IR.
 DIALECTS = ("mimic", "csmp")
 CSMP_SUFFIXES = (".csmp",)
 
 _DATA_STATEMENT = re.compile(r"\s*(CON|CFN|PAR)\s*\(", re.IGNORECASE | re.ASCII)
+
+
+@contextlib.contextmanager
+def bulk():
+    """Python's cyclic garbage collector paused while a deck is read, sorted and compiled.
+
+    The front end makes millions of small objects and no reference cycles to speak of;
+    every collection scans all the objects still alive, so with the collector on, the
+    time per card grew with the deck (``mimic check`` of 10^5 cards: 55 s, 41 s without;
+    ``benchmarks/bench_frontend.py``). What cycles there are go at the next collection."""
+    import gc
+
+    enabled = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if enabled:
+            gc.enable()
 
 
 def parse_file(path, dialect: str | None = None) -> ir.Deck:

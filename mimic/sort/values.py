@@ -38,6 +38,7 @@ def value_problems(model: ir.SortedModel) -> list[Diagnostic]:
     """Every bad deck value (see the module docstring), at most one per place."""
     deck = model.deck
     found: dict[tuple, Diagnostic] = {}
+    calls = _calls(model)
     sets = deck.parameter_sets or ({},)
     for k, parameters in enumerate(sets):
         run = f" (run {k + 1}: {', '.join(f'{n} = {v:g}' for n, v in parameters.items())})" if len(sets) > 1 and parameters else ""
@@ -45,7 +46,7 @@ def value_problems(model: ir.SortedModel) -> list[Diagnostic]:
         tfin = _fin_problems(model, values, run, found)
         _setting_problems(model, values, run, tfin, found)
         _initial_problems(model, values, run, found)
-        _call_problems(model, values, run, tfin, found)
+        _call_problems(model, calls, values, run, tfin, found)
     for stp in deck.of_type(ir.Stp):
         if not stp.low < stp.high:
             found[("stp", stp.loc.line)] = diagnostic(
@@ -149,20 +150,23 @@ def _word_column(text: str, name: str) -> int:
     return match.start() + 1 if match else 0
 
 
-def _calls(model):
-    """(statement, call) for every call of the deck's sorted statements and states."""
-    for statement in (*model.order, *(state.statement for state in model.states)):
-        for node in ir.walk(statement.expr):
-            if isinstance(node, ir.Call):
-                yield statement, node
+CHECKED_CALLS = ("LIM", "DZN", "GAUSS", "UNIF", "DLY")
 
 
-def _call_problems(model, values, run, tfin, found) -> None:
-    """LIM/DZN bounds, GAUSS/UNIF seeds and DLY times that constant folding knows."""
+def _calls(model) -> list:
+    """(statement, call) for every LIM, DZN, GAUSS, UNIF and DLY call of the deck's sorted
+    statements and states (walked once, then checked per PAR set)."""
+    return [(statement, node) for statement in (*model.order, *(state.statement for state in model.states))
+            for node in ir.walk(statement.expr) if isinstance(node, ir.Call) and node.func in CHECKED_CALLS]
+
+
+def _call_problems(model, calls, values, run, tfin, found) -> None:
+    """LIM/DZN bounds, GAUSS/UNIF seeds and DLY times (of ``calls``, :func:`_calls`) that
+    constant folding knows."""
     from mimic.parse.unparse import expr_text
 
     path = model.deck.path
-    for statement, call in _calls(model):
+    for statement, call in calls:
         key = (call.func, statement.card.line, call.loc.column)
         if key in found:
             continue
@@ -194,18 +198,29 @@ def _call_problems(model, values, run, tfin, found) -> None:
             continue
 
 
-def run_call_problems(model: ir.SortedModel, parameters: dict[str, float], run: str = "") -> list[Diagnostic]:
-    """The LIM/DZN bounds and GAUSS/UNIF seeds of one run's CON/PAR values (``parameters``,
-    overrides applied): :meth:`mimic.Model.simulate` checks what overrides change."""
+def run_call_problems(model: ir.SortedModel, runs: list[dict[str, float]], label_of=lambda k: "") -> list[Diagnostic]:
+    """The LIM/DZN bounds and GAUSS/UNIF seeds of the runs' CON/PAR values (overrides
+    applied; ``label_of(k)`` names run k in a message), for :meth:`mimic.Model.simulate`: only the calls whose bounds or seed read a
+    CON or PAR name, each run evaluated once per distinct value of the names read (a
+    sweep chunk of 20,000 runs costs as many small evaluations, not as many start values)."""
+    calls = [(s, c) for s, c in _calls(model) if c.func != "DLY" and _checked_names(c)]
+    if not calls:
+        return []
+    read = sorted({n for _, c in calls for n in _checked_names(c)})
+    seen: set[tuple] = set()
     found: dict[tuple, Diagnostic] = {}
-    _call_problems(model, start_values(model, parameters), run, None, found)
+    for k, values in enumerate(runs):
+        key = tuple(values.get(n) for n in read)
+        if key in seen:
+            continue
+        seen.add(key)
+        _call_problems(model, calls, {"T": START_TIME, **values}, label_of(k), None, found)
+        if found:
+            break
     return list(found.values())
 
 
-def reads_parameters(model: ir.SortedModel) -> bool:
-    """Whether a checked call's bounds or seed is more than literals (overrides may change it)."""
-    for _, call in _calls(model):
-        checked = call.args[1:3] if call.func in ("LIM", "DZN") else call.args[:1] if call.func in ("GAUSS", "UNIF") else ()
-        if any(not isinstance(a, ir.Num) for a in checked):
-            return True
-    return False
+def _checked_names(call: ir.Call) -> set[str]:
+    """The names the bounds (LIM, DZN) or the seed (GAUSS, UNIF) of ``call`` read."""
+    checked = call.args[1:3] if call.func in ("LIM", "DZN") else call.args[:1]
+    return {n.name for a in checked for n in ir.walk(a) if isinstance(n, ir.Name)}

@@ -202,3 +202,72 @@ def test_a_derivative_near_1e160_runs_in_a_batch_of_32_too():
     model = mimic.loads("CON(K)\nX = INT(K, 1.0)\nFIN(T, 1.0)\nOUT(X)\nEND\n1.0\n", "big.deck")
     runs = model.simulate(K=[1e160] * 32)
     assert all(r.ok and r["X"][-1] == pytest.approx(1e160, rel=1e-9) for r in runs)
+
+
+# --------------------------------------------------------------------------- issue 21 and 27 reproducers
+
+TWO_SLOW_RUNS = "PAR(W)\nX = INT(V, 1.0)\nV = INT(-W*W*X, 0.0)\nRTOL = 1E-12\nATOL = 1E-14\nFIN(T, 1E5)\nDT = 10.0\nOUT(T, X)\nEND\n1.0\n2.0\n"
+
+
+def test_a_timeout_in_the_first_of_two_runs_writes_the_part_done_marked_stopped_exit_124(tmp_path, capsys):
+    # Issue 21: a --timeout during the first of two runs lost the output of both.
+    path = deck(tmp_path, TWO_SLOW_RUNS)
+    code, out, err = cli(capsys, "run", path, "--timeout", "0.5", "--quiet", "--out", tmp_path / "o")
+    assert code == 124 and verify_set(tmp_path / "o", "d") == []
+    rows = (tmp_path / "o" / "d.csv").read_text().splitlines()
+    assert rows[0] == "RUN,W,T,X,STATUS" and len(rows) > 10 and all(r.endswith(",stopped") for r in rows[1:])
+    document = json.loads((tmp_path / "o" / "d.json").read_text())
+    first, second = document["runs"]
+    assert document["stopped"] == "timeout" and first["status"] == second["status"] == "stopped"
+    assert first["n_outputs"] > 10 and second["n_outputs"] == 0 and "before this run started" in second["message"]
+    assert "W=1: stopped: the --timeout of 0.5 s ran out" in err
+
+
+def test_max_steps_marks_the_run_stopped_and_exits_3(tmp_path, capsys):
+    path = deck(tmp_path, TWO_SLOW_RUNS)
+    code, out, err = cli(capsys, "run", path, "--max-steps", "200", "--out", tmp_path / "o")
+    assert code == 3
+    document = json.loads((tmp_path / "o" / "d.json").read_text())
+    assert [r["stopped"] for r in document["runs"]] == ["max-steps", "max-steps"]
+
+
+def test_a_closed_stdout_is_no_traceback_and_the_files_are_written(tmp_path):
+    path = deck(tmp_path, "X = INT(1.0, 0.0)\nFIN(T, 1.0)\nOUT(T, X)\nEND\n")
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    done = subprocess.run(f"{sys.executable} -m mimic run {path} -o {tmp_path / 'o'} >&-", shell=True,
+                          capture_output=False, stderr=subprocess.PIPE, text=True, env=env, timeout=120)
+    assert done.returncode == 0 and "Traceback" not in done.stderr
+    assert verify_set(tmp_path / "o", "d") == []
+
+
+@pytest.mark.parametrize("word", ["C=1_0", "C=\u0663", "C=nan", "C=1e400", "C=lin:1:2:99999999999999999999"])
+def test_an_override_outside_the_number_grammar_is_refused(tmp_path, capsys, word):
+    path = deck(tmp_path, "CON(C)\nX = INT(C, 0.0)\nFIN(T, 1.0)\nOUT(T, X)\nEND\n1.0\n")
+    code, _, err = cli(capsys, "run", path, word)
+    assert code == 2 and ("not a number" in err or "too large" in err or "COUNT" in err)
+
+
+@pytest.mark.parametrize("options, words", [
+    (["--effect", "viscous_damping:damping=1e400"], "too large"),
+    (["--effect", "viscous_damping:damping=nan"], "finite"),
+    (["--rate", "1e300"], "--limit outputs=N"),
+    (["--rate", "1e12"], "1,000,000,000,001 samples"),
+    (["--rate", "nan"], "finite"),
+    (["--seed", "-5"], "out of range"),
+    (["--offset", "nan"], "finite"),
+    (["--offset", "5"], "shorter than the run"),
+    (["--noise", "nan"], "finite"),
+    (["--noise", "inf"], "finite"),
+])
+def test_synth_options_are_validated_before_anything_is_allocated(tmp_path, capsys, options, words):
+    drive = ROOT / "tests" / "fit" / "decks" / "drivetrain.deck"
+    argv = ["synth", str(drive), "--channels", "X1", "-o", str(tmp_path / "r.csv")] + options
+    if "--rate" not in options:
+        argv += ["--rate", "100"]
+    try:
+        code = main(argv)
+    except SystemExit as exc:
+        code = exc.code
+    err = capsys.readouterr().err
+    assert code == 2 and words in err and "Traceback" not in err
+    assert not (tmp_path / "r.csv").exists()

@@ -119,3 +119,52 @@ def test_a_long_product_keeps_its_divisions():
 def test_real_nesting_is_still_limited():
     d = one_error(f"X = {'1.0+(' * 250}T{')' * 250}\nFIN(T, 1.0)\nEND\n")
     assert d.code == "expression-too-deep"
+
+
+# --------------------------------------------------------------------------- bounds, seeds, delays (issue 27)
+
+
+@pytest.mark.parametrize("call", ["LIM(X, 1.0, -1.0)", "DZN(X, 2.0, 1.0)", "LIM(X, K, 0.0)"])
+def test_bounds_the_wrong_way_round_are_a_located_error(call):
+    d = one_error(f"CON(K)\nX = INT(1.0, 0.0)\nY = {call}\nFIN(T, 1.0)\nOUT(Y)\nEND\n1.0\n")
+    assert (d.code, d.line, d.column) == ("bad-limits", 3, 5) and "is above HI" in d.message
+
+
+def test_equal_bounds_and_bounds_from_states_are_not_checked_here():
+    sort_deck(parse_deck("X = INT(1.0, 0.0)\nY = LIM(X, 1.0, 1.0) + DZN(X, X, 0.0)\nFIN(T, 1.0)\nOUT(Y)\nEND\n"))
+
+
+@pytest.mark.parametrize("seed", ["1E300", "1.5", "-1E20", "9.1E15"])
+def test_a_seed_that_is_not_a_whole_number_in_range_is_a_located_error(seed):
+    d = one_error(f"X = INT(N, 0.0)\nN = GAUSS({seed}, 0.0, 1.0, 0.01)\nFIN(T, 1.0)\nOUT(X)\nEND\n")
+    assert (d.code, d.line) == ("bad-seed", 2) and "whole number" in d.message
+
+
+def test_whole_seeds_negative_ones_included_are_accepted():
+    for seed in ("7", "-5", "9007199254740992.0"):
+        sort_deck(parse_deck(f"X = INT(N, 0.0)\nN = UNIF({seed}, 0.0, 1.0, 0.01)\nFIN(T, 1.0)\nOUT(X)\nEND\n"))
+
+
+def test_a_delay_far_below_the_span_is_a_warning_naming_it():
+    model = sort_deck(parse_deck("X = INT(1.0, 0.0)\nD = DLY(X, 1E-12)\nFIN(T, 1.0)\nOUT(D)\nEND\n", "d.deck"))
+    (w,) = [w for w in model.warnings if w.code == "short-delay"]
+    assert w.line == 2 and "DLY(X, 1E-12)" in w.message and "1e+12 steps" in w.message
+    model = sort_deck(parse_deck("X = INT(1.0, 0.0)\nD = DLY(X, 1E-3)\nFIN(T, 1.0)\nOUT(D)\nEND\n"))
+    assert not [w for w in model.warnings if w.code == "short-delay"]
+
+
+def test_csmp_limit_and_gauss_are_checked_in_the_csmp_decks_words_place():
+    text = "X = INTGRL(0., 1.)\nY = LIMIT(1., -1., X) + GAUSS(1.E300, 0., 1.)\nTIMER FINTIM = 1., PRDEL = .5\nPRINT Y\nEND\nSTOP\n"
+    with pytest.raises(DeckError) as info:
+        mimic.loads(text, "l.csmp")
+    assert sorted(d.code for d in info.value.errors) == ["bad-limits", "bad-seed"]
+    assert all(d.line == 2 for d in info.value.errors)
+
+
+def test_an_override_that_makes_the_bounds_bad_is_refused_naming_the_run():
+    model = mimic.loads("CON(LO)\nX = INT(1.0, 0.0)\nY = LIM(X, LO, 1.0)\nFIN(T, 1.0)\nOUT(Y)\nEND\n0.0\n")
+    assert model.simulate(LO=0.5)[0].ok
+    with pytest.raises(DeckError) as info:
+        model.simulate(LO=[0.5, 3.0])
+    (d,) = info.value.errors
+    assert d.code == "bad-limits" and "(run 2: LO=3)" in d.message

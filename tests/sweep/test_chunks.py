@@ -1,4 +1,5 @@
 import math
+import time
 
 import numpy as np
 import pytest
@@ -66,3 +67,21 @@ def test_a_loaded_model_sweeps_as_its_deck_file_does(friction_deck):
     from_file, _ = plan(friction_deck, ["K=10,30"], ["pp=pp:X"])
     from_model, _ = plan(mimic.load(friction_deck), {"K": [10.0, 30.0]}, {"pp": "pp:X"})
     assert chunk_rows(from_model, [0, 1]) == chunk_rows(from_file, [0, 1])
+
+
+STIFF = "CON(K)\nX = INT(V, 1.0)\nV = INT(-K*X, 0.0)\nFIN(T, 10.0)\nOUT(T, X)\nEND\n1.0\n"
+
+
+def test_max_steps_and_timeout_bound_each_run_of_a_chunk(tmp_path):
+    # Issue 27: K=geom:1:1e308:3 took 238 s with no way to bound a run.
+    path = tmp_path / "k.deck"
+    path.write_text(STIFF)
+    settings, _ = plan(path, ["K=geom:1:1e308:3"], ["f=final:X"], max_steps=500)
+    columns = chunk_rows(settings, np.arange(3))
+    assert columns["ok"] == [True, False, False] and all(m.startswith("more than 500 steps") for m in columns["message"][1:])
+    settings, manifest = plan(path, ["K=geom:1:1e308:3"], ["f=final:X"], timeout=0.2)
+    assert manifest["timeout"] == 0.2
+    began = time.monotonic()
+    columns = chunk_rows(settings, np.arange(3))
+    assert time.monotonic() - began < 30
+    assert columns["ok"][0] and columns["message"][1].startswith("stopped: the --timeout of 0.2 s ran out")

@@ -59,3 +59,24 @@ def test_a_file_in_place_of_the_folder_is_a_usage_error(tmp_path):
     (tmp_path / "r.parquet").write_text("x")
     with pytest.raises(UsageError, match="not a folder"):
         dataset.prepare(tmp_path / "r.parquet", {}, resume=False, overwrite=False)
+
+
+@pytest.mark.parametrize("text, words", [
+    ("not json", "is not JSON"), ("[]", "holds list"), ("null", "holds null"), ('{"chunk": 0}', "chunk = 0"),
+    ('{"chunk": "x"}', 'chunk = "x"'), ('{"chunk": -1}', "chunk = -1"), ('{"chunk": 2.5}', "chunk = 2.5"),
+    ('{"chunk": true}', "chunk = true"), ('{"total": 3}', "chunk = null"), ('{"chunk": 4, "total": -1}', "total = -1"),
+])
+def test_a_damaged_manifest_is_refused_in_words(tmp_path, text, words):
+    # Issue 27: these were tracebacks, and "chunk": -1 reported "10 runs (0 failed)" with 0 rows.
+    (tmp_path / dataset.MANIFEST).write_text(text)
+    with pytest.raises(UsageError) as info:
+        dataset.prepare(tmp_path, {"specs": ["A=1"], "chunk": 4}, resume=True, overwrite=False)
+    message = str(info.value)
+    assert message.startswith("not a mimic sweep manifest: ") and words in message
+    assert message.endswith("delete it or choose another -o")
+
+
+def test_a_damaged_part_is_made_again_on_resume(tmp_path):
+    dataset.write_part(tmp_path, 0, rows(0, 3), SCHEMA)
+    (tmp_path / "part-000001.parquet").write_bytes(b"not parquet")
+    assert dataset.done_chunks(tmp_path, {0: 3, 1: 3}) == {0}
