@@ -19,11 +19,12 @@ Values that depend on the states or on memory are not known here and not checked
 from __future__ import annotations
 
 import math
+import re
 
 from mimic import ir, limits
 from mimic.errors import Diagnostic
 from mimic.parse.codes import diagnostic
-from mimic.parse.unparse import expr_text
+from mimic.irwalk import expr_text
 from mimic.sort.evaluate import BadArithmetic, NotConstant, evaluate
 from mimic.sort.summary import START_TIME, start_values
 
@@ -144,8 +145,6 @@ def _definition(model, name):
 
 
 def _word_column(text: str, name: str) -> int:
-    import re
-
     match = re.search(r"(?<![A-Z0-9_])" + re.escape(name) + r"(?![A-Z0-9_])", text.upper())
     return match.start() + 1 if match else 0
 
@@ -163,8 +162,6 @@ def _calls(model) -> list:
 def _call_problems(model, calls, values, run, tfin, found) -> None:
     """LIM/DZN bounds, GAUSS/UNIF seeds and DLY times (of ``calls``, :func:`_calls`) that
     constant folding knows."""
-    from mimic.parse.unparse import expr_text
-
     path = model.deck.path
     for statement, call in calls:
         key = (call.func, statement.card.line, call.loc.column)
