@@ -5,6 +5,7 @@ from pathlib import Path
 import pytest
 
 from mimic import ir
+from mimic.errors import DeckError
 from mimic.fit.effects import discover, find, rewrite
 from mimic.fit.exprs import number_text, render
 from mimic.fit.structure import Structure
@@ -217,5 +218,6 @@ def test_a_dead_zone_is_a_clearance_inline_or_on_its_own_card():
     (cl,) = _zones("-K*Z-D*(1DX2-V1)", f"{'':9}{'Z':<9}DZN(X2-X1,-C,2.*C)\n")  # the force on X1, from X2
     assert (cl.positions, cl.velocities, cl.sign) == (("X2", "X1"), ("1DX2", "V1"), -1)
     assert _zones("K*DZN(X1-X2,-C,T)+D*(V1-1DX2)") == ()  # a zone that moves: no clearance of the run
-    assert _zones("K*DZN(X1-X2,C,-C)+D*(V1-1DX2)") == ()  # empty at the run's values
+    with pytest.raises(DeckError, match="LO = 0.002 is above HI = -0.002"):  # an empty zone: a deck error (bad-limits)
+        _zones("K*DZN(X1-X2,C,-C)+D*(V1-1DX2)")
     assert _zones("K*DZN(X1-X2,-C,C)") == ()  # X1 has no velocity the deck names
