@@ -186,7 +186,8 @@ def _not_started(system: System, cfg: RunSettings, stopped: str) -> RunResult:
     stats = {"steps": 0, "rejected": 0, "nfev": 0, "events": 0, "sliding_time": 0.0, "wall_s": 0.0, "h_min": 0.0,
              "h_max": 0.0}
     return RunResult(t=np.empty(0), y=np.empty((N, 0)), m=np.zeros((M, 0), dtype=int), lam=np.empty((M, 0)),
-                     stats=stats, status="failed", message=f"{stopped} before this run started (T={cfg.t0:.9g})")
+                     stats=stats, status="failed", message=f"{stopped} before this run started (T={cfg.t0:.9g})",
+                     context=system.new_context(1))  # empty memory: a deck with DLY reads its outputs from it
 
 
 def _stiff_runs_alone(system, y0, p, settings, results) -> list[RunResult]:

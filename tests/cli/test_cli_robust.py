@@ -209,13 +209,17 @@ def test_a_derivative_near_1e160_runs_in_a_batch_of_32_too():
 TWO_SLOW_RUNS = "PAR(W)\nX = INT(V, 1.0)\nV = INT(-W*W*X, 0.0)\nRTOL = 1E-12\nATOL = 1E-14\nFIN(T, 1E5)\nDT = 10.0\nOUT(T, X)\nEND\n1.0\n2.0\n"
 
 
-def test_a_timeout_in_the_first_of_two_runs_writes_the_part_done_marked_stopped_exit_124(tmp_path, capsys):
-    # Issue 21: a --timeout during the first of two runs lost the output of both.
-    path = deck(tmp_path, TWO_SLOW_RUNS)
+@pytest.mark.parametrize("memory", [False, True])
+def test_a_timeout_in_the_first_of_two_runs_writes_the_part_done_marked_stopped_exit_124(tmp_path, capsys, memory):
+    # Issue 21: a --timeout during the first of two runs lost the output of both (and the
+    # run not started must have outputs a deck with DLY can read).
+    text = TWO_SLOW_RUNS.replace("OUT(T, X)", "D = DLY(X, 0.5)\nOUT(T, X, D)") if memory else TWO_SLOW_RUNS
+    path = deck(tmp_path, text)
     code, out, err = cli(capsys, "run", path, "--timeout", "0.5", "--quiet", "--out", tmp_path / "o")
     assert code == 124 and verify_set(tmp_path / "o", "d") == []
     rows = (tmp_path / "o" / "d.csv").read_text().splitlines()
-    assert rows[0] == "RUN,W,T,X,STATUS" and len(rows) > 10 and all(r.endswith(",stopped") for r in rows[1:])
+    assert rows[0] == ("RUN,W,T,X,D,STATUS" if memory else "RUN,W,T,X,STATUS") and len(rows) > 10
+    assert all(r.endswith(",stopped") for r in rows[1:])
     document = json.loads((tmp_path / "o" / "d.json").read_text())
     first, second = document["runs"]
     assert document["stopped"] == "timeout" and first["status"] == second["status"] == "stopped"
