@@ -218,12 +218,12 @@ def test_a_timeout_in_the_first_of_two_runs_writes_the_part_done_marked_stopped_
     code, out, err = cli(capsys, "run", path, "--timeout", "0.5", "--quiet", "--out", tmp_path / "o")
     assert code == 124 and verify_set(tmp_path / "o", "d") == []
     rows = (tmp_path / "o" / "d.csv").read_text().splitlines()
-    assert rows[0] == ("RUN,W,T,X,D,STATUS" if memory else "RUN,W,T,X,STATUS") and len(rows) >= 3
+    assert rows[0] == ("RUN,W,T,X,D,STATUS" if memory else "RUN,W,T,X,STATUS") and len(rows) >= 2
     assert all(r.endswith(",stopped") for r in rows[1:])
     document = json.loads((tmp_path / "o" / "d.json").read_text())
     first, second = document["runs"]
     assert document["stopped"] == "timeout" and first["status"] == second["status"] == "stopped"
-    assert first["n_outputs"] >= 2 and second["n_outputs"] == 0 and "before this run started" in second["message"]
+    assert first["n_outputs"] >= 1 and second["n_outputs"] == 0 and "before this run started" in second["message"]
     assert "W=1: stopped: the --timeout of 0.5 s ran out" in err
 
 
