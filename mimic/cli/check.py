@@ -33,12 +33,13 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
-    from mimic.parse import parse_file
+    from mimic.parse import bulk, parse_file
     from mimic.sort import describe, sort_deck
 
     options.existing_deck(args.deck)
     try:
-        model = sort_deck(parse_file(args.deck, args.dialect), strict=args.strict)
+        with bulk():
+            model = sort_deck(parse_file(args.deck, args.dialect), strict=args.strict)
         if model.loops:
             from mimic.compile.interpret import loop_diagnostics
 
@@ -92,8 +93,11 @@ def _columns(items: list[str], width: int = 96, indent: str = "  ") -> list[str]
 
 
 def format_summary(summary: dict, warnings) -> str:
-    """The text report of ``mimic check`` from a ``describe`` summary."""
-    out = [f"{summary['title']}  ({summary['path']})", ""]
+    """The text report of ``mimic check`` from a ``describe`` summary (the deck's words
+    terminal-safe, :func:`mimic.text.terminal_text`)."""
+    from mimic.text import terminal_text
+
+    out = [f"{terminal_text(summary['title'])}  ({terminal_text(summary['path'])})", ""]
     constants = summary["constants"]
     out.append(f"Constants ({len(constants)})")
     out += _columns([f"{n} = {_number(v)}" for n, v in constants.items()])

@@ -35,13 +35,13 @@ def register(subparsers) -> None:
     p.add_argument("overrides", nargs="*", metavar="NAME=VALUE", help="CON/PAR values of the run")
     p.add_argument("--effect", action="append", default=[], metavar="KIND:NAME=VALUE,...",
                    help="an effect to inject, e.g. coulomb_friction:target=2DXD,force=0.5 (repeatable)")
-    p.add_argument("--noise", type=float, default=0.0, metavar="SIGMA", help="white measurement noise, deck units")
-    p.add_argument("--quantum", type=float, default=0.0, help="sensor resolution (0: none)")
-    p.add_argument("--offset", type=float, default=0.0, help="clock offset in s (sample k is the system at t_k + offset)")
-    p.add_argument("--rate", type=float, required=True, metavar="HZ", help="sample rate")
+    p.add_argument("--noise", type=options.number, default=0.0, metavar="SIGMA", help="white measurement noise, deck units")
+    p.add_argument("--quantum", type=options.number, default=0.0, help="sensor resolution (0: none)")
+    p.add_argument("--offset", type=options.number, default=0.0, help="clock offset in s (sample k is the system at t_k + offset)")
+    p.add_argument("--rate", type=options.number, required=True, metavar="HZ", help="sample rate")
     p.add_argument("--channels", required=True, metavar="NAMES", help="deck variables to record, e.g. XD,XP")
-    p.add_argument("--seed", type=int, default=0, metavar="N",
-                   help="seed of the noise generator (default 0): the same seed gives the same record")
+    p.add_argument("--seed", type=options.whole(0, options.MAX_SEED), default=0, metavar="N",
+                   help="seed of the noise generator, 0 .. 2**63-1 (default 0): the same seed gives the same record")
     options.add_out(p, "the measured record to write (CSV)", metavar="DATA.csv", required=True, aliases=("--output",))
     p.add_argument("--write-deck", metavar="FILE", help="also write the deck with the injected effects")
     options.add_adaptive_solver(p, rtol=1e-9, atol=1e-12, what="the run the record is sampled from")

@@ -3,10 +3,14 @@
 Evaluated per parameter set at the start time (:func:`mimic.sort.summary.start_values`):
 
 * the engine's settings RTOL, ATOL, DT, DTMAX, DTMIN must be finite and positive, and
-  DT must give at most :data:`~mimic.integrate.result.MAX_OUTPUT_POINTS` output times;
+  DT must give at most the limit ``outputs`` of output times (:mod:`mimic.limits`);
 * a ``FIN(T, TMAX)`` time must be a finite number after the start (T = 0);
 * an initial value of INT must be a finite number (``INT(1.0, LOG(-1.0))`` is not);
-* ``STP(X, LO, HI)`` needs LO < HI.
+* ``STP(X, LO, HI)`` needs LO < HI; ``LIM(X, LO, HI)`` and ``DZN(X, LO, HI)`` need LO <= HI;
+* the SEED of ``GAUSS``/``UNIF`` is a whole number of at most 2**53 in size (a larger
+  one, or 1.5, would be truncated and wrapped: seed 1E300 would be seed 0);
+* a ``DLY(X, TAU)`` whose TAU forces more than :data:`SHORT_DELAY_STEPS` steps (a step never
+  exceeds the delay, so a run takes at least (FIN - T0) / TAU of them) is a warning naming it.
 
 Each problem is a located error (the statement, or the CON/PAR name that holds the value).
 Values that depend on the states or on memory are not known here and not checked.
@@ -14,26 +18,28 @@ Values that depend on the states or on memory are not known here and not checked
 
 from __future__ import annotations
 
+import math
 import re
 
-import math
-
-from mimic import ir
+from mimic import ir, limits
 from mimic.errors import Diagnostic
 from mimic.parse.codes import diagnostic
 from mimic.irwalk import expr_text
 from mimic.sort.evaluate import BadArithmetic, NotConstant, evaluate
 from mimic.sort.summary import START_TIME, start_values
 
-#: Kept in step with mimic.integrate.result.MAX_OUTPUT_POINTS (not imported: check stays light).
-MAX_OUTPUT_POINTS = 10_000_000
 CHECKED_SETTINGS = ("RTOL", "ATOL", "DT", "DTMAX", "DTMIN")
+#: A delay forcing more steps than this gets a warning (at ~3,000 steps/s, a minute of work).
+SHORT_DELAY_STEPS = 100_000
+#: The largest seed magnitude: every whole number up to it is exact in a double.
+MAX_SEED = 2**53
 
 
 def value_problems(model: ir.SortedModel) -> list[Diagnostic]:
     """Every bad deck value (see the module docstring), at most one per place."""
     deck = model.deck
     found: dict[tuple, Diagnostic] = {}
+    calls = _calls(model)
     sets = deck.parameter_sets or ({},)
     for k, parameters in enumerate(sets):
         run = f" (run {k + 1}: {', '.join(f'{n} = {v:g}' for n, v in parameters.items())})" if len(sets) > 1 and parameters else ""
@@ -41,6 +47,7 @@ def value_problems(model: ir.SortedModel) -> list[Diagnostic]:
         tfin = _fin_problems(model, values, run, found)
         _setting_problems(model, values, run, tfin, found)
         _initial_problems(model, values, run, found)
+        _call_problems(model, calls, values, run, tfin, found)
     for stp in deck.of_type(ir.Stp):
         if not stp.low < stp.high:
             found[("stp", stp.loc.line)] = diagnostic(
@@ -63,11 +70,13 @@ def _setting_problems(model, values, run, tfin, found) -> None:
             continue
         else:
             if math.isfinite(value) and value > 0.0:
-                if name == "DT" and tfin is not None and (tfin - START_TIME) / value > MAX_OUTPUT_POINTS:
-                    message = (f"DT = {value:g} makes {(tfin - START_TIME) / value:.3g} output times up to the FIN "
-                               f"time {tfin:g}; at most {MAX_OUTPUT_POINTS:,} are allowed{run}")
-                else:
-                    continue
+                count = (tfin - START_TIME) / value if name == "DT" and tfin is not None else 0.0
+                if count > limits.active().outputs:
+                    message = limits.active().exceeded(
+                        "outputs", count, f"DT = {value:g} makes {{n}} output times up to the FIN time {tfin:g}").sentence() + run
+                    found.setdefault(("setting", name), diagnostic("limit-exceeded", message, line, column, card,
+                                                                   path=model.deck.path))
+                continue
             else:
                 hint = "; leave DTMIN out for no smallest step" if name == "DTMIN" else ""
                 message = f"{name} must be a positive number, not {value:g}{run}{hint}"
@@ -139,3 +148,76 @@ def _word_column(text: str, name: str) -> int:
     match = re.search(r"(?<![A-Z0-9_])" + re.escape(name) + r"(?![A-Z0-9_])", text.upper())
     return match.start() + 1 if match else 0
 
+
+CHECKED_CALLS = ("LIM", "DZN", "GAUSS", "UNIF", "DLY")
+
+
+def _calls(model) -> list:
+    """(statement, call) for every LIM, DZN, GAUSS, UNIF and DLY call of the deck's sorted
+    statements and states (walked once, then checked per PAR set)."""
+    return [(statement, node) for statement in (*model.order, *(state.statement for state in model.states))
+            for node in ir.walk(statement.expr) if isinstance(node, ir.Call) and node.func in CHECKED_CALLS]
+
+
+def _call_problems(model, calls, values, run, tfin, found) -> None:
+    """LIM/DZN bounds, GAUSS/UNIF seeds and DLY times (of ``calls``, :func:`_calls`) that
+    constant folding knows."""
+    path = model.deck.path
+    for statement, call in calls:
+        key = (call.func, statement.card.line, call.loc.column)
+        if key in found:
+            continue
+        where = (statement.card.line, call.loc.column or statement.loc.column, statement.card.text)
+        try:
+            if call.func in ("LIM", "DZN") and len(call.args) == 3:
+                low, high = (evaluate(a, values, model.deck.tables) for a in call.args[1:])
+                if low > high:
+                    shown = f"{call.func}({', '.join(expr_text(a) for a in call.args)})"
+                    found[key] = diagnostic("bad-limits", f"{shown}: LO = {low:g} is above HI = {high:g}; the bounds "
+                                            f"need LO <= HI{run}", *where, path=path)
+            elif call.func in ("GAUSS", "UNIF") and call.args:
+                seed = evaluate(call.args[0], values, model.deck.tables)
+                if not (math.isfinite(seed) and seed == math.floor(seed) and abs(seed) <= MAX_SEED):
+                    shown = expr_text(call.args[0]) + ("" if isinstance(call.args[0], ir.Num) else f" = {seed:g}")
+                    found[key] = diagnostic("bad-seed", f"{call.func}: the seed {shown} is not a whole number of at most "
+                                            f"2**53 = {MAX_SEED:,} in size{run}", *where, path=path)
+            elif call.func == "DLY" and len(call.args) >= 2 and tfin is not None:
+                tau = evaluate(call.args[1], values, model.deck.tables)
+                if tau > 0 and (tfin - START_TIME) / tau > SHORT_DELAY_STEPS:
+                    steps = (tfin - START_TIME) / tau
+                    found[key] = diagnostic(
+                        "short-delay", f"DLY({', '.join(expr_text(a) for a in call.args)}): the delay {tau:g} is far below "
+                        f"the run's span ({tfin - START_TIME:g}); a step never exceeds the delay, so the run takes at least "
+                        f"{steps:,.3g} steps{run}", *where,
+                        notes=("the run stops at --max-steps (default 1,000,000); is the delay meant in other units?",),
+                        path=path)
+        except NotConstant:
+            continue
+
+
+def run_call_problems(model: ir.SortedModel, runs: list[dict[str, float]], label_of=lambda k: "") -> list[Diagnostic]:
+    """The LIM/DZN bounds and GAUSS/UNIF seeds of the runs' CON/PAR values (overrides
+    applied; ``label_of(k)`` names run k in a message), for :meth:`mimic.Model.simulate`: only the calls whose bounds or seed read a
+    CON or PAR name, each run evaluated once per distinct value of the names read (a
+    sweep chunk of 20,000 runs costs as many small evaluations, not as many start values)."""
+    calls = [(s, c) for s, c in _calls(model) if c.func != "DLY" and _checked_names(c)]
+    if not calls:
+        return []
+    read = sorted({n for _, c in calls for n in _checked_names(c)})
+    seen: set[tuple] = set()
+    found: dict[tuple, Diagnostic] = {}
+    for k, values in enumerate(runs):
+        key = tuple(values.get(n) for n in read)
+        if key in seen:
+            continue
+        seen.add(key)
+        _call_problems(model, calls, {"T": START_TIME, **values}, label_of(k), None, found)
+        if found:
+            break
+    return list(found.values())
+
+
+def _checked_names(call: ir.Call) -> set[str]:
+    """The names the bounds (LIM, DZN) or the seed (GAUSS, UNIF) of ``call`` read."""
+    checked = call.args[1:3] if call.func in ("LIM", "DZN") else call.args[:1]
+    return {n.name for a in checked for n in ir.walk(a) if isinstance(n, ir.Name)}
