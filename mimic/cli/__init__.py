@@ -1,9 +1,12 @@
 """The ``mimic`` command line: one module per subcommand.
 
 Each subcommand module defines ``register(subparsers)`` (adds its parser and sets
-``func``) and keeps heavy imports (numpy, matplotlib, scipy) inside the function
-that runs it, so that ``mimic check`` starts quickly. Exit codes: 0 success,
-1 deck or data error, 2 usage error, 3 a run that failed numerically.
+``func``). The imports inside the command modules' functions are for start-up time, the
+one reason for all of them: building the parser loads no numpy, scipy, matplotlib, lark or
+numba (tests/cli/test_cli_messages.py holds it), so that ``mimic --help``, a usage error
+and a mistyped option answer at once, and each command loads only the stages it uses.
+Exit codes: 0 success, 1 deck or data error, 2 usage error, 3 a run that failed
+numerically (124 stopped by ``--timeout``, 130 by Ctrl-C).
 """
 
 from __future__ import annotations
@@ -30,16 +33,10 @@ def build_parser() -> argparse.ArgumentParser:
     from mimic import __version__
 
     parser.add_argument("--version", action="version", version=f"mimic {__version__}")
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=options.CommandParser)
     sub.required = True
     for name in SUBCOMMANDS:
-        try:
-            module = importlib.import_module(f"mimic.cli.{name}")
-        except ModuleNotFoundError as exc:  # a subcommand not built yet is simply absent
-            if exc.name == f"mimic.cli.{name}":
-                continue
-            raise
-        module.register(sub)
+        importlib.import_module(f"mimic.cli.{name}").register(sub)
     for command in sub.choices.values():  # every command reads a deck or makes runs: the limits of mimic.limits
         options.add_limits(command)
     return parser

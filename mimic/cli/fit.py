@@ -28,7 +28,7 @@ def register(subparsers) -> None:
         description=textwrap.fill("Compare a deck with a measured record (CSV: T and deck variables), trace the "
                                   "residual to an effect the deck lacks, add it, refit, and report the error "
                                   "before and after.", 88),
-        epilog=_kinds_epilog(),
+        epilog_factory=_kinds_epilog,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("deck", help="the deck file")

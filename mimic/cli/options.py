@@ -17,6 +17,21 @@ from pathlib import Path
 
 from mimic.errors import UsageError, meant
 
+
+class CommandParser(argparse.ArgumentParser):
+    """A subcommand's parser whose ``epilog_factory`` (a function returning the epilog) runs
+    only when its help is shown: a registry listed in ``--help`` (fit's effect kinds) is not
+    imported to start every command."""
+
+    def __init__(self, *args, epilog_factory=None, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.epilog_factory = epilog_factory
+
+    def format_help(self) -> str:
+        if self.epilog_factory is not None:
+            self.epilog, self.epilog_factory = self.epilog_factory(), None
+        return super().format_help()
+
 METHODS = ("auto", "dp5", "rk4", "radau")
 FIXED_STEP_METHODS = ("rk4",)
 

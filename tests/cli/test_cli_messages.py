@@ -73,3 +73,13 @@ def test_every_subcommand_says_what_it_does_and_every_option_has_help(name, pars
     assert not undocumented, f"mimic {name}: options without help: {undocumented}"
     too_long = [line for line in parser.format_help().splitlines() if len(line) > 100]
     assert not too_long, f"mimic {name} --help has lines over 100 characters: {too_long}"
+
+
+def test_building_the_command_line_loads_no_numerical_library():
+    import subprocess
+    import sys
+
+    probe = ("import sys, mimic.cli; mimic.cli.build_parser(); "
+             "print(sorted(m for m in ('numpy', 'scipy', 'matplotlib', 'lark', 'numba') if m in sys.modules))")
+    result = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=120)
+    assert result.stdout.strip() == "[]", result.stdout + result.stderr
