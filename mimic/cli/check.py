@@ -72,7 +72,10 @@ def _emit_json(target: str, document: dict) -> None:
 
 
 def _number(value) -> str:
-    return "?" if value is None else f"{value:.6g}"
+    """A value as the deck's own literal (the one spelling translate and fit --write-deck use)."""
+    from mimic.irwalk import literal
+
+    return "?" if value is None else literal(float(value))
 
 
 def _is_number(text: str) -> bool:

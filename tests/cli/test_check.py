@@ -25,7 +25,7 @@ def test_text_report_of_the_polynomial_deck():
     assert result.returncode == 0, result.stderr
     out = result.stdout
     assert out.startswith("CAM DESIGN MODEL")
-    assert "A4 = -2.29688e+08" in out and "DT = 0.001" in out
+    assert "A4 = -2.296875E+08" in out and "DT = 0.001" in out  # the literal translate writes
     assert "Parameter sets (4 runs): KMC" in out and "run 4: KMC = 50000" in out
     assert "XD       d/dT = 1DXD" in out and "from SP3 = 6" in out
     assert "level 9\n      2DXC = (FD1-FD2-FD3)/MC   (line 28)" in out
@@ -111,3 +111,19 @@ def test_a_loop_whose_newton_guess_is_not_a_number_is_a_located_error(tmp_path):
     result = mimic_check(str(deck))
     assert result.returncode == 1 and "Traceback" not in result.stderr
     assert f"{deck}:1:1: error: the implicit loop A -> A" in result.stderr
+
+
+def test_check_prints_the_literals_translate_writes():
+    """One spelling of a number (mimic.irwalk.literal): every constant `mimic check` lists
+    appears as the same literal in the CSMP deck `mimic translate` writes."""
+    import re
+
+    out = mimic_check(str(POLYNOMIAL)).stdout
+    constants = out.split("Constants")[1].split("Parameter sets")[0]
+    pairs = re.findall(r"(\w+) = (\S+)", constants)
+    assert len(pairs) == 24
+    translated = subprocess.run([sys.executable, "-m", "mimic", "translate", "--to", "csmp", str(POLYNOMIAL)],
+                                capture_output=True, text=True, timeout=60).stdout
+    for name, text in pairs:
+        name = {"DT": "OUTDEL"}.get(name, name)  # CSMP's TIMER holds MIMIC's output interval
+        assert re.search(rf"\b{name} = {re.escape(text)}(,|\s|$)", translated), (name, text)
