@@ -3,12 +3,13 @@
 Each iteration (:func:`_iteration`) takes one trial step for every active run at once
 (``rhs_modes`` on all of them, each at its own time with its own step), then splits the
 runs: rejected on the error test (new step per run, the method's controller), fired (a
-crossing changed sign: the switching rules' fired test), accepted (outputs, step
-growth). A fired run keeps the data of its step and waits (at most
-:data:`LOCATE_WAIT` iterations) for other runs to fire: their roots are then located
-together on their own steps' dense output (one location costs ~6 batch evaluations
-whatever the number of runs in it), and each run re-takes its own step to its own
-event. Events landed on go through :func:`mimic.integrate.switching.apply_events_batch`
+crossing changed sign at the step end, or dips across inside the step: the rules of
+:mod:`mimic.integrate.rules`), accepted (outputs, step growth). A fired run keeps the
+data of its step and waits (at most :data:`LOCATE_WAIT` iterations) for other runs to
+fire: their roots are then located together on their own steps' dense output (one
+location costs ~6 batch evaluations whatever the number of runs in it), and each run's
+step is accepted up to its own event (the far end of its root's bracket, the state read
+off the dense output). The events go through :func:`mimic.integrate.switching.apply_events_batch`
 (the vectorised fast path) or run by run through
 :func:`mimic.integrate.switching.apply_event`. Runs that finish or fail leave the active
 set; one run's event never shortens another run's step.
@@ -43,7 +44,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from mimic.errors import RunStopped
-from mimic.integrate import breaks as bk, control, events as ev, sliding as sl, switching as sw
+from mimic.integrate import breaks as bk, control, events as ev, rules, sliding as sl, switching as sw
 from mimic.integrate.result import RunResult
 from mimic.integrate.step import BatchField, first_bad_point
 from mimic.integrate.tableau import DOPRI5
@@ -104,23 +105,26 @@ class _Outputs:
         self.k[rs] = k + 1
         self.next[rs] = self._times_flat[next_i]
 
-    def write_steps(self, dense, rs, t_old, t_end, y_old, y_end, K_cols, m, lam):
+    def write_steps(self, dense, rs, t_old, t_end, y_old, y_end, K_cols, m, lam, t_stop=None, y_stop=None):
         """Store every output time of the runs ``rs`` inside their accepted steps
         ``(t_old, t_end]`` from the steps' dense output (``y_old``, ``y_end``, ``K_cols``:
         the steps' states and method data, columns aligned with ``rs``). An output time at
-        a step end takes the step's own state."""
+        a step end takes the step's own state. ``t_stop, y_stop``: the steps were accepted
+        up to an event at ``t_stop`` inside them, with the state ``y_stop`` there."""
+        if t_stop is None:
+            t_stop, y_stop = t_end, y_end
         while True:
             tk = self.next[rs]
             vals = dense(t_old, t_end, y_old, y_end, K_cols, tk)
-            at_end = tk == t_end
+            at_end = tk == t_stop
             if at_end.any():
-                vals[:, at_end] = y_end[:, at_end]
+                vals[:, at_end] = y_stop[:, at_end]
             self.store(rs, vals, m, lam)
-            more = self.next[rs] <= t_end  # a step longer than the output interval
+            more = self.next[rs] <= t_stop  # a step longer than the output interval
             if not more.any():
                 return
-            rs, t_old, t_end = rs[more], t_old[more], t_end[more]
-            y_old, y_end, K_cols = y_old[:, more], y_end[:, more], K_cols[:, :, more]
+            rs, t_old, t_end, t_stop = rs[more], t_old[more], t_end[more], t_stop[more]
+            y_old, y_end, y_stop, K_cols = y_old[:, more], y_end[:, more], y_stop[:, more], K_cols[:, :, more]
 
 
 @dataclass(slots=True)
@@ -146,7 +150,7 @@ class BatchState:
     """All runs between two iterations (columns = runs).
 
     ``t (R,)``, ``y, f0 (N, R)``, ``g0, m, lam (M, R)``, ``h (R,)`` the next steps;
-    ``pending_t/j``: a re-taken step's landing time and crossings; ``sched_t/j``: the next
+    ``dg0 (M, R)``: the crossings' time derivatives at ``t`` where ``dg_ok``; ``sched_t/j``: the next
     zero of the time-only crossings; ``time_checked``: none before this time; ``waiting``:
     runs whose fired step waits in ``deferred`` to be located with others; ``break_t``:
     each run's next breaking time (inf: none), ``i_break`` its index.
@@ -160,8 +164,8 @@ class BatchState:
     lam: np.ndarray
     h: np.ndarray
     active: np.ndarray
-    pending_t: np.ndarray
-    pending_j: list
+    dg0: np.ndarray
+    dg_ok: np.ndarray
     sched_t: np.ndarray
     sched_j: list
     time_checked: np.ndarray
@@ -201,6 +205,8 @@ class Trial:
     good: np.ndarray = None
     nfev: np.ndarray | None = None  # an implicit method's evaluations per column
     failed: np.ndarray | None = None  # ... and the columns whose Newton iteration failed
+    dg1: np.ndarray | None = None  # the crossings' derivatives at the step ends (M, A.size) ...
+    dg1_ok: np.ndarray | None = None  # ... where computed
 
 
 class _Batch:
@@ -342,8 +348,8 @@ def _start(b: _Batch, c: Counters, y0) -> BatchState:
     c.nfev += 1
     active = np.isfinite(f0).all(axis=0) & np.isfinite(g0).all(axis=0) & ~bad_start
     inf = np.full(R, np.inf)
-    s = BatchState(t=t, y=y, f0=f0, g0=g0, m=m, lam=lam, h=np.zeros(R), active=active, pending_t=inf.copy(),
-                   pending_j=[[] for _ in range(R)], sched_t=inf.copy(), sched_j=[[] for _ in range(R)],
+    s = BatchState(t=t, y=y, f0=f0, g0=g0, m=m, lam=lam, h=np.zeros(R), active=active, dg0=np.zeros((M, R)),
+                   dg_ok=np.zeros(R, dtype=bool), sched_t=inf.copy(), sched_j=[[] for _ in range(R)],
                    time_checked=b.t0.copy(), waiting=np.zeros(R, dtype=bool), deferred=[],
                    break_t=np.array([bs[0] if bs else np.inf for bs in b.breaks]), i_break=np.zeros(R, dtype=int))
     for r in np.flatnonzero(~active):
@@ -401,7 +407,7 @@ def _iteration(b: _Batch, s: BatchState, c: Counters, monitor, loops, n_act):
         n_wait = sum(d[0].size for d in s.deferred)
         if n_wait >= max(LOCATE_MIN_RUNS, n_act * LOCATE_FRACTION) or loops - s.deferred[0][-1] > LOCATE_WAIT \
                 or n_wait >= n_act:
-            _locate_deferred(b, s)
+            _locate_deferred(b, s, c)
             s.waiting[:] = False
             s.deferred = []
     if b.A_key is None or b.A_key.size != A.size:  # the active set only ever shrinks
@@ -420,26 +426,37 @@ def _iteration(b: _Batch, s: BatchState, c: Counters, monitor, loops, n_act):
     if reject.any():
         _reject(b, s, c, tr, reject)
     ok = ~reject if wA is None else ~reject & ~wA
-    # ---- crossings at the step ends
+    # ---- crossings in the steps
     fired = np.zeros(A.size, dtype=bool)
     if b.state_rows.size and ok.any():
-        fired = _fired(b, s, tr, ok, loops)
+        fired = _fired(b, s, c, tr, ok, loops)
     acc = ok & ~fired
     if not acc.any():
         return
     # ---- accepted runs
+    ia = acc.nonzero()[0]
     if A.size == R and not b.has_memory:
         ra = _accept_full(b, s, c, tr, acc)
         t_acc = s.t[ra]
     else:
         ra, t_acc = _accept_some(b, s, c, tr, acc)
+    if tr.dg1_ok is not None:  # the next step starts with these derivatives (same modes)
+        s.dg0[:, ra] = tr.dg1[:, ia]
+        s.dg_ok[ra] = tr.dg1_ok[ia]
+    else:
+        s.dg_ok[ra] = False
     if monitor is not None:
         monitor.observe(b, s, tr, acc, ra, loops)
+    _after_steps(b, s, ra, t_acc)
+
+
+def _after_steps(b: _Batch, s: BatchState, ra, t_acc, events=None):
+    """What follows the accepted steps of runs ``ra`` (ending at ``t_acc``): the events
+    ``events = (rs, jss, raws)`` found in them, the scheduled zeros and the breaking points
+    landed on."""
     restart = _advance_breaks(b, s, ra) if b.has_breaks else ()
-    # ---- events landed on
-    landed = ra[s.pending_t[ra] == t_acc]
-    if landed.size:
-        _landed(b, s, tr, landed)
+    if events is not None:
+        _apply_events(b, s, *events)
     if b.time_rows.size:
         for r in ra[s.sched_t[ra] == t_acc]:
             if s.active[r]:
@@ -452,8 +469,8 @@ def _iteration(b: _Batch, s: BatchState, c: Counters, monitor, loops, n_act):
 
 
 def _propose(b: _Batch, s: BatchState, A, S, gone) -> Trial:
-    """Each active run's trial step end (clipped to its end, a breaking time, a pending
-    landing or a scheduled zero) and the held field of the step."""
+    """Each active run's trial step end (clipped to its end, a breaking time or a
+    scheduled zero) and the held field of the step."""
     tA = s.t[S]
     if b.fixed:
         t_new = b.t0[S] + (np.floor((tA - b.t0[S]) / s.h[S] + 1e-7) + 1) * s.h[S]
@@ -468,10 +485,6 @@ def _propose(b: _Batch, s: BatchState, A, S, gone) -> Trial:
         if brk.any():
             t_new = np.where(brk, s.break_t[S], t_new)
             clipped = clipped | brk
-    land = s.pending_t[S] < t_new
-    if land.any():
-        t_new = np.where(land, s.pending_t[S], t_new)
-        clipped = clipped | land
     wA = s.waiting[S] if s.deferred else None  # idle columns: waiting runs, and the runs done
     if gone is not None:
         wA = gone if wA is None else wA | gone
@@ -548,7 +561,6 @@ def _reject(b: _Batch, s: BatchState, c: Counters, tr: Trial, reject):
     ir = reject.nonzero()[0]
     rr = tr.A[ir]
     c.rejected[rr] += 1
-    s.pending_t[rr] = np.inf
     floor = np.maximum(b.dtmin[rr], control.UNDERFLOW_RTOL * np.abs(tr.tA[ir]))
     good = tr.good[ir]
     newton = tr.failed[ir] if tr.failed is not None else np.zeros(ir.size, dtype=bool)
@@ -577,22 +589,121 @@ def _reject(b: _Batch, s: BatchState, c: Counters, tr: Trial, reject):
                    (bad[0], list(bad[1]), b.p_runs[r], s.m[:, r].copy(), s.lam[:, r].copy()))
 
 
-def _fired(b: _Batch, s: BatchState, tr: Trial, ok, loops):
-    """The columns whose step fired; their step data waits in ``s.deferred``."""
+def _fired(b: _Batch, s: BatchState, c: Counters, tr: Trial, ok, loops):
+    """The columns whose step has a crossing: across at its end (the end test), or inside
+    it (the interior test of :mod:`mimic.integrate.rules`, located here); their step data
+    waits in ``s.deferred``. Sets ``tr.dg1``, the crossings' derivatives at the step ends."""
     A = tr.A
     raw = tr.field.raw if tr.sliding_any else None
-    landing_cols = (s.pending_t[tr.S] == tr.t_new).nonzero()[0]
     odd = b.all_state_rows and raw is None and not tr.modes.special
-    fire_mat = sw.fired_matrix(tr.mA, tr.g_new, raw, b.state_rows, landing_cols,
-                               [s.pending_j[A[k]] for k in landing_cols], odd)
-    fired = ok & fire_mat.any(axis=0)
+    fire_mat = sw.fired_matrix(tr.mA, tr.g_new, raw, b.state_rows, odd)
+    int_lo, int_hi = _interior(b, s, c, tr, ok)
+    fired = ok & (fire_mat.any(axis=0) | (~np.isnan(int_lo)).any(axis=0))
     if fired.any():
         ix = fired.nonzero()[0]
         s.deferred.append((A[ix], fire_mat[:, ix], raw[:, ix] if raw is not None else tr.lamA[:, ix], tr.tA[ix],
                            tr.t_new[ix], tr.yA[:, ix], tr.y_new[:, ix], tr.K[:, :, ix], tr.g0A[:, ix],
-                           tr.g_new[:, ix], tr.mA[:, ix], tr.lamA[:, ix], loops))
+                           tr.g_new[:, ix], tr.mA[:, ix], tr.lamA[:, ix], tr.f_new[:, ix], int_lo[:, ix],
+                           int_hi[:, ix], loops))
         s.waiting[A[ix]] = True
     return fired
+
+
+class _PairField:
+    """The crossings of (run, crossing) pairs on their runs' step dense output: pair ``k``
+    is crossing ``rows[k]`` of column ``cols[k]`` (a run id) in its step
+    ``[t_a[k], t_b[k]]``; ``values(t (P,)) -> g (P,)``. Each evaluation is one batch
+    evaluation over the pairs (a run with two pairs is two columns), counted in ``nfev``."""
+
+    def __init__(self, b: _Batch, cols, rows, m, lam, t_a, t_b, y_a, y_b, K):
+        self.b, self.cols, self.rows = b, cols, rows
+        self.m = m
+        self.field = _field(b.system, sl.take_params(b.p, cols), m, lam.copy(), view(b.ctx, cols))
+        self.t_a, self.t_b, self.y_a, self.y_b, self.K = t_a, t_b, y_a, y_b, K
+        self.ar = np.arange(cols.size)
+        self.n = 0
+
+    def all_values(self, tt):
+        with np.errstate(all="ignore"):
+            yy = self.b.method.dense_batch(self.t_a, self.t_b, self.y_a, self.y_b, self.K, tt)
+            _, g = self.field(tt, yy)
+        self.n += 1
+        return np.asarray(g, dtype=float).reshape(self.m.shape)
+
+    def values(self, tt):
+        return self.all_values(tt)[self.rows, self.ar]
+
+
+def _interior(b: _Batch, s: BatchState, c: Counters, tr: Trial, ok):
+    """The interior test (:mod:`mimic.integrate.rules`) of the steps ``ok`` (columns of
+    ``tr.A``): ``(lo, hi)``, each ``(M, A.size)``, the located root bracket of a crossing
+    that dips across inside its step (NaN elsewhere). Sets ``tr.dg1``/``tr.dg1_ok``."""
+    A, M = tr.A, b.M
+    lo = np.full((M, A.size), np.nan)
+    hi = lo.copy()
+    rows = b.state_rows
+    mS = tr.mA[rows]
+    with np.errstate(invalid="ignore"):
+        u0, u1 = mS * tr.g0A[rows], mS * tr.g_new[rows]
+    inside = ((mS == 1) | (mS == -1)) & (u0 >= 0.0) & (u1 >= 0.0) & ok[None, :]
+    h = tr.t_new - tr.tA
+    eps = rules.derivative_step_batch(tr.t_new, h)
+    cols = np.flatnonzero(inside.any(axis=0) & (8.0 * eps < h))
+    tr.dg1 = np.zeros((M, A.size))
+    tr.dg1_ok = np.zeros(A.size, dtype=bool)
+    if cols.size == 0:
+        return lo, hi
+    # ---- the derivatives at both ends, by differences on the dense output
+    runs = A[cols]
+    ends = _PairField(b, runs, np.zeros(cols.size, dtype=int), tr.mA[:, cols], tr.lamA[:, cols], tr.tA[cols],
+                      tr.t_new[cols], tr.yA[:, cols], tr.y_new[:, cols], tr.K[:, :, cols])
+    e = eps[cols]
+    g_b = ends.all_values(tr.t_new[cols] - e)
+    dg1 = (tr.g_new[:, cols] - g_b) / e
+    dg0 = s.dg0[:, runs].copy()
+    fresh = ~s.dg_ok[runs]
+    if fresh.any():
+        kf = np.flatnonzero(fresh)
+        starts = _PairField(b, runs[kf], np.zeros(kf.size, dtype=int), tr.mA[:, cols[kf]], tr.lamA[:, cols[kf]],
+                            tr.tA[cols[kf]], tr.t_new[cols[kf]], tr.yA[:, cols[kf]], tr.y_new[:, cols[kf]],
+                            tr.K[:, :, cols[kf]])
+        g_a = starts.all_values(tr.tA[cols[kf]] + e[kf])
+        dg0[:, kf] = (g_a - tr.g0A[:, cols[kf]]) / e[kf]
+        c.nfev[runs[kf]] += 1
+        for r in runs[kf].tolist():
+            b.runs[r].log.stats["interior_evaluations"] += 1
+    c.nfev[runs] += 1
+    for r in runs.tolist():
+        b.runs[r].log.stats["interior_evaluations"] += 1
+    tr.dg1[:, cols], tr.dg1_ok[cols] = dg1, True
+    # ---- suspects: the cubic model's minimum comes near zero
+    ins = inside[:, cols]
+    sus = ins & rules.suspect_batch(u0[:, cols], u1[:, cols], mS[:, cols] * dg0[rows], mS[:, cols] * dg1[rows],
+                                    h[cols][None, :])
+    if not sus.any():
+        return lo, hi
+    qi, qk = np.nonzero(sus.T)  # (column among cols, row among the state rows), by column
+    pj = rows[qk]
+    pc = cols[qi]
+    pr = A[pc]
+    pm = tr.mA[pj, pc]
+    pairs = _PairField(b, pr, pj, tr.mA[:, pc], tr.lamA[:, pc], tr.tA[pc], tr.t_new[pc], tr.yA[:, pc],
+                       tr.y_new[:, pc], tr.K[:, :, pc])
+    xtol = ev.root_tolerance(tr.t_new[pc], h[pc])
+    found, ta, ua, tb, ub, _ = rules.search_dip_batch(lambda tt: pm * pairs.values(tt), tr.tA[pc], tr.t_new[pc],
+                                                      u0[qk, pc], u1[qk, pc], pm * dg0[pj, qi], pm * dg1[pj, qi],
+                                                      ev.TIME_SEARCH_MIN_TOLS * xtol)
+    if found.any():
+        kf = np.flatnonzero(found)
+        sub = _PairField(b, pr[kf], pj[kf], tr.mA[:, pc[kf]], tr.lamA[:, pc[kf]], tr.tA[pc[kf]], tr.t_new[pc[kf]],
+                         tr.yA[:, pc[kf]], tr.y_new[:, pc[kf]], tr.K[:, :, pc[kf]])
+        r_lo, r_hi, _ = ev.illinois_batch(sub.values, ta[kf], tb[kf], pm[kf] * ua[kf], pm[kf] * ub[kf], xtol[kf])
+        lo[pj[kf], pc[kf]], hi[pj[kf], pc[kf]] = r_lo, r_hi
+        np.add.at(c.nfev, pr[kf], sub.n)
+    np.add.at(c.nfev, pr, pairs.n)
+    for r in pr.tolist():
+        b.runs[r].log.stats["interior_evaluations"] += pairs.n
+    return lo, hi
 
 
 def _accept_some(b: _Batch, s: BatchState, c: Counters, tr: Trial, acc):
@@ -684,6 +795,7 @@ def _advance_breaks(b: _Batch, s: BatchState, ra) -> list:
 def _restart_run(b: _Batch, s: BatchState, r):
     """:func:`mimic.integrate.switching.restart_at_break` for run ``r``."""
     run = b.runs[r]
+    s.dg_ok[r] = False
     m_r, lam_r = s.m[:, r].tolist(), s.lam[:, r].tolist()
     t_r = float(s.t[r])
     y_r = s.y[:, r].tolist()
@@ -700,29 +812,19 @@ def _restart_run(b: _Batch, s: BatchState, r):
     s.f0[:, r], s.g0[:, r] = outcome.f0, outcome.g0
 
 
-def _landed(b: _Batch, s: BatchState, tr: Trial, landed):
-    """The events of the runs whose accepted step landed on their pending root."""
-    vec_rs, vec_js = [], []
-    for r in landed.tolist():
-        js = s.pending_j[r]
-        s.pending_t[r], s.pending_j[r] = np.inf, []
-        if sw.vectorisable(b.runs[r].log, js, s.m[:, r], s.t[r], b.ctx):
-            vec_rs.append(r)
-            vec_js.append(js)
-            continue
-        i = int(np.searchsorted(tr.A, r))
-        raw = {j: float(tr.field.raw[j, i]) for j in js} if tr.sliding_any else {}
-        _event_run(b, s, r, js, raw)
-    if vec_rs:
-        _events_together(b, s, vec_rs, vec_js)
-
-
 def _events_together(b: _Batch, s: BatchState, rs, jss):
     finished = []
+    s.dg_ok[np.asarray(rs, dtype=int)] = False
+    restarts = []
     failures = sw.apply_events_batch(b.system, np.asarray(rs, dtype=int), jss, [run.log for run in b.runs], s.t, s.y,
-                                     s.f0, s.g0, s.m, s.lam, b.p, b.p_runs, finished)
+                                     s.f0, s.g0, s.m, s.lam, b.p, b.p_runs, finished, restarts)
     for r, message, fault in failures:
         b.stop(s, r, message, fault)
+    if not b.fixed:
+        for r, outcome in restarts:
+            cfg = b.settings[r]
+            s.h[r], n = sw.restart_step(outcome, float(s.t[r]), float(s.h[r]), b.method, cfg.rtol, cfg.atol, cfg.dtmax)
+            b.runs[r].log.stats["nfev"] += n
     for r in finished:  # a WHEN's reset, fired by a jump, reached a FIN
         run = b.runs[r]
         run.message = sw.fin_message(b.flags, jss[list(rs).index(r)], float(s.t[r]), run.log.events)
@@ -767,7 +869,7 @@ def _field(system: System, p, m, lam, ctx, sliding=None, modes=None, pack=None):
     return _HeldField(system.rhs_modes, pack if pack is not None else system.rhs_parameters(p), modes, lam, ctx)
 
 
-def _locate_deferred(b: _Batch, s: BatchState):
+def _locate_deferred(b: _Batch, s: BatchState, c: Counters):
     """Locate the roots of every waiting run at once (see :func:`_handle_fired`)."""
     deferred = s.deferred
     if len(deferred) == 1:
@@ -781,12 +883,14 @@ def _locate_deferred(b: _Batch, s: BatchState):
         rs = parts[0]
         if rs.size == 0:
             return
-    _handle_fired(b, s, *parts)
+    _handle_fired(b, s, c, *parts)
 
 
-def _handle_fired(b: _Batch, s: BatchState, A, fire_mat, raw_all, tA, t_new, yA, y_new, K, g0A, g_new, mA, lamA):
+def _handle_fired(b: _Batch, s: BatchState, c: Counters, A, fire_mat, raw_all, tA, t_new, yA, y_new, K, g0A, g_new,
+                  mA, lamA, f_new, int_lo, int_hi):
     """Locate the earliest root of every fired run (all (run, crossing) pairs at once) and
-    schedule the re-take; events found at a step start are applied at once."""
+    accept its step up to the event there (the far end of the root's bracket); events
+    found at a step start are applied at once."""
     dense = b.method.dense_batch
     runs = b.runs
     immediate = {}
@@ -794,31 +898,26 @@ def _handle_fired(b: _Batch, s: BatchState, A, fire_mat, raw_all, tA, t_new, yA,
     zero_cols = zero_mat.any(axis=0)
     for i in np.flatnonzero(zero_cols):
         immediate[int(i)] = ("zero", [(int(j), ev.sign_mode(float(g_new[j, i]))) for j in np.flatnonzero(zero_mat[:, i])])
-    # (run, crossing) pairs, sorted by run then crossing
+    # (run, crossing) pairs, sorted by run then crossing: the end test's, located here
     pi, pj = np.nonzero((fire_mat & ~zero_cols[None, :]).T)
+    lo_all, hi_all, i_all, j_all = [], [], [], []
     if pi.size:
         cols = A[pi]
-        p_sub = sl.take_params(b.p, cols)
-        m_sub, lam_sub = mA[:, pi].copy(), lamA[:, pi].copy()
-        sub_field = _field(b.system, p_sub, m_sub, lam_sub, view(b.ctx, cols))
-        exits = m_sub[pj, np.arange(pi.size)] == sl.MODE_SLIDING
+        pairs = _PairField(b, cols, pj, mA[:, pi].copy(), lamA[:, pi].copy(), tA[pi], t_new[pi], yA[:, pi],
+                           y_new[:, pi], K[:, :, pi])
+        exits = pairs.m[pj, np.arange(pi.size)] == sl.MODE_SLIDING
         if np.any(exits):
             raw_end = raw_all[pj, pi]
             bound = np.where(raw_end < 0.0, 0.0, 1.0)
         else:
             bound = np.zeros(pi.size)
         t_a, t_b = tA[pi], t_new[pi]
-        y_a, y_b, K_p = yA[:, pi], y_new[:, pi], K[:, :, pi]
         ar = np.arange(pi.size)
 
         def func(tt):
-            with np.errstate(all="ignore"):
-                yy = dense(t_a, t_b, y_a, y_b, K_p, tt)
-                _, g = sub_field(tt, yy)
-            g = np.asarray(g, dtype=float).reshape(m_sub.shape)
-            val = g[pj, ar]
+            val = pairs.values(tt)
             if np.any(exits):
-                val = np.where(exits, sub_field.raw[pj, ar] - bound, val)
+                val = np.where(exits, pairs.field.raw[pj, ar] - bound, val)
             return val
 
         # The crossing values at both ends are those of the trial step; a sliding run's
@@ -830,50 +929,59 @@ def _handle_fired(b: _Batch, s: BatchState, A, fire_mat, raw_all, tA, t_new, yA,
             fa, fb = np.where(exits, func(t_a), fa), np.where(exits, func(t_b), fb)
             n_ends = 2
         xtol = ev.root_tolerance(t_b, t_b - t_a)
-        at_start = (fa == 0.0) | ((fa > 0) == (fb > 0))
+        pm = mA[pj, pi]
+        agrees = ~exits & (fa != 0.0) & ~(((pm == 1) & (fa < 0)) | ((pm == -1) & (fa > 0)))
+        at_start = ~exits & ~agrees
         lo, hi = t_a.copy(), t_b.copy()
-        # A step that starts at an event applied there (g ~ 0 by rounding at its start,
-        # and the start's g from the single-run evaluation): a secant from that end
-        # lands on the rounding noise beside it. Bracket from the samples instead (a
-        # grazing contact: the run enters the new side and leaves it within the step).
+        # Across at the start too (rule 3 of mimic.integrate.rules), or a step that starts at
+        # an event applied there (a secant from a start a rounding error off zero would land
+        # on the noise beside it): the bracket comes from samples of the step.
         just = np.array([runs[int(r)].log.just_switched(ta_r) for r, ta_r in zip(cols.tolist(), t_a.tolist())],
                         dtype=bool)
         scan = (at_start | just) & ~exits
-        if np.any(scan):  # both ends on the far side: look for a brief excursion inside
-            found, lo_s, fa_s, hi_s, fb_s = _excursion_brackets(func, t_a, t_b, fb, m_sub[pj, ar])
+        if np.any(scan):
+            found, lo_s, fa_s, hi_s, fb_s = _excursion_brackets(func, t_a, t_b, fb, pm)
             use = scan & found
             lo, hi = np.where(use, lo_s, lo), np.where(use, hi_s, hi)
             fa, fb = np.where(use, fa_s, fa), np.where(use, fb_s, fb)
             at_start = at_start & ~use
             n_ends += ev.EXCURSION_SAMPLES + 1
         fa_safe = np.where(at_start, -np.sign(fb) + (fb == 0), fa)
-        ta, _, n = ev.illinois_batch(func, lo, hi, fa_safe, fb, xtol)
+        ta, tb, n = ev.illinois_batch(func, lo, hi, fa_safe, fb, xtol)
         ta = np.where(at_start, t_a, ta)
-        # per run (pi is sorted): the earliest root, and the crossings within tolerance of it
-        starts = np.flatnonzero(np.r_[True, pi[1:] != pi[:-1]])
-        group = np.cumsum(np.r_[False, pi[1:] != pi[:-1]])
-        t_first = np.minimum.reduceat(ta, starts)
-        together_mask = ta <= t_first[group] + xtol
+        tb = np.where(at_start, t_a, tb)
         n_root = int(n + n_ends)
-        js_of = [[] for _ in starts]
-        for g_k, j in zip(group[together_mask].tolist(), pj[together_mask].tolist()):
-            js_of[g_k].append(j)
-        now = t_first <= tA[pi[starts]]
-        for g_k, (i, tf, is_now) in enumerate(zip(pi[starts].tolist(), t_first.tolist(), now.tolist())):
-            r = int(A[i])
+        for r in np.unique(cols).tolist():
             st = runs[r].log.stats
             st["root_evaluations"] += n_root
             st["nfev"] += n_root
-            if is_now:
-                immediate[i] = ("now", js_of[g_k])
-            else:
-                s.pending_t[r] = tf
-                s.pending_j[r] = js_of[g_k]
-                st["event_retakes"] += 1
+        lo_all.append(ta), hi_all.append(tb), i_all.append(pi), j_all.append(pj)
+    qj, qi = np.nonzero(~np.isnan(int_lo))  # the interior test's, located already
+    if qi.size:
+        lo_all.append(int_lo[qj, qi]), hi_all.append(int_hi[qj, qi]), i_all.append(qi), j_all.append(qj)
+    at_rs, at_js, at_t, at_lo = [], [], [], []
+    if i_all:
+        pi, pj = np.concatenate(i_all), np.concatenate(j_all)
+        lo, hi = np.concatenate(lo_all), np.concatenate(hi_all)
+        order = np.lexsort((pj, lo, pi))  # by run, then root time
+        pi, pj, lo, hi = pi[order], pj[order], lo[order], hi[order]
+        starts = np.flatnonzero(np.r_[True, pi[1:] != pi[:-1]])
+        xtol = ev.root_tolerance(t_new[pi], t_new[pi] - tA[pi])
+        for g_k, k0 in enumerate(starts.tolist()):
+            k1 = starts[g_k + 1] if g_k + 1 < starts.size else pi.size
+            i = int(pi[k0])
+            if i in immediate:
+                continue
+            if lo[k0] <= tA[i]:
+                immediate[i] = ("now", [int(j) for j in pj[k0:k1][lo[k0:k1] <= tA[i]]])
+                continue
+            together = [int(j) for j, l in zip(pj[k0:k1].tolist(), lo[k0:k1].tolist()) if l <= lo[k0] + xtol[k0]]
+            at_rs.append(i), at_js.append(together), at_t.append(float(rules.event_time(lo[k0], hi[k0])))
+            at_lo.append(float(lo[k0]))
     vec_rs, vec_js = [], []
     for i, (kind, js) in immediate.items():
         r = A[i]
-        s.pending_t[r] = np.inf
+        s.dg_ok[r] = False
         log = runs[r].log
         if kind == "zero":
             # Leaving the surface value B (mode 0): the departure is at the step start.
@@ -894,7 +1002,109 @@ def _handle_fired(b: _Batch, s: BatchState, A, fire_mat, raw_all, tA, t_new, yA,
             vec_rs.append(int(r))
             vec_js.append(js)
         else:
-            raw = {j: float(raw_all[j, i]) for j in js} if np.any(mA[:, i] == sl.MODE_SLIDING) else {}
+            _event_run(b, s, r, js, {})
+    if vec_rs:
+        _events_together(b, s, vec_rs, vec_js)
+    if at_rs:
+        _accept_at_events(b, s, c, np.array(at_rs), at_js, np.array(at_t), np.array(at_lo), A, tA, t_new, yA, y_new,
+                          K, mA, lamA, f_new, g_new)
+
+
+def _accept_at_events(b: _Batch, s: BatchState, c: Counters, ii, jss, t_e, t_lo, A, tA, t_new, yA, y_new, K, mA,
+                      lamA, f_new, g_new):
+    """Accept the steps of the deferred columns ``ii`` up to their events at ``t_e`` (their
+    state there from the steps' dense output, evaluated afresh under the held modes), then
+    apply the events: the crossings of ``jss`` across at ``t_e`` (the earliest always).
+    Output times from ``t_lo`` (the near end of an event's root bracket) on are at the
+    event and follow it."""
+    rs = A[ii]
+    live = s.active[rs]
+    ii, rs, t_e, t_lo = ii[live], rs[live], t_e[live], t_lo[live]
+    jss = [js for js, ok in zip(jss, live.tolist()) if ok]
+    if rs.size == 0:
+        return
+    t_e = np.minimum(t_e, t_new[ii])
+    at_end = t_e >= t_new[ii]
+    y_e = b.method.dense_batch(tA[ii], t_new[ii], yA[:, ii], y_new[:, ii], K[:, :, ii], t_e)
+    y_e[:, at_end] = y_new[:, ii][:, at_end]
+    pf = _PairField(b, rs, np.zeros(rs.size, dtype=int), mA[:, ii].copy(), lamA[:, ii].copy(), tA[ii], t_new[ii],
+                    yA[:, ii], y_new[:, ii], K[:, :, ii])
+    with np.errstate(all="ignore"):
+        f_e, g_e = pf.field(t_e, y_e)
+    f_e = np.array(f_e, dtype=float)
+    g_e = np.asarray(g_e, dtype=float).reshape(b.M, rs.size).copy()
+    c.nfev[rs] += 1
+    sliding = isinstance(pf.field, sl.SlidingFieldBatch)
+    raw_e = pf.field.raw if sliding else None
+    good = np.isfinite(f_e).all(axis=0) & np.isfinite(g_e).all(axis=0)
+    for k in np.flatnonzero(~good).tolist():
+        r = int(rs[k])
+        b.stop(s, r, f"a derivative is not finite (NaN or Inf) at T={t_e[k]:.9g}",
+               (float(t_e[k]), y_e[:, k].tolist(), b.p_runs[r], mA[:, ii[k]].copy(), lamA[:, ii[k]].copy()))
+    # ---- the steps, accepted up to the events
+    t_old, y_old = tA[ii], yA[:, ii]
+    s.t[rs], s.y[:, rs], s.f0[:, rs], s.g0[:, rs] = t_e, y_e, f_e, g_e
+    hs = t_e - t_old
+    c.steps[rs] += 1
+    c.h_min[rs] = np.minimum(c.h_min[rs], hs)
+    c.h_max[rs] = np.maximum(c.h_max[rs], hs)
+    if sliding:
+        sl_rows = mA[:, ii] == sl.MODE_SLIDING
+        lam_r = s.lam[:, rs]
+        lam_r[sl_rows] = np.clip(raw_e[sl_rows], 0.0, 1.0)
+        s.lam[:, rs] = lam_r
+        c.sliding_time[rs] += np.where(sl_rows.any(axis=0), hs, 0.0)
+    out = b.out
+    t_out = np.minimum(t_e, np.nextafter(t_lo, -np.inf))  # the outputs before the event's bracket
+    ks = (out.next[rs] <= t_out).nonzero()[0]
+    if ks.size:
+        iik = ii[ks]
+        y_out = b.method.dense_batch(t_old[ks], t_new[iik], y_old[:, ks], y_new[:, iik], K[:, :, iik], t_out[ks])
+        y_out = np.where(t_out[ks] == t_e[ks], y_e[:, ks], y_out)
+        out.write_steps(b.method.dense_batch, rs[ks], t_old[ks], t_new[iik], y_old[:, ks], y_new[:, iik],
+                        K[:, :, iik], s.m, s.lam, t_out[ks], y_out)
+    if b.has_memory:
+        K_s, t1, y1, dense = K[:, :, ii], t_new[ii], y_new[:, ii], b.method.dense_batch
+        b.system.accept(b.ctx, rs, t_e, y_e, sl.take_params(b.p, rs), s.m[:, rs], s.lam[:, rs],
+                        dense=lambda ts: dense(t_old, t1, y_old, y1, K_s, ts))
+    s.dg_ok[rs] = False
+    # ---- the events: the crossings across at the event (the earliest one by construction)
+    ev_rs, ev_js, ev_raw = [], [], []
+    for k, (r, js) in enumerate(zip(rs.tolist(), jss)):
+        if not s.active[r]:
+            continue
+        m_r = mA[:, ii[k]]
+        keep = []
+        for q, j in enumerate(js):
+            if q == 0:
+                keep.append(j)
+            elif m_r[j] == sl.MODE_SLIDING:
+                if raw_e[j, k] < 0.0 or raw_e[j, k] > 1.0:
+                    keep.append(j)
+            elif ev.disagrees(int(m_r[j]), float(g_e[j, k])):
+                keep.append(j)
+        ev_rs.append(r), ev_js.append(keep)
+        ev_raw.append({j: float(raw_e[j, k]) for j in keep} if sliding else {})
+    _after_steps(b, s, rs, t_e, (ev_rs, ev_js, ev_raw))
+    good = np.array([b.runs[r].status == "ok" for r in rs.tolist()], dtype=bool)
+    due = good & (out.next[rs] <= t_e)  # an output time at the event (in its root bracket) follows it
+    while due.any():
+        rd = rs[due]
+        out.store(rd, s.y[:, rd], s.m, s.lam)
+        due = good & (out.next[rs] <= t_e)
+
+
+def _apply_events(b: _Batch, s: BatchState, rs, jss, raws):
+    """The events of crossings ``jss[k]`` of runs ``rs[k]`` at their current point (the
+    vectorised rules where they apply, else run by run)."""
+    vec_rs, vec_js = [], []
+    for r, js, raw in zip(rs, jss, raws):
+        if not s.active[r]:
+            continue
+        if sw.vectorisable(b.runs[r].log, js, s.m[:, r], s.t[r], b.ctx):
+            vec_rs.append(r)
+            vec_js.append(js)
+        else:
             _event_run(b, s, r, js, raw)
     if vec_rs:
         _events_together(b, s, vec_rs, vec_js)
@@ -926,6 +1136,7 @@ def _excursion_brackets(func, t_a, t_b, fb, mode):
 
 def _refresh(b: _Batch, s: BatchState, r):
     """A fresh single-run evaluation of run ``r`` under its current modes."""
+    s.dg_ok[r] = False
     field = sw.held_field(b.system.rhs_scalar, b.p_runs[r], s.m[:, r].tolist(), s.lam[:, r].tolist(), view(b.ctx, [r]))
     dy, g = sw.safe_eval(field, float(s.t[r]), list(s.y[:, r]))
     b.runs[r].log.stats["nfev"] += 1
@@ -954,6 +1165,7 @@ def _take_outcome(b: _Batch, s: BatchState, r, outcome: sw.EventOutcome, m_r, la
     """Run ``r`` goes on from an event's outcome (modes ``m_r``, ``lam_r``), or ends at a FIN."""
     run = b.runs[r]
     t_r = float(s.t[r])
+    s.dg_ok[r] = False
     s.y[:, r] = outcome.y  # a WHEN event's resets (also when they reached a FIN)
     if outcome.finished:
         run.message = sw.fin_message(b.flags, js or [e[1] for e in run.log.events[-1:]], t_r, run.log.events)
@@ -962,12 +1174,18 @@ def _take_outcome(b: _Batch, s: BatchState, r, outcome: sw.EventOutcome, m_r, la
         return
     s.m[:, r], s.lam[:, r] = m_r, lam_r
     s.f0[:, r], s.g0[:, r] = outcome.f0, outcome.g0
+    if not b.fixed:
+        cfg = b.settings[r]
+        h, n = sw.restart_step(outcome, t_r, float(s.h[r]), b.method, cfg.rtol, cfg.atol, cfg.dtmax)
+        s.h[r] = h
+        run.log.stats["nfev"] += n
     b.seed_breaks(s, r, t_r)
 
 
 def _scheduled_run(b: _Batch, s: BatchState, r, js):
     """The scheduled zero of time-only crossings ``js`` of run ``r``, landed on."""
     run = b.runs[r]
+    s.dg_ok[r] = False
     m_r, lam_r = s.m[:, r].tolist(), s.lam[:, r].tolist()
     y_r = s.y[:, r].tolist()
     try:
@@ -1062,7 +1280,7 @@ def _finish(b: _Batch, s: BatchState, c: Counters, r, wall_share) -> RunResult:
     stats = {k: (int(v[r]) if v.dtype.kind == "i" else float(v[r])) for k, v in counters.items()}
     log = run.log
     stats["nfev"] += log.stats["nfev"]
-    stats["event_retakes"] = log.stats["event_retakes"]
+    stats["interior_evaluations"] = log.stats["interior_evaluations"]
     stats["root_evaluations"] = log.stats["root_evaluations"]
     stats["time_search_evaluations"] = log.stats["time_search_evaluations"]
     stats["events"] = len(log.events)

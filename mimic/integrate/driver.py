@@ -163,7 +163,7 @@ def integrate(system: System, p, *, t0=0.0, t_end, dt_out, rtol=1e-6, atol=1e-9,
                            delays=_delays_of(system, p, r))
 
     settings = [settings_for(r) for r in range(R)]
-    if R == 1 or engine == "scalar" or (engine == "auto" and R < BATCH_MIN_RUNS):
+    if engine == "scalar" or (engine == "auto" and R < BATCH_MIN_RUNS):
         from mimic.integrate.scalar import run_scalar
 
         results = []

@@ -2,16 +2,18 @@
 
 The loop (per iteration, :func:`run_scalar`):
 
-1. **propose** the step end: ``t + h``, clipped to the end time, a breaking time, a
-   scheduled time-only zero, or a pending event to land on;
+1. **propose** the step end: ``t + h``, clipped to the end time, a breaking time or a
+   scheduled time-only zero;
 2. **trial step** with the modes held (the method's stepper);
 3. **error test** (the method's controller): reject and shrink, or go on;
-4. **fired test** (:mod:`mimic.integrate.switching`): a crossing that disagrees with its
-   mode at the step end is located on the dense output and the step re-taken to end
-   just before the root;
+4. **crossings** (:mod:`mimic.integrate.switching`, the rules of
+   :mod:`mimic.integrate.rules`): a crossing that disagrees with its mode at the step
+   end, or dips across inside the step, is located on the step's dense output; the step
+   is then accepted up to the event, the far end of the root's bracket, its state there
+   read off the dense output;
 5. **accept**: outputs from the dense output, memory, the next step size; then the
-   event landed on (flip, slide, reset, FIN) or the scheduled zero, and a fresh
-   evaluation under the new modes;
+   event (flip, slide, reset, FIN) or the scheduled zero, and a fresh evaluation under
+   the new modes;
 6. with ``method="auto"``, **stiffness**: the run moves to Radau IIA when the explicit
    step is limited by stability, and back (:mod:`mimic.integrate.stiffness`).
 
@@ -48,9 +50,9 @@ _Failure = sw.RunFailure
 class RunState:
     """One run between two iterations of the loop.
 
-    ``f0, g0``: the field's derivatives and crossing values at ``(t, y)``; ``h`` the next
-    step (s); ``pending``: ``(t_land, [j])``, a re-taken step's landing just before the
-    root of crossings ``j``; ``scheduled``: ``(t_zero, [j])``, the next zero of time-only
+    ``f0, g0``: the field's derivatives and crossing values at ``(t, y)``; ``dg0``: the
+    crossings' time derivatives there (None: not known, as after an event); ``h`` the
+    next step (s); ``scheduled``: ``(t_zero, [j])``, the next zero of time-only
     crossings; ``time_checked``: time-only crossings have no zero before this time;
     ``i_break``: index of the next breaking time; ``method``/``stepper``: the method
     in use and its stepper (its own memory for an implicit method).
@@ -66,7 +68,7 @@ class RunState:
     field: object
     method: object
     stepper: object
-    pending: tuple | None = None
+    dg0: list | None = None
     scheduled: tuple | None = None
     time_checked: float = 0.0
     i_break: int = 0
@@ -89,12 +91,24 @@ class _Outputs:
         self.y[:, self.k], self.m[:, self.k], self.lam[:, self.k] = y, m, lam
         self.k += 1
 
-    def step(self, dense, t_lo, t_hi, y_lo, y_hi, K, m, lam):
-        """Outputs at the output times in ``(t_lo, t_hi]`` from the step's dense output."""
+    def until(self, t, y, m, lam):
+        """The state ``y`` (after an event at ``t``) at every output time up to ``t``."""
+        while self.k < self.n and self.t[self.k] <= t:
+            self.point(y, m, lam)
+
+    def step(self, dense, t_lo, t_hi, y_lo, y_hi, K, m, lam, t_stop=None, y_stop=None, before=None):
+        """Outputs at the output times in ``(t_lo, t_hi]`` from the step's dense output
+        (up to ``t_stop``, with the state ``y_stop`` there, for a step accepted up to an
+        event inside it; only the times before ``before``, the near end of the event's
+        root bracket: the later ones are at the event and follow it, :meth:`until`)."""
         out_t, k = self.t, self.k
-        while k < self.n and out_t[k] <= t_hi:
+        if t_stop is None:
+            t_stop, y_stop = t_hi, y_hi
+        if before is not None and before <= t_stop:
+            t_stop = math.nextafter(before, -math.inf)
+        while k < self.n and out_t[k] <= t_stop:
             tk = out_t[k]
-            self.y[:, k] = y_hi if tk == t_hi else dense(t_lo, t_hi, y_lo, y_hi, K, tk)
+            self.y[:, k] = y_stop if tk == t_stop else dense(t_lo, t_hi, y_lo, y_hi, K, tk)
             self.m[:, k] = m
             self.lam[:, k] = lam
             k += 1
@@ -111,8 +125,8 @@ class _Run:
         self.N = system.n_states
         self.log = sw.RunLog.for_run(cfg.flags, cfg.t0, cfg.t_end, actions=cfg.actions,
                                      stats=dict(steps=0, rejected=0, nfev=0, events=0, sliding_time=0.0,
-                                                h_min=math.inf, h_max=0.0, event_retakes=0, root_evaluations=0,
-                                                time_search_evaluations=0))
+                                                h_min=math.inf, h_max=0.0, root_evaluations=0,
+                                                interior_evaluations=0, time_search_evaluations=0))
         self.stats = self.log.stats
         self.state_crossings = [fl.index for fl in cfg.flags if not fl.time_only]
         self.time_crossings = [fl.index for fl in cfg.flags if fl.time_only]
@@ -212,7 +226,7 @@ def _start(run: _Run, y, out: _Outputs) -> RunState:
 
 def _propose(run: _Run, s: RunState):
     """The trial step's end ``t_new`` and whether it was clipped (to the end, a breaking
-    time, a pending landing or a scheduled zero: such a step does not set the next ``h``)."""
+    time or a scheduled zero: such a step does not set the next ``h``)."""
     cfg = run.cfg
     t, h, t_end = s.t, s.h, cfg.t_end
     if cfg.h_fixed is not None:
@@ -224,8 +238,6 @@ def _propose(run: _Run, s: RunState):
         t_new, clipped = t_end, True
     if run.breaks and s.i_break < len(run.breaks) and run.breaks[s.i_break] < t_new:
         t_new, clipped = run.breaks[s.i_break], True
-    if s.pending is not None and s.pending[0] < t_new:
-        t_new, clipped = s.pending[0], True
     if run.time_crossings:
         if s.scheduled is None and t_new > s.time_checked:
             s.scheduled, n_probe, n_search = sw.probe_time_crossings(run.rhs, t, t_new, s.y, run.p, s.m, s.lam,
@@ -271,7 +283,6 @@ def _iteration(run: _Run, s: RunState, out: _Outputs) -> bool:
     floor = max(cfg.dtmin or 0.0, UNDERFLOW_RTOL * abs(t))
     if not good:
         stats["rejected"] += 1
-        s.pending = None
         shrink = control.NEWTON_SHRINK if newton_failed else NONFINITE_SHRINK
         if h_step * shrink > floor and cfg.h_fixed is None:
             s.h = h_step * shrink
@@ -288,33 +299,41 @@ def _iteration(run: _Run, s: RunState, out: _Outputs) -> bool:
         en = control.error_norm_scalar(err, y, y_new, cfg.rtol, cfg.atol)
         if en > 1.0:
             stats["rejected"] += 1
-            s.pending = None
             s.h = method.controller.after_reject_scalar(h_step, en)
             if s.h < floor:
                 raise _Failure(f"step-size underflow at T={t:.9g} (step {s.h:.3g} s)" + _advice(run, s),
                                (t, y, run.p, s.m, s.lam))
             return False
-    # ---- crossings at the step end
+    # ---- crossings in the step
+    dg1 = None
     if run.state_crossings:
-        fired = sw.fired_scalar(run.state_crossings, s.m, g_new, field, s.pending[1] if s.pending else None)
-        if fired:
-            return _fired(run, s, fired, t_new, y_new, g_new, K)
+        found, dg1, n, n_inside = sw.step_crossings_scalar(run.state_crossings, s.m, field, method.dense_scalar, t,
+                                                           t_new, y, y_new, K, s.f0, f_new, s.g0, g_new, s.dg0,
+                                                           run.log.just_switched(t))
+        stats["nfev"] += n
+        stats["root_evaluations"] += n - n_inside
+        stats["interior_evaluations"] += n_inside
+        if found is not None:
+            return _fired(run, s, out, found, t_new, y_new, f_new, g_new, K, h_step, en, clipped)
     # ---- accept
     _accept(run, s, out, t_new, y_new, f_new, g_new, K, h_step, en, clipped)
-    if s.pending is not None and s.t == s.pending[0]:
-        js = s.pending[1]
-        s.pending = None
-        if _event(run, s, js):
-            return True
+    s.dg0 = dg1
+    return _after_step(run, s)
+
+
+def _after_step(run: _Run, s: RunState) -> bool:
+    """A scheduled zero or a breaking point the accepted step ended on; True at a FIN."""
     if s.scheduled is not None and s.t == s.scheduled[0]:
         js = s.scheduled[1]
         s.scheduled = None
+        s.dg0 = None
         outcome = sw.apply_scheduled(run.system, run.log, js, s.t, s.y, run.p, s.m, s.lam, run.ctx, s.g0)
         if _take(run, s, outcome, js):
             return True
     if s.at_break:
         # A delayed value jumps here: the next step starts from the right of the jump.
         s.at_break = False
+        s.dg0 = None
         outcome = sw.restart_at_break(run.system, run.log, s.t, s.y, run.p, s.m, s.lam, run.ctx, s.g0)
         if outcome.y is not s.y:  # a WHEN fired at the jump: its resets, as after an event
             return _take(run, s, outcome, [])
@@ -322,39 +341,55 @@ def _iteration(run: _Run, s: RunState, out: _Outputs) -> bool:
     return False
 
 
-def _fired(run: _Run, s: RunState, fired, t_new, y_new, g_new, K) -> bool:
-    """Crossings fired in the trial step ``(s.t, t_new]``: leave the surface value at once,
-    apply an event found at the step start, or schedule the re-take that lands on the
-    earliest root. True when the run reached a FIN crossing."""
+def _fired(run: _Run, s: RunState, out: _Outputs, found: sw.StepCrossings, t_new, y_new, f_new, g_new, K, h_step,
+           en, clipped) -> bool:
+    """Crossings of the trial step ``(s.t, t_new]``: leave the surface value at once, apply
+    an event found at the step start, or accept the step up to the event (the far end of
+    its root's bracket, :mod:`mimic.integrate.rules`) and apply it there. True when the
+    run reached a FIN crossing."""
     m, stats = s.m, run.stats
-    zero_mode = [j for j in fired if m[j] == 0]
-    if zero_mode:
+    s.dg0 = None
+    if found.kind == "zero":
         # Leaving the surface value B: the departure is at the step start.
-        s.pending = None
-        outcome = sw.depart_zero(run.system, run.log, [(j, ev.sign_mode(g_new[j])) for j in zero_mode], s.t, s.y,
-                                 run.p, m, s.lam, run.ctx, s.g0)
+        js = [j for j, _ in found.departures]
+        outcome = sw.depart_zero(run.system, run.log, found.departures, s.t, s.y, run.p, m, s.lam, run.ctx, s.g0)
         if outcome is not None:  # a WHEN's relation became true as it left zero
-            return _take(run, s, outcome, zero_mode)
+            return _take(run, s, outcome, js)
         s.field = sw.held_field(run.rhs, run.p, m, s.lam, run.ctx)
         s.f0, s.g0 = s.field(s.t, s.y)
         stats["nfev"] += 1
-        s.pending = None
         return False
-    t_land, js_land, n_root = sw.locate_scalar(fired, s.field, s.method.dense_scalar, s.t, t_new, s.y, y_new, K, s.g0,
-                                               m, run.log.just_switched(s.t))
-    stats["root_evaluations"] += n_root
-    stats["nfev"] += n_root
-    if t_land <= s.t:
-        s.pending = None
-        return _event(run, s, js_land)
-    s.pending = (t_land, js_land)
-    stats["event_retakes"] += 1
-    return False
+    if found.kind == "now":
+        return _event(run, s, found.js)
+    t_e = found.t_event
+    field = s.field
+    if t_e >= t_new:
+        t_e, y_e, f_e, g_e = t_new, y_new, f_new, g_new
+        if isinstance(field, sl.SlidingFieldScalar):
+            field(t_e, y_e)  # its raw lam at the event
+            stats["nfev"] += 1
+    else:
+        y_e = s.method.dense_scalar(s.t, t_new, s.y, y_new, K, t_e)
+        f_e, g_e = sw.safe_eval(field, t_e, y_e)
+        stats["nfev"] += 1
+        if f_e is None:
+            raise _Failure(f"a derivative is not finite (NaN or Inf) at T={t_e:.9g}", (t_e, y_e, run.p, m, s.lam))
+    js = sw.across_at_event(found, m, g_e, field)
+    _accept(run, s, out, t_e, y_e, f_e, g_e, K, t_e - s.t, en, True, step_end=(t_new, y_new), before=found.t_before)
+    finished = _event(run, s, js)
+    out.until(s.t, s.y, s.m, s.lam)  # an output time at the event (in its root bracket) follows it
+    return finished or _after_step(run, s)
 
 
-def _accept(run: _Run, s: RunState, out: _Outputs, t_new, y_new, f_new, g_new, K, h_step, en, clipped):
+def _accept(run: _Run, s: RunState, out: _Outputs, t_new, y_new, f_new, g_new, K, h_step, en, clipped,
+            step_end=None, before=None):
+    """Accept the step up to ``t_new`` (state ``y_new``, evaluation ``f_new, g_new`` there);
+    ``step_end = (t1, y1)``: the trial step went on to ``t1`` and was cut at an event
+    inside it (its dense output still spans the whole trial step), whose root bracket
+    begins at ``before`` (the outputs from there on follow the event)."""
     cfg, stats = run.cfg, run.stats
     t_old, y_old = s.t, s.y
+    t1, y1 = step_end if step_end is not None else (t_new, y_new)
     s.t, s.y, s.f0, s.g0 = t_new, y_new, f_new, g_new
     stats["steps"] += 1
     if h_step < stats["h_min"]:
@@ -367,11 +402,11 @@ def _accept(run: _Run, s: RunState, out: _Outputs, t_new, y_new, f_new, g_new, K
         for j in field.sliding:
             s.lam[j] = sl.clip_unit(field.raw[j])
     if out.k < out.n and out.t[out.k] <= t_new:
-        out.step(s.method.dense_scalar, t_old, t_new, y_old, y_new, K, s.m, s.lam)
+        out.step(s.method.dense_scalar, t_old, t1, y_old, y1, K, s.m, s.lam, t_new, y_new, before)
     if run.ctx is not None:
         dense = s.method.dense_scalar
         run.system.accept(run.ctx, [0], t_new, y_new, run.p, s.m, s.lam,
-                          dense=lambda ts: dense(t_old, t_new, y_old, y_new, K, float(ts[0])))
+                          dense=lambda ts: dense(t_old, t1, y_old, y1, K, float(ts[0])))
     method = s.method
     if method.adaptive and cfg.h_fixed is None and not clipped:
         s.h = method.controller.after_accept_scalar(h_step, en)
@@ -383,7 +418,7 @@ def _accept(run: _Run, s: RunState, out: _Outputs, t_new, y_new, f_new, g_new, K
         while s.i_break < len(run.breaks) and run.breaks[s.i_break] <= t_new:
             s.i_break += 1
     monitor = run.monitor
-    if monitor is not None and monitor.due(method):
+    if monitor is not None and step_end is None and monitor.due(method):
         switch_to = monitor.observe(method, s.stepper, h_step, t_new, y_old, y_new, f_new, K)
         if switch_to is not None:
             s.method = method_named(switch_to)
@@ -405,6 +440,9 @@ def _take(run: _Run, s: RunState, outcome: sw.EventOutcome, js) -> bool:
         run.fin = sw.fin_message(run.cfg.flags, js or [e[1] for e in run.log.events[-1:]], s.t, run.log.events)
         return True
     s.field, s.f0, s.g0 = outcome.field, outcome.f0, outcome.g0
+    if run.cfg.h_fixed is None:
+        s.h, n = sw.restart_step(outcome, s.t, s.h, s.method, run.cfg.rtol, run.cfg.atol, run.cfg.dtmax)
+        run.stats["nfev"] += n
     run.seed_breaks(s, s.t)
     return False
 

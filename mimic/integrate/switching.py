@@ -38,7 +38,7 @@ from typing import Callable, Mapping
 
 import numpy as np
 
-from mimic.integrate import events as ev, sliding as sl
+from mimic.integrate import events as ev, rules, sliding as sl
 
 #: Exceptions a hand-written or pure-Python right-hand side raises where IEEE gives inf/NaN.
 NUMERIC_FAULTS = (ArithmeticError, ValueError)
@@ -92,13 +92,13 @@ class RunFailure(Exception):
 @dataclass
 class RunLog:
     """One run's switching record: its crossings' flags, event list
-    ``[(t, j, old, new)]``, chattering guard, counters (``nfev``, ``event_retakes``,
+    ``[(t, j, old, new)]``, chattering guard, counters (``nfev``, ``interior_evaluations``,
     ``root_evaluations``, added to by the rules) and the event actions by crossing."""
 
     flags: tuple
     guard: ev.ChatterGuard
     events: list = dc_field(default_factory=list)
-    stats: dict = dc_field(default_factory=lambda: dict(nfev=0, event_retakes=0, root_evaluations=0,
+    stats: dict = dc_field(default_factory=lambda: dict(nfev=0, interior_evaluations=0, root_evaluations=0,
                                                         time_search_evaluations=0))
     actions: Mapping[int, Reset] = dc_field(default_factory=dict)
 
@@ -119,13 +119,30 @@ class RunLog:
 class EventOutcome:
     """What :func:`apply_event` leaves: the field under the new modes and its first
     evaluation ``(f0, g0)`` at ``(t, y)``; ``y`` is the state after the crossings'
-    actions (the same list when none acted); ``finished``: a FIN crossing ended the run."""
+    actions (the same list when none acted); ``finished``: a FIN crossing ended the run;
+    ``reset``: a WHEN event reset states (the integration restarts from a new state, with
+    a first step chosen afresh: :func:`restart_step`)."""
 
     field: object
     f0: list | None
     g0: list | None
     y: list
     finished: bool
+    reset: bool = False
+
+
+def restart_step(outcome: EventOutcome, t, h, method, rtol, atol, dtmax=None):
+    """The step after an event: ``h`` as before, no longer than the first step of a start
+    from the new state when resets made one (a bouncing ball leaving the floor at a tenth
+    of its last speed flies a hundredth as long). ``(h, n_evaluations)``."""
+    if not outcome.reset or outcome.field is None:
+        return h, 0
+    from mimic.integrate import control
+
+    h_new = control.initial_step_scalar(outcome.field, t, outcome.y, outcome.f0, method.order, rtol, atol)
+    if dtmax is not None:
+        h_new = min(h_new, dtmax)
+    return min(h, h_new), 1
 
 
 # ----------------------------------------------------------------------------- fields
@@ -165,57 +182,115 @@ def raw_of(field) -> dict:
     return dict(field.raw) if isinstance(field, sl.SlidingFieldScalar) else {}
 
 
-# ----------------------------------------------------------------------------- fired test
+# ----------------------------------------------------------------------------- a step's crossings
 
 
-def fired_scalar(state_crossings, m, g_new, field, landing):
-    """The state crossings whose value at the step end disagrees with the held mode (a
-    sliding one: whose ``lam`` left [0, 1]); ``landing``: crossings the step lands on."""
-    fired = []
+@dataclass
+class StepCrossings:
+    """What a trial step's crossings say (:func:`step_crossings_scalar`).
+
+    ``kind``: ``"zero"`` (crossings held on their surface, mode 0, leave it: ``departures``
+    ``[(j, new mode)]`` at the step start), ``"now"`` (crossings ``js`` across at the step
+    start that never came back to their side: their event is at the start) or ``"at"``
+    (the earliest root of the step, crossing ``first``, bracketed by
+    ``[t_before, t_event]``: the event is at ``t_event``, the far end, and ``candidates``
+    are the crossings with a root in the step, which fire with it if they are across
+    there)."""
+
+    kind: str
+    js: list = dc_field(default_factory=list)
+    t_event: float = 0.0
+    t_before: float = 0.0
+    first: int = -1
+    candidates: list = dc_field(default_factory=list)
+    departures: list = dc_field(default_factory=list)
+
+
+def fired_matrix(mA, g_new, raw, state_rows, odd=False):
+    """The end test of a batch: ``(M, R)`` booleans, a state crossing whose value at the
+    step end disagrees with its held mode (a sliding one: whose ``lam`` left [0, 1]).
+    ``odd``: every mode is -1 or +1 and every crossing a state crossing."""
+    if odd:  # mode * g < 0 is the rule below for modes -1/+1 (NaN and -0.0 do not fire)
+        return (mA * g_new) < 0.0
+    fire = np.zeros(mA.shape, dtype=bool)
+    ms, gs = mA[state_rows], g_new[state_rows]
+    f = ((ms == 1) & (gs < 0)) | ((ms == -1) & (gs > 0)) | ((ms == 0) & (gs != 0))
+    if raw is not None:
+        rs = raw[state_rows]
+        f |= (ms == sl.MODE_SLIDING) & ((rs < 0) | (rs > 1))
+    fire[state_rows] = f
+    return fire
+
+
+def end_derivatives(field, t, t_new, y, y_new, f0, f_new, g0, g_new, dg0):
+    """The crossings' time derivatives at both ends of a step, by differences along the
+    field (:func:`mimic.integrate.rules.derivative_step`: ``g`` at ``t_new - e`` on the
+    state ``y_new - e f_new``, and at ``t + e`` on ``y + e f0`` when ``dg0`` is not given,
+    as after an event): ``(dg0, dg1, n_evaluations)``."""
+    n = 0
+    eps = rules.derivative_step(t_new, t_new - t)
+    g_b = field(t_new - eps, [a - eps * b for a, b in zip(y_new, f_new)])[1]
+    n += 1
+    dg1 = [(a - b) / eps for a, b in zip(g_new, g_b)]
+    if dg0 is None:
+        g_a = field(t + eps, [a + eps * b for a, b in zip(y, f0)])[1]
+        n += 1
+        dg0 = [(a - b) / eps for a, b in zip(g_a, g0)]
+    return dg0, dg1, n
+
+
+def step_crossings_scalar(state_crossings, m, field, dense, t, t_new, y, y_new, K, f0, f_new, g0, g_new, dg0,
+                          just_switched=False):
+    """The crossings of one run's trial step ``(t, t_new]`` under its held modes ``m``
+    (:mod:`mimic.integrate.rules`): ``(found, dg1, n_evaluations, n_interior)``, ``found`` a
+    :class:`StepCrossings` or None, ``dg1`` the crossings' derivatives at the step end when
+    the interior was searched (None otherwise), ``n_interior`` the evaluations of that search.
+
+    ``dense(t0, t1, y0, y1, K, t)`` is the step's dense output; ``f0, f_new`` the field at its
+    ends; ``dg0`` the derivatives at the step start (None: unknown). Crossings whose roots lie within the time tolerance of
+    the earliest one are candidates to switch with it (two switches on one variable)."""
+    fired, zero, inside = [], [], []
     for j in state_crossings:
-        if landing and j in landing:
-            continue
         mj = m[j]
         if mj == sl.MODE_SLIDING:
             raw = field.raw[j]
             if raw < 0.0 or raw > 1.0:
                 fired.append(j)
+        elif mj == 0:
+            if g_new[j] != 0.0:
+                zero.append(j)
         elif ev.disagrees(mj, g_new[j]):
             fired.append(j)
-    return fired
+        elif not ev.disagrees(mj, g0[j]):
+            inside.append(j)  # both ends on its side: a window inside the step?
+    if zero:
+        return StepCrossings("zero", departures=[(j, ev.sign_mode(g_new[j])) for j in zero]), None, 0, 0
+    if not (fired or inside):
+        return None, None, 0, 0
+    n_total, n_inside, dg1 = 0, 0, None
+    h = t_new - t
+    xtol = ev.ROOT_RTOL * (abs(t_new) if abs(t_new) > abs(h) else abs(h)) + 1e-300
+    roots, now = [], []
 
+    def crossing_at(tt, j):
+        return field(tt, dense(t, t_new, y, y_new, K, tt))[1][j]
 
-def fired_matrix(mA, g_new, raw, state_rows, landing_cols, landing_js, odd=False):
-    """:func:`fired_scalar` over a batch: ``(M, R)`` booleans (the crossings a re-taken
-    step lands on, ``landing_js`` of columns ``landing_cols``, excepted). ``odd``: every
-    mode is -1 or +1 and every crossing a state crossing."""
-    if odd:  # mode * g < 0 is the rule below for modes -1/+1 (NaN and -0.0 do not fire)
-        fire = (mA * g_new) < 0.0
-    else:
-        fire = np.zeros(mA.shape, dtype=bool)
-        ms, gs = mA[state_rows], g_new[state_rows]
-        f = ((ms == 1) & (gs < 0)) | ((ms == -1) & (gs > 0)) | ((ms == 0) & (gs != 0))
-        if raw is not None:
-            rs = raw[state_rows]
-            f |= (ms == sl.MODE_SLIDING) & ((rs < 0) | (rs > 1))
-        fire[state_rows] = f
-    for c, js in zip(landing_cols, landing_js):
-        fire[js, c] = False
-    return fire
-
-
-# ----------------------------------------------------------------------------- location
-
-
-def locate_scalar(fired, field, dense, t, t_new, y, y_new, K, g0, m, just_switched=False):
-    """The earliest root among the fired crossings on the dense output ``dense(t0, t1, y0, y1, K, t)``
-    of the trial step: ``(t_land, [j...], n_evaluations)``.
-
-    Crossings whose roots lie within the time tolerance of the earliest one switch
-    together (two switches on the same variable, like VCF and DCF on SC).
-    """
-    roots, n_total = [], 0
-    xtol = float(ev.root_tolerance(t_new, t_new - t))
+    if inside and rules.resolvable(t, t_new):
+        dg0, dg1, n_inside = end_derivatives(field, t, t_new, y, y_new, f0, f_new, g0, g_new, dg0)
+        w_min = ev.TIME_SEARCH_MIN_TOLS * xtol
+        for j in inside:
+            s = m[j]
+            u0, u1, du0, du1 = s * g0[j], s * g_new[j], s * dg0[j], s * dg1[j]
+            if not rules.suspect(u0, u1, du0, du1, h):
+                continue
+            bracket, k = rules.search_dip(lambda tt, j=j, s=s: s * crossing_at(tt, j), t, t_new, u0, u1, du0, du1,
+                                          w_min)
+            n_inside += k
+            if bracket is not None:
+                ta, ua, tb, ub = bracket
+                lo, hi, _ = ev.illinois(lambda tt, j=j: crossing_at(tt, j), ta, tb, s * ua, s * ub, xtol)
+                n_inside += _
+                roots.append((lo, hi, j))
     for j in fired:
         if m[j] == sl.MODE_SLIDING:
             raw_end = field.raw[j]
@@ -225,53 +300,58 @@ def locate_scalar(fired, field, dense, t, t_new, y, y_new, K, g0, m, just_switch
                 field(tt, dense(t, t_new, y, y_new, K, tt))
                 return field.raw[j] - bound
 
-            fa, fb = _raw_at_start(field, j, t, y) - bound, raw_end - bound
+            field(t, y)
+            fa, fb = field.raw[j] - bound, raw_end - bound
+            n_total += 1
         else:
-
             def func(tt, j=j):
-                return field(tt, dense(t, t_new, y, y_new, K, tt))[1][j]
+                return crossing_at(tt, j)
 
-            fa, fb = g0[j], _g_end(field, t_new, y_new, j)
-        t_left = t
-        if just_switched and m[j] != sl.MODE_SLIDING and fa != 0.0 and (fa > 0) != (fb > 0):
-            # The step starts at an event applied there: g is ~0 by rounding at its start
-            # and a secant from that end lands on the noise beside it. Bracket from the
-            # samples (a grazing contact enters the new side and leaves it in the step).
+            fa, fb = g0[j], g_new[j]
+        t_left, t_right = t, t_new
+        agrees_at_start = m[j] != sl.MODE_SLIDING and fa != 0.0 and not ev.disagrees(m[j], fa)
+        if m[j] != sl.MODE_SLIDING and (not agrees_at_start or just_switched):
+            # Across at the start too (rule 3 of mimic.integrate.rules): the crossing fires
+            # where it first leaves its side after having been on it inside the step, else
+            # at once. After an event applied at the step start the bracket is taken from
+            # samples as well: a secant from a start a rounding error off zero would land on
+            # the noise beside it (a grazing contact enters its side and leaves it again).
             bracket = ev.excursion_bracket(func, t, t_new, m[j])
             n_total += ev.EXCURSION_SAMPLES + 1
-            if bracket is not None:
-                t_left, fa, t_new_j, fb = bracket
-                ta, _, n = ev.illinois(func, t_left, t_new_j, fa, fb, xtol)
-                n_total += n
-                roots.append((ta, j))
-                continue
-        if fa == 0.0 or (fa > 0) == (fb > 0):
-            # Both ends on the far side. Either the run went over to the held mode's side
-            # and came back within the step (a brief excursion after a switch, the step
-            # having started a rounding error short of the surface), or it never did.
-            bracket = None if m[j] == sl.MODE_SLIDING else ev.excursion_bracket(func, t, t_new, m[j])
-            n_total += ev.EXCURSION_SAMPLES + 1
             if bracket is None:
-                roots.append((t, j))  # reversed at once: the switch happens at the step start
-                continue
-            t_left, fa, t_new_j, fb = bracket
-        else:
-            t_new_j = t_new
-        ta, _, n = ev.illinois(func, t_left, t_new_j, fa, fb, xtol)
+                if not agrees_at_start:
+                    now.append(j)
+                    continue
+            else:
+                t_left, fa, t_right, fb = bracket
+        lo, hi, n = ev.illinois(func, t_left, t_right, fa, fb, xtol)
         n_total += n
-        roots.append((ta, j))
-    t_land = min(r[0] for r in roots)
-    together = [j for ta, j in roots if ta <= t_land + xtol]
-    return t_land, together, n_total
+        roots.append((lo, hi, j))
+    n_total += n_inside
+    if now:
+        return StepCrossings("now", js=now), dg1, n_total, n_inside
+    if not roots:
+        return None, dg1, n_total, n_inside
+    lo, hi, first = min(roots)
+    candidates = [j for ta, _, j in roots if ta <= lo + xtol]
+    return (StepCrossings("at", t_event=rules.event_time(lo, hi), t_before=lo, first=first, candidates=candidates),
+            dg1, n_total, n_inside)
 
 
-def _raw_at_start(field, j, t, y):
-    field(t, y)
-    return field.raw[j]
-
-
-def _g_end(field, t_new, y_new, j):
-    return field(t_new, y_new)[1][j]
+def across_at_event(found: StepCrossings, m, g_e, field) -> list:
+    """The crossings that switch at ``found.t_event``: the earliest one, and the other
+    candidates whose value there is across (a sliding one: whose ``lam`` is out of [0, 1])."""
+    js = []
+    for j in found.candidates:
+        if j == found.first:
+            js.append(j)
+        elif m[j] == sl.MODE_SLIDING:
+            raw = field.raw[j]
+            if raw < 0.0 or raw > 1.0:
+                js.append(j)
+        elif ev.disagrees(m[j], g_e[j]):
+            js.append(j)
+    return js
 
 
 #: The search of a step that starts on a time-only zero just landed on begins this many
@@ -548,13 +628,6 @@ def apply_event(system, log: RunLog, js, t, y, p, m, lam, ctx, raw, g_before) ->
     return EventOutcome(field, f0, g0, y, False)
 
 
-#: After a reset, the event's own crossing takes the side the new motion is on this many
-#: root tolerances after the event: the step landed a root tolerance short of the root, so
-#: the crossing's sign at the event itself is a rounding error (a bouncing ball is at
-#: X = +1e-16 going up, a counter's X - 1 at -1e-16 still going up).
-RESET_LOOKAHEAD_TOLS = 64.0
-
-
 #: A cascade of WHEN events at one instant (a reset moving another event's condition across
 #: zero, which fires at once: :func:`jumped_resets`) that goes on for more than this many
 #: rounds per event of the deck never ends: each round fires at least one event, and a
@@ -596,7 +669,7 @@ def apply_resets(system, log: RunLog, resets, own, t, y, p, m_before, m, lam, ct
         g_round = g_before
         y, finished, g_before = _reset_round(system, log, resets, own, t, y, p, m_before, m, lam, ctx, g_before)
         if finished:
-            return EventOutcome(None, None, None, y, True)
+            return EventOutcome(None, None, None, y, True, reset=True)
         last, resets = resets, jumped_resets(log, g_round, g_before, own)
         if not resets:
             break
@@ -616,7 +689,7 @@ def apply_resets(system, log: RunLog, resets, own, t, y, p, m_before, m, lam, ct
     if f0 is None:
         raise RunFailure(f"a derivative is not finite (NaN or Inf) at T={t:.9g} after the reset of "
                          f"{last[0].describe}", (t, list(y), p, list(m), list(lam)))
-    return EventOutcome(field, f0, g0, y, False)
+    return EventOutcome(field, f0, g0, y, False, reset=True)
 
 
 def _reset_round(system, log: RunLog, resets, own, t, y, p, m_before, m, lam, ctx, g_before):
@@ -638,12 +711,10 @@ def _reset_round(system, log: RunLog, resets, own, t, y, p, m_before, m, lam, ct
     # off its side (the step landed a root tolerance short of its root) is left alone.
     others = [fl for fl in flags if not fl.time_only and fl.index not in own]
     m_new, changed, nf, (dy, g_new) = ev.settle_jumps_scalar(rhs, t, y, p, m, lam, ctx, others, g_before)
-    delta = RESET_LOOKAHEAD_TOLS * float(ev.root_tolerance(t, 0.0)) + 1e-300
-    _, g_ahead = rhs(t + delta, [a + delta * b for a, b in zip(y, dy)], p, m_new, lam, ctx)
-    log.stats["nfev"] += nf + 1
-    for j in own:
-        side = ev.sign_mode(g_ahead[j])
-        if side != 0 and side != m_new[j]:
+    log.stats["nfev"] += nf
+    for j in own:  # the events' own crossings: rule 4 of mimic.integrate.rules
+        side = rules.side_after_reset(m_new[j], g_before[j], g_new[j])
+        if side != m_new[j]:
             m_new[j] = side
             changed.append(j)
     finished = False
@@ -718,7 +789,7 @@ def vectorisable(log: RunLog, js, m_col, t, ctx=None) -> bool:
 VECTOR_EVENTS = True
 
 
-def apply_events_batch(system, rs, jss, logs, t, y, f0, g0, m, lam, p, p_runs, finished=None) -> list:
+def apply_events_batch(system, rs, jss, logs, t, y, f0, g0, m, lam, p, p_runs, finished=None, restarts=None) -> list:
     """:func:`apply_event` for several runs of a batch at once (each :func:`vectorisable`;
     no memory): the same rules, each batch evaluation column by column, so that a run's
     result does not depend on the other runs of the group. ``logs[r]`` is run ``r``'s
@@ -726,7 +797,8 @@ def apply_events_batch(system, rs, jss, logs, t, y, f0, g0, m, lam, p, p_runs, f
     Returns the runs that failed: ``[(r, message, fault)]``. A run where the switch made a
     WHEN's relation true (:func:`jumped_resets`) goes on through the single-run rules
     (:func:`fire_jumped`): its state ``y`` is updated, and ``r`` appended to ``finished``
-    when its resets reached a FIN.
+    when its resets reached a FIN; ``(r, outcome)`` appended to ``restarts`` when they reset
+    its state (:func:`restart_step`).
 
     Its numbers are those of ``rhs_batch``, which rounds differently from ``rhs_scalar``
     (last bits), so trajectories move by ~1e-5 relative against the run-by-run path (as
@@ -858,6 +930,8 @@ def apply_events_batch(system, rs, jss, logs, t, y, f0, g0, m, lam, p, p_runs, f
             alive[k] = False
             continue
         y[:, r] = outcome.y
+        if restarts is not None and outcome.reset and not outcome.finished:
+            restarts.append((r, outcome))
         if outcome.finished:
             m[:, r], lam[:, r] = m_k, lam_k
             if finished is not None:

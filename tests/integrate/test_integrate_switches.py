@@ -67,7 +67,8 @@ def test_bouncing_contact_events_at_closed_form_times():
     assert len(got) == 6
     np.testing.assert_allclose(got, expected, atol=1e-8)
     assert [e[3] for e in run.events] == [-1, 1, -1, 1, -1, 1]
-    assert run.stats["event_retakes"] == 6
+    # Each contact is located on its step's dense output (a few secant steps), not re-taken.
+    assert run.stats["root_evaluations"] <= 6 * 12
 
 
 def test_time_only_switch_is_scheduled_without_rejection():
@@ -75,7 +76,7 @@ def test_time_only_switch_is_scheduled_without_rejection():
     assert run.ok and len(run.events) == 1
     t_switch = run.events[0][0]
     assert t_switch == pytest.approx(1.0, abs=1e-11)
-    assert run.stats["event_retakes"] == 0
+    assert run.stats["root_evaluations"] == 0  # scheduled from g(t), not located after a step
     # No step was rejected to find the switch: at most the one restart after the
     # derivative doubled, next to a run without the switch.
     baseline = integrate(TimeSwitch(), [10.0], t_end=3.0, dt_out=0.25)[0]
@@ -105,7 +106,10 @@ def test_chattering_is_stopped_with_the_statement():
     run = integrate(Chatter(), [0.3], t_end=1.0, dt_out=0.1)[0]
     assert run.status == "failed"
     assert "chattering" in run.message and "RSW(X.GT.0." in run.message and "T=0.3" in run.message
-    assert run.t[-1] == pytest.approx(0.2)  # the output before the chattering point is kept
+    # The output up to the chattering point is kept (the output at T = 0.3 lies in the first
+    # event's root bracket and shows the state after it, X = 0).
+    assert run.t[-1] == pytest.approx(0.3)
+    assert run.y[0, -1] == pytest.approx(0.0, abs=1e-9)
 
 
 @pytest.mark.parametrize("engine", ["scalar", "batch"])

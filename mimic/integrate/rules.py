@@ -1,0 +1,364 @@
+"""The event rules, written once: small pure functions that every engine follows.
+
+Both engines of :mod:`mimic.integrate` (and any compiled engine that replaces one of them)
+decide events by these functions; the engines only gather the numbers (one run on
+floats, many runs on arrays) and act on the answers. Each rule has a float version and,
+where the batch engine needs one, an array version ``*_batch`` held to it by
+``tests/integrate/test_rules.py``.
+
+Terms. During a step every crossing ``g_j`` holds a **mode** ``m_j``: -1 or +1 (the side
+it is on), 0 (exactly on the surface) or 2 (sliding, :mod:`mimic.integrate.sliding`).
+For a crossing held at -1 or +1, ``u = m * g`` is its value *seen from its mode*:
+``u >= 0`` agrees with the mode, ``u < 0`` is across. ``du`` is the time derivative of
+``u`` along the solution.
+
+1. **A crossing fires** in a step at the first time ``u`` goes below zero after having
+   been at or above it (the step start counts when ``u0 >= 0``). At the step end that is
+   ``u1 < 0``. *Inside* the step (``u0 >= 0`` and ``u1 >= 0``: a window or a peak
+   shorter than the step) it is found on the step's dense output: the cubic Hermite
+   interpolant of ``u`` through its values and derivatives at the two ends
+   (:func:`hermite_minimum`) shows where ``u`` has a minimum; a crossing whose minimum
+   comes within :data:`SUSPECT_RATIO` of its depth to zero, or whose end tangents meet
+   across, is *suspect* (:func:`suspect`), and its minimum is then located on the dense
+   output itself
+   (:func:`search_dip`: Hermite steps on ``u`` and its derivative, each narrowing the
+   interval to the side the minimum is on) until a point across is found (the crossing
+   fires, its first root lies between the last point agreeing and that one) or the
+   minimum is shown to stay on the mode's side (a touch: the held mode agrees with
+   ``g = 0``, so the field is the same on both sides of it and nothing is landed on).
+2. **The event time** is the far end of the root's bracket (:func:`event_time`): the
+   first point located on the new side (SUNDIALS' ``thi``, scipy's ``solve_ivp``), so
+   that the relation read there has its new value. The state there is the step's dense
+   output, the very point the root finder evaluated: the new side holds *by
+   construction*, and a crossing is never taken again before its sign has changed again.
+3. **A crossing landed with its value across at the step start** (the start is
+   already across, ``u0 < 0``, as after a crossing whose root lay a rounding error before
+   another event's) fires only if it is still across at the step end and never came
+   back to its side inside (then at the step start); one that goes back to its side is
+   left alone (its sign has not changed since the event).
+4. **After a WHEN reset** the event's own crossing keeps its new side unless the reset
+   moved the relation's value: then it takes the side of the new value
+   (:func:`side_after_reset`).
+5. **At the first time** a WHEN fires when its relation becomes true there (false at T0,
+   true just after: a relation on its boundary leaving it to its true side), and one
+   written ``WHEN(..., START)`` also when the relation already holds at T0
+   (:func:`relation_holds`, :func:`fires_at_first_time`).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+#: A crossing whose cubic model dips to within this multiple of its own depth (below the
+#: lower of its two end values) from zero is suspect: its minimum is located on the dense
+#: output. The cubic Hermite model of a smooth ``u`` over a step is off by about
+#: ``h^4 |u''''| / 384``, a few per cent of the depth ``~ h^2 |u''| / 8`` on a step the
+#: error control lets through; 1.0 covers a model wrong by a factor of two.
+SUSPECT_RATIO = 1.0
+#: The search of a suspect minimum takes at most this many points (two evaluations each:
+#: the value and a backward difference for the derivative).
+SEARCH_POINTS = 12
+#: A trial point lies at least this fraction of its interval from either end.
+SEARCH_THETA_MIN = 1e-3
+#: The cubic model is trusted while it predicts each point to this fraction of the value
+#: there; a point at the model's minimum, predicted so, ends the search (no crossing).
+SEARCH_TRUST = 0.25
+#: End tangents meeting below this fraction of the lower end value make a crossing suspect
+#: (and one above it clears a searched interval): a kink's arms are not straight lines, so
+#: where they meet is a lower bound only nearly.
+TANGENT_MARGIN = 0.25
+#: The backward difference for a crossing's derivative: this fraction of the step.
+DERIVATIVE_STEP = 1e-8
+#: ... and at least this many units in the last place of the time.
+DERIVATIVE_MIN_ULPS = 64.0
+
+
+# ----------------------------------------------------------------------------- the cubic model
+
+
+def hermite_minimum(u0: float, u1: float, du0: float, du1: float, h: float):
+    """The minimum inside the step of the cubic Hermite interpolant of ``u`` over ``[0, h]``
+    with values ``u0, u1`` and derivatives ``du0, du1`` at its ends: ``(theta, value)``,
+    ``theta`` in (0, 1) the fraction of the step, or ``(None, None)`` when the cubic has no
+    minimum inside (it is monotone there, or has a maximum only)."""
+    a, b = h * du0, h * du1
+    # U'(theta) = A theta^2 + B theta + C
+    A = 6.0 * (u0 - u1) + 3.0 * (a + b)
+    B = -6.0 * (u0 - u1) - 4.0 * a - 2.0 * b
+    C = a
+    theta = None
+    scale = abs(B) + abs(C)
+    if abs(A) <= 1e-12 * scale:  # U' is linear: a minimum where it rises through zero
+        if B > 0.0:
+            theta = -C / B
+    else:
+        disc = B * B - 4.0 * A * C
+        if disc >= 0.0:
+            root = math.sqrt(disc)
+            q = -0.5 * (B + (root if B >= 0.0 else -root))
+            for r in ((q / A, C / q) if q != 0.0 else (0.0,)):
+                if 2.0 * A * r + B > 0.0:  # U'' > 0: a minimum
+                    theta = r
+                    break
+    if theta is None or not (0.0 < theta < 1.0):
+        return None, None
+    t2 = theta * theta
+    t3 = t2 * theta
+    value = u0 * (2 * t3 - 3 * t2 + 1) + u1 * (3 * t2 - 2 * t3) + a * (t3 - 2 * t2 + theta) + b * (t3 - t2)
+    return theta, value
+
+
+def hermite_minimum_batch(u0, u1, du0, du1, h):
+    """:func:`hermite_minimum` over arrays: ``(theta, value)``, NaN where there is no
+    minimum inside."""
+    u0, u1, du0, du1, h = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in (u0, u1, du0, du1, h)))
+    a, b = h * du0, h * du1
+    A = 6.0 * (u0 - u1) + 3.0 * (a + b)
+    B = -6.0 * (u0 - u1) - 4.0 * a - 2.0 * b
+    C = a
+    with np.errstate(all="ignore"):
+        linear = np.abs(A) <= 1e-12 * (np.abs(B) + np.abs(C))
+        th_lin = np.where(linear & (B > 0.0), -C / np.where(B != 0.0, B, 1.0), np.nan)
+        disc = B * B - 4.0 * A * C
+        root = np.sqrt(np.maximum(disc, 0.0))
+        q = -0.5 * (B + np.where(B >= 0.0, root, -root))
+        r1 = np.where(q != 0.0, q / np.where(linear, 1.0, A), 0.0)
+        r2 = np.where(q != 0.0, C / np.where(q != 0.0, q, 1.0), np.nan)
+        pick1 = 2.0 * A * r1 + B > 0.0
+        pick2 = 2.0 * A * r2 + B > 0.0
+        th_q = np.where(pick1, r1, np.where(pick2, r2, np.nan))
+        th_q = np.where(disc >= 0.0, th_q, np.nan)
+        theta = np.where(linear, th_lin, th_q)
+        inside = (theta > 0.0) & (theta < 1.0)
+        theta = np.where(inside, theta, np.nan)
+        t2 = theta * theta
+        t3 = t2 * theta
+        value = u0 * (2 * t3 - 3 * t2 + 1) + u1 * (3 * t2 - 2 * t3) + a * (t3 - 2 * t2 + theta) + b * (t3 - t2)
+    return theta, value
+
+
+def suspect(u0: float, u1: float, du0: float, du1: float, h: float) -> bool:
+    """May a crossing agreeing at both ends of a step (``u0, u1 >= 0``) dip across inside it?
+
+    Yes when the minimum of its cubic model (:func:`hermite_minimum`) comes within
+    :data:`SUSPECT_RATIO` of its depth (below the lower end) from zero, or when its
+    derivative turns from falling to rising and the end tangents meet below
+    :data:`TANGENT_MARGIN` of the lower end (:func:`tangent_bound`: a kink such as
+    ``ABS(V) - E`` nearly reaches that point, where the cubic model, being smooth, shows
+    half the depth)."""
+    _, value = hermite_minimum(u0, u1, du0, du1, h)
+    if value is not None and value < SUSPECT_RATIO * ((u0 if u0 < u1 else u1) - value):
+        return True
+    _, low = tangent_bound(u0, du0, u1, du1, h)
+    return low is not None and low < TANGENT_MARGIN * (u0 if u0 < u1 else u1)
+
+
+def suspect_batch(u0, u1, du0, du1, h):
+    """:func:`suspect` over arrays."""
+    _, value = hermite_minimum_batch(u0, u1, du0, du1, h)
+    with np.errstate(all="ignore"):
+        model = value < SUSPECT_RATIO * (np.minimum(u0, u1) - value)
+        bracketing = (du0 < 0.0) & (du1 > 0.0)
+        x = (u1 - u0 - du1 * h) / np.where(bracketing, du0 - du1, -1.0)
+        low = u0 + du0 * x
+    return model | (bracketing & (low < TANGENT_MARGIN * np.minimum(u0, u1)))
+
+
+def derivative_step(t: float, h: float) -> float:
+    """The time step (s) of the difference that gives a crossing's derivative at ``t`` in a
+    step of length ``h``: :data:`DERIVATIVE_STEP` of the step, at least
+    :data:`DERIVATIVE_MIN_ULPS` units in the last place of ``t``."""
+    return max(DERIVATIVE_STEP * abs(h), DERIVATIVE_MIN_ULPS * math.ulp(abs(t) + abs(h)))
+
+
+def derivative_step_batch(t, h):
+    return np.maximum(DERIVATIVE_STEP * np.abs(h), DERIVATIVE_MIN_ULPS * np.spacing(np.abs(t) + np.abs(h)))
+
+
+def resolvable(t0: float, t1: float) -> bool:
+    """A step long enough to look inside: its derivative difference fits eight times."""
+    return 8.0 * derivative_step(t1, t1 - t0) < t1 - t0
+
+
+# ----------------------------------------------------------------------------- the search of a dip
+
+
+def tangent_bound(ua: float, da: float, ub: float, db: float, w: float):
+    """Where the tangents of ``u`` at the ends of an interval of width ``w`` meet,
+    ``(theta, value)``, when the interval brackets a minimum (``da < 0 < db``); else
+    ``(None, None)``. For a convex ``u`` (a smooth minimum, or a kink as ``ABS(V) - E``)
+    the value is a lower bound of ``u`` on the interval, reached at a kink."""
+    if not (da < 0.0 < db):
+        return None, None
+    x = (ub - ua - db * w) / (da - db)
+    return x / w, ua + da * x
+
+
+def search_dip(u_at, t0: float, t1: float, u0: float, u1: float, du0: float, du1: float, w_min: float):
+    """Locate the minimum of a suspect crossing inside ``(t0, t1)`` (both ends agreeing).
+
+    ``u_at(t) -> u`` evaluates the crossing seen from its mode on the step's dense output;
+    ``du0, du1`` its derivatives at the ends. Each point ``tm`` is the minimum of the cubic
+    Hermite model of the current interval while the model predicts its samples (to
+    :data:`SEARCH_TRUST` of their value), else where the end tangents meet (exact at a
+    kink, as ``ABS(V) - E`` has); its value decides (across: found), and its derivative (a
+    backward difference) says which side of it the minimum lies on, which becomes the
+    interval. The minimum stays on the mode's side when the model predicted a point at its
+    minimum to within :data:`SEARCH_TRUST` of the value there, when the end tangents of
+    an interval bracketing it meet on the mode's side, or when the interval is narrower
+    than ``w_min`` (a touch). Returns ``(bracket, n_evaluations)``: ``bracket = (ta, ua,
+    tb, ub)`` with ``ua >= 0 > ub`` (the first root lies in it), or None; at most
+    :data:`SEARCH_POINTS` points.
+    """
+    a, ua, da, b, ub, db = t0, u0, du0, t1, u1, du1
+    eps = derivative_step(t1, t1 - t0)
+    n = 0
+    trusted = True
+    for _ in range(SEARCH_POINTS):
+        w = b - a
+        if w <= w_min:
+            return None, n
+        theta, value = hermite_minimum(ua, ub, da, db, w)
+        if not trusted or theta is None:
+            theta_t, low = tangent_bound(ua, da, ub, db, w)
+            if theta_t is None:
+                if theta is None:
+                    return None, n
+            elif low >= TANGENT_MARGIN * (ua if ua < ub else ub):
+                return None, n
+            else:
+                theta = theta_t
+        theta = min(max(theta, SEARCH_THETA_MIN), 1.0 - SEARCH_THETA_MIN)
+        predicted = hermite_value(ua, ub, da, db, w, theta)
+        tm = a + theta * w
+        um = u_at(tm)
+        n += 1
+        if um < 0.0:
+            return (a, ua, tm, um), n
+        dm = (um - u_at(tm - eps)) / eps
+        n += 1
+        misfit = abs(um - predicted)
+        if trusted and misfit <= SEARCH_TRUST * um and abs(dm) * w <= um:
+            return None, n  # the model is right at its minimum, and that is on the mode's side
+        trusted = misfit <= SEARCH_TRUST * um
+        if dm < 0.0:  # still falling: the minimum is after tm
+            a, ua, da = tm, um, dm
+        else:
+            b, ub, db = tm, um, dm
+    return None, n
+
+
+def hermite_value(u0: float, u1: float, du0: float, du1: float, h: float, theta: float) -> float:
+    """The cubic Hermite interpolant of :func:`hermite_minimum` at ``theta`` (works on arrays)."""
+    a, b = h * du0, h * du1
+    t2 = theta * theta
+    t3 = t2 * theta
+    return u0 * (2 * t3 - 3 * t2 + 1) + u1 * (3 * t2 - 2 * t3) + a * (t3 - 2 * t2 + theta) + b * (t3 - t2)
+
+
+def search_dip_batch(u_at, t0, t1, u0, u1, du0, du1, w_min):
+    """:func:`search_dip` over arrays of (run, crossing) pairs: ``u_at(t (P,)) -> u (P,)``
+    evaluates each pair at its own time. Returns ``(found (P,), ta, ua, tb, ub, n_points)``
+    (``n_points`` evaluations of ``u_at``, each over all pairs)."""
+    a, ua, da = (np.array(v, dtype=float) for v in (t0, u0, du0))
+    b, ub, db = (np.array(v, dtype=float) for v in (t1, u1, du1))
+    w_min = np.broadcast_to(np.asarray(w_min, dtype=float), a.shape)
+    eps = derivative_step_batch(b, b - a)
+    P = a.shape[0]
+    found = np.zeros(P, dtype=bool)
+    live = np.ones(P, dtype=bool)
+    trusted = np.ones(P, dtype=bool)
+    ta, fa, tb, fb = np.zeros(P), np.zeros(P), np.zeros(P), np.zeros(P)
+    n = 0
+    for _ in range(SEARCH_POINTS):
+        w = b - a
+        live &= w > w_min
+        theta, value = hermite_minimum_batch(ua, ub, da, db, w)
+        with np.errstate(all="ignore"):
+            bracketing = (da < 0.0) & (db > 0.0)
+            x = (ub - ua - db * w) / np.where(bracketing, da - db, -1.0)
+            theta_t, low = x / np.where(w > 0, w, 1.0), ua + da * x
+        tangent = ~trusted | np.isnan(theta)
+        live &= ~(tangent & ~bracketing & np.isnan(theta))
+        live &= ~(tangent & bracketing & (low >= TANGENT_MARGIN * np.minimum(ua, ub)))
+        theta = np.where(tangent & bracketing, theta_t, theta)
+        if not live.any():
+            break
+        theta = np.clip(np.where(live & ~np.isnan(theta), theta, 0.5), SEARCH_THETA_MIN, 1.0 - SEARCH_THETA_MIN)
+        predicted = hermite_value(ua, ub, da, db, w, theta)
+        tm = a + theta * w
+        um = np.asarray(u_at(tm), dtype=float)
+        n += 1
+        hit = live & (um < 0.0)
+        if hit.any():
+            found |= hit
+            ta, fa = np.where(hit, a, ta), np.where(hit, ua, fa)
+            tb, fb = np.where(hit, tm, tb), np.where(hit, um, fb)
+            live &= ~hit
+            if not live.any():
+                break
+        with np.errstate(all="ignore"):
+            dm = (um - np.asarray(u_at(tm - eps), dtype=float)) / eps
+        n += 1
+        misfit = np.abs(um - predicted)
+        good = misfit <= SEARCH_TRUST * um
+        live &= ~(trusted & good & (np.abs(dm) * w <= um))
+        trusted = good
+        right = live & (dm < 0.0)
+        left = live & ~right
+        a, ua, da = np.where(right, tm, a), np.where(right, um, ua), np.where(right, dm, da)
+        b, ub, db = np.where(left, tm, b), np.where(left, um, ub), np.where(left, dm, db)
+    return found, ta, fa, tb, fb, n
+
+
+# ----------------------------------------------------------------------------- event time and sides
+
+
+def event_time(ta: float, tb: float) -> float:
+    """The event of a root bracketed by ``[ta, tb]`` (``ta`` on the old side) is at ``tb``,
+    the far end: the first point on the new side."""
+    return tb
+
+
+def side_after_reset(new_side: int, g_pre: float, g_post: float) -> int:
+    """The mode of a WHEN event's own crossing after its resets: the side it was landed on
+    (``new_side``, by construction) while the resets leave the relation's value as it was
+    (``g_post == g_pre``) or put it exactly on zero; else the side of the new value (a
+    reset that moves the relation back, as ``WHEN(X .LT. 0.5) X = 2.0``, leaves it on its
+    false side, ready for the next edge)."""
+    if g_post == g_pre or g_post == 0.0 or g_post != g_post:
+        return new_side
+    return 1 if g_post > 0.0 else -1
+
+
+# ----------------------------------------------------------------------------- the first time
+
+#: The relations of a WHEN: whether the relation holds exactly on its boundary (``g = 0``).
+INCLUSIVE = {"LT": False, "GT": False, "LE": True, "GE": True, "EQ": True}
+
+
+def relation_holds(op: str, g: float) -> bool:
+    """The truth of ``L .op. R`` from its crossing ``g = L - R``."""
+    if op == "LT":
+        return g < 0.0
+    if op == "GT":
+        return g > 0.0
+    if op == "LE":
+        return g <= 0.0
+    if op == "GE":
+        return g >= 0.0
+    return g == 0.0  # EQ
+
+
+def fires_at_first_time(op: str, at_start: bool, g: float, going: int) -> bool:
+    """Does a WHEN fire at the first time T0? ``g``: its crossing there; ``going``: the side
+    it goes to at once (the sign of ``g`` when it is not zero, else the direction of motion
+    off zero, 0 when it stays). The relation holds at T0 when ``relation_holds(op, g)``,
+    just after when it holds on the ``going`` side (on zero when it stays). It fires when it
+    becomes true at T0 (false there, true just after: ``X .GT. 0`` with X = 0 rising), and,
+    written ``START``, also when it holds at T0 already."""
+    now = relation_holds(op, g)
+    after = relation_holds(op, float(going)) if g == 0.0 else now
+    return (not now and after) or (at_start and now)
