@@ -29,7 +29,8 @@ class EventInfo(Protocol):
     """One WHEN event (``System.event_info[k]``): the crossing whose sign change in
     ``direction`` (-1 falling, +1 rising, 0 either) triggers it, and the states
     (indices) its resets assign; ``at_start``: it also fires at the first time when its
-    relation already holds there (CSMP's PULSE)."""
+    relation already holds there (``WHEN(..., START)``, CSMP's PULSE); ``op``: the
+    relation (``LT LE GT GE EQ``), which says whether it holds on its boundary."""
 
     index: int
     crossing: int
@@ -38,6 +39,7 @@ class EventInfo(Protocol):
     card: str
     line: int
     at_start: bool
+    op: str
 
 
 @runtime_checkable

@@ -50,8 +50,9 @@ class CrossingInfo:
 @dataclass(frozen=True)
 class EventInfo:
     """One WHEN event as the engine and the messages see it: its crossing, direction, the
-    states it resets (indices into y), the first card's line and text, and whether it
-    fires at the first time when its relation holds there (``ir.When.at_start``)."""
+    states it resets (indices into y), the first card's line and text, whether it fires at
+    the first time when its relation holds there (``ir.When.at_start``), and its relation
+    (``LT LE GT GE EQ``: whether it holds on its boundary, ``L - R = 0``)."""
 
     index: int
     crossing: int
@@ -60,6 +61,7 @@ class EventInfo:
     card: str
     line: int
     at_start: bool = False
+    op: str = "EQ"
 
 
 @dataclass(frozen=True)
@@ -158,7 +160,7 @@ class Plan:
         self.event_info = tuple(
             EventInfo(e.index, e.crossing.index, e.direction,
                       tuple(dict.fromkeys(self.state_names.index(r.state) for r in e.resets)),
-                      e.statement.card.text.strip(), e.statement.card.line, e.at_start)
+                      e.statement.card.text.strip(), e.statement.card.line, e.at_start, e.statement.condition.op)
             for e in self.events
         )
         self.slots, self.delay_slot, self.hold_slot = self._memory()

@@ -63,6 +63,7 @@ class StateReset:
     reset: Reset
     describe: str = ""
     at_start: bool = False  # fires at the first time when its relation holds there
+    op: str = "EQ"  # the relation (LT LE GT GE EQ): whether it holds on its boundary
 
     def fires(self, new_mode: int) -> bool:
         return self.direction == 0 or new_mode == self.direction
@@ -76,7 +77,7 @@ def reset_actions(system) -> dict:
     actions = {}
     for info in system.event_info:
         actions[info.crossing] = StateReset(info.index, info.direction, partial(system.reset, info.index),
-                                            f"line {info.line}: {info.card}", bool(info.at_start))
+                                            f"line {info.line}: {info.card}", bool(info.at_start), str(info.op))
     return actions
 
 
@@ -545,23 +546,38 @@ def depart_zero(system, log: RunLog, departures, t, y, p, m, lam, ctx, g0) -> Ev
 
 
 def has_start_events(log: RunLog) -> bool:
-    """The run has events marked ``at_start`` (``WHEN(..., START)``, CSMP's PULSE)."""
-    return any(isinstance(a, StateReset) and a.at_start for a in log.actions.values())
+    """The run has WHEN events, which may fire at the first time (:func:`fire_at_start`)."""
+    return any(isinstance(a, StateReset) for a in log.actions.values())
 
 
 def fire_at_start(system, log: RunLog, t, y, p, m, lam, ctx) -> EventOutcome | None:
-    """The events marked ``at_start`` whose relation holds at the first time ``t`` (strictly:
-    its crossing's value on the firing side, not zero) fire there, in deck order, as after
-    a jump from zero (:func:`jumped_resets`, :func:`apply_resets`); None when none does.
-    Any other WHEN fires on its relation *becoming* true only (Modelica's ``when``)."""
+    """The WHEN events that fire at the first time ``t`` (rule 5 of
+    :mod:`mimic.integrate.rules`, :func:`~mimic.integrate.rules.fires_at_first_time`): a
+    relation that becomes true there (false at ``t``, true just after: on its boundary and
+    leaving it to its true side, the settled mode ``m`` saying where it goes), and one
+    written ``START`` that already holds there. They fire in deck order, their crossings
+    set to the side they go to (:func:`apply_resets`); None when none does. Any other WHEN
+    fires on its relation *becoming* true only (Modelica's ``when``)."""
     if not has_start_events(log):
         return None
     _, g = system.rhs_scalar(t, y, p, m, lam, ctx)
     log.stats["nfev"] += 1
-    resets = [a for a in jumped_resets(log, [0.0] * len(g), g) if a.at_start]
+    resets = []
+    for j, a in log.actions.items():
+        if not isinstance(a, StateReset):
+            continue
+        gj = g[j]
+        going = (1 if gj > 0.0 else -1) if gj != 0.0 else (m[j] if m[j] in (-1, 0, 1) else 0)
+        if rules.fires_at_first_time(a.op, a.at_start, gj, going):
+            resets.append(a)
     if not resets:
         return None
-    own = to_firing_side(system, log, resets, g, t, m, lam)
+    resets.sort(key=lambda a: a.event)
+    own = [system.event_info[a.event].crossing for a in resets]
+    for j in own:  # on the side it is on, or goes to from its boundary
+        side = (1 if g[j] > 0.0 else -1) if g[j] != 0.0 else m[j]
+        if side != m[j]:
+            flip(log, j, side, t, m, lam)
     return apply_resets(system, log, resets, own, t, y, p, list(m), m, lam, ctx, g_before=g)
 
 
