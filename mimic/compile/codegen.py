@@ -319,7 +319,7 @@ class ExprWriter:
         slot = self.plan.delay_slot_of(e)
         self.pre.append(f"x_dly{slot} = {self.code(x)}")
         reader = "delayed_batch" if self.batch else "delayed_scalar"
-        return f"ctx.{reader}({slot}, t - {self.operand(tau, ADD + 1)}, x_dly{slot}, {before})", ATOM
+        return f"ctx.{reader}({slot}, t - {self.operand(tau, ADD + 1)}, x_dly{slot}, {before}, t)", ATOM
 
     # ----------------------------------------------------------------- logicals
     def truth(self, e: ir.Expr, parent: ir.Call | None = None) -> str:

@@ -256,7 +256,8 @@ class Interpreter:
                 return x if before is None else before
             tq = float(self.t - self._value(args[1]))
             slot = self.plan.delay_slot_of(e)
-            return np.float64(self.ctx.delayed_scalar(slot, tq, float(x), None if before is None else float(before)))
+            return np.float64(self.ctx.delayed_scalar(slot, tq, float(x), None if before is None else float(before),
+                                                      float(self.t)))
         if f in _MATH:
             return _MATH[f](self._value(args[0]))
         raise ValueError(f"cannot evaluate {f} here")

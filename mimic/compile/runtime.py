@@ -171,6 +171,11 @@ class _History:
         self.times, self.values, self.coef = times, values, coef
 
 
+#: A delayed read within this many units in the last place (of the larger of T and T - TAU)
+#: of a recorded time reads at that time: the rounding of ``T - TAU`` at a breaking point.
+SNAP_ULPS = 4.0
+
+
 class Context:
     """Per-run memory of a deck with ``DLY`` or logical-control statements.
 
@@ -273,29 +278,43 @@ class Context:
         i = self._scalar_index(run, t)
         return float(self.values[slot, run, i]) if i >= 0 else 0.0
 
-    def delayed_scalar(self, slot: int, tq: float, now: float, before) -> float:
+    def delayed_scalar(self, slot: int, tq: float, now: float, before, t: float | None = None) -> float:
         """X at time ``tq`` = T - TAU from the step polynomials of the history; ``before``
-        (X0) up to the first record (the first recorded X when X0 is absent)."""
+        (X0) up to the first record (the first recorded X when X0 is absent). ``t``: the time
+        T of the read; a ``tq`` within the rounding of ``T - TAU`` of a record is read at the
+        record itself (:data:`SNAP_ULPS`), so that a breaking point ``s + TAU`` (an
+        event at ``s``, rounded) reads the left or right limit of the jump at ``s`` as asked."""
         run = int(self.ids[0])
         n = int(self.count[run])
         if n == 0:
             return now if before is None else before
         times = self.times[run]
+        if t is not None:
+            tol = SNAP_ULPS * math.ulp(max(abs(t), abs(tq)))
+            k = self._segment(times, n, tq)
+            for rec in (times[k - 1], times[k]) if n > 1 else (times[0],):
+                if tq != rec and abs(tq - rec) <= tol:
+                    tq = float(rec)
+                    break
         t_first = times[0]
         if tq < t_first or (tq == t_first and not self.right):
             return float(self.values[slot, run, 0]) if before is None else before
         if n == 1:
             return float(self.values[slot, run, 0])
-        start = times[n - 2]
-        if tq > start or (tq == start and self.right):  # the usual case: the last step
-            k = n - 1
-        else:
-            k = int(np.searchsorted(times[:n], tq, side="right" if self.right else "left"))
-            k = min(max(k, 1), n - 1)
+        k = self._segment(times, n, tq)
         t0, t1 = times[k - 1], times[k]
         theta = (tq - t0) / (t1 - t0)
         a = self.coef[slot, run, k]
         return float(a[0] + theta * (a[1] + theta * (a[2] + theta * (a[3] + theta * a[4]))))
+
+    def _segment(self, times, n: int, tq: float) -> int:
+        """The step ``(times[k-1], times[k]]`` (``[.., ..)`` for right limits) holding ``tq``,
+        clipped to the recorded steps (n >= 2)."""
+        start = times[n - 2]
+        if tq > start or (tq == start and self.right):  # the usual case: the last step
+            return n - 1
+        k = int(np.searchsorted(times[:n], tq, side="right" if self.right else "left"))
+        return min(max(k, 1), n - 1)
 
     # ----------------------------------------------------------------- batch reads
     def _runs_for(self, shape):
@@ -327,10 +346,18 @@ class Context:
         i = self._batch_index(runs, t)
         return np.where(i >= 0, self.values[slot, runs, np.maximum(i, 0)], 0.0)
 
-    def delayed_batch(self, slot: int, tq, now, before):
+    def delayed_batch(self, slot: int, tq, now, before, t=None):
         tq = np.asarray(tq, dtype=float)
         runs = self._runs_for(tq.shape)
         n = self.count[runs]
+        if t is not None:  # a tq within the rounding of T - TAU of a record reads at it (SNAP_ULPS)
+            tol = SNAP_ULPS * np.spacing(np.maximum(np.abs(np.asarray(t, dtype=float)), np.abs(tq)))
+            k = self._batch_index(runs, tq)
+            width = self.times.shape[1]
+            for kk in (k, k + 1):
+                ok = (kk >= 0) & (kk < n)
+                rec = self.times[runs, np.clip(kk, 0, width - 1)]
+                tq = np.where(ok & (np.abs(tq - rec) <= tol), rec, tq)
         # The step holding tq: (times[k-1], times[k]] for left limits, [times[k-1], times[k]) for right ones.
         k = self._batch_index(runs, tq, strict=not self.right) + 1
         k = np.clip(k, 1, np.maximum(n - 1, 1))

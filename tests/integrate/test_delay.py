@@ -139,3 +139,39 @@ def test_a_delay_statement_degrades_neither_the_error_nor_the_work_of_the_pendul
         # The error norm is the RMS over all states: a third state may cost sqrt(3/2).
         assert error < 1.5 * error_alone
         assert work < 1.3 * work_alone
+
+
+def _reset_delay_exact(tau: float, t: float) -> float:
+    """X of X' = -X(T - TAU), X = 1 before 0 (X0), reset to 2 when it falls through 0.5 (at
+    T = 0.5, since X = 1 - T until then): by the method of steps, for TAU >= 0.5 and T in
+    the first three intervals the delayed X is 1, then 1 - s (s = T - TAU < 0.5), then
+    2.5 - s (s past the reset)."""
+    from scipy.integrate import quad
+
+    def x(s):
+        if s < 0.5:
+            return 1.0 - s
+        if s < tau:
+            return 2.5 - s
+        return x_after(s)
+
+    def x_after(s):
+        return 2.5 - tau - quad(lambda u: x(u - tau), tau, s, points=[0.5 + tau])[0]
+
+    return x(t)
+
+
+@pytest.mark.parametrize("engine", ["scalar", "batch"])
+@pytest.mark.parametrize("tau, t_end", [(1.0, 1.8), (0.7, 1.4), (0.55, 1.3)])
+def test_a_reset_makes_breaking_points_one_delay_later_and_the_steps_land_on_them(tau, t_end, engine):
+    # Issue 21: X = INT(-D, 1.0), D = DLY(X, 1.0, 1.0), WHEN(X .LT. 0.5) X = 2.0: X(1.8) = 0.57.
+    # The reset at T = 0.5 makes D jump at 0.5 + TAU; that time, rounded, must read the jump's
+    # left limit for the step ending there and its right limit for the step after it.
+    deck = (f"X = INT(-D, 1.0)\nD = DLY(X, {tau}, 1.0)\nWHEN(X .LT. 0.5) X = 2.0\nFIN(T, {t_end})\n"
+            f"OUT(X, D)\nEND\n")
+    exact = _reset_delay_exact(tau, t_end)
+    for rtol in (1e-6, 1e-9):
+        run = mimic.loads(deck).simulate(rtol=rtol, engine=engine)[0]
+        assert run.ok
+        assert abs(run["X"][-1] - exact) < 20 * rtol * abs(exact)
+        assert len([e for e in run.events if e[3] == -1]) == 1
