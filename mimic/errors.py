@@ -8,6 +8,9 @@ run are :class:`RunError` (exit code 3 on the command line).
 
 from __future__ import annotations
 
+import contextlib
+import contextvars
+
 from dataclasses import dataclass, field
 
 
@@ -96,6 +99,28 @@ class OutputError(UsageError):
 class RunStopped(MimicError):
     """Raised by a progress callback to stop the runs early (``--timeout``, Ctrl-C); the
     engine keeps the output computed so far and marks the unfinished runs failed."""
+
+
+_STOP_CHECK: contextvars.ContextVar = contextvars.ContextVar("mimic_stop_check", default=None)
+
+
+@contextlib.contextmanager
+def stop_check(check):
+    """While in this context, :func:`checkpoint` calls ``check()`` (which may raise
+    :class:`RunStopped`): how ``--timeout`` and Ctrl-C reach the stages that are not runs
+    (compiling a deck of 10^4 statements takes seconds)."""
+    token = _STOP_CHECK.set(check)
+    try:
+        yield
+    finally:
+        _STOP_CHECK.reset(token)
+
+
+def checkpoint() -> None:
+    """A place where a long stage may be stopped (see :func:`stop_check`)."""
+    check = _STOP_CHECK.get()
+    if check is not None:
+        check()
 
 
 class RunError(MimicError):

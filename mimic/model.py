@@ -53,8 +53,12 @@ def loads(text: str, path: str = "<deck>", dialect: str | None = None, *, strict
     from mimic.parse import parse_source
     from mimic.sort import sort_deck
 
+    from mimic.errors import checkpoint
+
     deck, listing = parse_source(text, path, dialect)
+    checkpoint()  # --timeout between the stages (mimic.errors.stop_check)
     sorted_model = sort_deck(deck, strict=strict)
+    checkpoint()
     system = compile_model(sorted_model)
     return Model(deck=deck, sorted=sorted_model, system=system, listing=listing)
 

@@ -191,13 +191,18 @@ class Watchdog:
         self.interrupted = False
 
     def __call__(self, *args) -> None:
+        self.check()
+        self.bar(*args)
+
+    def check(self) -> None:
+        """Raise :class:`~mimic.errors.RunStopped` once the time is out or Ctrl-C was pressed
+        (also while the deck compiles: :func:`mimic.errors.stop_check`)."""
         from mimic.errors import RunStopped
 
         if self.interrupted:
             raise RunStopped("stopped: interrupted (Ctrl-C)")
         if self.deadline is not None and self.clock() > self.deadline:
             raise RunStopped(f"stopped: the --timeout of {self.timeout:g} s ran out")
-        self.bar(*args)
 
     def interrupt(self, signum=None, frame=None) -> None:
         """SIGINT: the first asks for a clean stop, the second raises KeyboardInterrupt."""
@@ -424,7 +429,14 @@ def run_command(args) -> int:
     # and what they computed is printed and written, then the exit status is 130.
     with catching_interrupts(watchdog):
         folder = output_folder(args.out, deck.stem) if args.out else None
-        model = mimic.load(str(deck), dialect=args.dialect, strict=args.strict)
+        from mimic.errors import RunStopped, stop_check
+
+        try:
+            with stop_check(watchdog.check):
+                model = mimic.load(str(deck), dialect=args.dialect, strict=args.strict)
+        except RunStopped as stop:
+            print(f"mimic run: {stop} while the deck was compiled; nothing was run", file=sys.stderr)
+            return EXIT_INTERRUPTED if watchdog.interrupted else EXIT_RUN_FAILED
         model.check_overrides(overrides)
         options.solver_keywords(args, model)  # checked before the run, in words
         try:

@@ -12,6 +12,7 @@ Only mangled names (:mod:`mimic.compile.names`) and ``repr(float)`` numbers reac
 from __future__ import annotations
 
 from mimic import ir
+from mimic.errors import checkpoint
 from mimic.compile.fold import fold
 from mimic.compile import names
 from mimic.compile.names import number, table, variable
@@ -394,6 +395,7 @@ def _comment(stmt: ir.Assign) -> str:
 
 
 def statement_lines(w: ExprWriter, stmt: ir.Assign, indent: str, target: str | None = None) -> list[str]:
+    checkpoint()  # --timeout while a deck of 10^4 statements compiles
     """The lines computing one algebraic statement (its held value when inactive), into
     its variable or into ``target`` (a generated local: a tear's computed value)."""
     w.pre = []

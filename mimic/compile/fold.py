@@ -25,6 +25,9 @@ _UNARY_FUNCS = {
 }
 
 
+_FOLDABLE = frozenset(_UNARY_FUNCS) | {"ATN", "MAX", "MIN", "MOD"}
+
+
 def _apply_binary(op: str, a: float, b: float) -> float:
     x, y = np.float64(a), np.float64(b)
     if op == "+":
@@ -46,6 +49,12 @@ def fold(expr: ir.Expr, constants: dict[str, float]) -> float | None:
     Switching functions and comparisons are never folded: their branch is the engine's
     business (a literal FSW argument still has a crossing in the model).
     """
+    if isinstance(expr, ir.Name):  # the common cases first, without the errstate context
+        return constants.get(expr.name)
+    if isinstance(expr, ir.Num):
+        return float(expr.value)
+    if isinstance(expr, (ir.Call, ir.Compare)) and not (isinstance(expr, ir.Call) and expr.func in _FOLDABLE):
+        return None
     with np.errstate(all="ignore"):
         return _fold(expr, constants)
 

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 from mimic import ir
 from mimic.compile.fold import literal_statements
-from mimic.errors import DeckError, Diagnostic
+from mimic.errors import DeckError, Diagnostic, checkpoint
 
 #: Functions whose value is a logical (1.0 / 0.0).
 LOGICAL_CALLS = frozenset({"AND", "OR", "NOT", "LSW"})
@@ -215,7 +215,18 @@ class Plan:
     def _crossings(self):
         exprs, infos = [], []
         event_of = {id(e.crossing): e for e in self.events}
+        # The switches of every crossing, by identity (equal crossing objects as a fallback),
+        # found in one pass: linear in the number of switches (10^4 switches compile in seconds).
+        users_of: dict[int, list] = {}
+        for s in self.model.switches:
+            for x in s.crossings:
+                listed = users_of.setdefault(id(x), [])
+                if not listed or listed[-1] is not s:
+                    listed.append(s)
+        users_by_value: dict | None = None  # made when a crossing is not found by identity
         for c in sorted(self.model.crossings, key=lambda c: c.index):
+            if c.index % 1024 == 0:
+                checkpoint()  # --timeout while 10^4 switches compile
             if c.index != len(exprs):
                 raise _error("internal", f"crossing indices are not 0..M-1 (found {c.index} at {len(exprs)})")
             event = event_of.get(id(c))
@@ -226,9 +237,16 @@ class Plan:
                 infos.append(CrossingInfo(c.index, None, "WHEN", "; ".join([when.card.text.strip()] + also),
                                           when.card.line, False, False, False, event.index, event.direction))
                 continue
-            users = [s for s in self.model.switches if any(x is c for x in s.crossings)]
+            users = users_of.get(id(c), [])
             if not users:  # equal rather than identical crossing objects
-                users = [s for s in self.model.switches if c in s.crossings]
+                if users_by_value is None:
+                    users_by_value = {}
+                    for s in self.model.switches:
+                        for x in s.crossings:
+                            listed = users_by_value.setdefault(x, [])
+                            if not listed or listed[-1] is not s:
+                                listed.append(s)
+                users = users_by_value.get(c, [])
             switch = users[0] if users else None
             stmt = switch.statement if switch is not None else None
             # A crossing shared by several FSWs names them all in messages (chattering...).

@@ -12,7 +12,7 @@ import numpy as np
 from mimic import ir
 from mimic.compile import codegen, runtime
 from mimic.compile.plan import SPECIAL_KEYS, CrossingInfo, Plan, names_read
-from mimic.errors import DeckError, Diagnostic, UsageError
+from mimic.errors import DeckError, Diagnostic, UsageError, checkpoint
 
 
 def _is_batch(p) -> bool:
@@ -57,7 +57,9 @@ class CompiledSystem:
         self.has_memory = bool(plan.slots)
         tables = {name: runtime.Table(name, t.xs, t.ys) for name, t in plan.tables.items()}
         namespace = runtime.namespace(tables)
+        checkpoint()
         code = compile(self.source, f"<mimic {plan.deck.path or 'deck'}>", "exec")
+        checkpoint()
         exec(code, namespace)  # the text holds only mangled names and float literals
         self._namespace = namespace
         self._jacobian = None

@@ -105,6 +105,14 @@ class _Outputs:
         self.k[rs] = k + 1
         self.next[rs] = self._times_flat[next_i]
 
+    def rewrite(self, r, t_lo, y, m, lam):
+        """Run ``r``'s output times written from ``t_lo`` on (at an event just applied, in
+        its root bracket) show the values after it."""
+        k = int(self.k[r]) - 1
+        while k >= 0 and self.times[r, k] >= t_lo:
+            self.y[r, k], self.m[r, k], self.lam[r, k] = y, m, lam
+            k -= 1
+
     def write_steps(self, dense, rs, t_old, t_end, y_old, y_end, K_cols, m, lam, t_stop=None, y_stop=None):
         """Store every output time of the runs ``rs`` inside their accepted steps
         ``(t_old, t_end]`` from the steps' dense output (``y_old``, ``y_end``, ``K_cols``:
@@ -233,6 +241,7 @@ class _Batch:
         self.fewest_max_steps = int(self.max_steps.min()) if R else 0
         self.end_tolerance = 1e-12 * np.abs(self.t_end)  # a step ending this close to the end ends there
         self.progress = settings[0].progress
+        self.next_call = time.perf_counter() + control.PROGRESS_SECONDS  # of the progress callback
         p_cols = [[float(v)] * R if np.ndim(v) == 0 else np.asarray(v, dtype=float).tolist() for v in p]
         self.p_runs = [list(row) for row in zip(*p_cols)] if p_cols else [[] for _ in range(R)]
         self.state_rows = np.array([fl.index for fl in self.flags if not fl.time_only], dtype=int)
@@ -266,6 +275,16 @@ class _Batch:
         i = bisect.bisect_right(bs, float(s.t[r]))
         s.i_break[r] = i
         s.break_t[r] = bs[i] if i < len(bs) else np.inf
+
+    def poll(self, s: "BatchState", force=False) -> None:
+        """The progress callback (raises RunStopped at a --timeout) when
+        :data:`~mimic.integrate.control.PROGRESS_SECONDS` have passed, or now (``force``)."""
+        if self.progress is None:
+            return
+        now = time.perf_counter()
+        if force or now >= self.next_call:
+            self.next_call = now + control.PROGRESS_SECONDS
+            self.progress(float(s.t[s.active].min()), float(self.t_end[s.active].max()))
 
     def fault(self, s: BatchState, r):
         return (float(s.t[r]), s.y[:, r].copy(), self.p_runs[r], s.m[:, r].copy(), s.lam[:, r].copy())
@@ -396,13 +415,25 @@ def _iteration(b: _Batch, s: BatchState, c: Counters, monitor, loops, n_act):
         for r in over:
             b.stop(s, r, f"more than {b.max_steps[r]} steps before T={b.t_end[r]:.9g} (stopped at T={s.t[r]:.9g})")
         return
-    if b.progress is not None and loops % control.PROGRESS_EVERY == 0:
+    if b.progress is not None and (loops % control.PROGRESS_EVERY == 0 or time.perf_counter() >= b.next_call):
         try:
-            b.progress(float(s.t[s.active].min()), float(b.t_end[s.active].max()))
+            b.poll(s, force=True)
         except RunStopped as stop:  # --timeout or Ctrl-C: every unfinished run keeps its output so far
-            for r in np.flatnonzero(s.active):
-                b.stop(s, r, f"{stop} (at T={s.t[r]:.9g})")
+            _stop_all(b, s, stop)
             return
+    try:
+        _step(b, s, c, monitor, loops, n_act, A, S, gone)
+    except RunStopped as stop:  # ... also inside a step (a long search for time-only zeros)
+        _stop_all(b, s, stop)
+
+
+def _stop_all(b: _Batch, s: BatchState, stop):
+    for r in np.flatnonzero(s.active):
+        b.stop(s, r, f"{stop} (at T={s.t[r]:.9g})")
+
+
+def _step(b: _Batch, s: BatchState, c: Counters, monitor, loops, n_act, A, S, gone):
+    R = b.R
     if s.deferred:
         n_wait = sum(d[0].size for d in s.deferred)
         if n_wait >= max(LOCATE_MIN_RUNS, n_act * LOCATE_FRACTION) or loops - s.deferred[0][-1] > LOCATE_WAIT \
@@ -1182,8 +1213,17 @@ def _take_outcome(b: _Batch, s: BatchState, r, outcome: sw.EventOutcome, m_r, la
     b.seed_breaks(s, r, t_r)
 
 
-def _scheduled_run(b: _Batch, s: BatchState, r, js):
-    """The scheduled zero of time-only crossings ``js`` of run ``r``, landed on."""
+def _scheduled_run(b: _Batch, s: BatchState, r, scheduled):
+    """The scheduled zero of time-only crossings ``js`` of run ``r``, landed on
+    (``scheduled = (js, t_lo)``: the output times from ``t_lo`` on follow it)."""
+    js, t_lo = scheduled
+    try:
+        _apply_scheduled(b, s, r, js)
+    finally:
+        b.out.rewrite(r, t_lo, s.y[:, r], s.m[:, r], s.lam[:, r])
+
+
+def _apply_scheduled(b: _Batch, s: BatchState, r, js):
     run = b.runs[r]
     s.dg_ok[r] = False
     m_r, lam_r = s.m[:, r].tolist(), s.lam[:, r].tolist()
@@ -1213,13 +1253,13 @@ def _probe_batch(b: _Batch, s: BatchState, idx, t_new):
         best, n, n_search = sw.probe_time_crossings(b.system.rhs_scalar, float(s.t[r]), float(t_new[k]),
                                                     list(s.y[:, r]), b.p_runs[r], s.m[:, r].tolist(),
                                                     s.lam[:, r].tolist(), view(b.ctx, [r]), list(s.g0[:, r]),
-                                                    [int(j) for j in b.time_rows])
+                                                    [int(j) for j in b.time_rows], lambda: b.poll(s))
         stats["nfev"] += n
         stats["time_search_evaluations"] += n_search
         if best is None:
             s.time_checked[r] = t_new[k]
         else:
-            s.sched_t[r], s.sched_j[r] = best
+            s.sched_t[r], s.sched_j[r] = best[0], (best[1], best[2])
             s.time_checked[r] = best[0]
 
 

@@ -18,7 +18,8 @@ FIRST_STEP_FLOOR = 1e-6  # s, when the state or its derivative vanishes at t0
 UNDERFLOW_RTOL = 1e-14  # a step below this fraction of |t| cannot advance t
 NONFINITE_SHRINK = 0.25  # a trial step that produced NaN/Inf is retried this much shorter
 NEWTON_SHRINK = 0.5  # a step whose implicit stage equations did not converge is retried this much shorter
-PROGRESS_EVERY = 2000  # iterations between progress callbacks
+PROGRESS_EVERY = 2000  # iterations between progress callbacks ...
+PROGRESS_SECONDS = 0.2  # ... or seconds (a deck whose steps are slow still honours --timeout)
 TINY_STEP = 1e-300  # s, the smallest first step: a derivative near 1e300 still gets a positive one
 
 

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mimic.integrate import sliding as sl
+from mimic.integrate import rules, sliding as sl
 
 ROOT_RTOL = 1e-12  # event times are located to this fraction of max(|t|, h)
 ROOT_MAX_ITER = 100
@@ -62,6 +62,11 @@ def disagrees(mode: int, g: float) -> bool:
     if mode == 0:
         return g != 0.0
     return False  # sliding: left through lam, not through g
+
+
+def disagrees_batch(mode, g):
+    """:func:`disagrees` over arrays of modes and values."""
+    return ((mode == 1) & (g < 0.0)) | ((mode == -1) & (g > 0.0)) | ((mode == 0) & (g != 0.0))
 
 
 def sign_mode(g: float) -> int:
@@ -363,7 +368,7 @@ def _quadratic_vertex(ts, fs):
     return t_v, f0 + (t_v - t0) * (d01 + c * (t_v - t1))
 
 
-def first_time_zero(func, t0, t1, f0, f1, mode, xtol):
+def first_time_zero(func, t0, t1, f0, f1, mode, xtol, split=False):
     """The first sign change of a time-only crossing's ``func`` in ``(t0, t1]`` away from the
     held ``mode`` (``f0``, ``f1`` its values at the ends): ``(bracket, n_evaluations, whole)``
     with ``bracket = (ta, fa, tb, fb)`` or None, ``whole`` True when the bracket is the whole
@@ -373,7 +378,8 @@ def first_time_zero(func, t0, t1, f0, f1, mode, xtol):
     A touch -- g reaching zero and turning back without going across, a double root -- is
     not a crossing: the held mode agrees with ``g == 0`` (:func:`disagrees`), so the field
     is the same on both sides of it and nothing is to be landed on. Two simple roots closer
-    than :data:`TIME_SEARCH_MIN_TOLS` root tolerances may be taken for a touch.
+    than :data:`TIME_SEARCH_MIN_TOLS` root tolerances may be taken for a touch. ``split``:
+    the caller found g unresolved on the whole step (:func:`first_time_zeros`).
     """
     w_min = TIME_SEARCH_MIN_TOLS * xtol
     n = 0
@@ -395,6 +401,8 @@ def first_time_zero(func, t0, t1, f0, f1, mode, xtol):
         misfit = abs(fs[2] - q2)
         scale = max(abs(v) for v in fs)
         resolved = misfit <= TIME_SEARCH_MODEL_RTOL * scale or b - a <= w_min or n >= TIME_SEARCH_BUDGET
+        if top and split and b - a > w_min:
+            resolved = False
         if not resolved:
             for k in range(3):
                 found, _ = search(ts[k], ts[k + 1], fs[k], fs[k + 1], False)
@@ -424,3 +432,81 @@ def first_time_zero(func, t0, t1, f0, f1, mode, xtol):
 
     bracket, whole = search(t0, t1, f0, f1, True)
     return bracket, n, whole
+
+
+def first_time_zeros(g_all, t1, js, t_as, fas, fbs, modes, xtol):
+    """:func:`first_time_zero` for many time-only crossings of one step at once: crossings
+    ``js`` (arrays, with their starts ``t_as``, values ``fas`` there, agreeing with their
+    ``modes``, and ``fbs`` at ``t1``); ``g_all(t)`` every crossing's value at ``t`` (one
+    evaluation for all; memoised by the caller).
+
+    The first level of the search -- the two golden samples of the step, the quadratic's
+    misfit and its vertex -- is made for all crossings together (two evaluations of
+    ``g_all``, and two more for g's slopes at the ends, by differences: the step is resolved
+    when the cubic Hermite interpolant of the ends' values and slopes predicts both samples
+    too, so that samples which an oscillation of several periods happens to place on a
+    parabola do not pass for a resolved g); a crossing that is resolved there with no zero
+    and no suspect vertex is done, one crossing once (``whole``) gets the step as its
+    bracket, one with a sample across the interval before it, and the rest (an unresolved
+    g, a dip at a vertex) take :func:`first_time_zero` on their own, whose first samples
+    are the same, memoised evaluations. Returns ``(brackets, n)``: ``[(ta, tb, fa, fb, j)]``
+    and the evaluations of the interior.
+    """
+    n = 0
+    out = []
+    for t_a in np.unique(t_as).tolist():
+        sel = t_as == t_a
+        jg, mode, fa, fb = js[sel], modes[sel], fas[sel], fbs[sel]
+        w = t1 - t_a
+        ts = [t_a, t_a + w * TIME_SEARCH_FRACTIONS[0], t_a + w * TIME_SEARCH_FRACTIONS[1], t1]
+        g1, g2 = g_all(ts[1]), g_all(ts[2])
+        eps = rules.derivative_step(t1, w)
+        g_a, g_b = g_all(t_a + eps), g_all(t1 - eps)
+        n += 4
+        F = np.array([fa, np.asarray(g1, dtype=float)[jg], np.asarray(g2, dtype=float)[jg], fb])
+        across = disagrees_batch(mode, F)
+        with np.errstate(all="ignore"):
+            d01, d13 = (F[1] - F[0]) / (ts[1] - ts[0]), (F[3] - F[1]) / (ts[3] - ts[1])
+            c = (d13 - d01) / (ts[3] - ts[0])
+            q2 = F[0] + (ts[2] - ts[0]) * (d01 + c * (ts[2] - ts[1]))
+            misfit = np.abs(F[2] - q2)
+            scale = np.abs(F).max(axis=0)
+            d_a = (np.asarray(g_a, dtype=float)[jg] - F[0]) / eps
+            d_b = (F[3] - np.asarray(g_b, dtype=float)[jg]) / eps
+            hermite = np.array([rules.hermite_value(F[0], F[3], d_a, d_b, w, fr) for fr in TIME_SEARCH_FRACTIONS])
+            misfit_h = np.abs(hermite - F[1:3]).max(axis=0)
+            resolved = (misfit <= TIME_SEARCH_MODEL_RTOL * scale) & (misfit_h <= TIME_SEARCH_MODEL_RTOL * scale)
+            resolved |= w <= TIME_SEARCH_MIN_TOLS * xtol
+            # the parabola through samples 0, 2, 3: its vertex inside, near or across zero?
+            e02, e23 = (F[2] - F[0]) / (ts[2] - ts[0]), (F[3] - F[2]) / (ts[3] - ts[2])
+            cc = (e23 - e02) / (ts[3] - ts[0])
+            bb = e02 - cc * (ts[0] + ts[2])
+            tv = np.where(cc != 0.0, -bb / (2.0 * np.where(cc != 0.0, cc, 1.0)), np.nan)
+            qv = F[0] + (tv - ts[0]) * (e02 + cc * (tv - ts[2]))
+        any_across = across[1:].any(axis=0)
+        first = np.where(any_across, 1 + np.argmax(across[1:], axis=0), 3)
+        t_stop = np.array(ts)[first]
+        vertex = np.isfinite(tv) & (tv > ts[0]) & (tv < t_stop) & (disagrees_batch(mode, qv) |
+                                                                      (np.abs(qv) <= 2.0 * misfit))
+        decided = resolved & ~vertex
+        later = np.arange(4)[:, None] >= first[None, :]
+        once = np.all(across | ~later, axis=0)  # across from the first sample across on
+        for i in np.flatnonzero(decided & any_across).tolist():
+            j, k = int(jg[i]), int(first[i])
+            if once[i]:  # crossed once: located from the step ends, as a monotone g always was
+                out.append((t_a, t1, float(fa[i]), float(fb[i]), j))
+            else:
+                out.append((ts[k - 1], ts[k], float(F[k - 1, i]), float(F[k, i]), j))
+        for i in np.flatnonzero(~decided).tolist():  # unresolved, or a dip at the vertex: on its own
+            j = int(jg[i])
+            bracket, k, is_whole = first_time_zero(lambda tt, j=j: g_all(tt)[j], t_a, t1, float(fa[i]),
+                                                   float(fb[i]), int(mode[i]), xtol, split=not resolved[i])
+            n += max(0, k - 2)  # its first two samples were the memoised ones above
+            if bracket is None:
+                continue
+            if is_whole:
+                out.append((t_a, t1, float(fa[i]), float(fb[i]), j))
+            else:
+                ta, fa_, tb, fb_ = bracket
+                out.append((ta, tb, fa_, fb_, j))
+    return out, n

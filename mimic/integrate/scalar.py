@@ -96,6 +96,14 @@ class _Outputs:
         while self.k < self.n and self.t[self.k] <= t:
             self.point(y, m, lam)
 
+    def rewrite(self, t_lo, y, m, lam):
+        """The output times written from ``t_lo`` on (at an event just applied, in its root
+        bracket) show the values after it."""
+        k = self.k - 1
+        while k >= 0 and self.t[k] >= t_lo:
+            self.y[:, k], self.m[:, k], self.lam[:, k] = y, m, lam
+            k -= 1
+
     def step(self, dense, t_lo, t_hi, y_lo, y_hi, K, m, lam, t_stop=None, y_stop=None, before=None):
         """Outputs at the output times in ``(t_lo, t_hi]`` from the step's dense output
         (up to ``t_stop``, with the state ``y_stop`` there, for a step accepted up to an
@@ -138,6 +146,18 @@ class _Run:
         self.monitor = StiffnessMonitor(cfg.method_name, cfg.t_end) if cfg.h_fixed is None else None
         self.iterations = 0
         self.fin = ""  # the FIN message once a terminal crossing ended the run
+        self.next_call = time.perf_counter() + control.PROGRESS_SECONDS  # of cfg.progress
+
+    def poll(self, t, force=False) -> None:
+        """Call the progress callback (which raises RunStopped at a --timeout) when
+        :data:`~mimic.integrate.control.PROGRESS_SECONDS` have passed, or now (``force``)."""
+        progress = self.cfg.progress
+        if progress is None:
+            return
+        now = time.perf_counter()
+        if force or now >= self.next_call:
+            self.next_call = now + control.PROGRESS_SECONDS
+            progress(t, self.cfg.t_end)
 
     def merge_breaks(self) -> None:
         """The breaking times the steps land on: the given ones and the delays' (:attr:`delay_breaks`)."""
@@ -241,7 +261,8 @@ def _propose(run: _Run, s: RunState):
     if run.time_crossings:
         if s.scheduled is None and t_new > s.time_checked:
             s.scheduled, n_probe, n_search = sw.probe_time_crossings(run.rhs, t, t_new, s.y, run.p, s.m, s.lam,
-                                                                     run.ctx, s.g0, run.time_crossings)
+                                                                     run.ctx, s.g0, run.time_crossings,
+                                                                     lambda: run.poll(t))
             run.stats["nfev"] += n_probe
             run.stats["time_search_evaluations"] += n_search
             s.time_checked = t_new if s.scheduled is None else s.scheduled[0]
@@ -256,11 +277,16 @@ def _iteration(run: _Run, s: RunState, out: _Outputs) -> bool:
     run.iterations += 1
     if run.iterations > cfg.max_steps:
         raise _Failure(_too_many_steps(run, s), (s.t, s.y, run.p, s.m, s.lam))
-    if cfg.progress is not None and run.iterations % PROGRESS_EVERY == 0:
-        try:
-            cfg.progress(s.t, cfg.t_end)
-        except RunStopped as stop:  # --timeout or Ctrl-C: keep what was computed
-            raise _Failure(f"{stop} (at T={s.t:.9g})", (s.t, s.y, run.p, s.m, s.lam)) from None
+    try:
+        if cfg.progress is not None and (run.iterations % PROGRESS_EVERY == 0 or time.perf_counter() >= run.next_call):
+            run.poll(s.t, force=True)
+        return _step(run, s, out)
+    except RunStopped as stop:  # --timeout or Ctrl-C, here or inside the step: keep what was computed
+        raise _Failure(f"{stop} (at T={s.t:.9g})", (s.t, s.y, run.p, s.m, s.lam)) from None
+
+
+def _step(run: _Run, s: RunState, out: _Outputs) -> bool:
+    cfg, stats = run.cfg, run.stats
     t, y, field, method = s.t, s.y, s.field, s.method
     t_new, clipped = _propose(run, s)
     # ---- trial step
@@ -318,17 +344,19 @@ def _iteration(run: _Run, s: RunState, out: _Outputs) -> bool:
     # ---- accept
     _accept(run, s, out, t_new, y_new, f_new, g_new, K, h_step, en, clipped)
     s.dg0 = dg1
-    return _after_step(run, s)
+    return _after_step(run, s, out)
 
 
-def _after_step(run: _Run, s: RunState) -> bool:
+def _after_step(run: _Run, s: RunState, out: _Outputs) -> bool:
     """A scheduled zero or a breaking point the accepted step ended on; True at a FIN."""
     if s.scheduled is not None and s.t == s.scheduled[0]:
-        js = s.scheduled[1]
+        _, js, t_lo = s.scheduled
         s.scheduled = None
         s.dg0 = None
         outcome = sw.apply_scheduled(run.system, run.log, js, s.t, s.y, run.p, s.m, s.lam, run.ctx, s.g0)
-        if _take(run, s, outcome, js):
+        finished = _take(run, s, outcome, js)
+        out.rewrite(t_lo, s.y, s.m, s.lam)  # an output time at the zero follows it
+        if finished:
             return True
     if s.at_break:
         # A delayed value jumps here: the next step starts from the right of the jump.
@@ -378,7 +406,7 @@ def _fired(run: _Run, s: RunState, out: _Outputs, found: sw.StepCrossings, t_new
     _accept(run, s, out, t_e, y_e, f_e, g_e, K, t_e - s.t, en, True, step_end=(t_new, y_new), before=found.t_before)
     finished = _event(run, s, js)
     out.until(s.t, s.y, s.m, s.lam)  # an output time at the event (in its root bracket) follows it
-    return finished or _after_step(run, s)
+    return finished or _after_step(run, s, out)
 
 
 def _accept(run: _Run, s: RunState, out: _Outputs, t_new, y_new, f_new, g_new, K, h_step, en, clipped,

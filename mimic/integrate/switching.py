@@ -360,53 +360,89 @@ def across_at_event(found: StepCrossings, m, g_e, field) -> list:
 TIME_SEARCH_START_TOLS = 64.0
 
 
-def probe_time_crossings(rhs, t, t_new, y, p, m, lam, ctx, g0, time_crossings):
-    """Next zero of the time-only crossings in ``(t, t_new]``: ``((t_zero, [j]), n, n_search)``
-    or ``(None, n, n_search)``; ``n`` evaluations of ``rhs`` for the probe at ``t_new`` and
+def probe_time_crossings(rhs, t, t_new, y, p, m, lam, ctx, g0, time_crossings, check=None):
+    """Next zero of the time-only crossings in ``(t, t_new]``: ``((t_zero, [j], t_lo), n,
+    n_search)`` or ``(None, n, n_search)`` (``t_lo``: the near end of its bracket, the output
+    times from which on are at the zero and follow it); ``n`` evaluations of ``rhs`` for the probe at ``t_new`` and
     the root finder, ``n_search`` for the search of the step's interior
-    (:func:`~mimic.integrate.events.first_time_zero`: a non-monotone g may cross and come
-    back within the step). These crossings depend on T and constants only, so ``y`` is
-    only a placeholder."""
-    _, g_probe = rhs(t_new, y, p, m, lam, ctx)
-    n, n_search = 1, 0
-    best = None
-    xtol = float(ev.root_tolerance(t_new, t_new - t))
-    for j in time_crossings:
-        def func(tt, j=j):
-            return rhs(tt, y, p, m, lam, ctx)[1][j]
+    (:func:`~mimic.integrate.events.first_time_zeros`: a non-monotone g may cross and come
+    back within the step). The zero is the far end of its bracket
+    (:func:`~mimic.integrate.rules.event_time`), where g has its new sign. These crossings
+    depend on T and constants only, so ``y`` is only a placeholder; every evaluation of
+    ``rhs`` gives all of them, and the search of the step is made for all of them at once
+    (a deck of 1,000 time-only switches costs a few evaluations per step, not thousands).
+    ``check()`` is called now and then (the run's ``--timeout``)."""
+    memo: dict = {}
+    counts = [0]
 
-        fa, fb = g0[j], g_probe[j]
-        t_a = t
-        if m[j] != 0 and ev.disagrees(m[j], fa):
-            # A step starting on a zero just landed on reads the old side there (the root
-            # finder's bracket end); the new side begins right after it.
-            t_a = t + min(TIME_SEARCH_START_TOLS * xtol, 0.125 * (t_new - t))
-            fa = func(t_a)
-            n_search += 1
-        if m[j] == 0 or ev.disagrees(m[j], fa) or (fa == 0.0 and ev.disagrees(m[j], fb)):
-            if not ev.disagrees(m[j], fb):
+    def g_all(tt):
+        got = memo.get(tt)
+        if got is None:
+            if len(memo) > 64:
+                memo.clear()
+            got = memo[tt] = rhs(tt, y, p, m, lam, ctx)[1]
+            counts[0] += 1
+            if check is not None and counts[0] % 64 == 0:
+                check()
+        return got
+
+    g_probe = g_all(t_new)
+    n_probe = counts[0]
+    xtol = ev.ROOT_RTOL * max(abs(t_new), abs(t_new - t)) + 1e-300
+    J = np.asarray(time_crossings, dtype=np.intp)
+    mJ = np.asarray(m)[J]
+    fa = np.asarray(g0, dtype=float)[J]
+    fb = np.asarray(g_probe, dtype=float)[J]
+    t_a = np.full(J.size, float(t))
+    # A step starting on a zero just landed on (g exactly 0 at the far end of its bracket,
+    # or on its old side if a rounding put it there): its new side begins right after it,
+    # where the search starts.
+    shift = (mJ != 0) & ((fa == 0.0) | ev.disagrees_batch(mJ, fa))
+    if shift.any():
+        t_s = t + min(TIME_SEARCH_START_TOLS * xtol, 0.125 * (t_new - t))
+        t_a[shift] = t_s
+        fa[shift] = np.asarray(g_all(t_s), dtype=float)[J[shift]]
+    special = (mJ == 0) | ev.disagrees_batch(mJ, fa) | ((fa == 0.0) & ev.disagrees_batch(mJ, fb))
+    special_across = special & ev.disagrees_batch(mJ, fb)
+    at_start = special_across & ((fa == 0.0) | ((fa > 0) == (fb > 0)))  # across from the step start
+    now = J[at_start].tolist()
+    brackets = [(float(t_a[i]), float(t_new), float(fa[i]), float(fb[i]), int(J[i]))
+                for i in np.flatnonzero(special_across & ~at_start).tolist()]
+    search = ~special
+    n_search = counts[0] - n_probe
+    if search.any():
+        found, k = ev.first_time_zeros(g_all, t_new, J[search], t_a[search], fa[search], fb[search], mJ[search],
+                                       xtol)
+        n_search += k
+        brackets += found
+    if now:
+        return (t, now, t), n_probe, n_search
+    if not brackets:
+        return None, n_probe, n_search
+    # Locate the earliest: in the order of the secants' estimates of the roots; a bracket
+    # (holding one sign change) whose crossing is not yet across at the best zero so far
+    # cannot hold an earlier one.
+    n_root = counts[0]
+    best = None
+    estimates = ((b[0] - b[2] * (b[1] - b[0]) / (b[3] - b[2]) if b[3] != b[2] else b[0], *b) for b in brackets)
+    for _, ta, tb, fa, fb, j in sorted(estimates):
+        if best is not None:
+            if ta > best[0] + xtol:
                 continue
-            if fa == 0.0 or (fa > 0) == (fb > 0):
-                tz = t  # across from the step start: switched there
-            else:
-                tz, _, k = ev.illinois(func, t_a, t_new, fa, fb, xtol)
-                n += k
-        else:
-            bracket, k, whole = ev.first_time_zero(func, t_a, t_new, fa, fb, m[j], xtol)
-            n_search += k
-            if bracket is None:
+            if ta < best[0] < tb and not ev.disagrees(m[j], g_all(best[0])[j]):
                 continue
-            if whole:  # crossed once: located from the step ends, as a monotone g always was
-                tz, _, k = ev.illinois(func, t_a, t_new, fa, fb, xtol)
-            else:
-                ta, fa_, tb, fb_ = bracket
-                tz, _, k = ev.illinois(func, ta, tb, fa_, fb_, xtol)
-            n += k
+        lo, hi, _ = ev.illinois(lambda tt, j=j: g_all(tt)[j], ta, tb, fa, fb, xtol)
+        tz = rules.event_time(lo, hi)
+        for _ in range(4):  # exactly on zero there (a linear g, found exactly): the next float is across
+            if g_all(tz)[j] != 0.0:
+                break
+            tz = math.nextafter(tz, math.inf)
         if best is None or tz < best[0] - xtol:
-            best = (tz, [j])
+            best = (tz, [j], lo)
         elif abs(tz - best[0]) <= xtol:
             best[1].append(j)
-    return best, n, n_search
+            best = (best[0], best[1], min(best[2], lo))
+    return best, n_probe + counts[0] - n_root, n_search
 
 
 # ----------------------------------------------------------------------------- flips and events
