@@ -373,6 +373,11 @@ def _start(b: _Batch, c: Counters, y0) -> BatchState:
                    break_t=np.array([bs[0] if bs else np.inf for bs in b.breaks]), i_break=np.zeros(R, dtype=int))
     for r in np.flatnonzero(~active):
         b.runs[r].fail(f"the derivatives are not finite at the initial point T={t[r]:.9g}", b.fault(s, r))
+    for r in np.flatnonzero(active):
+        bound = control.step_bound_message(b.settings[r])
+        if bound:  # it would crawl to the step limit: say so at once (the settings are the cause)
+            b.runs[r].fail(bound, None)
+            s.active[r] = False
     out = b.out
     first = out.next <= t
     while np.any(first):

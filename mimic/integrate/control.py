@@ -23,6 +23,23 @@ PROGRESS_SECONDS = 0.2  # ... or seconds (a deck whose steps are slow still hono
 TINY_STEP = 1e-300  # s, the smallest first step: a derivative near 1e300 still gets a positive one
 
 
+def step_bound_message(cfg) -> str:
+    """Why a run cannot finish, known before its first step: its largest step (DTMAX, or
+    the smallest DLY delay, which bounds every step) would take more than its step limit to
+    reach the end; '' when it can."""
+    h_max = cfg.dtmax if cfg.h_fixed is None else cfg.h_fixed
+    if not h_max or h_max <= 0.0:
+        return ""
+    needed = (cfg.t_end - cfg.t0) / h_max
+    if needed <= cfg.max_steps:
+        return ""
+    small_delay = bool(cfg.delays) and min(cfg.delays) <= h_max
+    what = (f"the smallest DLY delay, {min(cfg.delays):.3g} s," if small_delay and cfg.h_fixed is None
+            else f"the {'fixed step' if cfg.h_fixed is not None else 'largest step (DTMAX)'} of {h_max:.3g} s")
+    return (f"{what} bounds every step: reaching T={cfg.t_end:.9g} takes {needed:.3g} steps, more than the limit "
+            f"of {cfg.max_steps} (a longer delay or step, or a larger --max-steps)")
+
+
 def error_norm_scalar(err, y, y_new, rtol, atol) -> float:
     """RMS of the scaled local error of one run (floats)."""
     if not err:  # a deck without states: nothing to be wrong about

@@ -196,6 +196,9 @@ def run_scalar(system: System, y0, p, cfg) -> RunResult:
     s = None
     try:
         s = _start(run, y_start, out)
+        bound = control.step_bound_message(cfg)
+        if bound:  # it would crawl to the step limit: say so at once
+            raise _Failure(bound, None)  # no point to diagnose: the settings are the cause
         while s.t < cfg.t_end:
             if _iteration(run, s, out):
                 message = run.fin
@@ -203,7 +206,7 @@ def run_scalar(system: System, y0, p, cfg) -> RunResult:
     except _Failure as failure:
         status, message, fault = "failed", failure.message, failure.fault
         y_now = s.y if s is not None else y_start
-        if fault[1] is None:  # raised where only the modes were at hand
+        if fault is not None and fault[1] is None:  # raised where only the modes were at hand
             fault = (fault[0], list(y_now), p, fault[3], fault[4])
     return _result(run, s, out, status, message, fault, time.perf_counter() - wall0)
 

@@ -175,3 +175,13 @@ def test_a_reset_makes_breaking_points_one_delay_later_and_the_steps_land_on_the
         assert run.ok
         assert abs(run["X"][-1] - exact) < 20 * rtol * abs(exact)
         assert len([e for e in run.events if e[3] == -1]) == 1
+
+
+@pytest.mark.parametrize("engine", ["scalar", "batch"])
+def test_a_delay_far_below_the_run_fails_at_once_saying_so_instead_of_crawling(engine):
+    # DLY(Y, 1E-12) bounds every step to 1e-12 s: 1e12 steps to T = 1, far past the limit.
+    run = mimic.loads("Y = INT(-Y, 1.0)\nZ = DLY(Y, 1.0E-12)\nFIN(T, 1.0)\nOUT(Y, Z)\nEND\n").simulate(engine=engine)[0]
+    assert not run.ok
+    assert run.message.startswith("the smallest DLY delay, 1e-12 s, bounds every step")
+    assert "1e+12 steps" in run.message and "--max-steps" in run.message
+    assert run.stats["steps"] == 0 and list(run.t) == [0.0]

@@ -88,3 +88,29 @@ def test_a_deck_switch_touching_zero_makes_no_event_and_a_narrow_dip_is_landed_o
     width = 2 * math.acos(0.9999) / 6.0
     assert dip.ok and len(dip.events) == 6
     assert float(np.asarray(dip["Y"])[-1]) == pytest.approx(3 * width, abs=1e-9)
+
+
+def _switches_deck(n: int) -> str:
+    """n time-only switches S_k = FSW(T - c_k, 0, 0, 1) summed and integrated: Y(1) = sum(1 - c_k)."""
+    lines = [f"S{k} = FSW(T - {(k + 0.5) / n:.6f}, 0.0, 0.0, 1.0)" for k in range(n)]
+    lines += ["SUM = " + " + ".join(f"S{k}" for k in range(n)), "Y = INT(SUM, 0.0)", "FIN(T, 1.0)", "OUT(Y)", "END"]
+    return "\n".join(lines) + "\n"
+
+
+def test_many_time_only_switches_cost_a_few_evaluations_per_step_not_per_switch():
+    n = 150
+    run = mimic.loads(_switches_deck(n)).simulate()[0]
+    assert run.ok
+    assert float(np.asarray(run["Y"])[-1]) == pytest.approx(sum(1.0 - (k + 0.5) / n for k in range(n)), abs=1e-9)
+    assert len(run.events) == n
+    steps = run.stats["steps"] + run.stats["rejected"]
+    assert run.stats["time_search_evaluations"] <= 6 * steps  # the search of all 150 crossings together
+    assert run.stats["nfev"] <= 14 * steps
+
+
+def test_a_step_longer_than_several_periods_finds_every_window():
+    # Four periods of sin(30.19 T) in one step, the golden samples lying on a parabola: the
+    # slopes at the step ends show the step unresolved, and it is split.
+    w = 30.193548387096776
+    run = mimic.loads(DECK).simulate(W=[w], engine="scalar")[0]
+    assert float(np.asarray(run["Y"])[-1]) == pytest.approx(time_above_half(w, 3.0), abs=1e-9)
