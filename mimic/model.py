@@ -85,7 +85,8 @@ class Run:
     first use); ``events`` every switch the run made, ``(t, crossing index, old mode,
     new mode)`` with the crossings numbered as ``mimic check`` lists them; ``settings``
     what the run used (method, rtol, atol, dt, h, dtmax, dtmin, t_end); ``parameters``
-    the numbers in its label. In a notebook: a one-line ``repr``, ``_repr_html_``,
+    the numbers in its label; ``warnings`` what an ``ok`` run should not be trusted for
+    (a fixed step whose error estimate passed the tolerance, or that is unstable). In a notebook: a one-line ``repr``, ``_repr_html_``,
     :meth:`to_pandas` and :meth:`plot`.
     """
 
@@ -104,6 +105,7 @@ class Run:
     context: object = field(default=None, repr=False)  # the run's memory (DLY, logical control)
     settings: dict = field(default_factory=dict)  # what the run was asked for: rtol, atol, method, h, dt, ...
     label_names: tuple = ()  # the names in the label: PAR names, keyword names, anything that differs
+    warnings: list = field(default_factory=list)
     _values: dict | None = field(default=None, repr=False)
 
     # ----------------------------------------------------------------- notebook
@@ -289,6 +291,7 @@ class Model:
         progress: Callable | None = None,
         max_steps: int | None = None,
         engine: str = "auto",
+        strict: bool = False,
         **overrides,
     ) -> list[Run]:
         """Run the deck: one :class:`Run` per PAR set or keyword value (see module docstring).
@@ -301,7 +304,9 @@ class Model:
         ``times`` asks for output exactly at those times instead of every DT.
         ``max_steps`` caps each run's steps (a run that needs more fails, its output kept).
         ``engine``: ``"auto"`` (floats run by run below 32 runs, else one numpy batch),
-        ``"batch"`` or ``"scalar"`` (``mimic.integrate.integrate``).
+        ``"batch"`` or ``"scalar"`` (``mimic.integrate.integrate``). ``strict``: a run with a
+        warning (``Run.warnings``: a fixed step past its tolerance) fails instead, its
+        output kept.
         """
         from mimic.integrate import integrate
 
@@ -388,9 +393,12 @@ class Model:
                 context=res.context,
                 settings=settings[i],
                 label_names=tuple(varying),
+                warnings=list(res.warnings),
             )
             if not run.ok:
                 run.message = self._explain_fault(res)
+            elif strict and run.warnings:
+                run.status, run.message = "failed", f"{run.warnings[0]} (an error with --strict)"
             runs.append(run)
         self._stop_at_nonfinite(runs)
         return Runs(runs)

@@ -120,7 +120,8 @@ def register(subparsers) -> None:
     options.add_solver(parser)
     parser.add_argument("--dt", type=float, help="output interval (default: the deck's DT); never the integration step")
     parser.add_argument("--quiet", action="store_true", help="print only the one-line summary per run")
-    parser.add_argument("--strict", action="store_true", help="refuse algebraic loops as MIMIC did (default: solve them by Newton)")
+    parser.add_argument("--strict", action="store_true", help="refuse algebraic loops as MIMIC did (default: solve them by "
+                        "Newton), and fail a fixed-step run whose error estimate passes the tolerance")
     parser.add_argument("--max-steps", type=int, metavar="N",
                         help="stop a run after N integration steps (it fails, its output so far kept); default 1000000")
     parser.add_argument("--timeout", type=float, metavar="SECONDS",
@@ -241,7 +242,8 @@ def simulate(model, overrides, args, progress, times=None):
 
     try:
         return model.simulate(**options.solver_keywords(args, model), dt=args.dt,
-                              progress=progress, times=times, max_steps=getattr(args, "max_steps", None), **overrides)
+                              progress=progress, times=times, max_steps=getattr(args, "max_steps", None),
+                              strict=bool(getattr(args, "strict", False)), **overrides)
     except RunError as exc:
         if not exc.partial:
             raise
@@ -485,6 +487,9 @@ def report_runs(args, model, runs, overrides, folder, watchdog) -> int:
         if wall > LONG_RUN_S:
             print(f"mimic run: {run.label}: {steps} steps in {wall:.1f} s ({steps / wall:,.0f} steps/s)", file=sys.stderr)
     failed = [run for run in data if not run.ok]
+    for run in data:
+        for warning in run.warnings if run.ok else ():
+            print(f"mimic run: {run.label}: warning: {warning}", file=sys.stderr)
     for run in failed:
         reached = f" (output up to T = {float(run.t[-1]):.6g} kept)" if len(run.t) else ""
         print(f"mimic run: {run.label}: failed: {run.message}{reached}", file=sys.stderr)

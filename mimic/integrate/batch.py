@@ -237,6 +237,8 @@ class _Batch:
         self.dtmin = np.array([c.dtmin or 0.0 for c in settings])
         self.fixed = settings[0].h_fixed is not None
         self.adaptive = self.method.adaptive and not self.fixed
+        # A fixed step's error estimate, watched per run (control.FixedStepWatch).
+        self.watch_worst, self.watch_t, self.watch_h, self.watch_stiff = (np.zeros(R) for _ in range(4))
         self.max_steps = np.array([c.max_steps for c in settings])
         self.fewest_max_steps = int(self.max_steps.min()) if R else 0
         self.end_tolerance = 1e-12 * np.abs(self.t_end)  # a step ending this close to the end ends there
@@ -558,6 +560,18 @@ def _trial_step(b: _Batch, s: BatchState, c: Counters, tr: Trial):
         good = np.isfinite(y_new).all(axis=0) & np.isfinite(f_new).all(axis=0) & np.isfinite(g_new).all(axis=0)
         if b.adaptive:
             tr.en = np.where(good, control.error_norm_batch(err, tr.yA, y_new, b.rtol[tr.S], b.atol[tr.S]), np.inf)
+        elif b.fixed and err is not None:  # a fixed step: its error is watched, never acted on
+            en = np.where(good, control.error_norm_batch(err, tr.yA, y_new, b.rtol[tr.S], b.atol[tr.S]), 0.0)
+            worse = en > b.watch_worst[tr.S]
+            if tr.idle is not None:
+                worse &= ~tr.idle
+            if worse.any():
+                cols = np.flatnonzero(worse)
+                runs = tr.A[cols]
+                b.watch_worst[runs] = en[cols]
+                b.watch_t[runs] = tr.t_new[cols]
+                b.watch_h[runs] = (tr.t_new - tr.tA)[cols]
+                b.watch_stiff[runs] = control.step_stiffness_batch(method.tableau, K[:, :, cols])
     c.nfev[tr.S] += method.n_stages
     if tr.sliding_any:
         n_sl = np.sum(tr.mA == sl.MODE_SLIDING, axis=0)
@@ -1333,5 +1347,11 @@ def _finish(b: _Batch, s: BatchState, c: Counters, r, wall_share) -> RunResult:
     if stats["h_min"] == math.inf:
         stats["h_min"] = 0.0
     status = "stiff" if run.stiff else run.status
+    warnings = []
+    if b.fixed:
+        watch = control.FixedStepWatch()
+        watch.observe(float(b.watch_worst[r]), float(b.watch_t[r]), float(b.watch_h[r]), float(b.watch_stiff[r]))
+        warning = watch.warning(b.settings[r].h_fixed, b.method.name)
+        warnings = [warning] if warning else []
     return RunResult(t=out_t, y=out_y, m=out_m, lam=out_lam, stats=stats, events=log.events, status=status,
-                     message=run.message, fault=run.fault)
+                     message=run.message, fault=run.fault, warnings=warnings)

@@ -23,6 +23,66 @@ PROGRESS_SECONDS = 0.2  # ... or seconds (a deck whose steps are slow still hono
 TINY_STEP = 1e-300  # s, the smallest first step: a derivative near 1e300 still gets a positive one
 
 
+#: Classical RK4 is stable for h*lambda inside its stability region, which reaches about
+#: -2.785 on the real axis and +-2.828 on the imaginary one (Hairer-Wanner II, IV.2).
+RK4_STABILITY_LIMIT = 2.78
+
+
+class FixedStepWatch:
+    """The error estimate of a fixed-step run, watched (it never changes the step): the
+    largest error norm (1 = the tolerance) and where, with the step's stiffness there
+    (``h * |lambda|``, :func:`step_stiffness`)."""
+
+    __slots__ = ("worst", "t", "h", "h_lambda")
+
+    def __init__(self):
+        self.worst, self.t, self.h, self.h_lambda = 0.0, 0.0, 0.0, 0.0
+
+    def observe(self, en: float, t: float, h: float, h_lambda) -> None:
+        if en > self.worst:
+            self.worst, self.t, self.h = en, t, h
+            self.h_lambda = h_lambda() if callable(h_lambda) else h_lambda
+
+    def warning(self, h_fixed: float, method_name: str = "rk4") -> str:
+        """The warning of a run whose error estimate went past its tolerance ('' if none);
+        ``h_fixed``: the step asked for (the last one may be shorter, ending at the end)."""
+        if not self.worst > 1.0:
+            return ""
+        step = "" if self.h == h_fixed else f", a step of {self.h:.3g} s"
+        message = (f"the fixed step of {h_fixed:.3g} s is too long: its error estimate reaches {self.worst:.3g} times "
+                   f"the tolerance (at T={self.t:.6g}{step})")
+        if self.h_lambda > RK4_STABILITY_LIMIT:
+            message += (f", and the step is unstable there (h*|lambda| ~ {self.h_lambda:.3g} from its stages; "
+                        f"{method_name.upper()} is stable below about {RK4_STABILITY_LIMIT})")
+        return message + "; take a shorter --step, or an adaptive method (--method auto)"
+
+
+def step_stiffness(tab, K) -> float:
+    """``h * |lambda|`` of an explicit step from its stages (floats, one run; ``K`` the
+    ``S+1`` stage derivatives, the last at the new state): the Lipschitz estimate
+    ``|f(y1) - f(Y_S)| / |y1 - Y_S|`` between the new state and the last stage's (both at
+    ``t + h``, as in Hairer-Wanner II, IV.2), times ``h``: ``|K_S+1 - K_S| / |sum (B - A_S) K|``."""
+    S = tab.n_stages
+    w = [float(b - a) for b, a in zip(tab.B, tab.A[S - 1])]
+    num = den = 0.0
+    for i in range(len(K[0])):
+        d = K[S][i] - K[S - 1][i]
+        e = sum(wj * K[j][i] for j, wj in enumerate(w))
+        num += d * d
+        den += e * e
+    return math.sqrt(num / den) if den > 0.0 else 0.0
+
+
+def step_stiffness_batch(tab, K):
+    """:func:`step_stiffness` over a batch: ``K (S+1, N, R)`` -> ``(R,)``."""
+    S = tab.n_stages
+    w = (tab.B - tab.A[S - 1]).reshape(-1, 1, 1)
+    num = np.sqrt(np.sum((K[S] - K[S - 1]) ** 2, axis=0))
+    den = np.sqrt(np.sum(np.sum(w * K[:S], axis=0) ** 2, axis=0))
+    with np.errstate(all="ignore"):
+        return np.where(den > 0.0, num / np.where(den > 0.0, den, 1.0), 0.0)
+
+
 def step_bound_message(cfg) -> str:
     """Why a run cannot finish, known before its first step: its largest step (DTMAX, or
     the smallest DLY delay, which bounds every step) would take more than its step limit to

@@ -27,6 +27,8 @@ class RunResult:
     bad point and the output up to it is kept. ``context`` is the memory the run
     recorded (None for a deck without DLY or logical control), which
     ``system.outputs`` needs to evaluate such a deck's variables afterwards.
+    ``warnings``: what the run should not be trusted for although it ended ``ok`` (a
+    fixed step whose error estimate passed the tolerance, or that is unstable).
     """
 
     t: np.ndarray
@@ -39,6 +41,7 @@ class RunResult:
     message: str = ""
     fault: tuple | None = None
     context: object = None  # the run's memory (DLY history, held values), for outputs()
+    warnings: list = field(default_factory=list)
 
     @property
     def ok(self) -> bool:

@@ -144,6 +144,7 @@ class _Run:
         self.breaks = self.given_breaks
         self.merge_breaks()
         self.monitor = StiffnessMonitor(cfg.method_name, cfg.t_end) if cfg.h_fixed is None else None
+        self.watch = control.FixedStepWatch() if cfg.h_fixed is not None else None
         self.iterations = 0
         self.fin = ""  # the FIN message once a terminal crossing ended the run
         self.next_call = time.perf_counter() + control.PROGRESS_SECONDS  # of cfg.progress
@@ -333,6 +334,9 @@ def _step(run: _Run, s: RunState, out: _Outputs) -> bool:
                 raise _Failure(f"step-size underflow at T={t:.9g} (step {s.h:.3g} s)" + _advice(run, s),
                                (t, y, run.p, s.m, s.lam))
             return False
+    elif err is not None and run.watch is not None:  # a fixed step: its error is watched, never acted on
+        run.watch.observe(control.error_norm_scalar(err, y, y_new, cfg.rtol, cfg.atol), t_new, h_step,
+                          lambda: control.step_stiffness(method.tableau, K))
     # ---- crossings in the step
     dg1 = None
     if run.state_crossings:
@@ -505,6 +509,7 @@ def _result(run: _Run, s: RunState | None, out: _Outputs, status, message, fault
     stats["wall_s"] = wall
     if stats["h_min"] == math.inf:
         stats["h_min"] = 0.0
+    warning = run.watch.warning(run.cfg.h_fixed, run.cfg.method.name) if run.watch is not None else ""
     return RunResult(t=np.array(out_t[:keep], dtype=float), y=out_y[:, :keep], m=out_m[:, :keep],
                      lam=out_lam[:, :keep], stats=stats, events=run.log.events, status=status, message=message,
-                     fault=fault, context=run.ctx)
+                     fault=fault, context=run.ctx, warnings=[warning] if warning else [])

@@ -23,8 +23,10 @@ class Tableau:
 
     ``order`` is the order of the propagated solution, ``error_order`` that of the
     embedded one (the step controller uses ``min(order, error_order) + 1`` as the
-    exponent's denominator). ``E``/``P`` are ``None`` for a fixed-step method
-    without an error estimate (its dense output is then cubic Hermite).
+    exponent's denominator). ``P`` is ``None`` for a method without a continuous
+    extension (its dense output is then cubic Hermite). ``fixed_step``: the method runs
+    at a fixed step; its error estimate ``E`` (if any) is only watched, never controls
+    the step (:func:`mimic.integrate.control.fixed_step_warning`).
     """
 
     name: str
@@ -35,6 +37,7 @@ class Tableau:
     B: np.ndarray
     E: np.ndarray | None
     P: np.ndarray | None
+    fixed_step: bool = False
 
     @property
     def n_stages(self) -> int:
@@ -42,7 +45,7 @@ class Tableau:
 
     @property
     def adaptive(self) -> bool:
-        return self.E is not None
+        return self.E is not None and not self.fixed_step
 
     # Plain-float views for the scalar path (a numpy scalar op costs ~15x a float op).
     @property
@@ -81,10 +84,14 @@ DOPRI5 = Tableau(
     ),
 )
 
+# Classical RK4 at a fixed step. Its error is watched through the embedded third-order
+# solution with the first-same-as-last stage (weights 1/6, 1/3, 1/3, 0, 1/6: the order
+# conditions of order 3 hold for any split of the last 1/6 between stages 4 and 5), so
+# E = B - B3 = (0, 0, 0, 1/6, -1/6): err = h/6 (f(t+h, Y4) - f(t+h, y1)), O(h^4), free.
 RK4 = Tableau(
     name="rk4",
     order=4,
-    error_order=None,
+    error_order=3,
     C=np.array([0.0, 0.5, 0.5, 1.0]),
     A=np.array(
         [
@@ -95,6 +102,7 @@ RK4 = Tableau(
         ]
     ),
     B=np.array([1 / 6, 1 / 3, 1 / 3, 1 / 6]),
-    E=None,
+    E=np.array([0.0, 0.0, 0.0, 1 / 6, -1 / 6]),
     P=None,
+    fixed_step=True,
 )

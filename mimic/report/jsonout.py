@@ -42,6 +42,7 @@ def run_record(run: RunData) -> dict:
         "ok": run.ok,
         "status": run.status,
         "message": run.message,
+        "warnings": list(run.warnings),
         "parameters": dict(run.parameters),
         "settings": dict(run.settings),
         "stats": dict(run.stats),

@@ -33,6 +33,8 @@ class RunData:
     parameters: Mapping[str, float] = field(default_factory=dict)
     #: what the run used: method, rtol, atol, dt, h, dtmax, dtmin, t_end
     settings: Mapping[str, object] = field(default_factory=dict)
+    #: what an ok run should not be trusted for (a fixed step past its tolerance)
+    warnings: Sequence[str] = ()
 
     def column(self, name: str):
         """The output of ``name`` (``T`` is the time column)."""
@@ -55,6 +57,7 @@ def from_run(run, names: Sequence[str]) -> RunData:
         message=str(getattr(run, "message", "") or ""),
         parameters=dict(getattr(run, "parameters", {}) or {}),
         settings=dict(getattr(run, "settings", {}) or {}),
+        warnings=tuple(getattr(run, "warnings", ()) or ()),
     )
 
 

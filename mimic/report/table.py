@@ -100,4 +100,6 @@ def summary_line(run: RunData) -> str:
     ]
     status = "" if run.status in ("", "failed") else f" ({run.status})"
     verdict = "ok" if run.ok else f"FAILED{status}: {run.message}"
+    if run.ok and run.warnings:
+        verdict += "; warning: " + "; warning: ".join(run.warnings)
     return f"{run.label or 'run'}: " + ", ".join(parts) + f"; {verdict}"

@@ -1,6 +1,7 @@
 """Tableaux, steps, dense output, step control: against closed forms and order conditions."""
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -201,3 +202,41 @@ def test_known_breaking_times_are_landed_on_by_a_step_end(engine):
         assert abs(res.y[0, -1] - exact) < 1e-14  # a polynomial on each side of a step end: exact
     for res in integrate(system, p, **args):
         assert abs(res.y[0, -1] - exact) > 1e-9  # a step across the kink is not
+
+
+SPRING = Path(__file__).resolve().parents[2] / "decks" / "examples" / "spring_mass.deck"
+
+
+@pytest.mark.parametrize("engine", ["scalar", "batch"])
+def test_rk4_at_an_unstable_fixed_step_warns_with_the_ratio_and_strict_makes_it_fail(engine):
+    # Issue 21: --method rk4 --step 5 on the 1 Hz spring took one 2 s step, the damped
+    # oscillator growing from 0.1 to 98.6, and said ok.
+    import mimic
+
+    model = mimic.load(SPRING)
+    for run in model.simulate(method="rk4", h=5.0, engine=engine):
+        assert run.ok and len(run.warnings) == 1
+        warning = run.warnings[0]
+        assert warning.startswith("the fixed step of 5 s is too long: its error estimate reaches ")
+        ratio = float(warning.split("reaches ")[1].split(" times")[0])
+        assert ratio > 1e5 and "unstable" in warning and "--method auto" in warning
+    for run in model.simulate(method="rk4", h=5.0, engine=engine, strict=True):
+        assert not run.ok and run.message.endswith("(an error with --strict)")
+        assert len(run.t) == 201  # the output is kept (DT = 0.01, from the one step's dense output)
+    for run in model.simulate(method="rk4", h=1e-3, engine=engine):  # within the tolerance: silent
+        assert run.ok and run.warnings == []
+
+
+def test_the_fixed_step_error_estimate_of_rk4_falls_as_the_fourth_power_of_the_step():
+    from mimic.integrate import control
+    from mimic.integrate.methods import CLASSICAL_RK4
+
+    # y' = -y from y = 1: the estimate h/6 (f(Y4) - f(y1)) of the embedded third-order pair.
+    step = CLASSICAL_RK4.scalar_stepper(1)
+    field = lambda t, y: ([-y[0]], ())  # noqa: E731
+    errs = [abs(step(field, 0.0, h, [1.0], [-1.0])[4][0]) for h in (0.1, 0.05)]
+    assert errs[0] / errs[1] == pytest.approx(16.0, rel=0.1)
+    assert not CLASSICAL_RK4.adaptive  # watched, never controlling the step
+    watch = control.FixedStepWatch()
+    watch.observe(0.5, 1.0, 0.1, 0.0)
+    assert watch.warning(0.1) == ""
