@@ -728,8 +728,13 @@ def _interior(b: _Batch, s: BatchState, c: Counters, tr: Trial, ok):
     tr.dg1[:, cols], tr.dg1_ok[cols] = dg1, True
     # ---- suspects: the cubic model's minimum comes near zero
     ins = inside[:, cols]
-    sus = ins & rules.suspect_batch(u0[:, cols], u1[:, cols], mS[:, cols] * dg0[rows], mS[:, cols] * dg1[rows],
-                                    h[cols][None, :])
+    du0 = mS[:, cols] * dg0[rows]
+    leaving = ins & (u0[:, cols] == 0.0) & (du0 < 0.0)  # on its boundary at the start, leaving it across
+    if leaving.any():
+        lj, lc = np.nonzero(leaving)
+        lo[rows[lj], cols[lc]] = hi[rows[lj], cols[lc]] = tr.tA[cols[lc]]
+    sus = ins & ~leaving & rules.suspect_batch(u0[:, cols], u1[:, cols], du0, mS[:, cols] * dg1[rows],
+                                               h[cols][None, :])
     if not sus.any():
         return lo, hi
     qi, qk = np.nonzero(sus.T)  # (column among cols, row among the state rows), by column
@@ -747,6 +752,28 @@ def _interior(b: _Batch, s: BatchState, c: Counters, tr: Trial, ok):
         kf = np.flatnonzero(found)
         sub = _PairField(b, pr[kf], pj[kf], tr.mA[:, pc[kf]], tr.lamA[:, pc[kf]], tr.tA[pc[kf]], tr.t_new[pc[kf]],
                          tr.yA[:, pc[kf]], tr.y_new[:, pc[kf]], tr.K[:, :, pc[kf]])
+        zero = ua[kf] == 0.0  # from a boundary at the start: the side it is on just after
+        if zero.any():
+            kz = np.flatnonzero(zero)
+            t_z = ta[kf][kz] + eps[pc[kf][kz]]
+            probe = _PairField(b, pr[kf][kz], pj[kf][kz], tr.mA[:, pc[kf][kz]], tr.lamA[:, pc[kf][kz]],
+                               tr.tA[pc[kf][kz]], tr.t_new[pc[kf][kz]], tr.yA[:, pc[kf][kz]], tr.y_new[:, pc[kf][kz]],
+                               tr.K[:, :, pc[kf][kz]])
+            u_z = pm[kf][kz] * probe.values(t_z)
+            np.add.at(c.nfev, pr[kf][kz], 1)
+            ta_k, ua_k = ta[kf], ua[kf]
+            ta_k[kz], ua_k[kz] = t_z, u_z
+            ta[kf], ua[kf] = ta_k, ua_k
+            stuck = kz[~(u_z > 0.0)]
+            if stuck.size:  # across just after the start: its event is there
+                ks = kf[stuck]
+                lo[pj[ks], pc[ks]] = hi[pj[ks], pc[ks]] = tr.tA[pc[ks]]
+                keep = np.ones(kf.size, dtype=bool)
+                keep[stuck] = False
+                kf = kf[keep]
+                sub = _PairField(b, pr[kf], pj[kf], tr.mA[:, pc[kf]], tr.lamA[:, pc[kf]], tr.tA[pc[kf]],
+                                 tr.t_new[pc[kf]], tr.yA[:, pc[kf]], tr.y_new[:, pc[kf]], tr.K[:, :, pc[kf]])
+    if found.any() and kf.size:
         r_lo, r_hi, _ = ev.illinois_batch(sub.values, ta[kf], tb[kf], pm[kf] * ua[kf], pm[kf] * ub[kf], xtol[kf])
         lo[pj[kf], pc[kf]], hi[pj[kf], pc[kf]] = r_lo, r_hi
         np.add.at(c.nfev, pr[kf], sub.n)
@@ -1131,7 +1158,7 @@ def _accept_at_events(b: _Batch, s: BatchState, c: Counters, ii, jss, t_e, t_lo,
             elif m_r[j] == sl.MODE_SLIDING:
                 if raw_e[j, k] < 0.0 or raw_e[j, k] > 1.0:
                     keep.append(j)
-            elif ev.disagrees(int(m_r[j]), float(g_e[j, k])):
+            elif g_e[j, k] == 0.0 or ev.disagrees(int(m_r[j]), float(g_e[j, k])):
                 keep.append(j)
         ev_rs.append(r), ev_js.append(keep)
         ev_raw.append({j: float(raw_e[j, k]) for j in keep} if sliding else {})

@@ -279,9 +279,13 @@ def step_crossings_scalar(state_crossings, m, field, dense, t, t_new, y, y_new, 
     if inside and rules.resolvable(t, t_new):
         dg0, dg1, n_inside = end_derivatives(field, t, t_new, y, y_new, f0, f_new, g0, g_new, dg0)
         w_min = ev.TIME_SEARCH_MIN_TOLS * xtol
+        eps = rules.derivative_step(t_new, h)
         for j in inside:
             s = m[j]
             u0, u1, du0, du1 = s * g0[j], s * g_new[j], s * dg0[j], s * dg1[j]
+            if u0 == 0.0 and du0 < 0.0:  # on its boundary at the start and leaving it across: there
+                now.append(j)
+                continue
             if not rules.suspect(u0, u1, du0, du1, h):
                 continue
             bracket, k = rules.search_dip(lambda tt, j=j, s=s: s * crossing_at(tt, j), t, t_new, u0, u1, du0, du1,
@@ -289,6 +293,13 @@ def step_crossings_scalar(state_crossings, m, field, dense, t, t_new, y, y_new, 
             n_inside += k
             if bracket is not None:
                 ta, ua, tb, ub = bracket
+                if ua == 0.0:  # from a boundary at the start: the side it is on just after
+                    ta = ta + eps
+                    ua = s * crossing_at(ta, j)
+                    n_inside += 1
+                    if not ua > 0.0:
+                        now.append(j)
+                        continue
                 lo, hi, _ = ev.illinois(lambda tt, j=j: crossing_at(tt, j), ta, tb, s * ua, s * ub, xtol)
                 n_inside += _
                 roots.append((lo, hi, j))
@@ -341,7 +352,9 @@ def step_crossings_scalar(state_crossings, m, field, dense, t, t_new, y, y_new, 
 
 def across_at_event(found: StepCrossings, m, g_e, field) -> list:
     """The crossings that switch at ``found.t_event``: the earliest one, and the other
-    candidates whose value there is across (a sliding one: whose ``lam`` is out of [0, 1])."""
+    candidates whose value there is across or exactly zero (at their root with it: two
+    crossings of one function, an FSW's and a WHEN's; a sliding one: whose ``lam`` is out of
+    [0, 1])."""
     js = []
     for j in found.candidates:
         if j == found.first:
@@ -350,7 +363,7 @@ def across_at_event(found: StepCrossings, m, g_e, field) -> list:
             raw = field.raw[j]
             if raw < 0.0 or raw > 1.0:
                 js.append(j)
-        elif ev.disagrees(m[j], g_e[j]):
+        elif g_e[j] == 0.0 or ev.disagrees(m[j], g_e[j]):
             js.append(j)
     return js
 
