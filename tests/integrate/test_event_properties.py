@@ -210,10 +210,12 @@ def test_random_event_decks_count_every_crossing_and_integrate_every_window_as_t
             else:
                 kind, integral, passes = wanted
                 got = float(run[name][-1])
-                # every pass through an edge is located to the solution's accuracy: the
-                # oscillator's phase error, a tolerance-proportional multiple of its period
+                # Every pass through an edge is located to the solution's accuracy, the
+                # oscillator's phase error: RTOL per radian, growing with the phase run
+                # through (the largest error seen is a sixth of this bound). The ramp's
+                # and the sawtooth's states are exact (linear in T): their bound is rounding.
                 w = math.sqrt(values["W2"])
-                bound = (passes * 40.0 * rtol * (1.0 + w * values["TF"]) / w) if kind == "osc" else 1e-9 * values["TF"]
+                bound = passes * rtol * (1.0 + w * values["TF"]) / w if kind == "osc" else 1e-11 * values["TF"]
                 assert abs(got - integral) <= bound, (name, values, got, integral, bound)
 
 
