@@ -13,8 +13,9 @@
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
-from mimic.errors import UsageError, closest
+from mimic.errors import UsageError, meant
 
 METHODS = ("auto", "dp5", "rk4", "radau")
 FIXED_STEP_METHODS = ("rk4",)
@@ -122,15 +123,22 @@ def did_you_mean(what: str, name: str, known, *, listed: bool = True) -> str:
     """``unknown law 'cycloid'; did you mean cycloidal?`` (and the known names when
     there are few enough to read)."""
     known = list(known)
-    hint = closest(str(name), known)
-    if not hint:  # short names (XQ for XD) are near several: offer the nearest few
-        import difflib
-
-        near = difflib.get_close_matches(str(name), known, n=3, cutoff=0.5)
-        hint = " or ".join([", ".join(near[:-1]), near[-1]] if len(near) > 1 else near) if near else None
+    hint = meant(str(name), known)
     text = f"unknown {what} {name!r}"
     if hint:
         text += f"; did you mean {hint}?"
     elif listed and known and len(known) <= 30:
         text += f" (known: {', '.join(known)})"
     return text
+
+
+def existing_deck(path: str) -> Path:
+    """``path`` as a Path if it is a file; a missing deck, or a folder, is a usage error (exit 2)."""
+    deck = Path(path)
+    if deck.is_dir():
+        decks = sorted(p.name for p in deck.iterdir() if p.suffix.lower() in (".deck", ".csmp"))[:5]
+        inside = f" (decks in it: {', '.join(decks)})" if decks else ""
+        raise UsageError(f"{path} is a folder, not a deck file{inside}")
+    if not deck.is_file():
+        raise UsageError(f"no such deck file: {path}")
+    return deck
