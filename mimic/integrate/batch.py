@@ -158,7 +158,8 @@ class BatchState:
     """All runs between two iterations (columns = runs).
 
     ``t (R,)``, ``y, f0 (N, R)``, ``g0, m, lam (M, R)``, ``h (R,)`` the next steps;
-    ``dg0 (M, R)``: the crossings' time derivatives at ``t`` where ``dg_ok``; ``sched_t/j``: the next
+    ``dg0 (M, R)``: the crossings' time derivatives at ``t`` where ``dg_ok`` (estimated
+    unless ``dg_exact``: good for the screen of the interior test only); ``sched_t/j``: the next
     zero of the time-only crossings; ``time_checked``: none before this time; ``waiting``:
     runs whose fired step waits in ``deferred`` to be located with others; ``break_t``:
     each run's next breaking time (inf: none), ``i_break`` its index.
@@ -174,6 +175,7 @@ class BatchState:
     active: np.ndarray
     dg0: np.ndarray
     dg_ok: np.ndarray
+    dg_exact: np.ndarray
     sched_t: np.ndarray
     sched_j: list
     time_checked: np.ndarray
@@ -215,6 +217,7 @@ class Trial:
     failed: np.ndarray | None = None  # ... and the columns whose Newton iteration failed
     dg1: np.ndarray | None = None  # the crossings' derivatives at the step ends (M, A.size) ...
     dg1_ok: np.ndarray | None = None  # ... where computed
+    dg1_exact: np.ndarray | None = None  # ... by differences (else estimated: for the screen only)
 
 
 class _Batch:
@@ -370,7 +373,8 @@ def _start(b: _Batch, c: Counters, y0) -> BatchState:
     active = np.isfinite(f0).all(axis=0) & np.isfinite(g0).all(axis=0) & ~bad_start
     inf = np.full(R, np.inf)
     s = BatchState(t=t, y=y, f0=f0, g0=g0, m=m, lam=lam, h=np.zeros(R), active=active, dg0=np.zeros((M, R)),
-                   dg_ok=np.zeros(R, dtype=bool), sched_t=inf.copy(), sched_j=[[] for _ in range(R)],
+                   dg_ok=np.zeros(R, dtype=bool), dg_exact=np.zeros(R, dtype=bool), sched_t=inf.copy(),
+                   sched_j=[[] for _ in range(R)],
                    time_checked=b.t0.copy(), waiting=np.zeros(R, dtype=bool), deferred=[],
                    break_t=np.array([bs[0] if bs else np.inf for bs in b.breaks]), i_break=np.zeros(R, dtype=int))
     for r in np.flatnonzero(~active):
@@ -481,6 +485,7 @@ def _step(b: _Batch, s: BatchState, c: Counters, monitor, loops, n_act, A, S, go
     if tr.dg1_ok is not None:  # the next step starts with these derivatives (same modes)
         s.dg0[:, ra] = tr.dg1[:, ia]
         s.dg_ok[ra] = tr.dg1_ok[ia]
+        s.dg_exact[ra] = tr.dg1_exact[ia]
     else:
         s.dg_ok[ra] = False
     if monitor is not None:
@@ -648,7 +653,12 @@ def _fired(b: _Batch, s: BatchState, c: Counters, tr: Trial, ok, loops):
     odd = b.all_state_rows and raw is None and not tr.modes.special
     fire_mat = sw.fired_matrix(tr.mA, tr.g_new, raw, b.state_rows, odd)
     int_lo, int_hi = _interior(b, s, c, tr, ok)
-    fired = ok & (fire_mat.any(axis=0) | (~np.isnan(int_lo)).any(axis=0))
+    if int_lo is None:
+        fired = ok & fire_mat.any(axis=0)
+        if fired.any():
+            int_lo = int_hi = np.full(tr.mA.shape, np.nan)
+    else:
+        fired = ok & (fire_mat.any(axis=0) | (~np.isnan(int_lo)).any(axis=0))
     if fired.any():
         ix = fired.nonzero()[0]
         s.deferred.append((A[ix], fire_mat[:, ix], raw[:, ix] if raw is not None else tr.lamA[:, ix], tr.tA[ix],
@@ -683,41 +693,68 @@ class _PairField:
     def values(self, tt):
         return self.all_values(tt)[self.rows, self.ar]
 
+    def at(self, tt, yy):
+        """Every crossing of the pairs' runs at the times ``tt`` and states ``yy``."""
+        with np.errstate(all="ignore"):
+            _, g = self.field(tt, yy)
+        self.n += 1
+        return np.asarray(g, dtype=float).reshape(self.m.shape)
+
 
 def _interior(b: _Batch, s: BatchState, c: Counters, tr: Trial, ok):
     """The interior test (:mod:`mimic.integrate.rules`) of the steps ``ok`` (columns of
     ``tr.A``): ``(lo, hi)``, each ``(M, A.size)``, the located root bracket of a crossing
-    that dips across inside its step (NaN elsewhere). Sets ``tr.dg1``/``tr.dg1_ok``."""
+    that dips across inside its step (NaN elsewhere), or ``(None, None)`` when none does.
+    Sets ``tr.dg1``, ``tr.dg1_ok``, ``tr.dg1_exact`` (the derivatives at the step ends)."""
     A, M = tr.A, b.M
-    lo = np.full((M, A.size), np.nan)
-    hi = lo.copy()
     rows = b.state_rows
-    mS = tr.mA[rows]
-    with np.errstate(invalid="ignore"):
-        u0, u1 = mS * tr.g0A[rows], mS * tr.g_new[rows]
-    inside = ((mS == 1) | (mS == -1)) & (u0 >= 0.0) & (u1 >= 0.0) & ok[None, :]
+    every = b.all_state_rows  # no row selection (copies) when every crossing is a state crossing
+    mS = tr.mA if every else tr.mA[rows]
     h = tr.t_new - tr.tA
+    with np.errstate(all="ignore"):
+        u0, u1 = mS * (tr.g0A if every else tr.g0A[rows]), mS * (tr.g_new if every else tr.g_new[rows])
+        inside = (mS * mS == 1) & (u0 >= 0.0) & (u1 >= 0.0) & ok
+        # The screen from the start's slope, the end's estimated by the parabola through u0,
+        # du0, u1 (as switching.step_crossings_scalar): a crossing it does not clear needs the
+        # derivatives themselves.
+        known = s.dg_ok[tr.S] & ok
+        dg0_all = s.dg0[:, tr.S]
+        est = (tr.g_new - tr.g0A) * (2.0 / h) - dg0_all
+        slope = np.abs(dg0_all if every else dg0_all[rows])
+        slope += np.abs(est if every else est[rows])
+        slope *= 2.0 * h
+        far = slope <= rules.FAR_FRACTION * np.minimum(u0, u1)
+    far &= known
+    need = inside & ~far
+    need_col = need.any(axis=0)
+    tr.dg1, tr.dg1_ok = est, known & ~need_col
+    tr.dg1_exact = np.zeros(A.size, dtype=bool)
+    if not need_col.any():
+        return None, None
     eps = rules.derivative_step_batch(tr.t_new, h)
-    cols = np.flatnonzero(inside.any(axis=0) & (8.0 * eps < h))
-    tr.dg1 = np.zeros((M, A.size))
-    tr.dg1_ok = np.zeros(A.size, dtype=bool)
+    cols = np.flatnonzero(need_col & (8.0 * eps < h))
     if cols.size == 0:
-        return lo, hi
-    # ---- the derivatives at both ends, by differences on the dense output
+        return None, None
+    # ---- the derivatives at both ends, by differences along the field (y1 - e f1, y0 + e f0)
     runs = A[cols]
-    ends = _PairField(b, runs, np.zeros(cols.size, dtype=int), tr.mA[:, cols], tr.lamA[:, cols], tr.tA[cols],
-                      tr.t_new[cols], tr.yA[:, cols], tr.y_new[:, cols], tr.K[:, :, cols])
     e = eps[cols]
-    g_b = ends.all_values(tr.t_new[cols] - e)
+    if 4 * cols.size >= A.size:  # many: the step's own field over all its columns (no new parameters pack)
+        with np.errstate(all="ignore"):
+            _, g_all = tr.field(tr.t_new - eps, tr.y_new - eps * tr.f_new)
+        g_b = np.asarray(g_all, dtype=float).reshape(M, A.size)[:, cols]
+    else:
+        ends = _PairField(b, runs, np.zeros(cols.size, dtype=int), tr.mA[:, cols], tr.lamA[:, cols], tr.tA[cols],
+                          tr.t_new[cols], tr.yA[:, cols], tr.y_new[:, cols], tr.K[:, :, cols])
+        g_b = ends.at(tr.t_new[cols] - e, tr.y_new[:, cols] - e * tr.f_new[:, cols])
     dg1 = (tr.g_new[:, cols] - g_b) / e
-    dg0 = s.dg0[:, runs].copy()
-    fresh = ~s.dg_ok[runs]
+    dg0 = dg0_all[:, cols].copy()
+    fresh = ~(s.dg_ok[runs] & s.dg_exact[runs])
     if fresh.any():
         kf = np.flatnonzero(fresh)
         starts = _PairField(b, runs[kf], np.zeros(kf.size, dtype=int), tr.mA[:, cols[kf]], tr.lamA[:, cols[kf]],
                             tr.tA[cols[kf]], tr.t_new[cols[kf]], tr.yA[:, cols[kf]], tr.y_new[:, cols[kf]],
                             tr.K[:, :, cols[kf]])
-        g_a = starts.all_values(tr.tA[cols[kf]] + e[kf])
+        g_a = starts.at(tr.tA[cols[kf]] + e[kf], tr.yA[:, cols[kf]] + e[kf] * tr.f0A[:, cols[kf]])
         dg0[:, kf] = (g_a - tr.g0A[:, cols[kf]]) / e[kf]
         c.nfev[runs[kf]] += 1
         for r in runs[kf].tolist():
@@ -725,7 +762,90 @@ def _interior(b: _Batch, s: BatchState, c: Counters, tr: Trial, ok):
     c.nfev[runs] += 1
     for r in runs.tolist():
         b.runs[r].log.stats["interior_evaluations"] += 1
-    tr.dg1[:, cols], tr.dg1_ok[cols] = dg1, True
+    est = est.copy()
+    est[:, cols] = dg1
+    tr.dg1 = est
+    tr.dg1_ok = tr.dg1_ok.copy()
+    tr.dg1_ok[cols] = True
+    tr.dg1_exact[cols] = True
+    # ---- suspects, pair by pair: the cubic model's minimum comes near zero
+    qk, qi = np.nonzero(need[:, cols])  # (row among the state rows, column among cols)
+    pj, pc = rows[qk], cols[qi]
+    pm = mS[qk, pc]
+    pu0, pu1 = u0[qk, pc], u1[qk, pc]
+    pd0, pd1 = pm * dg0[pj, qi], pm * dg1[pj, qi]
+    lo = hi = None
+    leaving = (pu0 == 0.0) & (pd0 < 0.0)  # on its boundary at the start, leaving it across
+    if leaving.any():
+        lo, hi = np.full((M, A.size), np.nan), np.full((M, A.size), np.nan)
+        lo[pj[leaving], pc[leaving]] = hi[pj[leaving], pc[leaving]] = tr.tA[pc[leaving]]
+    sus = ~leaving & rules.suspect_batch(pu0, pu1, pd0, pd1, h[pc])
+    if not sus.any():
+        return lo, hi
+    if lo is None:
+        lo, hi = np.full((M, A.size), np.nan), np.full((M, A.size), np.nan)
+    pj, pc, pm = pj[sus], pc[sus], pm[sus]
+    pu0, pu1, pd0, pd1 = pu0[sus], pu1[sus], pd0[sus], pd1[sus]
+    pr = A[pc]
+    pairs = _PairField(b, pr, pj, tr.mA[:, pc], tr.lamA[:, pc], tr.tA[pc], tr.t_new[pc], tr.yA[:, pc],
+                       tr.y_new[:, pc], tr.K[:, :, pc])
+    xtol = ev.root_tolerance(tr.t_new[pc], h[pc])
+    found, ta, ua, tb, ub, _ = rules.search_dip_batch(lambda tt: pm * pairs.values(tt), tr.tA[pc], tr.t_new[pc],
+                                                      pu0, pu1, pd0, pd1, ev.TIME_SEARCH_MIN_TOLS * xtol)
+    kf = np.flatnonzero(found)
+    if kf.size:
+        zero = ua[kf] == 0.0  # from a boundary at the start: the side it is on just after
+        if zero.any():
+            kz = kf[zero]
+            t_z = ta[kz] + eps[pc[kz]]
+            probe = _PairField(b, pr[kz], pj[kz], tr.mA[:, pc[kz]], tr.lamA[:, pc[kz]], tr.tA[pc[kz]],
+                               tr.t_new[pc[kz]], tr.yA[:, pc[kz]], tr.y_new[:, pc[kz]], tr.K[:, :, pc[kz]])
+            u_z = pm[kz] * probe.values(t_z)
+            np.add.at(c.nfev, pr[kz], 1)
+            ta[kz], ua[kz] = t_z, u_z
+            stuck = kz[~(u_z > 0.0)]
+            if stuck.size:  # across just after the start: its event is there
+                lo[pj[stuck], pc[stuck]] = hi[pj[stuck], pc[stuck]] = tr.tA[pc[stuck]]
+                kf = np.setdiff1d(kf, stuck)
+    if kf.size:
+        sub = _PairField(b, pr[kf], pj[kf], tr.mA[:, pc[kf]], tr.lamA[:, pc[kf]], tr.tA[pc[kf]], tr.t_new[pc[kf]],
+                         tr.yA[:, pc[kf]], tr.y_new[:, pc[kf]], tr.K[:, :, pc[kf]])
+        r_lo, r_hi, _ = ev.illinois_batch(sub.values, ta[kf], tb[kf], pm[kf] * ua[kf], pm[kf] * ub[kf], xtol[kf])
+        lo[pj[kf], pc[kf]], hi[pj[kf], pc[kf]] = r_lo, r_hi
+        np.add.at(c.nfev, pr[kf], sub.n)
+    np.add.at(c.nfev, pr, pairs.n)
+    for r in pr.tolist():
+        b.runs[r].log.stats["interior_evaluations"] += pairs.n
+    return lo, hi
+    # ---- the derivatives at both ends, by differences along the field (y1 - e f1, y0 + e f0)
+    runs = A[cols]
+    e = eps[cols]
+    if 4 * cols.size >= A.size:  # many: the step's own field over all its columns (no new parameters pack)
+        with np.errstate(all="ignore"):
+            _, g_all = tr.field(tr.t_new - eps, tr.y_new - eps * tr.f_new)
+        g_b = np.asarray(g_all, dtype=float).reshape(M, A.size)[:, cols]
+    else:
+        ends = _PairField(b, runs, np.zeros(cols.size, dtype=int), tr.mA[:, cols], tr.lamA[:, cols], tr.tA[cols],
+                          tr.t_new[cols], tr.yA[:, cols], tr.y_new[:, cols], tr.K[:, :, cols])
+        g_b = ends.at(tr.t_new[cols] - e, tr.y_new[:, cols] - e * tr.f_new[:, cols])
+    dg1 = (tr.g_new[:, cols] - g_b) / e
+    dg0 = dg0_all[:, cols].copy()
+    fresh = ~(s.dg_ok[runs] & s.dg_exact[runs])
+    if fresh.any():
+        kf = np.flatnonzero(fresh)
+        starts = _PairField(b, runs[kf], np.zeros(kf.size, dtype=int), tr.mA[:, cols[kf]], tr.lamA[:, cols[kf]],
+                            tr.tA[cols[kf]], tr.t_new[cols[kf]], tr.yA[:, cols[kf]], tr.y_new[:, cols[kf]],
+                            tr.K[:, :, cols[kf]])
+        g_a = starts.at(tr.tA[cols[kf]] + e[kf], tr.yA[:, cols[kf]] + e[kf] * tr.f0A[:, cols[kf]])
+        dg0[:, kf] = (g_a - tr.g0A[:, cols[kf]]) / e[kf]
+        c.nfev[runs[kf]] += 1
+        for r in runs[kf].tolist():
+            b.runs[r].log.stats["interior_evaluations"] += 1
+    c.nfev[runs] += 1
+    for r in runs.tolist():
+        b.runs[r].log.stats["interior_evaluations"] += 1
+    tr.dg1[:, cols], tr.dg1_ok[cols], tr.dg1_exact[cols] = dg1, True, True
+    inside = need
     # ---- suspects: the cubic model's minimum comes near zero
     ins = inside[:, cols]
     du0 = mS[:, cols] * dg0[rows]

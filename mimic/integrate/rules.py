@@ -15,9 +15,12 @@ For a crossing held at -1 or +1, ``u = m * g`` is its value *seen from its mode*
 1. **A crossing fires** in a step at the first time ``u`` goes below zero after having
    been at or above it (the step start counts when ``u0 >= 0``). At the step end that is
    ``u1 < 0``. *Inside* the step (``u0 >= 0`` and ``u1 >= 0``: a window or a peak
-   shorter than the step) it is found on the step's dense output: the cubic Hermite
-   interpolant of ``u`` through its values and derivatives at the two ends
-   (:func:`hermite_minimum`) shows where ``u`` has a minimum; a crossing whose minimum
+   shorter than the step) it is found on the step's dense output. A crossing whose slopes
+   cannot take it :data:`FAR_FRACTION` of the way to zero is clear (:func:`far_from_zero`;
+   an engine may judge that from the start's slope and the end's estimated by the parabola
+   through ``u0, du0, u1``, twice over, and look at the derivatives only when it does not
+   clear). Otherwise the cubic Hermite interpolant of ``u`` through its values and
+   derivatives at the two ends (:func:`hermite_minimum`) shows where ``u`` has a minimum; a crossing whose minimum
    comes within :data:`SUSPECT_RATIO` of its depth to zero, or whose end tangents meet
    across, is *suspect* (:func:`suspect`), and its minimum is then located on the dense
    output itself
@@ -139,6 +142,19 @@ def hermite_minimum_batch(u0, u1, du0, du1, h):
     return theta, value
 
 
+#: A crossing whose slopes at the step's ends cannot take it this fraction of the way to
+#: zero within the step is not suspect (:func:`far_from_zero`).
+FAR_FRACTION = 0.25
+
+
+def far_from_zero(u0: float, u1: float, du0: float, du1: float, h: float) -> bool:
+    """The cheap half of :func:`suspect`: ``h (|du0| + |du1|) <= FAR_FRACTION min(u0, u1)``
+    clears a crossing without its model. The cubic Hermite of the step lies above
+    ``min(u0, u1) - 4/27 h (|du0| + |du1|)`` (its slope terms' bound), and the end tangents
+    meet above ``min(u0, u1) - h max(|du0|, |du1|)``: neither can then be suspect."""
+    return h * (abs(du0) + abs(du1)) <= FAR_FRACTION * (u0 if u0 < u1 else u1)
+
+
 def suspect(u0: float, u1: float, du0: float, du1: float, h: float) -> bool:
     """May a crossing agreeing at both ends of a step (``u0, u1 >= 0``) dip across inside it?
 
@@ -148,6 +164,8 @@ def suspect(u0: float, u1: float, du0: float, du1: float, h: float) -> bool:
     :data:`TANGENT_MARGIN` of the lower end (:func:`tangent_bound`: a kink such as
     ``ABS(V) - E`` nearly reaches that point, where the cubic model, being smooth, shows
     half the depth)."""
+    if far_from_zero(u0, u1, du0, du1, h):
+        return False
     _, value = hermite_minimum(u0, u1, du0, du1, h)
     if value is not None and value < SUSPECT_RATIO * ((u0 if u0 < u1 else u1) - value):
         return True

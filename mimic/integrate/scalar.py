@@ -51,7 +51,8 @@ class RunState:
     """One run between two iterations of the loop.
 
     ``f0, g0``: the field's derivatives and crossing values at ``(t, y)``; ``dg0``: the
-    crossings' time derivatives there (None: not known, as after an event); ``h`` the
+    crossings' time derivatives there (None: not known, as after an event; estimated
+    unless ``dg0_exact``); ``h`` the
     next step (s); ``scheduled``: ``(t_zero, [j])``, the next zero of time-only
     crossings; ``time_checked``: time-only crossings have no zero before this time;
     ``i_break``: index of the next breaking time; ``method``/``stepper``: the method
@@ -69,6 +70,7 @@ class RunState:
     method: object
     stepper: object
     dg0: list | None = None
+    dg0_exact: bool = False  # dg0 by differences (else estimated, good for the screen only)
     scheduled: tuple | None = None
     time_checked: float = 0.0
     i_break: int = 0
@@ -338,11 +340,11 @@ def _step(run: _Run, s: RunState, out: _Outputs) -> bool:
         run.watch.observe(control.error_norm_scalar(err, y, y_new, cfg.rtol, cfg.atol), t_new, h_step,
                           lambda: control.step_stiffness(method.tableau, K))
     # ---- crossings in the step
-    dg1 = None
+    dg1, dg1_exact = None, False
     if run.state_crossings:
-        found, dg1, n, n_inside = sw.step_crossings_scalar(run.state_crossings, s.m, field, method.dense_scalar, t,
-                                                           t_new, y, y_new, K, s.f0, f_new, s.g0, g_new, s.dg0,
-                                                           run.log.just_switched(t))
+        found, dg1, n, n_inside, dg1_exact = sw.step_crossings_scalar(
+            run.state_crossings, s.m, field, method.dense_scalar, t, t_new, y, y_new, K, s.f0, f_new, s.g0, g_new,
+            s.dg0, run.log.just_switched(t), s.dg0_exact)
         stats["nfev"] += n
         stats["root_evaluations"] += n - n_inside
         stats["interior_evaluations"] += n_inside
@@ -350,7 +352,7 @@ def _step(run: _Run, s: RunState, out: _Outputs) -> bool:
             return _fired(run, s, out, found, t_new, y_new, f_new, g_new, K, h_step, en, clipped)
     # ---- accept
     _accept(run, s, out, t_new, y_new, f_new, g_new, K, h_step, en, clipped)
-    s.dg0 = dg1
+    s.dg0, s.dg0_exact = dg1, dg1_exact
     return _after_step(run, s, out)
 
 

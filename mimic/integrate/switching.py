@@ -223,13 +223,14 @@ def fired_matrix(mA, g_new, raw, state_rows, odd=False):
     return fire
 
 
-def end_derivatives(field, t, t_new, y, y_new, f0, f_new, g0, g_new, dg0):
+def end_derivatives(field, t, t_new, y, y_new, f0, f_new, g0, g_new, dg0, eps=None):
     """The crossings' time derivatives at both ends of a step, by differences along the
     field (:func:`mimic.integrate.rules.derivative_step`: ``g`` at ``t_new - e`` on the
     state ``y_new - e f_new``, and at ``t + e`` on ``y + e f0`` when ``dg0`` is not given,
     as after an event): ``(dg0, dg1, n_evaluations)``."""
     n = 0
-    eps = rules.derivative_step(t_new, t_new - t)
+    if eps is None:
+        eps = rules.derivative_step(t_new, t_new - t)
     g_b = field(t_new - eps, [a - eps * b for a, b in zip(y_new, f_new)])[1]
     n += 1
     dg1 = [(a - b) / eps for a, b in zip(g_new, g_b)]
@@ -241,48 +242,89 @@ def end_derivatives(field, t, t_new, y, y_new, f0, f_new, g0, g_new, dg0):
 
 
 def step_crossings_scalar(state_crossings, m, field, dense, t, t_new, y, y_new, K, f0, f_new, g0, g_new, dg0,
-                          just_switched=False):
+                          just_switched=False, dg0_exact=True):
     """The crossings of one run's trial step ``(t, t_new]`` under its held modes ``m``
-    (:mod:`mimic.integrate.rules`): ``(found, dg1, n_evaluations, n_interior)``, ``found`` a
-    :class:`StepCrossings` or None, ``dg1`` the crossings' derivatives at the step end when
-    the interior was searched (None otherwise), ``n_interior`` the evaluations of that search.
+    (:mod:`mimic.integrate.rules`): ``(found, dg1, n_evaluations, n_interior, dg1_exact)``,
+    ``found`` a :class:`StepCrossings` or None, ``dg1`` the crossings' derivatives at the
+    step end (None when not looked at; estimates, ``dg1_exact`` False, when the screen
+    cleared every crossing from the start's slopes), ``n_interior`` the evaluations of
+    the interior test.
 
-    ``dense(t0, t1, y0, y1, K, t)`` is the step's dense output; ``f0, f_new`` the field at its
-    ends; ``dg0`` the derivatives at the step start (None: unknown). Crossings whose roots lie within the time tolerance of
-    the earliest one are candidates to switch with it (two switches on one variable)."""
-    fired, zero, inside = [], [], []
+    ``dense(t0, t1, y0, y1, K, t)`` is the step's dense output; ``f0, f_new`` the field at
+    its ends; ``dg0`` the derivatives at the step start (None: unknown; estimates unless
+    ``dg0_exact``). Crossings whose roots lie within the time tolerance of the earliest one
+    are candidates to switch with it (two switches on one variable)."""
+    # One pass over the crossings (ev.disagrees inlined: this runs at every step): across at
+    # the end (fired), on the surface leaving it (zero), or on its side at both ends and not
+    # cleared by the screen from the start's slope, the end's estimated by the parabola
+    # through u0, du0, u1 (need: its derivatives are looked at, rules.far_from_zero).
+    h = t_new - t
+    far = rules.FAR_FRACTION
+    screen = dg0 is not None
+    fired, zero, need = [], [], []
     for j in state_crossings:
-        mj = m[j]
-        if mj == sl.MODE_SLIDING:
+        mj, gj = m[j], g_new[j]
+        if mj == 1:
+            if gj < 0.0:
+                fired.append(j)
+                continue
+            g0j = g0[j]
+            if g0j < 0.0:
+                continue
+            if screen:
+                d = dg0[j]
+                if 2.0 * h * (abs(d) + abs(2.0 * (gj - g0j) / h - d)) <= far * (g0j if g0j < gj else gj):
+                    continue
+            need.append(j)
+        elif mj == -1:
+            if gj > 0.0:
+                fired.append(j)
+                continue
+            g0j = g0[j]
+            if g0j > 0.0:
+                continue
+            if screen:
+                d = dg0[j]
+                if 2.0 * h * (abs(d) + abs(2.0 * (gj - g0j) / h - d)) <= -far * (g0j if g0j > gj else gj):
+                    continue
+            need.append(j)
+        elif mj == sl.MODE_SLIDING:
             raw = field.raw[j]
             if raw < 0.0 or raw > 1.0:
                 fired.append(j)
-        elif mj == 0:
-            if g_new[j] != 0.0:
-                zero.append(j)
-        elif ev.disagrees(mj, g_new[j]):
-            fired.append(j)
-        elif not ev.disagrees(mj, g0[j]):
-            inside.append(j)  # both ends on its side: a window inside the step?
+        elif mj == 0 and gj != 0.0:
+            zero.append(j)
     if zero:
-        return StepCrossings("zero", departures=[(j, ev.sign_mode(g_new[j])) for j in zero]), None, 0, 0
-    if not (fired or inside):
-        return None, None, 0, 0
-    n_total, n_inside, dg1 = 0, 0, None
-    h = t_new - t
-    xtol = ev.ROOT_RTOL * (abs(t_new) if abs(t_new) > abs(h) else abs(h)) + 1e-300
+        return StepCrossings("zero", departures=[(j, ev.sign_mode(g_new[j])) for j in zero]), None, 0, 0, False
+    if not (fired or need):
+        if screen:  # every crossing cleared: the next step starts from the estimates
+            return None, [2.0 * (b - a) / h - d for a, b, d in zip(g0, g_new, dg0)], 0, 0, False
+        return None, None, 0, 0, False
+    n_total, n_inside, dg1, dg1_exact = 0, 0, None, False
+    xtol = ev.ROOT_RTOL * (t_new if t_new > h else h) + 1e-300  # (ev.root_tolerance; t_new > t >= 0 here)
+    if t_new < 0.0:
+        xtol = ev.ROOT_RTOL * max(abs(t_new), abs(h)) + 1e-300
     roots, now = [], []
 
     def crossing_at(tt, j):
         return field(tt, dense(t, t_new, y, y_new, K, tt))[1][j]
 
-    if inside and rules.resolvable(t, t_new):
-        dg0, dg1, n_inside = end_derivatives(field, t, t_new, y, y_new, f0, f_new, g0, g_new, dg0)
+    eps = rules.derivative_step(t_new, h)
+    inside = []
+    if need and 8.0 * eps < h:  # (rules.resolvable)
+        dg0, dg1, n_inside = end_derivatives(field, t, t_new, y, y_new, f0, f_new, g0, g_new,
+                                             dg0 if dg0_exact else None, eps)
+        dg1_exact = True
+        inside = need
+    elif screen:
+        dg1 = [2.0 * (b - a) / h - d for a, b, d in zip(g0, g_new, dg0)]
+    if inside:
         w_min = ev.TIME_SEARCH_MIN_TOLS * xtol
-        eps = rules.derivative_step(t_new, h)
         for j in inside:
             s = m[j]
             u0, u1, du0, du1 = s * g0[j], s * g_new[j], s * dg0[j], s * dg1[j]
+            if h * (abs(du0) + abs(du1)) <= far * (u0 if u0 < u1 else u1):
+                continue  # too far from zero for its slopes to reach it (rules.far_from_zero)
             if u0 == 0.0 and du0 < 0.0:  # on its boundary at the start and leaving it across: there
                 now.append(j)
                 continue
@@ -341,13 +383,13 @@ def step_crossings_scalar(state_crossings, m, field, dense, t, t_new, y, y_new, 
         roots.append((lo, hi, j))
     n_total += n_inside
     if now:
-        return StepCrossings("now", js=now), dg1, n_total, n_inside
+        return StepCrossings("now", js=now), dg1, n_total, n_inside, dg1_exact
     if not roots:
-        return None, dg1, n_total, n_inside
+        return None, dg1, n_total, n_inside, dg1_exact
     lo, hi, first = min(roots)
     candidates = [j for ta, _, j in roots if ta <= lo + xtol]
     return (StepCrossings("at", t_event=rules.event_time(lo, hi), t_before=lo, first=first, candidates=candidates),
-            dg1, n_total, n_inside)
+            dg1, n_total, n_inside, dg1_exact)
 
 
 def across_at_event(found: StepCrossings, m, g_e, field) -> list:

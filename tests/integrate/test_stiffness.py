@@ -40,7 +40,7 @@ def test_a_non_stiff_deck_keeps_dopri5_bit_for_bit():
     dp5 = poly.simulate(KMC=10000.0, CF=1.0, method="dp5")[0]
     assert "method_switches" not in auto.stats
     assert np.array_equal(auto.states, dp5.states) and auto.events == dp5.events
-    assert (auto.stats["steps"], auto.stats["rejected"], auto.stats["nfev"]) == (1902, 94, 14921)
+    assert (auto.stats["steps"], auto.stats["rejected"], auto.stats["nfev"]) == (1904, 91, 13140)
 
 
 def test_a_stiff_run_of_a_batch_is_integrated_alone_and_the_others_are_untouched():
