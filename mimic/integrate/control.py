@@ -23,6 +23,11 @@ PROGRESS_SECONDS = 0.2  # ... or seconds (a deck whose steps are slow still hono
 TINY_STEP = 1e-300  # s, the smallest first step: a derivative near 1e300 still gets a positive one
 
 
+class NewtonFailure(Exception):
+    """An implicit method's stage equations did not converge at this step size (the step
+    is retried NEWTON_SHRINK times shorter)."""
+
+
 #: Classical RK4 is stable for h*lambda inside its stability region, which reaches about
 #: -2.785 on the real axis and +-2.828 on the imaginary one (Hairer-Wanner II, IV.2).
 RK4_STABILITY_LIMIT = 2.78

@@ -19,44 +19,18 @@ from mimic import ir
 from mimic.errors import DeckError, did_you_mean
 from mimic.library import CONSTANTS, SPECIAL_NAMES
 from mimic.parse.codes import diagnostic
-from mimic.parse.unparse import expr_text
-from mimic.sort import graph, loops
+from mimic.irwalk import expr_text, is_state_statement, reads, statement_expressions, statement_reads
+from mimic.sort import graph, loops, summary
 from mimic.sort.expand import expand_deck
-from mimic.sort.switches import SwitchFinder, logical_variables, names_read
+from mimic.sort.switches import SwitchFinder, logical_variables
+from mimic.sort.values import value_problems
 
 __all__ = ["sort_deck", "describe", "statement_reads", "is_state_statement", "expr_text"]
 
 
 def describe(sorted_model: ir.SortedModel) -> dict:
     """The summary `mimic check --json` prints (``mimic.sort.summary.describe``)."""
-    from mimic.sort.summary import describe as _describe
-
-    return _describe(sorted_model)
-
-
-def is_state_statement(statement) -> bool:
-    return isinstance(statement, ir.Assign) and isinstance(statement.expr, ir.Call) and statement.expr.func == "INT"
-
-
-def statement_reads(statement) -> list[str]:
-    """The names a statement reads (its expression, LCV, or a control statement's names)."""
-    if isinstance(statement, ir.Assign):
-        reads = names_read(statement.expr)
-        if statement.lcv and statement.lcv not in reads:
-            reads.insert(0, statement.lcv)
-        return reads
-    if isinstance(statement, ir.Fin):
-        return [statement.variable] + [n for n in names_read(statement.limit) if n != statement.variable]
-    if isinstance(statement, (ir.Out, ir.Plo)):
-        return list(dict.fromkeys(statement.names))
-    if isinstance(statement, ir.Stp):
-        return [statement.variable]
-    if isinstance(statement, ir.When):
-        reads = names_read(statement.condition)
-        for reset in statement.resets:
-            reads += [reset.state] + names_read(reset.expr)
-        return list(dict.fromkeys(reads))
-    return []
+    return summary.describe(sorted_model)
 
 
 def sort_deck(deck: ir.Deck, *, strict: bool = False) -> ir.SortedModel:
@@ -121,8 +95,6 @@ def sort_deck(deck: ir.Deck, *, strict: bool = False) -> ir.SortedModel:
         loops=tuple(loop_records),
         events=events,
     )
-    from mimic.sort.values import value_problems  # imported here: it needs the sorted model's summary
-
     bad_values = value_problems(model)
     if bad_values:
         raise DeckError(sorted(bad_values, key=lambda d: (d.line, d.column)) + list(checker.warnings))
@@ -354,7 +326,7 @@ class _Checker:
     def check_initial_values(self, states, state_names, on_states) -> None:
         for s in states:
             initial = s.expr.args[1]
-            bad = [n for n in names_read(initial) if n in state_names or n in on_states]
+            bad = [n for n in reads(initial) if n in state_names or n in on_states]
             if bad:
                 kinds = ["a state" if n in state_names else "computed from states" for n in bad]
                 self._emit(
@@ -378,12 +350,10 @@ def _defined_by(statement) -> list[tuple[str, str]]:
 
 
 def _table_calls(statement) -> list[ir.Call]:
-    from mimic.parse.checks import statement_expressions, walk
-
     return [
         node
         for expr in statement_expressions(statement)
-        for node in walk(expr)
+        for node in ir.walk(expr)
         if isinstance(node, ir.Call) and node.func == "FUN" and node.args and isinstance(node.args[0], ir.Name)
     ]
 
@@ -402,12 +372,10 @@ def _find_word(text: str, name: str, default: int) -> int:
 
 def _column_of(statement, name: str) -> int:
     """The column of the first read of ``name`` in a statement (for the caret)."""
-    from mimic.parse.checks import statement_expressions, walk
-
     if isinstance(statement, ir.Assign) and statement.lcv == name:
         return 1
     for expr in statement_expressions(statement):
-        for node in walk(expr):
+        for node in ir.walk(expr):
             if isinstance(node, ir.Name) and node.name == name:
                 return node.loc.column
     return _find_word(statement.card.text, name, statement.loc.column)
