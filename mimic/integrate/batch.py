@@ -1087,7 +1087,6 @@ def _handle_fired(b: _Batch, s: BatchState, c: Counters, A, fire_mat, raw_all, t
     """Locate the earliest root of every fired run (all (run, crossing) pairs at once) and
     accept its step up to the event there (the far end of the root's bracket); events
     found at a step start are applied at once."""
-    dense = b.method.dense_batch
     runs = b.runs
     immediate = {}
     zero_mat = fire_mat & (mA == 0)
@@ -1134,7 +1133,7 @@ def _handle_fired(b: _Batch, s: BatchState, c: Counters, A, fire_mat, raw_all, t
         # on the noise beside it): the bracket comes from samples of the step.
         just = np.array([runs[int(r)].log.just_switched(ta_r) for r, ta_r in zip(cols.tolist(), t_a.tolist())],
                         dtype=bool)
-        scan = (at_start | just) & ~exits
+        scan = (at_start | (just & (np.abs(fa) <= ev.ON_ZERO_RATIO * np.abs(fb)))) & ~exits
         if np.any(scan):
             found, lo_s, fa_s, hi_s, fb_s = _excursion_brackets(func, t_a, t_b, fb, pm)
             use = scan & found

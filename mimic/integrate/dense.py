@@ -56,6 +56,25 @@ class DenseStep:
         return w0 * y0 + w1 * y1 + h * (wf0 * f0 + wf1 * f1)
 
 
+class _StepArrays:
+    """The last step's ``y0`` and ``K`` as arrays: the root finder and the interior search
+    read one step's dense output many times, and converting the lists is most of a call."""
+
+    __slots__ = ("y0", "K", "y0_array", "K_array")
+
+    def __init__(self):
+        self.y0 = self.K = self.y0_array = self.K_array = None
+
+    def of(self, y0, K):
+        if y0 is not self.y0 or K is not self.K:  # identity: the lists are held here meanwhile
+            self.y0, self.K = y0, K
+            self.y0_array, self.K_array = np.asarray(y0, dtype=float), np.asarray(K, dtype=float)
+        return self.y0_array, self.K_array
+
+
+_LAST_STEP = _StepArrays()
+
+
 def dense_scalar(tab: Tableau, t0, t1, y0, y1, K, t):
     """The scalar path's dense output at one time ``t``: a list of floats (``K`` the step's
     stage derivatives as ``S+1`` lists of ``N`` floats)."""
@@ -66,7 +85,8 @@ def dense_scalar(tab: Tableau, t0, t1, y0, y1, K, t):
         # runs) the per-state Python sums were half of a run's time
         t2 = theta * theta
         q = tab.P @ np.array((theta, t2, t2 * theta, t2 * t2))
-        return (np.asarray(y0) + h * (q @ np.asarray(K))).tolist()
+        y0a, Ka = _LAST_STEP.of(y0, K)
+        return (y0a + h * (q @ Ka)).tolist()
     w0, w1, wf0, wf1 = hermite_weights(theta)
     return [w0 * a + w1 * b + h * (wf0 * fa + wf1 * fb) for a, b, fa, fb in zip(y0, y1, K[0], K[-1])]
 

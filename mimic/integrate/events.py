@@ -141,6 +141,9 @@ def illinois_batch(func, ta, tb, fa, fb, xtol):
 
 
 EXCURSION_SAMPLES = 7  # interior points of a step searched for a brief excursion
+#: After an event at the step start, a crossing whose value there is within this fraction
+#: of its value at the step end sits on its zero (the event's own): bracketed from samples.
+ON_ZERO_RATIO = 1e-6
 # The first point searched lies this fraction of the step (and at least this many root
 # tolerances) past the start. A step that begins at an event landed on (a root
 # tolerance before the root, so the crossing still reads the old side) enters the new

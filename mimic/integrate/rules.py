@@ -238,7 +238,7 @@ def search_dip(u_at, t0: float, t1: float, u0: float, u1: float, du0: float, du1
         w = b - a
         if w <= w_min:
             return None, n
-        theta, value = hermite_minimum(ua, ub, da, db, w)
+        theta, _ = hermite_minimum(ua, ub, da, db, w)
         if not trusted or theta is None:
             theta_t, low = tangent_bound(ua, da, ub, db, w)
             if theta_t is None:
@@ -293,7 +293,7 @@ def search_dip_batch(u_at, t0, t1, u0, u1, du0, du1, w_min):
     for _ in range(SEARCH_POINTS):
         w = b - a
         live &= w > w_min
-        theta, value = hermite_minimum_batch(ua, ub, da, db, w)
+        theta, _ = hermite_minimum_batch(ua, ub, da, db, w)
         with np.errstate(all="ignore"):
             bracketing = (da < 0.0) & (db > 0.0)
             x = (ub - ua - db * w) / np.where(bracketing, da - db, -1.0)

@@ -279,7 +279,7 @@ def _propose(run: _Run, s: RunState):
 
 def _iteration(run: _Run, s: RunState, out: _Outputs) -> bool:
     """One trial step and what follows from it; True when the run reached a FIN crossing."""
-    cfg, stats = run.cfg, run.stats
+    cfg = run.cfg
     run.iterations += 1
     if run.iterations > cfg.max_steps:
         raise _Failure(_too_many_steps(run, s), (s.t, s.y, run.p, s.m, s.lam))

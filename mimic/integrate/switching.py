@@ -364,12 +364,14 @@ def step_crossings_scalar(state_crossings, m, field, dense, t, t_new, y, y_new, 
             fa, fb = g0[j], g_new[j]
         t_left, t_right = t, t_new
         agrees_at_start = m[j] != sl.MODE_SLIDING and fa != 0.0 and not ev.disagrees(m[j], fa)
-        if m[j] != sl.MODE_SLIDING and (not agrees_at_start or just_switched):
+        on_zero = just_switched and abs(fa) <= ev.ON_ZERO_RATIO * abs(fb)
+        if m[j] != sl.MODE_SLIDING and (not agrees_at_start or on_zero):
             # Across at the start too (rule 3 of mimic.integrate.rules): the crossing fires
             # where it first leaves its side after having been on it inside the step, else
-            # at once. After an event applied at the step start the bracket is taken from
-            # samples as well: a secant from a start a rounding error off zero would land on
-            # the noise beside it (a grazing contact enters its side and leaves it again).
+            # at once. A crossing left on its zero by an event applied at the step start is
+            # bracketed from samples as well: a secant from a start a rounding error off zero
+            # would land on the noise beside it (a grazing contact enters its side and leaves
+            # it again).
             bracket = ev.excursion_bracket(func, t, t_new, m[j])
             n_total += ev.EXCURSION_SAMPLES + 1
             if bracket is None:
@@ -817,7 +819,7 @@ def _reset_round(system, log: RunLog, resets, own, t, y, p, m_before, m, lam, ct
     # may switch an FSW, start another event, reach a FIN); one merely a rounding error
     # off its side (the step landed a root tolerance short of its root) is left alone.
     others = [fl for fl in flags if not fl.time_only and fl.index not in own]
-    m_new, changed, nf, (dy, g_new) = ev.settle_jumps_scalar(rhs, t, y, p, m, lam, ctx, others, g_before)
+    m_new, changed, nf, (_, g_new) = ev.settle_jumps_scalar(rhs, t, y, p, m, lam, ctx, others, g_before)
     log.stats["nfev"] += nf
     for j in own:  # the events' own crossings: rule 4 of mimic.integrate.rules
         side = rules.side_after_reset(m_new[j], g_before[j], g_new[j])

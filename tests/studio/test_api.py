@@ -14,6 +14,9 @@ DECKS = Path(__file__).resolve().parents[2] / "decks"
 POLY = (DECKS / "polynomial.deck").read_text()
 LAG = (DECKS / "csmp" / "lag.csmp").read_text()
 SLOW = "/A LONG RUN\n         Y        INT(-Y,1.)\n                  FIN(T,1.E6)\n                  CON(DTMAX,DT)\n                  END\n1.E-6 1000.\n"
+# A run the step limit lets through (10^6 steps of 1e-6 s) that takes far longer than 0.3 s; SLOW
+# itself (10^12 steps) now fails before its first step, naming DTMAX, instead of crawling.
+LONG = SLOW.replace("FIN(T,1.E6)", "FIN(T,1.)")
 
 
 @pytest.fixture(scope="module")
@@ -95,7 +98,7 @@ def test_sliding_is_sent_as_intervals(studio):
 
 def test_a_run_stopped_by_the_time_limit_says_so_and_keeps_its_output(tmp_path):
     hasty = Studio(Workspace.open(tmp_path, 1024), Limits(run_seconds=0.3))
-    body = hasty.run({"text": SLOW, "name": "slow.deck", "overrides": {"DT": 1e5}})
+    body = hasty.run({"text": LONG, "name": "slow.deck", "overrides": {"DT": 1e5}})
     (run,) = body["runs"]
     assert body["stopped"] == [run["label"]] and not run["ok"] and "run-time limit of 0.3 s" in run["message"]
     assert run["t"] and body["elapsed_s"] < 5
