@@ -120,7 +120,7 @@ def main(argv=None):
         cpus.append(time.process_time() - c0)
     failed = sum(not r.ok for r in runs)
     steps = [r.stats["steps"] for r in runs]
-    attempts = [r.stats["steps"] + r.stats["rejected"] + r.stats["event_retakes"] for r in runs]
+    attempts = [r.stats["steps"] + r.stats["rejected"] for r in runs]  # (events are landed on, not re-taken)
     print(f"   wall {statistics.median(walls):.2f} s (min {min(walls):.2f}; target <= 5 s for 1000 runs), "
           f"CPU {statistics.median(cpus):.2f} s (wall above CPU: time the VM gave to others); runs failed: {failed}")
     print(f"   steps per run min/median/max {min(steps)}/{int(np.median(steps))}/{max(steps)}; "

@@ -241,6 +241,7 @@ class _Batch:
         self.adaptive = self.method.adaptive and not self.fixed
         # A fixed step's error estimate, watched per run (control.FixedStepWatch).
         self.watch_worst, self.watch_t, self.watch_h, self.watch_stiff = (np.zeros(R) for _ in range(4))
+        self.interior_evaluations = np.zeros(R, dtype=np.int64)  # the interior test's, per run
         self.max_steps = np.array([c.max_steps for c in settings])
         self.fewest_max_steps = int(self.max_steps.min()) if R else 0
         self.end_tolerance = 1e-12 * np.abs(self.t_end)  # a step ending this close to the end ends there
@@ -674,10 +675,13 @@ class _PairField:
     ``[t_a[k], t_b[k]]``; ``values(t (P,)) -> g (P,)``. Each evaluation is one batch
     evaluation over the pairs (a run with two pairs is two columns), counted in ``nfev``."""
 
-    def __init__(self, b: _Batch, cols, rows, m, lam, t_a, t_b, y_a, y_b, K):
+    def __init__(self, b: _Batch, cols, rows, m, lam, t_a, t_b, y_a, y_b, K, at=None):
         self.b, self.cols, self.rows = b, cols, rows
         self.m = m
-        self.field = _field(b.system, sl.take_params(b.p, cols), m, lam.copy(), view(b.ctx, cols))
+        # ``at``: the pairs' columns in the active set, whose prepared parameters (b.pack_A)
+        # are then taken as they are instead of prepared again.
+        pack = None if at is None else tuple(v[at] if np.ndim(v) else v for v in b.pack_A)
+        self.field = _field(b.system, sl.take_params(b.p, cols), m, lam.copy(), view(b.ctx, cols), pack=pack)
         self.t_a, self.t_b, self.y_a, self.y_b, self.K = t_a, t_b, y_a, y_b, K
         self.ar = np.arange(cols.size)
         self.n = 0
@@ -737,30 +741,32 @@ def _interior(b: _Batch, s: BatchState, c: Counters, tr: Trial, ok):
     # ---- the derivatives at both ends, by differences along the field (y1 - e f1, y0 + e f0)
     runs = A[cols]
     e = eps[cols]
-    if 4 * cols.size >= A.size:  # many: the step's own field over all its columns (no new parameters pack)
-        with np.errstate(all="ignore"):
-            _, g_all = tr.field(tr.t_new - eps, tr.y_new - eps * tr.f_new)
-        g_b = np.asarray(g_all, dtype=float).reshape(M, A.size)[:, cols]
-    else:
-        ends = _PairField(b, runs, np.zeros(cols.size, dtype=int), tr.mA[:, cols], tr.lamA[:, cols], tr.tA[cols],
-                          tr.t_new[cols], tr.yA[:, cols], tr.y_new[:, cols], tr.K[:, :, cols])
-        g_b = ends.at(tr.t_new[cols] - e, tr.y_new[:, cols] - e * tr.f_new[:, cols])
+
+    def g_along(cs, tt, yy):
+        """The crossings of the columns ``cs`` at ``(tt, yy)`` (their own times and states):
+        the step's field over all its columns (no new parameter pack) unless few are asked."""
+        if 4 * cs.size >= A.size:
+            t_all, y_all = tr.t_new.copy(), tr.y_new.copy()
+            t_all[cs], y_all[:, cs] = tt, yy
+            with np.errstate(all="ignore"):
+                _, g_all = tr.field(t_all, y_all)
+            return np.asarray(g_all, dtype=float).reshape(M, A.size)[:, cs]
+        sub = _PairField(b, A[cs], np.zeros(cs.size, dtype=int), tr.mA[:, cs], tr.lamA[:, cs], tr.tA[cs],
+                         tr.t_new[cs], tr.yA[:, cs], tr.y_new[:, cs], tr.K[:, :, cs], at=cs)
+        return sub.at(tt, yy)
+
+    g_b = g_along(cols, tr.t_new[cols] - e, tr.y_new[:, cols] - e * tr.f_new[:, cols])
     dg1 = (tr.g_new[:, cols] - g_b) / e
     dg0 = dg0_all[:, cols].copy()
     fresh = ~(s.dg_ok[runs] & s.dg_exact[runs])
     if fresh.any():
         kf = np.flatnonzero(fresh)
-        starts = _PairField(b, runs[kf], np.zeros(kf.size, dtype=int), tr.mA[:, cols[kf]], tr.lamA[:, cols[kf]],
-                            tr.tA[cols[kf]], tr.t_new[cols[kf]], tr.yA[:, cols[kf]], tr.y_new[:, cols[kf]],
-                            tr.K[:, :, cols[kf]])
-        g_a = starts.at(tr.tA[cols[kf]] + e[kf], tr.yA[:, cols[kf]] + e[kf] * tr.f0A[:, cols[kf]])
+        g_a = g_along(cols[kf], tr.tA[cols[kf]] + e[kf], tr.yA[:, cols[kf]] + e[kf] * tr.f0A[:, cols[kf]])
         dg0[:, kf] = (g_a - tr.g0A[:, cols[kf]]) / e[kf]
         c.nfev[runs[kf]] += 1
-        for r in runs[kf].tolist():
-            b.runs[r].log.stats["interior_evaluations"] += 1
+        b.interior_evaluations[runs[kf]] += 1
     c.nfev[runs] += 1
-    for r in runs.tolist():
-        b.runs[r].log.stats["interior_evaluations"] += 1
+    b.interior_evaluations[runs] += 1
     est = est.copy()
     est[:, cols] = dg1
     tr.dg1 = est
@@ -778,7 +784,14 @@ def _interior(b: _Batch, s: BatchState, c: Counters, tr: Trial, ok):
     if leaving.any():
         lo, hi = np.full((M, A.size), np.nan), np.full((M, A.size), np.nan)
         lo[pj[leaving], pc[leaving]] = hi[pj[leaving], pc[leaving]] = tr.tA[pc[leaving]]
-    sus = ~leaving & rules.suspect_batch(pu0, pu1, pd0, pd1, h[pc])
+    hp = h[pc]
+    sus = ~leaving & ~(hp * (np.abs(pd0) + np.abs(pd1)) <= rules.FAR_FRACTION * np.minimum(pu0, pu1))
+    if sus.any():  # the cheap half first (rules.far_from_zero), the model for the rest
+        ks = np.flatnonzero(sus)
+        if ks.size <= 16:  # a few: the float rule (numpy's fixed cost per call is the larger)
+            sus[ks] = [rules.suspect(*map(float, v)) for v in zip(pu0[ks], pu1[ks], pd0[ks], pd1[ks], hp[ks])]
+        else:
+            sus[ks] = rules.suspect_batch(pu0[ks], pu1[ks], pd0[ks], pd1[ks], hp[ks])
     if not sus.any():
         return lo, hi
     if lo is None:
@@ -787,7 +800,7 @@ def _interior(b: _Batch, s: BatchState, c: Counters, tr: Trial, ok):
     pu0, pu1, pd0, pd1 = pu0[sus], pu1[sus], pd0[sus], pd1[sus]
     pr = A[pc]
     pairs = _PairField(b, pr, pj, tr.mA[:, pc], tr.lamA[:, pc], tr.tA[pc], tr.t_new[pc], tr.yA[:, pc],
-                       tr.y_new[:, pc], tr.K[:, :, pc])
+                       tr.y_new[:, pc], tr.K[:, :, pc], at=pc)
     xtol = ev.root_tolerance(tr.t_new[pc], h[pc])
     found, ta, ua, tb, ub, _ = rules.search_dip_batch(lambda tt: pm * pairs.values(tt), tr.tA[pc], tr.t_new[pc],
                                                       pu0, pu1, pd0, pd1, ev.TIME_SEARCH_MIN_TOLS * xtol)
@@ -813,92 +826,7 @@ def _interior(b: _Batch, s: BatchState, c: Counters, tr: Trial, ok):
         lo[pj[kf], pc[kf]], hi[pj[kf], pc[kf]] = r_lo, r_hi
         np.add.at(c.nfev, pr[kf], sub.n)
     np.add.at(c.nfev, pr, pairs.n)
-    for r in pr.tolist():
-        b.runs[r].log.stats["interior_evaluations"] += pairs.n
-    return lo, hi
-    # ---- the derivatives at both ends, by differences along the field (y1 - e f1, y0 + e f0)
-    runs = A[cols]
-    e = eps[cols]
-    if 4 * cols.size >= A.size:  # many: the step's own field over all its columns (no new parameters pack)
-        with np.errstate(all="ignore"):
-            _, g_all = tr.field(tr.t_new - eps, tr.y_new - eps * tr.f_new)
-        g_b = np.asarray(g_all, dtype=float).reshape(M, A.size)[:, cols]
-    else:
-        ends = _PairField(b, runs, np.zeros(cols.size, dtype=int), tr.mA[:, cols], tr.lamA[:, cols], tr.tA[cols],
-                          tr.t_new[cols], tr.yA[:, cols], tr.y_new[:, cols], tr.K[:, :, cols])
-        g_b = ends.at(tr.t_new[cols] - e, tr.y_new[:, cols] - e * tr.f_new[:, cols])
-    dg1 = (tr.g_new[:, cols] - g_b) / e
-    dg0 = dg0_all[:, cols].copy()
-    fresh = ~(s.dg_ok[runs] & s.dg_exact[runs])
-    if fresh.any():
-        kf = np.flatnonzero(fresh)
-        starts = _PairField(b, runs[kf], np.zeros(kf.size, dtype=int), tr.mA[:, cols[kf]], tr.lamA[:, cols[kf]],
-                            tr.tA[cols[kf]], tr.t_new[cols[kf]], tr.yA[:, cols[kf]], tr.y_new[:, cols[kf]],
-                            tr.K[:, :, cols[kf]])
-        g_a = starts.at(tr.tA[cols[kf]] + e[kf], tr.yA[:, cols[kf]] + e[kf] * tr.f0A[:, cols[kf]])
-        dg0[:, kf] = (g_a - tr.g0A[:, cols[kf]]) / e[kf]
-        c.nfev[runs[kf]] += 1
-        for r in runs[kf].tolist():
-            b.runs[r].log.stats["interior_evaluations"] += 1
-    c.nfev[runs] += 1
-    for r in runs.tolist():
-        b.runs[r].log.stats["interior_evaluations"] += 1
-    tr.dg1[:, cols], tr.dg1_ok[cols], tr.dg1_exact[cols] = dg1, True, True
-    inside = need
-    # ---- suspects: the cubic model's minimum comes near zero
-    ins = inside[:, cols]
-    du0 = mS[:, cols] * dg0[rows]
-    leaving = ins & (u0[:, cols] == 0.0) & (du0 < 0.0)  # on its boundary at the start, leaving it across
-    if leaving.any():
-        lj, lc = np.nonzero(leaving)
-        lo[rows[lj], cols[lc]] = hi[rows[lj], cols[lc]] = tr.tA[cols[lc]]
-    sus = ins & ~leaving & rules.suspect_batch(u0[:, cols], u1[:, cols], du0, mS[:, cols] * dg1[rows],
-                                               h[cols][None, :])
-    if not sus.any():
-        return lo, hi
-    qi, qk = np.nonzero(sus.T)  # (column among cols, row among the state rows), by column
-    pj = rows[qk]
-    pc = cols[qi]
-    pr = A[pc]
-    pm = tr.mA[pj, pc]
-    pairs = _PairField(b, pr, pj, tr.mA[:, pc], tr.lamA[:, pc], tr.tA[pc], tr.t_new[pc], tr.yA[:, pc],
-                       tr.y_new[:, pc], tr.K[:, :, pc])
-    xtol = ev.root_tolerance(tr.t_new[pc], h[pc])
-    found, ta, ua, tb, ub, _ = rules.search_dip_batch(lambda tt: pm * pairs.values(tt), tr.tA[pc], tr.t_new[pc],
-                                                      u0[qk, pc], u1[qk, pc], pm * dg0[pj, qi], pm * dg1[pj, qi],
-                                                      ev.TIME_SEARCH_MIN_TOLS * xtol)
-    if found.any():
-        kf = np.flatnonzero(found)
-        sub = _PairField(b, pr[kf], pj[kf], tr.mA[:, pc[kf]], tr.lamA[:, pc[kf]], tr.tA[pc[kf]], tr.t_new[pc[kf]],
-                         tr.yA[:, pc[kf]], tr.y_new[:, pc[kf]], tr.K[:, :, pc[kf]])
-        zero = ua[kf] == 0.0  # from a boundary at the start: the side it is on just after
-        if zero.any():
-            kz = np.flatnonzero(zero)
-            t_z = ta[kf][kz] + eps[pc[kf][kz]]
-            probe = _PairField(b, pr[kf][kz], pj[kf][kz], tr.mA[:, pc[kf][kz]], tr.lamA[:, pc[kf][kz]],
-                               tr.tA[pc[kf][kz]], tr.t_new[pc[kf][kz]], tr.yA[:, pc[kf][kz]], tr.y_new[:, pc[kf][kz]],
-                               tr.K[:, :, pc[kf][kz]])
-            u_z = pm[kf][kz] * probe.values(t_z)
-            np.add.at(c.nfev, pr[kf][kz], 1)
-            ta_k, ua_k = ta[kf], ua[kf]
-            ta_k[kz], ua_k[kz] = t_z, u_z
-            ta[kf], ua[kf] = ta_k, ua_k
-            stuck = kz[~(u_z > 0.0)]
-            if stuck.size:  # across just after the start: its event is there
-                ks = kf[stuck]
-                lo[pj[ks], pc[ks]] = hi[pj[ks], pc[ks]] = tr.tA[pc[ks]]
-                keep = np.ones(kf.size, dtype=bool)
-                keep[stuck] = False
-                kf = kf[keep]
-                sub = _PairField(b, pr[kf], pj[kf], tr.mA[:, pc[kf]], tr.lamA[:, pc[kf]], tr.tA[pc[kf]],
-                                 tr.t_new[pc[kf]], tr.yA[:, pc[kf]], tr.y_new[:, pc[kf]], tr.K[:, :, pc[kf]])
-    if found.any() and kf.size:
-        r_lo, r_hi, _ = ev.illinois_batch(sub.values, ta[kf], tb[kf], pm[kf] * ua[kf], pm[kf] * ub[kf], xtol[kf])
-        lo[pj[kf], pc[kf]], hi[pj[kf], pc[kf]] = r_lo, r_hi
-        np.add.at(c.nfev, pr[kf], sub.n)
-    np.add.at(c.nfev, pr, pairs.n)
-    for r in pr.tolist():
-        b.runs[r].log.stats["interior_evaluations"] += pairs.n
+    np.add.at(b.interior_evaluations, pr, pairs.n)
     return lo, hi
 
 
@@ -1484,7 +1412,7 @@ def _finish(b: _Batch, s: BatchState, c: Counters, r, wall_share) -> RunResult:
     stats = {k: (int(v[r]) if v.dtype.kind == "i" else float(v[r])) for k, v in counters.items()}
     log = run.log
     stats["nfev"] += log.stats["nfev"]
-    stats["interior_evaluations"] = log.stats["interior_evaluations"]
+    stats["interior_evaluations"] = log.stats["interior_evaluations"] + int(b.interior_evaluations[r])
     stats["root_evaluations"] = log.stats["root_evaluations"]
     stats["time_search_evaluations"] = log.stats["time_search_evaluations"]
     stats["events"] = len(log.events)
