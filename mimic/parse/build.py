@@ -8,15 +8,14 @@ is parsed whole (a card-form logical-control field is blanked, not cut away).
 
 from __future__ import annotations
 
-import math
 import re
-import sys
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
 
 from mimic import ir
 from mimic.irwalk import statement_expressions
+from mimic.numbers import range_problem  # noqa: F401 - the statements' literals, as every number
 from mimic.parse.rules import Rules
 
 GRAMMAR_PATH = Path(__file__).with_name("deck.lark")
@@ -197,6 +196,25 @@ def _balanced(terms: list, loc: ir.Loc) -> ir.Expr:
     return ir.Binary(op, left, _balanced(right, loc), loc)
 
 
+def chain_expr(kind: str, first: ir.Expr, terms: list) -> ir.Expr:
+    """The IR of a sum (``kind`` ADDOP) or product (MULOP) ``first op1 e1 op2 e2 ...``
+    (``terms`` = [(op, expr)...]): left to right as written up to :data:`CHAIN_KEEP`
+    operands, else a balanced tree (both dialects)."""
+    if len(terms) + 1 > CHAIN_KEEP:
+        if kind == "ADDOP":
+            return _balanced([("+", first), *terms], first.loc)
+        # A product: (the factors) / (the divisors), each balanced; no factor becomes a
+        # divisor (A*T must not turn into A/(1/T), which fails at T = 0).
+        factors = [("*", first)] + [("*", e) for o, e in terms if o == "*"]
+        divisors = [("*", e) for o, e in terms if o == "/"]
+        top = _balanced(factors, first.loc)
+        return ir.Binary("/", top, _balanced(divisors, first.loc), first.loc) if divisors else top
+    out = first
+    for o, e in terms:
+        out = ir.Binary(o, out, e, first.loc)
+    return out
+
+
 def _heading(match: re.Match, card: ir.Card, line: int, lcv: str | None) -> ir.Hdr:
     if lcv is not None:
         raise CardSyntaxError(1, "a control statement (HDR) cannot have a logical-control field", "lcv-on-control")
@@ -242,22 +260,6 @@ def _terminal_word(terminal: str) -> str:
     if terminal.startswith("$") or "END-OF" in terminal:
         return TERMINAL_WORDS["$END"]
     return terminal if terminal.isalpha() else f"'{terminal}'"
-
-
-def range_problem(value: float, text: str) -> str | None:
-    """Why the number written ``text`` (read as ``value``) is out of the float range, or None.
-
-    An overflow reads as inf, an underflow as 0 or a denormal (fewer significant bits):
-    both would silently change the deck, so they are errors, not values.
-    """
-    if math.isinf(value) or math.isnan(value):
-        return f"the number {text} is too large: the largest is about 1.8E308"
-    mantissa = re.split(r"[EeDd]|(?<=\d)[+-]", text.lstrip("+-"), maxsplit=1)[0]
-    if value == 0.0 and any(c in "123456789" for c in mantissa):
-        return f"the number {text} is too small: it would read as 0 (the smallest normal number is about 2.2E-308)"
-    if 0.0 < abs(value) < sys.float_info.min:
-        return f"the number {text} is too small: it would lose precision below about 2.2E-308 (a denormal)"
-    return None
 
 
 def _loc(line: int, token) -> ir.Loc:
@@ -367,20 +369,7 @@ class _Builder(Rules):
             items.append((inner_op, inner_right))
         items.reverse()
         first = self.expr(left)
-        terms = [(o.value, self.expr(r)) for o, r in items]
-        if len(terms) + 1 > CHAIN_KEEP:
-            if op.type == "ADDOP":
-                return _balanced([("+", first), *terms], first.loc)
-            # A product: (the factors) / (the divisors), each balanced; no factor becomes a
-            # divisor (A*T must not turn into A/(1/T), which fails at T = 0).
-            factors = [("*", first)] + [("*", e) for o, e in terms if o == "*"]
-            divisors = [("*", e) for o, e in terms if o == "/"]
-            top = _balanced(factors, first.loc)
-            return ir.Binary("/", top, _balanced(divisors, first.loc), first.loc) if divisors else top
-        out = first
-        for o, e in terms:
-            out = ir.Binary(o, out, e, first.loc)
-        return out
+        return chain_expr(op.type, first, [(o.value, self.expr(r)) for o, r in items])
 
     def _unary(self, children) -> ir.Unary:
         op, operand = children

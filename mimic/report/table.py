@@ -18,9 +18,12 @@ PER_LINE = 6  # 6 x 13 = 78 columns: a terminal (and a 1964 printer) line
 
 def title_block(titles: Sequence[str], path: str = "") -> str:
     """The deck's title/comment cards, as the listing's header (without ``* UNITS:`` cards,
-    which are for the plots)."""
-    lines = [f"MIMIC deck {path}"] if path else []
-    lines += [t.rstrip() for t in titles if not t.upper().startswith("UNITS:")]
+    which are for the plots; terminal-safe: a control character shows as its escape,
+    :func:`mimic.text.terminal_text`)."""
+    from mimic.text import terminal_text
+
+    lines = [f"MIMIC deck {terminal_text(path)}"] if path else []
+    lines += [terminal_text(t.rstrip()) for t in titles if not t.upper().startswith("UNITS:")]
     return "\n".join(lines)
 
 
@@ -99,8 +102,12 @@ def summary_line(run: RunData) -> str:
         f"sliding {float(s.get('sliding_time', 0.0)):.4g} s",
         f"wall {float(s.get('wall_s', 0.0)):.3f} s",
     ]
-    status = "" if run.status in ("", "failed") else f" ({run.status})"
-    verdict = "ok" if run.ok else f"FAILED{status}: {run.message}"
+    if run.ok:
+        verdict = "ok"
+    elif run.status == "stopped":
+        verdict = f"STOPPED: {run.message.removeprefix('stopped: ')}"
+    else:
+        verdict = "FAILED" + ("" if run.status in ("", "failed") else f" ({run.status})") + f": {run.message}"
     if run.ok and run.warnings:
         verdict += "; warning: " + "; warning: ".join(run.warnings)
     return f"{run.label or 'run'}: " + ", ".join(parts) + f"; {verdict}"

@@ -17,7 +17,7 @@ from __future__ import annotations
 import re
 from dataclasses import dataclass, field
 
-from mimic import ir
+from mimic import ir, limits
 from mimic.errors import DeckError, Diagnostic, closest, did_you_mean
 from mimic.irwalk import is_state_statement, read_names, statement_reads
 from mimic.library import SPECIAL_NAMES
@@ -28,6 +28,7 @@ from mimic.parse.csmp.lines import Statement, read_statements
 from mimic.parse.csmp.lower import TIME, Lowering, unknown_function
 from mimic.parse.csmp.macros import Expander, Macro, check_definition
 from mimic.parse.csmp.syntax import AssignStmt, CsmpSyntaxError
+from mimic.text import split_lines
 
 __all__ = ["read", "detect", "Listing", "CsmpSource", "KEYWORDS"]
 
@@ -59,8 +60,6 @@ NOT_TAKEN = {
     "CONTIN": "CONTINUE runs (CONTIN) are not supported",
     "RESET": "RESET is not supported; each run after END starts from the deck's data",
 }
-#: A PRDEL or OUTDEL that would print more rows than this is a mistake, not a wish.
-MAX_OUTPUT_ROWS = 1_000_000
 #: Names the IR gives a meaning of its own; a CSMP deck's variable of that name is renamed.
 IR_RESERVED = ("T", *SPECIAL_NAMES)
 
@@ -94,14 +93,18 @@ class CsmpSource:
 
 # ------------------------------------------------------------------------------ detection
 
-_CSMP_WORD = re.compile(r"^\s*(?:\d+\s+)?(TIMER|PARAMETER|PARAM|CONSTANT|CONST|INCON|DYNAMIC|PRTPLT|ENDJOB)\s", re.IGNORECASE | re.MULTILINE)
-_INTGRL = re.compile(r"\bINTGRL\s*\(", re.IGNORECASE)
-_MIMIC_WORD = re.compile(r"^[^*/].*?\b(CON|PAR|CFN|FIN|OUT|PLO)\s*\(|\bINT\s*\(", re.IGNORECASE | re.MULTILINE)
+# Blanks within a line only ([ \t], never \s, which crosses line ends): from every line
+# start, \s* would scan all the blank lines that follow, quadratic in a deck of blank lines.
+_CSMP_WORD = re.compile(r"^[ \t]*(?:\d+[ \t]+)?(TIMER|PARAMETER|PARAM|CONSTANT|CONST|INCON|DYNAMIC|PRTPLT|ENDJOB)\s",
+                        re.IGNORECASE | re.MULTILINE)
+_INTGRL = re.compile(r"\bINTGRL[ \t]*\(", re.IGNORECASE)
+_MIMIC_WORD = re.compile(r"^[^*/\r\n].*?\b(CON|PAR|CFN|FIN|OUT|PLO)[ \t]*\(|\bINT[ \t]*\(", re.IGNORECASE | re.MULTILINE)
 
 
 def detect(text: str) -> str | None:
     """'csmp' when the deck's words are CSMP's (INTGRL, TIMER, PARAMETER, ...) and none are
     MIMIC's (CON(, FIN(, INT( ...), 'mimic' for the opposite, None when it cannot tell."""
+    text = "\n".join(split_lines(text))  # '^' of the patterns: the start of every line, whatever its end
     csmp = bool(_CSMP_WORD.search(text) or _INTGRL.search(text))
     mimic = bool(_MIMIC_WORD.search(text))
     if csmp and not mimic:
@@ -112,6 +115,8 @@ def detect(text: str) -> str | None:
 
 
 # ------------------------------------------------------------------------------ the reader
+
+_GIVEN_NAME = re.compile(r"([A-Z][A-Z0-9]*)\s*=", re.IGNORECASE)
 
 
 @dataclass
@@ -133,8 +138,11 @@ class _Located:
 class _Reader:
     def __init__(self, text: str, path: str):
         self.path = path
-        self.lines, self.statements, self.dangling = read_statements(text)
-        self.diagnostics: list[Diagnostic] = []
+        from mimic.parse.cards import bad_character_diagnostics
+
+        unsafe = bad_character_diagnostics(split_lines(text), path)
+        self.lines, self.statements, self.dangling = read_statements(text, skip=set(unsafe))
+        self.diagnostics: list[Diagnostic] = list(unsafe.values())
         self.assigns: list[_Located] = []
         self.data: list[_Data] = []
         self.reruns: list[list[_Data]] = []
@@ -145,6 +153,7 @@ class _Reader:
         self.method = "RKS"
         self.method_source: Statement | None = None
         self.end_line: int | None = None
+        self.unparsed: set[str] = set()  # names a data statement that failed to parse would give (no second error)
 
     def error(self, code: str, message: str, source: Statement | None, offset: int = 0, notes=()) -> None:
         if source is None:
@@ -273,7 +282,10 @@ class _Reader:
         try:
             return syntax.parse(st, start, text)
         except CsmpSyntaxError as exc:
-            self.error(exc.code, exc.message, st, exc.offset, self._syntax_notes(st, start))
+            notes = () if exc.code == "limit-exceeded" else self._syntax_notes(st, start)
+            self.error(exc.code, exc.message, st, exc.offset, notes)
+            if start in ("value_list", "param_list"):
+                self.unparsed |= {m.upper() for m in _GIVEN_NAME.findall(st.body)}
             return None
 
     @staticmethod
@@ -339,13 +351,16 @@ class _Builder:
         tables = self._tables()
         constants, param_items, timer, finish = self._values()
         user_names = set(constants) | set(param_items)
-        taken = set(user_names) | set(tables) | set(IR_RESERVED) | {TIME}
+        # Every name the deck's own statements give is taken before any MACRO call is expanded,
+        # so that a call's generated names (Y1M1) never meet a user's name written beside it.
+        written = {t.name for located in r.assigns for t in located.stmt.targets}
+        taken = set(user_names) | set(tables) | set(IR_RESERVED) | {TIME} | written
         expanded = self._expand(taken)
         defined_by_statements = {t.name for loc in expanded for t in loc.stmt.targets}
         taken |= defined_by_statements
         rename = {n: self._new_name(n, taken) for n in sorted((defined_by_statements | set(user_names)) & set(IR_RESERVED))}
         self._reserved_targets(expanded)
-        self._check_reads(expanded, user_names | defined_by_statements, set(tables))
+        self._check_reads(expanded, user_names | defined_by_statements | r.unparsed, set(tables))
         lowering = Lowering(taken, tables, rename, r.lines, _sample_interval(timer))
         lowered: list[tuple[ir.Assign, _Located]] = []
         for located in expanded:
@@ -593,10 +608,11 @@ class _Builder:
             return out
         fintim, named, source = timer["FINTIM"]
         for key in ("PRDEL", "OUTDEL"):
-            if key in timer and fintim / timer[key][0] > MAX_OUTPUT_ROWS:
+            if key in timer and fintim / timer[key][0] > limits.active().outputs:
                 value, interval_name, _ = timer[key]
-                self.r.error_at("csmp-bad-value", f"TIMER {key} = {value:g} gives {fintim / value:.3g} output rows up to "
-                                f"FINTIM = {fintim:g}; at most {MAX_OUTPUT_ROWS:,} are allowed", interval_name.loc)
+                self.r.error_at("limit-exceeded", limits.active().exceeded(
+                    "outputs", fintim / value, f"TIMER {key} = {value:g} gives {{n}} output rows up to FINTIM = {fintim:g}"
+                ).sentence(), interval_name.loc)
                 return out
         out.append((source.line, ir.Fin("T", ir.Num(fintim, repr(fintim), named.loc), source.card, named.loc)))
         specials = {}
