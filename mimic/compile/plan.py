@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 from mimic import ir
 from mimic.compile.fold import literal_statements
-from mimic.errors import DeckError, Diagnostic
+from mimic.errors import DeckError, Diagnostic, checkpoint
 from mimic.irwalk import reads, statement_reads
 
 #: Functions whose value is a logical (1.0 / 0.0).
@@ -51,8 +51,9 @@ class CrossingInfo:
 @dataclass(frozen=True)
 class EventInfo:
     """One WHEN event as the engine and the messages see it: its crossing, direction, the
-    states it resets (indices into y), the first card's line and text, and whether it
-    fires at the first time when its relation holds there (``ir.When.at_start``)."""
+    states it resets (indices into y), the first card's line and text, whether it fires at
+    the first time when its relation holds there (``ir.When.at_start``), and its relation
+    (``LT LE GT GE EQ``: whether it holds on its boundary, ``L - R = 0``)."""
 
     index: int
     crossing: int
@@ -61,6 +62,7 @@ class EventInfo:
     card: str
     line: int
     at_start: bool = False
+    op: str = "EQ"
 
 
 @dataclass(frozen=True)
@@ -131,7 +133,7 @@ class Plan:
         self.event_info = tuple(
             EventInfo(e.index, e.crossing.index, e.direction,
                       tuple(dict.fromkeys(self.state_names.index(r.state) for r in e.resets)),
-                      e.statement.card.text.strip(), e.statement.card.line, e.at_start)
+                      e.statement.card.text.strip(), e.statement.card.line, e.at_start, e.statement.condition.op)
             for e in self.events
         )
         self.slots, self.delay_slot, self.hold_slot = self._memory()
@@ -185,7 +187,18 @@ class Plan:
     def _crossings(self):
         exprs, infos = [], []
         event_of = {id(e.crossing): e for e in self.events}
+        # The switches of every crossing, by identity (equal crossing objects as a fallback),
+        # found in one pass: linear in the number of switches (10^4 switches compile in seconds).
+        users_of: dict[int, list] = {}
+        for s in self.model.switches:
+            for x in s.crossings:
+                listed = users_of.setdefault(id(x), [])
+                if not listed or listed[-1] is not s:
+                    listed.append(s)
+        users_by_value: dict | None = None  # made when a crossing is not found by identity
         for c in sorted(self.model.crossings, key=lambda c: c.index):
+            if c.index % 1024 == 0:
+                checkpoint()  # --timeout while 10^4 switches compile
             if c.index != len(exprs):
                 raise _error("internal", f"crossing indices are not 0..M-1 (found {c.index} at {len(exprs)})")
             event = event_of.get(id(c))
@@ -196,9 +209,16 @@ class Plan:
                 infos.append(CrossingInfo(c.index, None, "WHEN", "; ".join([when.card.text.strip()] + also),
                                           when.card.line, False, False, False, event.index, event.direction))
                 continue
-            users = [s for s in self.model.switches if any(x is c for x in s.crossings)]
+            users = users_of.get(id(c), [])
             if not users:  # equal rather than identical crossing objects
-                users = [s for s in self.model.switches if c in s.crossings]
+                if users_by_value is None:
+                    users_by_value = {}
+                    for s in self.model.switches:
+                        for x in s.crossings:
+                            listed = users_by_value.setdefault(x, [])
+                            if not listed or listed[-1] is not s:
+                                listed.append(s)
+                users = users_by_value.get(c, [])
             switch = users[0] if users else None
             stmt = switch.statement if switch is not None else None
             # A crossing shared by several FSWs names them all in messages (chattering...).

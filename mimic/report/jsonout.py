@@ -44,6 +44,7 @@ def run_record(run: RunData) -> dict:
         "status": run.status,
         "stopped": stop_reason(run.message) if run.status == "stopped" else None,
         "message": run.message,
+        "warnings": list(run.warnings),
         "parameters": dict(run.parameters),
         "settings": dict(run.settings),
         "stats": dict(run.stats),

@@ -108,4 +108,6 @@ def summary_line(run: RunData) -> str:
         verdict = f"STOPPED: {run.message.removeprefix('stopped: ')}"
     else:
         verdict = "FAILED" + ("" if run.status in ("", "failed") else f" ({run.status})") + f": {run.message}"
+    if run.ok and run.warnings:
+        verdict += "; warning: " + "; warning: ".join(run.warnings)
     return f"{run.label or 'run'}: " + ", ".join(parts) + f"; {verdict}"
