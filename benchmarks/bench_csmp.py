@@ -9,7 +9,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import mimic
-from mimic.cli.translate import translated_text
+from mimic.parse.translate import translated_text
 from mimic.parse import parse_deck, parse_file
 from mimic.sort import sort_deck
 

@@ -32,22 +32,9 @@ def register(subparsers) -> None:
     parser.set_defaults(func=translate_command)
 
 
-def translated_text(deck, to: str) -> tuple[str, tuple[str, ...]]:
-    """(deck text, notes) of ``deck`` (an ``ir.Deck``) in the dialect ``to``."""
-    if to == "csmp":
-        from mimic.parse.csmp.unparse import translate
-
-        result = translate(deck)
-        return result.text, result.notes
-    from mimic.parse.unparse import deck_text, mimic_names, rename_deck
-
-    renames = mimic_names(deck)
-    notes = tuple(f"{old} is written {new} (a MIMIC control keyword)" for old, new in renames.items())
-    return deck_text(rename_deck(deck, renames), comments=("translated by mimic: " + n for n in notes)), notes
-
-
 def translate_command(args) -> int:
     from mimic.parse import parse_file
+    from mimic.parse.translate import translated_text
 
     options.existing_deck(args.deck)
     deck = parse_file(args.deck, args.dialect)

@@ -280,14 +280,14 @@ class Studio:
     # ------------------------------------------------------------------ code, translate
     def code(self, request: dict) -> dict:
         """The Python module ``mimic compile`` prints for the deck."""
-        from mimic.cli.compile import standalone
+        from mimic.compile.standalone import standalone
 
         model = self._model(request)
         return {"source": standalone(model.system)}
 
     def translate(self, request: dict) -> dict:
         """The deck in the other dialect (``to``: 'mimic' or 'csmp'), as ``mimic translate`` writes it."""
-        from mimic.cli.translate import translated_text
+        from mimic.parse.translate import translated_text
         from mimic.parse import parse_source
 
         text, name, dialect = _text(request, self.limits), _name(request), _dialect(request)
@@ -553,7 +553,7 @@ def _data(model, runs):
 
 def _listing(model, runs, overrides) -> str:
     """What ``mimic run`` prints: MIMIC's listing, or CSMP's PRINT table and PRTPLT plots."""
-    from mimic.cli.run import csmp_listing, printed_listing
+    from mimic.report.listing import csmp_listing, printed_listing
     from mimic.report.series import table_names
 
     data = _data(model, runs)
@@ -564,7 +564,7 @@ def _listing(model, runs, overrides) -> str:
 
 def _printer_plots(model, runs) -> str:
     """``mimic run --printer-plot``: each PLO statement as the line printer drew it, run by run."""
-    from mimic.cli.run import printer_plots
+    from mimic.report.listing import printer_plots
 
     if model.listing is not None:
         return "CSMP's PRTPLT plots are part of the printed listing above."

@@ -157,6 +157,15 @@ def test_max_steps_and_timeout_stop_a_runaway_run_with_its_output(tmp_path, caps
     assert info.value.code == 2
 
 
+def _cpu_seconds(pid: int) -> float:
+    """The user + system CPU time of a process (Linux /proc), 0 where it cannot be read."""
+    try:
+        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    except OSError:
+        return 0.0
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
 def test_ctrl_c_stops_cleanly_with_the_output_so_far_written_as_a_set(tmp_path):
     path = deck(tmp_path, SLOW)
     out = tmp_path / "o"
@@ -164,9 +173,12 @@ def test_ctrl_c_stops_cleanly_with_the_output_so_far_written_as_a_set(tmp_path):
     process = subprocess.Popen([sys.executable, "-m", "mimic", "run", path, "--quiet", "--out", str(out), "--dt", "0.001"],
                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
     deadline = time.monotonic() + 60
-    while not out.exists() and time.monotonic() < deadline:  # the folder is made just before the run starts
+    while not out.exists() and time.monotonic() < deadline:  # the folder is made before the deck is compiled
         time.sleep(0.05)
-    time.sleep(0.5)
+    # Past the imports and the compile (~0.6 s of CPU) into the run: CPU time, not wall, so
+    # that a loaded machine does not send the signal while the deck still compiles.
+    while _cpu_seconds(process.pid) < 2.0 and time.monotonic() < deadline:
+        time.sleep(0.05)
     process.send_signal(signal.SIGINT)
     stdout, stderr = process.communicate(timeout=60)
     assert process.returncode == 130, stderr

@@ -9,7 +9,7 @@ import mimic
 from mimic import ir
 from mimic.errors import DeckError
 from mimic.cli import main
-from mimic.cli.translate import translated_text
+from mimic.parse.translate import translated_text
 from mimic.parse import parse_file
 
 ROOT = Path(__file__).resolve().parents[2]

@@ -5,7 +5,7 @@ from pathlib import Path
 import pytest
 
 import mimic
-from mimic.cli.translate import translated_text
+from mimic.parse.translate import translated_text
 from mimic.parse import parse_file
 from mimic.studio.api import ApiError, Limits, Studio
 from mimic.studio.workspace import Workspace
@@ -147,7 +147,7 @@ def test_translation_is_mimic_translates(studio):
 
 
 def test_the_code_is_the_module_mimic_compile_prints(studio):
-    from mimic.cli.compile import standalone
+    from mimic.compile.standalone import standalone
 
     assert studio.code({"text": POLY, "name": "polynomial.deck"})["source"] == standalone(mimic.loads(POLY, "polynomial.deck").system)
 

@@ -17,7 +17,7 @@ from pathlib import Path
 import pytest
 
 import mimic
-from mimic.cli.translate import translated_text
+from mimic.parse.translate import translated_text
 from mimic.parse import parse_file
 
 import studio_browser
