@@ -1,9 +1,12 @@
 """The ``mimic`` command line: one module per subcommand.
 
 Each subcommand module defines ``register(subparsers)`` (adds its parser and sets
-``func``) and keeps heavy imports (numpy, matplotlib, scipy) inside the function
-that runs it, so that ``mimic check`` starts quickly. Exit codes: 0 success,
-1 deck or data error, 2 usage error, 3 a run that failed numerically.
+``func``). The imports inside the command modules' functions are for start-up time, the
+one reason for all of them: building the parser loads no numpy, scipy, matplotlib, lark or
+numba (tests/cli/test_cli_messages.py holds it), so that ``mimic --help``, a usage error
+and a mistyped option answer at once, and each command loads only the stages it uses.
+Exit codes: 0 success, 1 deck or data error, 2 usage error, 3 a run that failed
+numerically (124 stopped by ``--timeout``, 130 by Ctrl-C).
 """
 
 from __future__ import annotations
@@ -11,7 +14,10 @@ from __future__ import annotations
 import argparse
 import importlib
 import sys
+import warnings
 
+from mimic import limits
+from mimic.cli import options
 from mimic.errors import DeckError, MimicError, RunError, UsageError
 
 SUBCOMMANDS = ("check", "compile", "run", "graph", "cam", "reproduce", "fit", "synth", "translate", "sweep", "studio")
@@ -27,24 +33,43 @@ def build_parser() -> argparse.ArgumentParser:
     from mimic import __version__
 
     parser.add_argument("--version", action="version", version=f"mimic {__version__}")
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=options.CommandParser)
     sub.required = True
     for name in SUBCOMMANDS:
-        try:
-            module = importlib.import_module(f"mimic.cli.{name}")
-        except ModuleNotFoundError as exc:  # a subcommand not built yet is simply absent
-            if exc.name == f"mimic.cli.{name}":
-                continue
-            raise
-        module.register(sub)
+        importlib.import_module(f"mimic.cli.{name}").register(sub)
+    for command in sub.choices.values():  # every command reads a deck or makes runs: the limits of mimic.limits
+        options.add_limits(command)
     return parser
 
 
+#: numpy's floating-point warnings: a run's NaN or overflow is reported in mimic's own words
+#: (the run fails naming the statement), so numpy's line about it is noise on stderr.
+FLOATING_POINT_WARNINGS = r"(overflow|invalid value|divide by zero|underflow) encountered"
+
+
 def main(argv: list[str] | None = None) -> int:
+    _closed_streams_to_devnull()
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message=FLOATING_POINT_WARNINGS, category=RuntimeWarning)
+        return _main(argv)
+
+
+def _closed_streams_to_devnull() -> None:
+    """``mimic run deck >&-``: Python starts with ``sys.stdout`` None; what would be printed
+    goes nowhere (the files of ``--out`` are still written, the exit code still tells)."""
+    import os
+
+    for name in ("stdout", "stderr"):
+        if getattr(sys, name) is None:
+            setattr(sys, name, open(os.devnull, "w", encoding="utf-8"))
+
+
+def _main(argv: list[str] | None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        return int(args.func(args) or 0)
+        with limits.raised(**dict(args.limit or ())):
+            return int(args.func(args) or 0)
     except DeckError as exc:
         print(exc.format(), file=sys.stderr)
         return EXIT_DECK

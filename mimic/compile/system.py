@@ -13,7 +13,7 @@ from mimic import ir
 from mimic.compile import runtime
 from mimic.compile.plan import SPECIAL_KEYS, CrossingInfo, Plan
 from mimic.compile.source import jacobian_source, module_source
-from mimic.errors import DeckError, Diagnostic, UsageError
+from mimic.errors import DeckError, Diagnostic, UsageError, checkpoint
 from mimic.irwalk import reads
 
 
@@ -59,7 +59,9 @@ class CompiledSystem:
         self.has_memory = bool(plan.slots)
         tables = {name: runtime.Table(name, t.xs, t.ys) for name, t in plan.tables.items()}
         namespace = runtime.namespace(tables)
+        checkpoint()
         code = compile(self.source, f"<mimic {plan.deck.path or 'deck'}>", "exec")
+        checkpoint()
         exec(code, namespace)  # the text holds only mangled names and float literals
         self._namespace = namespace
         self._jacobian = None
