@@ -261,7 +261,9 @@ def judge(inst: Instance, report: dict) -> dict:
         return out
     claimed = set()
     misses = []
-    for x in inst.draw.expects:
+    # the named kinds first: an effect they claim is not also part of a term's function (a
+    # Coulomb friction beside a cubic term on one acceleration)
+    for x in sorted(inst.draw.expects, key=lambda x: not isinstance(x, Expect)):
         if isinstance(x, Expect):
             hit = [i for i, e in enumerate(found) if e["kind"] == x.kind and e["target"] == x.target]
             if not hit:
@@ -276,7 +278,8 @@ def judge(inst: Instance, report: dict) -> dict:
                 if got is None or not abs(got - v) <= PARAM_TOL * abs(v):
                     misses.append(f"{x.kind} {k} {got:.4g} for {v:.4g}" if got is not None else f"{x.kind} no {k}")
         else:
-            mine = [i for i, e in enumerate(found) if e["target"] == x.target and e["kind"] in ("missing_term", "viscous_damping", "coulomb_friction")]
+            mine = [i for i, e in enumerate(found) if e["target"] == x.target and i not in claimed
+                    and e["kind"] in ("missing_term", "viscous_damping", "coulomb_friction")]
             claimed.update(mine)
             true = x.f(inst.env)
             total = np.zeros_like(true)

@@ -36,13 +36,14 @@ from typing import Callable
 
 import numpy as np
 
+from mimic import ir
 from mimic.errors import DeckError, Diagnostic, RunError, UsageError
 from mimic.fit import signals
 from mimic.fit.constancy import constancy
 from mimic.fit.data import Record, check_span
 from mimic.fit.effects import Effect, discover, written_deck
 from mimic.fit.exprs import render
-from mimic.fit.kinds import Scene
+from mimic.fit.kinds import Scene, proposed_kind
 from mimic.fit.solve import Problem, Solution, least_squares
 from mimic.fit.structure import Structure
 
@@ -648,12 +649,67 @@ def _accept(state: FitState, rnd: Round, best: Candidate) -> None:
     placed = {n for e in state.effects for n in e.constant_names(working=True)} | set(state.vary)
     state.values = {n: v for n, v in sol.values.items() if n in placed}
     state.cov, state.cov_names = sol.cov, list(sol.names)
+    added = _named_terms(state, added)
     refit = _drop_faded(state, added, rnd.number)
     out = state.problem.simulate([state.values], extra=state.watch)[0] or refit or {**state.outputs, **sol.outputs}
     state.outputs = out
     rms_after = {c: signals.rms(_present((out[c] - state.problem.data[c])[fit_mask])) for c in state.channels}
     for e in added:
         state.evidence.append(_evidence(e, rnd.trace, state.values, state.channels[0], rms_before, rms_after))
+
+
+#: A missing term that is a named kind's function of a body's velocity on its acceleration
+#: (kind, the term's text for velocity V): the coefficient k of the term is -size/mass.
+NAMED_TERMS = (("coulomb_friction", "FSW({v},-1.,0.,1.)"), ("viscous_damping", "{v}"))
+
+
+def _named_terms(state: FitState, added: list[Effect]) -> list[Effect]:
+    """``added`` with each accepted missing term that is a named kind's function replaced by
+    that kind (a term ``k*FSW(V,-1.,0.,1.)`` on a body's acceleration is a Coulomb friction of
+    force ``-k*M``, a term ``k*V`` a viscous damping ``-k*M``), refitted with the others.
+
+    A term group can explain two effects in one round (a cubic stiffness and a dry friction)
+    where a named kind explains only its part, and wins the round; the report must still name
+    the physics. Only where the kind is placed in the state's deck at absent (not a declared
+    friction's switch), not yet accepted, and dissipative (size > 0); the refit is kept only
+    where it leaves the cost where the terms left it (the same function)."""
+    swapped = []
+    for e in list(added):
+        if e.spec is not proposed_kind():
+            continue
+        for kind, text in NAMED_TERMS:
+            named = next((n for n in state.effects if n.kind == kind and n.target == e.target and not n.info.get("declared")
+                          and e.info.get("text") == text.format(v=n.info.get("velocity"))), None)
+            if named is None or named in state.accepted:
+                continue
+            old = state.struct.expressions[named.target]
+            inside = isinstance(old, ir.Binary) and old.op == "/" and named.info.get("mass")  # as BodyForce places it
+            mass = float(state.known.get(named.info["mass"], 1.0)) if inside else 1.0
+            size = -state.values[e.param_names[0]] * mass
+            if size > 0:
+                swapped.append((e, named, size))
+            break
+    if not swapped:
+        return added
+    values = dict(state.values)
+    accepted = list(state.accepted)
+    for e, named, size in swapped:
+        values.update({**e.absent(), named.param_names[0]: size})
+        accepted[accepted.index(e)] = named
+    names = [n for a in accepted for n in a.param_names] + list(state.vary)
+    bounds = {n: bd for a in accepted for n, bd in zip(a.param_names, a.bounds)}
+    before = state.problem.simulate([state.values])[0]
+    sol = least_squares(state.problem, names, values, bounds, state.scales, base=values, max_iterations=state.options.max_iterations)
+    if before is None or sol.outputs is None or sol.rss > state.problem.rss(before) * (1.0 + 1e-3) + 1.0:
+        return added
+    state.accepted, state.values, state.cov, state.cov_names = accepted, dict(sol.values), sol.cov, list(sol.names)
+    out = [e for e in added if all(e is not t for t, _, _ in swapped)] + [n for _, n, _ in swapped]
+    for e, named, _ in swapped:
+        state.evidence.append(f"{e.label()} ({e.info['text']}) is a {named.label()}: named so and refitted")
+        for row in state.rows:
+            if row["accepted"] and row["kind"] == e.kind and row["target"] == e.target and row.get("term") == e.info.get("text"):
+                row["note"] = f"accepted as {named.label()} (the same function of {named.info['velocity']})"
+    return out
 
 
 def _drop_faded(state: FitState, added: list[Effect], round_no: int) -> dict | None:
