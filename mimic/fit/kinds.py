@@ -1002,6 +1002,7 @@ class Measurement(Kind):
     injectable = False
     smooth = True
     neutral = 0.0  # the parameter's 'absent' value
+    shifts_time = False  # reads the model between the record's samples (a trigger delay)
 
     def chain_places(self, channels: list[str]) -> Iterable[tuple[str, str | None, dict]]:
         for c in channels:
@@ -1053,6 +1054,7 @@ class TimeOffset(Measurement):
 
     name = "time_offset"
     code = "TMO"
+    shifts_time = True  # reads the model between samples: the runs report a finer grid
     roles = ("D",)
     public_names = ("delay",)
 

@@ -18,6 +18,8 @@ from mimic.errors import MimicError
 
 #: Weighted residual given to a failed run, so that a step into it is rejected.
 FAILED_RESIDUAL = 1e6
+#: Output times a sample interval when a trigger delay reads the model between samples.
+DELAY_REFINE = 4
 #: A fit run may take this many times the steps of the problem's first run (the plain deck),
 #: and at least STEP_FLOOR: a trial value that makes the deck blow up or chatter then fails
 #: in bounded time instead of grinding to the engine's own limit.
@@ -87,9 +89,10 @@ class Problem:
             counted.calls += 1
             counted.runs += len(distinct)
             counted = counted.parent
+        times, at = self._run_times(chain)
         try:
             with np.errstate(all="ignore"):  # a trial value may blow the deck up: that run fails, no warning
-                runs = self.model.simulate(times=self.t, rtol=rtol if loose else self.rtol, atol=self.atol * (rtol / self.rtol if loose else 1.0),
+                runs = self.model.simulate(times=times, rtol=rtol if loose else self.rtol, atol=self.atol * (rtol / self.rtol if loose else 1.0),
                                            method=self.method_at(loose), max_steps=self.max_steps,
                                            engine=self.engine_for(alike), until=self.until, **kwargs)
         except MimicError:
@@ -103,17 +106,32 @@ class Problem:
         runs = [runs[j] for j in which]
         out: list[dict[str, np.ndarray] | None] = []
         for run, ps in zip(runs, param_sets):
-            if not run.ok or run.t.shape != self.t.shape:
+            if not run.ok or run.t.shape != times.shape:
                 out.append(None)
                 continue
             values = {c: np.array(run[c], dtype=float) for c in list(self.channels) + list(extra)}
             for n, e in chain.items():  # the sensor reads the model's channels through the chain
-                e.spec.measure(e, float(ps.get(n, e.spec.neutral)), self.t, values)
+                e.spec.measure(e, float(ps.get(n, e.spec.neutral)), times, values)
+            if at is not None:
+                values = {c: v[at] for c, v in values.items()}
             if not all(np.all(np.isfinite(v)) for v in values.values()):
                 out.append(None)
                 continue
             out.append(values)
         return out
+
+    def _run_times(self, chain: dict) -> tuple[np.ndarray, np.ndarray | None]:
+        """The times the runs report: the record's, or with a trigger delay in the chain the
+        record's with :data:`DELAY_REFINE` - 1 more between each two samples (and the indices
+        of the record's among them). The delay reads the model between its samples (a
+        cubic spline, :class:`mimic.fit.kinds.TimeOffset`); on a sparse record's samples
+        alone the spline's own error was the residual (a pendulum at 8 samples a period:
+        52 noise sigmas after a delay fitted to 0.2 %)."""
+        if not any(e.spec.shifts_time for e in chain.values()) or self.t.size < 2:
+            return self.t, None
+        k = DELAY_REFINE
+        fine = (self.t[:-1, None] + np.diff(self.t)[:, None] * (np.arange(k) / k)[None, :]).ravel()
+        return np.append(fine, self.t[-1]), np.arange(0, k * (self.t.size - 1) + 1, k)
 
     def engine_for(self, alike: bool) -> str:
         """The engine of a call: the model's own choice by run count (``"auto"``) for runs
