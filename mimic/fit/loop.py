@@ -527,7 +527,9 @@ def _open_round(state: FitState, number: int) -> Round:
 def _screen(state: FitState, rnd: Round) -> None:
     """Every remaining candidate's probes in one batched call; each kind's screen reads them."""
     problem = state.problem
-    rnd.tried = [Candidate(e) for e in state.effects if e not in state.accepted]
+    # a missing term left in the deck at absent (dropped from its group, or named as its kind)
+    # is no candidate to screen: terms are proposed anew each round (mimic.fit.terms)
+    rnd.tried = [Candidate(e) for e in state.effects if e not in state.accepted and e.spec is not proposed_kind()]
     sets, plans = [state.values], []
     for cand in rnd.tried:
         e = cand.effect
