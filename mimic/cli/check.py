@@ -33,13 +33,19 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
-    from mimic.parse import bulk, parse_file
+    from mimic.parse import bulk
+
+    with bulk():  # the deck's objects live until its summary is printed: no collection need scan them
+        return _check(args)
+
+
+def _check(args) -> int:
+    from mimic.parse import parse_file
     from mimic.sort import describe, sort_deck
 
     options.existing_deck(args.deck)
     try:
-        with bulk():
-            model = sort_deck(parse_file(args.deck, args.dialect), strict=args.strict)
+        model = sort_deck(parse_file(args.deck, args.dialect), strict=args.strict)
         if model.loops:
             from mimic.compile.interpret import loop_diagnostics
 

@@ -88,18 +88,24 @@ def _parser():
     return Lark(GRAMMAR_PATH.read_text(), parser="lalr", lexer="contextual", maybe_placeholders=True, cache=True)
 
 
+@lru_cache(maxsize=1)
+def _fast():
+    from mimic.parse import fast  # it builds on this module's rules
+
+    return fast
+
+
 def parse_statement(text: str, line: int, lcv: str | None = None) -> ir.Statement | str:
     """Parse one card's text into an IR statement, or the string ``"END"`` for the END card.
 
     ``text`` keeps the card's columns; ``lcv`` is a logical-control name already taken
     from columns 1-8 (card form). Raises :class:`CardSyntaxError`.
     """
-    from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedToken  # start-up time, as _parser
-
     heading = _HDR.fullmatch(text)
     if heading:
         return _heading(heading, ir.Card(line, text), line, lcv)
-    _reject_non_ascii(text)
+    if not text.isascii():
+        _reject_non_ascii(text)
     misuse = _KEYWORD_AS_NAME.match(text)
     if misuse:
         keyword = misuse.group(1).upper()
@@ -108,6 +114,11 @@ def parse_statement(text: str, line: int, lcv: str | None = None) -> ir.Statemen
             f"{keyword} is a control-statement keyword and cannot be a result name"
             + ("; the END card holds END alone" if keyword == "END" else f"; write {keyword}(...)"),
         )
+    quick = _fast().mimic_assign(text, line, lcv)  # the common forms, without Lark (None: not one)
+    if quick is not None:
+        return quick
+    from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedToken  # start-up time, as _parser
+
     try:
         tree = _parser().parse(text)
     except UnexpectedToken as exc:

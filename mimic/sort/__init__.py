@@ -47,7 +47,8 @@ def sort_deck(deck: ir.Deck, *, strict: bool = False) -> ir.SortedModel:
     assigns = _first_definitions(deck.assigns())  # a second definition is already an error
     algebraic = {a.target: a for a in assigns if not is_state_statement(a)}
     states = [a for a in assigns if is_state_statement(a)]
-    depends = {target: tuple(statement_reads(a)) for target, a in algebraic.items()}
+    uses = {a.target: tuple(statement_reads(a)) for a in assigns}
+    depends = {target: uses[target] for target in algebraic}
     components = graph.cycles(depends)
     if strict:
         checker.check_loops(depends, algebraic)
@@ -90,7 +91,7 @@ def sort_deck(deck: ir.Deck, *, strict: bool = False) -> ir.SortedModel:
         levels=_level_groups(sources, order, level_of, {t: i for i, t in enumerate(algebraic)}),
         switches=tuple(finder.switches),
         crossings=tuple(finder.crossings),
-        uses={a.target: tuple(statement_reads(a)) for a in assigns},
+        uses=uses,
         warnings=tuple(checker.warnings),
         loops=tuple(loop_records),
         events=events,
@@ -213,16 +214,17 @@ class _Checker:
     def check_reads(self, definitions) -> None:
         variables = {n for n, (kind, _) in definitions.items() if kind != "table"} | {"T"} | set(CONSTANTS)
         tables = {n for n, (kind, _) in definitions.items() if kind == "table"}
-        read = {name for statement in self.deck.statements for name in statement_reads(statement)}
-        read |= {call.args[0].name for statement in self.deck.statements for call in _table_calls(statement)}
+        statements = self.deck.statements
+        reads_of = [statement_reads(statement) for statement in statements]  # each statement walked once
+        calls_of = [_table_calls(statement) for statement in statements]
+        read = {name for names in reads_of for name in names}
+        read |= {call.args[0].name for calls in calls_of for call in calls}
         unused = [name for name in definitions if name not in read and name not in SPECIAL_NAMES]
-        for statement in self.deck.statements:
-            reported: set[str] = set()
-            for name in statement_reads(statement):
-                if name not in variables and name not in reported:
-                    reported.add(name)
+        for statement, names, calls in zip(statements, reads_of, calls_of):
+            for name in names:  # once each (statement_reads)
+                if name not in variables:
                     self._undefined(name, statement, variables, tables, unused)
-            for call in _table_calls(statement):
+            for call in calls:
                 table = call.args[0].name
                 if table not in tables:
                     hint = did_you_mean(table, sorted(tables), prefer=unused)

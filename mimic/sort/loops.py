@@ -72,11 +72,12 @@ def condensed(depends: dict, components: list[list]) -> tuple[dict, dict]:
     for component in components:
         for member in component:
             node_of[member] = component[0]
-    merged: dict = {}
+    merged: dict = {}  # node -> its inputs, once each, first appearance first (a dict: linear in them)
     for name, inputs in depends.items():
         key = node_of[name]
-        outside = [node_of.get(d, d) for d in inputs]
-        outside = [d for d in outside if d != key]
-        merged.setdefault(key, [])
-        merged[key] += [d for d in outside if d not in merged[key]]
+        found = merged.setdefault(key, {})
+        for d in inputs:
+            d = node_of.get(d, d)
+            if d != key:
+                found[d] = None
     return {k: tuple(v) for k, v in merged.items()}, node_of

@@ -14,6 +14,7 @@ def describe(model: ir.SortedModel) -> dict:
     statements by level, the switches and their crossings, and the warnings."""
     deck = model.deck
     level_of = {name: k for k, names in enumerate(model.levels) for name in names}
+    starts = [start_values(model, parameters) for parameters in deck.parameter_sets]  # once per run, not per state
     return {
         "path": deck.path,
         "title": title(deck),
@@ -21,7 +22,7 @@ def describe(model: ir.SortedModel) -> dict:
         "parameters": list(deck.parameter_names),
         "parameter_sets": [dict(p) for p in deck.parameter_sets],
         "tables": {n: {"x": list(t.xs), "y": list(t.ys)} for n, t in deck.tables.items()},
-        "states": [_state(s, model) for s in model.states],
+        "states": [_state(s, model, starts) for s in model.states],
         "levels": [list(names) for names in model.levels],
         "order": [_statement(a, level_of.get(a.target)) for a in model.order],
         "switches": [_switch(s) for s in model.switches],
@@ -50,6 +51,10 @@ def start_values(model: ir.SortedModel, parameters: dict[str, float]) -> dict[st
     deck = model.deck
     values = {"T": START_TIME, **deck.constants, **parameters}
     for statement in model.order:
+        # A name read that has no value makes evaluate raise NotConstant: known without the
+        # walk (and the exception) from the names the statement reads; its LCV is not read.
+        if any(n not in values and n != statement.lcv for n in model.uses[statement.target]):
+            continue
         try:
             values[statement.target] = evaluate(statement.expr, values, deck.tables)
         except NotConstant:
@@ -57,11 +62,11 @@ def start_values(model: ir.SortedModel, parameters: dict[str, float]) -> dict[st
     return values
 
 
-def _state(state: ir.State, model: ir.SortedModel) -> dict:
+def _state(state: ir.State, model: ir.SortedModel, starts: list[dict[str, float]]) -> dict:
     initial_values = []
-    for parameters in model.deck.parameter_sets:
+    for values in starts:
         try:
-            initial_values.append(evaluate(state.initial, start_values(model, parameters), model.deck.tables))
+            initial_values.append(evaluate(state.initial, values, model.deck.tables))
         except NotConstant:
             initial_values.append(None)
     return {

@@ -40,12 +40,13 @@ def value_problems(model: ir.SortedModel) -> list[Diagnostic]:
     deck = model.deck
     found: dict[tuple, Diagnostic] = {}
     calls = _calls(model)
+    where = _definitions(model)
     sets = deck.parameter_sets or ({},)
     for k, parameters in enumerate(sets):
         run = f" (run {k + 1}: {', '.join(f'{n} = {v:g}' for n, v in parameters.items())})" if len(sets) > 1 and parameters else ""
         values = start_values(model, parameters)
         tfin = _fin_problems(model, values, run, found)
-        _setting_problems(model, values, run, tfin, found)
+        _setting_problems(model, values, run, tfin, where, found)
         _initial_problems(model, values, run, found)
         _call_problems(model, calls, values, run, tfin, found)
     for stp in deck.of_type(ir.Stp):
@@ -56,12 +57,11 @@ def value_problems(model: ir.SortedModel) -> list[Diagnostic]:
     return list(found.values())
 
 
-def _setting_problems(model, values, run, tfin, found) -> None:
+def _setting_problems(model, values, run, tfin, where, found) -> None:
     for name in CHECKED_SETTINGS:
-        where = _definition(model, name)
-        if where is None:
+        if name not in where:
             continue
-        line, column, card = where
+        line, column, card = where[name]
         try:
             value = values[name] if name in values else _evaluated(model, name, values)
         except BadArithmetic as exc:
@@ -131,17 +131,20 @@ def _evaluated(model, name, values) -> float:
     return evaluate(stmt.expr, values, model.deck.tables)
 
 
-def _definition(model, name):
-    """(line, column, card) where ``name`` gets its value, or None when the deck leaves it out."""
+def _definitions(model) -> dict[str, tuple[int, int, str]]:
+    """Setting name -> (line, column, card) where it gets its value (its statement, else its
+    CON or PAR name), for the :data:`CHECKED_SETTINGS` the deck gives: one pass over the deck."""
+    found = {}
     for stmt in model.order:
-        if stmt.target == name:
-            return stmt.card.line, stmt.loc.column, stmt.card.text
+        if stmt.target in CHECKED_SETTINGS and stmt.target not in found:
+            found[stmt.target] = (stmt.card.line, stmt.loc.column, stmt.card.text)
     for statement in model.deck.statements:
-        if isinstance(statement, (ir.Con, ir.Par)) and name in statement.names:
-            text = statement.card.text
-            column = _word_column(text, name) or statement.loc.column
-            return statement.card.line, column, text
-    return None
+        if isinstance(statement, (ir.Con, ir.Par)):
+            for name in statement.names:
+                if name in CHECKED_SETTINGS and name not in found:
+                    text = statement.card.text
+                    found[name] = (statement.card.line, _word_column(text, name) or statement.loc.column, text)
+    return found
 
 
 def _word_column(text: str, name: str) -> int:

@@ -95,9 +95,15 @@ def _parser():
 
 def parse(statement: Statement, start: str, text: str | None = None):
     """Parse ``text`` (default the statement's keyword-blanked body) from rule ``start``."""
+    text = statement.body if text is None else text
+    if start == "assign_stmt":
+        from mimic.parse.fast import csmp_assign
+
+        fast = csmp_assign(statement, text)
+        if fast is not None:
+            return fast
     from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedToken  # start-up time, as _parser
 
-    text = statement.body if text is None else text
     try:
         tree = _parser().parse(text, start=start)
     except UnexpectedToken as exc:
