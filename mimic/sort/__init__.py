@@ -49,7 +49,8 @@ def sort_deck(deck: ir.Deck, *, strict: bool = False) -> ir.SortedModel:
     states = [a for a in assigns if is_state_statement(a)]
     uses = {a.target: tuple(statement_reads(a)) for a in assigns}
     depends = {target: uses[target] for target in algebraic}
-    components = graph.cycles(depends)
+    first_order, left = graph.stable_topological_order(depends)
+    components = graph.cycles(depends, left)
     if strict:
         checker.check_loops(depends, algebraic)
     if checker.errors:
@@ -61,9 +62,12 @@ def sort_deck(deck: ir.Deck, *, strict: bool = False) -> ir.SortedModel:
         members = loops.loop_order(component, tears, depends)
         loop_records.append(ir.Loop(k, tuple(members), tuple(tears), tuple(graph.one_cycle(component, depends))))
         checker.note_loop(loop_records[-1], algebraic)
-    merged, node_of = loops.condensed(depends, components)
+    if components:
+        merged, node_of = loops.condensed(depends, components)
+        nodes, _ = graph.stable_topological_order(merged)
+    else:  # the graph is its own condensation (reads are once each, none its own): sorted already
+        merged, node_of, nodes = depends, {n: n for n in depends}, first_order
     members_of = {node_of[r.statements[0]]: r.statements for r in loop_records}
-    nodes, _ = graph.stable_topological_order(merged)
     order = [m for node in nodes for m in members_of.get(node, (node,))]
     node_level = graph.levels(merged, nodes)
     level_of = {m: node_level[node_of[m]] for m in order}

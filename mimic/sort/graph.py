@@ -44,8 +44,13 @@ def levels(depends: dict, order: list) -> dict:
     """Block-graph level of each ordered node: 1 + the highest level among its inputs
     inside the graph; an input outside the graph (a source) is level 0."""
     level: dict = {}
-    for node in order:
-        level[node] = 1 + max((level.get(d, 0) for d in depends[node] if d in depends), default=0)
+    for node in order:  # topological: an input inside the graph has its level already
+        top = 0
+        for d in depends[node]:
+            k = level.get(d, 0)
+            if k > top:
+                top = k
+        level[node] = top + 1
     return level
 
 
@@ -102,9 +107,16 @@ def strongly_connected_components(depends: dict) -> list[list]:
     return sorted(components, key=lambda c: rank[c[0]])
 
 
-def cycles(depends: dict) -> list[list]:
-    """The algebraic loops: components of more than one node, or one node reading itself."""
-    return [c for c in strongly_connected_components(depends) if len(c) > 1 or c[0] in depends[c[0]]]
+def cycles(depends: dict, left: list | None = None) -> list[list]:
+    """The algebraic loops: components of more than one node, or one node reading itself.
+
+    Only the nodes a topological sort leaves (``left`` of :func:`stable_topological_order`,
+    found here when not given) can be on a cycle, and every cycle lies among them: the
+    components are searched there alone (a deck without a loop has none to search)."""
+    if left is None:
+        _, left = stable_topological_order(depends)
+    inside = {node: depends[node] for node in left}  # source order kept
+    return [c for c in strongly_connected_components(inside) if len(c) > 1 or c[0] in inside[c[0]]]
 
 
 def one_cycle(component: list, depends: dict) -> list:
