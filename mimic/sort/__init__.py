@@ -47,7 +47,7 @@ def sort_deck(deck: ir.Deck, *, strict: bool = False) -> ir.SortedModel:
     assigns = _first_definitions(deck.assigns())  # a second definition is already an error
     algebraic = {a.target: a for a in assigns if not is_state_statement(a)}
     states = [a for a in assigns if is_state_statement(a)]
-    uses = {a.target: tuple(statement_reads(a)) for a in assigns}
+    uses = {a.target: checker.reads_of(a) for a in assigns}
     depends = {target: uses[target] for target in algebraic}
     first_order, left = graph.stable_topological_order(depends)
     components = graph.cycles(depends, left)
@@ -181,6 +181,8 @@ class _Checker:
         self.path = deck.path
         self.errors: list = []
         self.warnings: list = []
+        self._reads: list = []  # statement_reads of each statement of the deck read
+        self._kept: dict = {}  # id of an expanded statement that reads as before -> its reads
 
     def _emit(self, code, message, line=0, column=0, card="", notes=()):
         d = diagnostic(code, message, line, column, card, tuple(notes), self.path)
@@ -219,7 +221,7 @@ class _Checker:
         variables = {n for n, (kind, _) in definitions.items() if kind != "table"} | {"T"} | set(CONSTANTS)
         tables = {n for n, (kind, _) in definitions.items() if kind == "table"}
         statements = self.deck.statements
-        reads_of = [statement_reads(statement) for statement in statements]  # each statement walked once
+        reads_of = self._reads = [statement_reads(statement) for statement in statements]  # each statement walked once
         calls_of = [_table_calls(statement) for statement in statements]
         read = {name for names in reads_of for name in names}
         read |= {call.args[0].name for calls in calls_of for call in calls}
@@ -249,7 +251,9 @@ class _Checker:
     def expand(self, definitions) -> ir.Deck:
         """The deck with its library forms rewritten (:mod:`mimic.sort.expand`); the later
         checks see the expanded deck."""
-        deck, problems = expand_deck(self.deck, set(definitions))
+        deck, problems, rewritten = expand_deck(self.deck, set(definitions))
+        if len(self._reads) == len(rewritten):
+            self._kept = {id(s): names for s, names, new in zip(deck.statements, self._reads, rewritten) if not new}
         for statement, exc in problems:
             self._emit(
                 "no-derivative", str(exc),
@@ -258,6 +262,12 @@ class _Checker:
             )  # fmt: skip
         self.deck = deck
         return deck
+
+    def reads_of(self, statement) -> tuple[str, ...]:
+        """:func:`statement_reads` of a statement of the expanded deck (what the read check
+        found, for a statement the expansion left as it was)."""
+        kept = self._kept.get(id(statement))
+        return tuple(statement_reads(statement) if kept is None else kept)
 
     def _undefined(self, name, statement, variables, tables, unused) -> None:
         column = _column_of(statement, name)

@@ -32,6 +32,10 @@ from mimic.library import CONSTANTS
 from mimic.irwalk import expr_text
 
 
+#: The calls rewritten into primitive forms.
+_LIBRARY_FORMS = ("STEP", "RAMP", "DER")
+
+
 class NoDerivative(Exception):
     """DER met a form it cannot differentiate; ``node`` is where."""
 
@@ -61,12 +65,15 @@ class Expander:
             assigns.setdefault(a.target, a)
         self.assigns = assigns
         self._active: list[str] = []  # names whose derivative is being formed (a loop guard)
+        self._rewrote = False  # a library form met since the statement began
 
     # ----------------------------------------------------------------- the deck
-    def deck_expanded(self) -> tuple[ir.Deck, list[tuple[ir.Statement, NoDerivative]]]:
+    def deck_expanded(self) -> tuple[ir.Deck, list[tuple[ir.Statement, NoDerivative]], list[bool]]:
         problems = []
         statements = []
+        rewritten = []
         for s in self.deck.statements:
+            self._rewrote = False
             try:
                 if isinstance(s, ir.Assign):
                     s = dataclasses.replace(s, expr=self.expand(s.expr))
@@ -80,13 +87,15 @@ class Expander:
             except NoDerivative as exc:
                 problems.append((s, exc))
             statements.append(s)
-        return dataclasses.replace(self.deck, statements=tuple(statements)), problems
+            rewritten.append(self._rewrote)
+        return dataclasses.replace(self.deck, statements=tuple(statements)), problems, rewritten
 
     # ----------------------------------------------------------------- expansion
     def expand(self, e: ir.Expr) -> ir.Expr:
         """``e`` with every library form rewritten (fresh nodes where anything changed)."""
         if isinstance(e, ir.Name):
             if e.name in self.constants:
+                self._rewrote = True
                 return ir.Num(self.constants[e.name], e.name, e.loc)
             return e
         if isinstance(e, ir.Num):
@@ -96,15 +105,16 @@ class Expander:
         if isinstance(e, (ir.Binary, ir.Compare)):
             return type(e)(e.op, self.expand(e.left), self.expand(e.right), e.loc)
         args = tuple(self.expand(a) for a in e.args)
+        if e.func not in _LIBRARY_FORMS:
+            return ir.Call(e.func, args, e.loc)
+        self._rewrote = True
         t = ir.Name("T", e.loc)
         if e.func == "STEP":
             return ir.Compare("GE", t, args[0], e.loc)
         if e.func == "RAMP":
             on = ir.Compare("GE", t, args[0], e.loc)
             return ir.Call("RSW", (on, ir.Binary("-", t, args[0], e.loc), _num(0.0, e.loc)), e.loc)
-        if e.func == "DER":
-            return self.derivative(args[0], e.loc)
-        return ir.Call(e.func, args, e.loc)
+        return self.derivative(args[0], e.loc)  # DER
 
     # ----------------------------------------------------------------- d/dT
     def derivative(self, e: ir.Expr, loc: ir.Loc) -> ir.Expr:
@@ -296,7 +306,9 @@ class _Build:
 
 
 def expand_deck(deck: ir.Deck, defined: set[str]):
-    """(the deck with its library forms rewritten, [(statement, NoDerivative), ...])."""
+    """(the deck with its library forms rewritten, [(statement, NoDerivative), ...], and
+    for each statement whether anything in it was rewritten: the others read the same
+    names as before)."""
     return Expander(deck, defined).deck_expanded()
 
 

@@ -49,3 +49,15 @@ def test_a_long_chain_does_not_overflow_the_stack():
     assert len(strongly_connected_components(depends)) == n
     order, _ = stable_topological_order(depends)
     assert levels(depends, order)[f"V{n - 1}"] == n
+
+
+def test_the_loops_found_among_the_unordered_nodes_are_every_loop_of_random_graphs():
+    import random
+
+    rng = random.Random(5)
+    for _ in range(300):
+        nodes = [f"N{i}" for i in range(rng.randrange(1, 30))]
+        depends = {n: tuple(rng.sample(nodes + ["T", "K"], rng.choice((0, 1, 1, 2, 3)))) for n in nodes}
+        everywhere = [c for c in strongly_connected_components(depends) if len(c) > 1 or c[0] in depends[c[0]]]
+        _, left = stable_topological_order(depends)
+        assert cycles(depends) == cycles(depends, left) == everywhere

@@ -174,3 +174,29 @@ def test_reserved_t_and_unused_and_missing_end():
 def test_special_names_are_never_unused():
     model = sort_text("CON(DT, RTOL)\nX = INT(1., 0.)\nDTMAX = 0.1\nOUT(X)\nFIN(T, 1.)\nEND\n.01 1E-8\n")
     assert model.warnings == ()
+
+
+SHIPPED = sorted(p for folder in ("decks", "tests/fit/decks") for p in (ROOT / folder).rglob("*") if p.suffix in (".deck", ".csmp"))
+
+
+def test_uses_are_the_reads_of_the_expanded_statements_of_every_shipped_deck():
+    # the read check's walk is reused for the statements the expansion leaves as they were
+    sorted_decks = 0
+    for path in SHIPPED:
+        try:
+            model = sort_deck(parse_file(path))
+        except DeckError:
+            continue
+        sorted_decks += 1
+        first = {}
+        for a in model.deck.assigns():
+            first.setdefault(a.target, a)
+        assert model.uses == {t: tuple(statement_reads(a)) for t, a in first.items()}, path
+    assert sorted_decks > 30
+
+
+def test_uses_of_library_forms_are_the_reads_of_what_they_expand_to():
+    model = sort_text("CON(K)\nA = K*STEP(0.5) + PI\nV = INT(A, 0.)\nW = INT(DER(V), 0.)\nOUT(V, W)\nFIN(T, 1.)\nEND\n2.\n")
+    assert model.uses["A"] == ("K", "T")
+    assert model.uses["V"] == ("A",)
+    assert model.uses["W"] == ("A",)  # DER(V): the derivative of the state V is A
