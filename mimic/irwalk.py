@@ -9,7 +9,7 @@ once: the sort, the compiler, the fit, both front ends and both unparsers.
 * :func:`reads` and :func:`statement_reads`: the variable names read, first appearance
   first; a table function's first argument (``FUN(F, X)``'s ``F``) names a CFN table and is
   not a read; a statement's logical-control variable (LCV) comes first, as it stands first
-  on the card (``L: X = ...``).
+  on the card (``L: X = ...``). :func:`calls`: the calls of an expression.
 * :func:`expr_text`: an expression as a deck writes it, with one precedence table per
   dialect (:data:`MIMIC`, :data:`CSMP`) and only the parentheses the table needs.
 * :func:`literal`: a number as a card writes it, the shortest digits that read back
@@ -123,23 +123,41 @@ def _read_operands(node: ir.Expr, library) -> tuple[ir.Expr, ...]:
     return args
 
 
-def read_names(expr: ir.Expr, library=LIBRARY):
+def read_names(expr: ir.Expr, library=LIBRARY) -> list[ir.Name]:
     """Every Name node that reads a variable, in the order of the text (with its location).
 
     ``library`` says which functions take a table name first (:data:`mimic.library.LIBRARY`;
     the CSMP front end passes its own, where AFGEN and NLFGEN do)."""
+    found = []
     stack = [expr]
-    while stack:
+    while stack:  # a loop, not a generator, and numbers skipped: the sort walks every statement
         node = stack.pop()
-        if isinstance(node, ir.Name):
-            yield node
-        else:
+        kind = type(node)
+        if kind is ir.Name:
+            found.append(node)
+        elif kind is not ir.Num:
             stack.extend(reversed(_read_operands(node, library)))
+    return found
 
 
 def reads(expr: ir.Expr) -> list[str]:
     """The variable names an expression reads, first appearance first, once each."""
-    return list(dict.fromkeys(n.name for n in read_names(expr)))
+    return list(dict.fromkeys([n.name for n in read_names(expr)]))
+
+
+def calls(expr: ir.Expr) -> list[ir.Call]:
+    """Every call in an expression, in the order of the text (pre-order, as :func:`ir.walk`)."""
+    found = []
+    stack = [expr]
+    while stack:
+        node = stack.pop()
+        kind = type(node)
+        if kind is ir.Name or kind is ir.Num:
+            continue
+        if kind is ir.Call:
+            found.append(node)
+        stack.extend(reversed(ir.children(node)))
+    return found
 
 
 def statement_expressions(statement: ir.Statement) -> tuple[ir.Expr, ...]:

@@ -138,6 +138,17 @@ def test_reads_skip_a_table_name_and_put_the_lcv_first():
     assert irwalk.statement_reads(when) == ["X", "V", "E"]
 
 
+def test_calls_are_the_call_nodes_of_the_walk_in_its_order_over_every_shipped_deck():
+    found = 0
+    for path in DECKS:
+        for s in parse_file(path).statements:
+            for e in irwalk.statement_expressions(s):
+                walked = [n for n in ir.walk(e) if isinstance(n, ir.Call)]
+                assert irwalk.calls(e) == walked and all(a is b for a, b in zip(irwalk.calls(e), walked))
+                found += len(walked)
+    assert found > 150
+
+
 def test_a_transformer_with_one_method_renames_and_keeps_what_it_does_not_change():
     class Upper(irwalk.Transformer):
         def Name(self, node):

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from mimic import ir
 from mimic.errors import Diagnostic, closest
-from mimic.irwalk import statement_expressions
+from mimic.irwalk import calls, statement_expressions
 from mimic.library import LIBRARY
 from mimic.parse.codes import diagnostic
 
@@ -22,9 +22,7 @@ def library_problems(statement: ir.Statement, path: str = "") -> list[Diagnostic
     card = statement.card
     whole_rhs = statement.expr if isinstance(statement, ir.Assign) else None
     for expr in statement_expressions(statement):
-        for node in ir.walk(expr):
-            if not isinstance(node, ir.Call):
-                continue
+        for node in calls(expr):
             message, code, notes = _call_problem(node, node is whole_rhs)
             if message:
                 problems.append(diagnostic(code, message, card.line, node.loc.column, card.text, notes, path))

@@ -19,7 +19,7 @@ from mimic import ir
 from mimic.errors import DeckError, did_you_mean
 from mimic.library import CONSTANTS, SPECIAL_NAMES
 from mimic.parse.codes import diagnostic
-from mimic.irwalk import expr_text, is_state_statement, reads, statement_expressions, statement_reads
+from mimic.irwalk import calls, expr_text, is_state_statement, reads, statement_expressions, statement_reads
 from mimic.sort import graph, loops, summary
 from mimic.sort.expand import expand_deck
 from mimic.sort.switches import SwitchFinder, logical_variables
@@ -375,8 +375,8 @@ def _table_calls(statement) -> list[ir.Call]:
     return [
         node
         for expr in statement_expressions(statement)
-        for node in ir.walk(expr)
-        if isinstance(node, ir.Call) and node.func == "FUN" and node.args and isinstance(node.args[0], ir.Name)
+        for node in calls(expr)
+        if node.func == "FUN" and node.args and isinstance(node.args[0], ir.Name)
     ]
 
 

@@ -29,7 +29,7 @@ from __future__ import annotations
 
 from mimic import ir
 from mimic.library import LIBRARY
-from mimic.irwalk import expr_text, reads
+from mimic.irwalk import calls, expr_text, reads
 
 SWITCHING_CALLS = ("FSW", "RSW", "LSW", "LIM", "DZN", "AND", "OR", "NOT", "PULSE", "GAUSS", "UNIF")
 NOISE_CALLS = ("GAUSS", "UNIF")
@@ -101,7 +101,7 @@ def _is_state(assign: ir.Assign) -> bool:
 
 
 def _has_memory(expr: ir.Expr) -> bool:
-    return any(isinstance(node, ir.Call) and getattr(LIBRARY.get(node.func), "memory", False) for node in ir.walk(expr))
+    return any(getattr(LIBRARY.get(node.func), "memory", False) for node in calls(expr))
 
 
 class SwitchFinder:

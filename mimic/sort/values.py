@@ -24,7 +24,7 @@ import re
 from mimic import ir, limits
 from mimic.errors import Diagnostic
 from mimic.parse.codes import diagnostic
-from mimic.irwalk import expr_text
+from mimic.irwalk import calls as calls_in, expr_text
 from mimic.sort.evaluate import BadArithmetic, NotConstant, evaluate
 from mimic.sort.summary import START_TIME, start_values
 
@@ -159,7 +159,7 @@ def _calls(model) -> list:
     """(statement, call) for every LIM, DZN, GAUSS, UNIF and DLY call of the deck's sorted
     statements and states (walked once, then checked per PAR set)."""
     return [(statement, node) for statement in (*model.order, *(state.statement for state in model.states))
-            for node in ir.walk(statement.expr) if isinstance(node, ir.Call) and node.func in CHECKED_CALLS]
+            for node in calls_in(statement.expr) if node.func in CHECKED_CALLS]
 
 
 def _call_problems(model, calls, values, run, tfin, found) -> None:
