@@ -51,7 +51,8 @@ class Transformer:
     """
 
     def transform(self, expr: ir.Expr):
-        results = tuple(self.transform(c) for c in ir.children(expr))
+        operands = ir.children(expr)
+        results = tuple(map(self.transform, operands)) if operands else ()  # map: no generator per node
         return getattr(self, type(expr).__name__, self.__default__)(expr, *results)
 
     __call__ = transform
