@@ -103,6 +103,13 @@ def children(expr: Expr) -> tuple[Expr, ...]:
     The one place that knows each node's shape; :func:`walk` and :mod:`mimic.irwalk`
     build on it.
     """
+    kind = type(expr)  # the exact types first: every stage walks every node of the deck
+    if kind is Name or kind is Num:
+        return ()
+    if kind is Binary or kind is Compare:
+        return (expr.left, expr.right)
+    if kind is Call:
+        return expr.args
     if isinstance(expr, Unary):
         return (expr.operand,)
     if isinstance(expr, (Binary, Compare)):

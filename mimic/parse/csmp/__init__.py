@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 
 from mimic import ir, limits
 from mimic.errors import DeckError, Diagnostic, closest, did_you_mean
-from mimic.irwalk import is_state_statement, read_names, statement_reads
+from mimic.irwalk import calls, is_state_statement, read_names, statement_reads
 from mimic.library import SPECIAL_NAMES
 from mimic.parse.csmp import syntax
 from mimic.parse.csmp.codes import diagnostic
@@ -477,7 +477,7 @@ class _Builder:
         out: list[_Located] = []
         for located in self.r.assigns:
             expr = located.stmt.expr
-            if any(isinstance(n, ir.Call) and n.func in self.r.bad_macros for n in ir.walk(expr)):
+            if self.r.bad_macros and any(c.func in self.r.bad_macros for c in calls(expr)):
                 continue  # its MACRO is wrong, and said so
             try:
                 for stmt in expander.expand(located.stmt):
@@ -508,8 +508,8 @@ class _Builder:
                 self.r.error_at("csmp-undefined", f"{name.name} is used but never defined"
                                 + did_you_mean(name.name, sorted(defined)), name.loc,
                                 ("define it by a statement, or give it a value in CONSTANT, PARAMETER or INCON",))
-            for node in ir.walk(located.stmt.expr):
-                if isinstance(node, ir.Call) and node.func not in LIBRARY and node.func not in self.r.macros \
+            for node in calls(located.stmt.expr):
+                if node.func not in LIBRARY and node.func not in self.r.macros \
                         and node.func not in self.r.bad_macros:
                     exc = unknown_function(node, self.r.macros)
                     self.r.error_at(exc.code, exc.message, exc.loc, exc.notes)

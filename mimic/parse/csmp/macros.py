@@ -12,6 +12,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from mimic import ir
+from mimic.irwalk import calls
 from mimic.parse.csmp.functions import LowerError
 from mimic.parse.csmp.syntax import AssignStmt, MacroHead, Named
 
@@ -95,9 +96,11 @@ class Expander:
 
     def _check_nested(self, expr: ir.Expr) -> None:
         """A macro call must be a statement's whole right-hand side, as in CSMP."""
-        nodes = list(ir.walk(expr))
-        for node in nodes[1:] if isinstance(expr, ir.Call) else nodes:
-            if isinstance(node, ir.Call) and node.func in self.macros:
+        if not self.macros:
+            return
+        found = calls(expr)
+        for node in found[1:] if isinstance(expr, ir.Call) else found:  # the whole right-hand side may be one
+            if node.func in self.macros:
                 raise LowerError(node.loc, f"a MACRO call must be the whole right-hand side: write "
                                  f"'Y = {node.func}(...)' and use Y", "csmp-macro")
 
