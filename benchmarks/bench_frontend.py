@@ -5,10 +5,12 @@ CSMP statements, one CSMP statement continued over every line); prints figures.
     .venv/bin/python benchmarks/bench_frontend.py            # everything
     .venv/bin/python benchmarks/bench_frontend.py --scaling  # the 10^3..10^5 table only
 
-The scaling table gives the time per card at each size and ``growth``: the time per card
-at 10^5 over that at 10^3 (1.0 is linear; a quadratic step shows as ~100). Issue 21: a
-deck of 30,000 blank lines took 100 s (the dialect sniff's regex scanned every following
-blank line from every line start).
+The scaling table gives, at each size, the wall seconds and the process (CPU) seconds
+with the CPU time per card, and ``growth``: the CPU time per card at 10^5 over that at
+10^3 (1.0 is linear; a quadratic step shows as ~100). CPU time is the figure to compare
+on a shared machine: the wall time grows with the load average (print ``uptime``).
+Issue 21: a deck of 30,000 blank lines took 100 s (the dialect sniff's regex scanned
+every following blank line from every line start).
 """
 
 from __future__ import annotations
@@ -53,32 +55,43 @@ def scaling_decks(n: int) -> dict[str, tuple[str, str]]:
     }
 
 
-def check_seconds(path: Path) -> float:
-    """Wall seconds of ``mimic check PATH`` in this process (its report discarded)."""
+def check_seconds(path: Path) -> tuple[float, float]:
+    """(wall, process) seconds of ``mimic check PATH`` in this process (its report discarded)."""
     from mimic.cli import main as cli_main
 
-    began = time.perf_counter()
+    began, cpu = time.perf_counter(), time.process_time()
     with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(io.StringIO()):
         code = cli_main(["check", str(path)])
     if code not in (0, 1):
         raise SystemExit(f"mimic check {path} exited {code}")
-    return time.perf_counter() - began
+    return time.perf_counter() - began, time.process_time() - cpu
 
 
 def scaling(sizes=(1_000, 10_000, 100_000)) -> None:
-    print(f"mimic check, seconds (us per card) from {sizes[0]:,} to {sizes[-1]:,} cards; growth = per-card time "
-          f"at {sizes[-1]:,} / at {sizes[0]:,} (1.0: linear)")
-    print(f"{'kind':<20}" + "".join(f"{n:>22,}" for n in sizes) + f"{'growth':>9}")
+    print(f"mimic check, wall seconds / CPU seconds (CPU us per card) from {sizes[0]:,} to {sizes[-1]:,} cards; "
+          f"growth = CPU time per card at {sizes[-1]:,} / at {sizes[0]:,} (1.0: linear); load {_load()}")
+    print(f"{'kind':<20}" + "".join(f"{n:>28,}" for n in sizes) + f"{'growth':>9}")
     with tempfile.TemporaryDirectory() as folder:
         check_seconds(_write(Path(folder), *scaling_decks(10)["MIMIC statements"]))  # imports, grammar tables
         for kind in scaling_decks(10):
             row, per_card = [], []
             for n in sizes:
                 path = _write(Path(folder), *scaling_decks(n)[kind])
-                seconds = check_seconds(path)
-                row.append(f"{seconds:9.2f} s ({1e6 * seconds / n:6.1f} us)")
-                per_card.append(seconds / n)
-            print(f"{kind:<20}" + "".join(f"{cell:>22}" for cell in row) + f"{per_card[-1] / per_card[0]:9.2f}", flush=True)
+                wall, cpu = check_seconds(path)
+                row.append(f"{wall:7.2f} / {cpu:6.2f} s ({1e6 * cpu / n:5.1f} us)")
+                per_card.append(cpu / n)
+            print(f"{kind:<20}" + "".join(f"{cell:>28}" for cell in row) + f"{per_card[-1] / per_card[0]:9.2f}", flush=True)
+    print(f"load after: {_load()}")
+
+
+def _load() -> str:
+    """The load averages over 1, 5 and 15 minutes (the machine is shared)."""
+    import os
+
+    try:
+        return ", ".join(f"{x:.2f}" for x in os.getloadavg())
+    except OSError:  # pragma: no cover - a platform without it
+        return "unknown"
 
 
 def _write(folder: Path, name: str, text: str) -> Path:
