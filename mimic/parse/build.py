@@ -1,4 +1,5 @@
-"""One statement card -> one ``mimic.ir`` statement, through the Lark grammar ``deck.lark``.
+"""One statement card -> one ``mimic.ir`` statement, through the Lark grammar ``deck.lark``
+(the common forms through its hand-written twin first, :mod:`mimic.parse.fast`).
 
 The Lark tree never leaves this module: :func:`parse_statement` returns IR nodes or
 raises :class:`CardSyntaxError` (a line-free description the caller turns into a
@@ -16,19 +17,12 @@ from pathlib import Path
 from mimic import ir
 from mimic.irwalk import statement_expressions
 from mimic.numbers import range_problem  # noqa: F401 - the statements' literals, as every number
+from mimic.parse import fast
+from mimic.parse.exprs import CHAIN_OPERATORS, CONTROL_KEYWORDS, MAX_EXPRESSION_DEPTH, RELATIONS, chain_expr, ir_depth
 from mimic.parse.rules import Rules
 
 GRAMMAR_PATH = Path(__file__).with_name("deck.lark")
 
-#: Relational operators in both spellings -> the canonical ``ir.Compare.op``.
-RELATIONS = {
-    ".GT.": "GT", ">": "GT",
-    ".GE.": "GE", ">=": "GE",
-    ".LT.": "LT", "<": "LT",
-    ".LE.": "LE", "<=": "LE",
-    ".EQ.": "EQ", "==": "EQ",
-    ".NE.": "NE", "/=": "NE",
-}  # fmt: skip
 
 #: What a user should read for each terminal Lark says it expected.
 TERMINAL_WORDS = {
@@ -49,25 +43,10 @@ TERMINAL_WORDS = {
     "$END": "the end of the card",
 }
 
-CONTROL_KEYWORDS = ("CON", "PAR", "CFN", "OUT", "PLO", "FIN", "STP", "WHEN", "END")
 # HDR words are literal text (printed, never evaluated): printable, without ',' and parentheses.
 _HDR = re.compile(r"\s*(HDR)\s*\(([^()]*)\)\s*", re.IGNORECASE | re.ASCII)
 _KEYWORD_AS_NAME = re.compile(r"\s*(" + "|".join((*CONTROL_KEYWORDS, "HDR")) + r")(?![A-Z0-9_])(?=\s*[^\s(])", re.IGNORECASE | re.ASCII)
 
-
-#: Every later stage walks expressions recursively; a card of a real deck is a few
-#: levels deep, so a limit far below Python's recursion limit costs nothing.
-MAX_EXPRESSION_DEPTH = 200
-
-
-#: The operators whose left-continued chains (a flat sum, a flat product) count as one level.
-CHAIN_OPERATORS = ("ADDOP", "MULOP")
-#: A sum or product of at most this many terms is evaluated left to right as written; a
-#: longer one (generated decks, a sum of 50,000 terms) is regrouped into a balanced tree,
-#: equal to rounding, whose depth grows with the logarithm of its length.
-CHAIN_KEEP = 16
-_INVERSE_OF = {"-": "+"}
-_INVERSE = {"+": "-", "*": "*"}
 
 
 @dataclass(frozen=True)
@@ -86,13 +65,6 @@ def _parser():
     # cache=True keeps the LALR tables in the temp directory (keyed by the grammar), so a
     # command-line start does not rebuild them.
     return Lark(GRAMMAR_PATH.read_text(), parser="lalr", lexer="contextual", maybe_placeholders=True, cache=True)
-
-
-@lru_cache(maxsize=1)
-def _fast():
-    from mimic.parse import fast  # it builds on this module's rules
-
-    return fast
 
 
 def parse_statement(text: str, line: int, lcv: str | None = None) -> ir.Statement | str:
@@ -114,7 +86,7 @@ def parse_statement(text: str, line: int, lcv: str | None = None) -> ir.Statemen
             f"{keyword} is a control-statement keyword and cannot be a result name"
             + ("; the END card holds END alone" if keyword == "END" else f"; write {keyword}(...)"),
         )
-    quick = _fast().mimic_assign(text, line, lcv)  # the common forms, without Lark (None: not one)
+    quick = fast.mimic_assign(text, line, lcv)  # the common forms, without Lark (None: not one)
     if quick is not None:
         return quick
     from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedToken  # start-up time, as _parser
@@ -141,16 +113,6 @@ def _check_depth(depth: int) -> None:
         raise CardSyntaxError(
             1, f"the expression is nested {depth} levels deep; at most {MAX_EXPRESSION_DEPTH} are allowed", "expression-too-deep"
         )
-
-
-def ir_depth(expr: ir.Expr) -> int:
-    """The depth of an IR expression, without recursion."""
-    deepest, stack = 0, [(expr, 1)]
-    while stack:
-        node, depth = stack.pop()
-        deepest = max(deepest, depth)
-        stack += [(operand, depth + 1) for operand in ir.children(node)]
-    return deepest
 
 
 def _reject_non_ascii(text: str) -> None:
@@ -191,39 +153,6 @@ def _tree_depth(tree) -> int:
             same_chain = kind is not None and k == 0 and _chain_kind(child) == kind
             stack.append((child, depth if same_chain else depth + 1))
     return deepest
-
-
-def _balanced(terms: list, loc: ir.Loc) -> ir.Expr:
-    """The sum (or product of factors) of ``terms`` = [(op, expr)...] as a balanced tree; the
-    first op is ``+`` (``*``). ``A - (B - C)`` keeps the signs: a right half that starts
-    with ``-`` is subtracted with its signs flipped."""
-    if len(terms) == 1:
-        return terms[0][1]
-    mid = len(terms) // 2
-    left, right = _balanced(terms[:mid], loc), terms[mid:]
-    op = right[0][0]
-    if op in _INVERSE_OF:
-        right = [(_INVERSE_OF.get(o) or _INVERSE[o], e) for o, e in right]
-    return ir.Binary(op, left, _balanced(right, loc), loc)
-
-
-def chain_expr(kind: str, first: ir.Expr, terms: list) -> ir.Expr:
-    """The IR of a sum (``kind`` ADDOP) or product (MULOP) ``first op1 e1 op2 e2 ...``
-    (``terms`` = [(op, expr)...]): left to right as written up to :data:`CHAIN_KEEP`
-    operands, else a balanced tree (both dialects)."""
-    if len(terms) + 1 > CHAIN_KEEP:
-        if kind == "ADDOP":
-            return _balanced([("+", first), *terms], first.loc)
-        # A product: (the factors) / (the divisors), each balanced; no factor becomes a
-        # divisor (A*T must not turn into A/(1/T), which fails at T = 0).
-        factors = [("*", first)] + [("*", e) for o, e in terms if o == "*"]
-        divisors = [("*", e) for o, e in terms if o == "/"]
-        top = _balanced(factors, first.loc)
-        return ir.Binary("/", top, _balanced(divisors, first.loc), first.loc) if divisors else top
-    out = first
-    for o, e in terms:
-        out = ir.Binary(o, out, e, first.loc)
-    return out
 
 
 def _heading(match: re.Match, card: ir.Card, line: int, lcv: str | None) -> ir.Hdr:

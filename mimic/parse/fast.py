@@ -7,7 +7,7 @@ Lark tries them) and parsed by precedence climbing with the grammar's levels, lo
 first: ``.OR.``, ``.AND.``, ``.NOT.`` (prefix), relations (not associative), ``+ -``,
 ``* /``, a sign (prefix), ``**`` (right associative, its operand a signed factor). The
 Lark builder's rules are kept where they show in the IR: a flat sum or product
-continued to the left, through parentheses, is one chain (:func:`~mimic.parse.build.chain_expr`,
+continued to the left, through parentheses, is one chain (:func:`~mimic.parse.exprs.chain_expr`,
 balanced past 16 operands); ``P .OR. Q .OR. R`` (likewise through parentheses) is one
 ``OR(P, Q, R)``; a binary node sits at its left operand, a sign or a call at its own token.
 
@@ -27,7 +27,7 @@ from contextvars import ContextVar
 
 from mimic import ir
 from mimic.numbers import range_problem
-from mimic.parse.build import CONTROL_KEYWORDS, MAX_EXPRESSION_DEPTH, RELATIONS, chain_expr, ir_depth
+from mimic.parse.exprs import CONTROL_KEYWORDS, MAX_EXPRESSION_DEPTH, RELATIONS, chain_expr, ir_depth
 
 #: Off inside :func:`lark_only`.
 ENABLED: ContextVar[bool] = ContextVar("mimic_parse_fast", default=True)
@@ -318,13 +318,12 @@ class _Pieces:
         return ir.Loc(piece.line, piece.column + (offset - piece.start))
 
 
-def csmp_assign(statement, text: str):
-    """The ``AssignStmt`` :func:`mimic.parse.csmp.syntax.parse` makes of a structure
-    statement (``NAME, ... = expr``), or None (Lark's turn)."""
+def csmp_assign(statement, text: str) -> tuple[tuple[tuple[str, ir.Loc], ...], ir.Expr] | None:
+    """((target name, its location)..., expression) of a structure statement (``NAME, ...
+    = expr``; ``statement`` a :class:`~mimic.parse.csmp.lines.Statement`), as the ``AssignStmt``
+    :func:`mimic.parse.csmp.syntax.parse` makes of it, or None (Lark's turn)."""
     if not ENABLED.get() or not text.isascii():
         return None
-    from mimic.parse.csmp.syntax import AssignStmt, Named
-
     try:
         kinds, tokens = _tokens(_CSMP_TOKEN, text)
         pieces = _Pieces(statement.pieces)
@@ -333,7 +332,7 @@ def csmp_assign(statement, text: str):
         while True:
             if kinds[i] != NAME:
                 return None
-            targets.append(Named(tokens[i][NAME].upper(), pieces(tokens[i].start(NAME))))
+            targets.append((tokens[i][NAME].upper(), pieces(tokens[i].start(NAME))))
             i += 1
             if kinds[i] == EQUAL:
                 break
@@ -346,4 +345,4 @@ def csmp_assign(statement, text: str):
             return None
     except (_NotOurs, RecursionError):
         return None
-    return AssignStmt(tuple(targets), expr, statement)
+    return tuple(targets), expr

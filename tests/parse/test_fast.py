@@ -250,6 +250,7 @@ def test_random_csmp_statements_give_the_same_records_or_the_same_error():
 def test_a_statement_continued_over_many_lines_is_located_alike_by_both_paths():
     text = "Y = INTGRL(0.0, K ...\n" + "   + K*2.0D0 ...\n" * 3000 + ")\n"
     _, (st,), _ = read_statements(text)
-    quick = fast.csmp_assign(st, st.plain)
+    assert fast.csmp_assign(st, st.plain) is not None  # taken, not handed to Lark
+    quick = csmp_outcome(st)
     with fast.lark_only():
-        assert quick is not None and quick == csmp_outcome(st)
+        assert quick == csmp_outcome(st)

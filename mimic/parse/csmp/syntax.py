@@ -1,4 +1,5 @@
-"""The operand of one CSMP statement -> plain records, through the Lark grammar ``csmp.lark``.
+"""The operand of one CSMP statement -> plain records, through the Lark grammar ``csmp.lark``
+(a structure statement through its hand-written twin first, :mod:`mimic.parse.fast`).
 
 Expressions become ``mimic.ir`` expression nodes with the CSMP function names still in
 them (``INTGRL``, ``AFGEN``...); :mod:`mimic.parse.csmp.lower` maps those onto the IR's
@@ -14,7 +15,9 @@ from functools import lru_cache
 from pathlib import Path
 
 from mimic import ir, limits
-from mimic.parse.build import CHAIN_OPERATORS, MAX_EXPRESSION_DEPTH, _chain_kind, _tree_depth, chain_expr
+from mimic.parse import fast
+from mimic.parse.build import _chain_kind, _tree_depth
+from mimic.parse.exprs import CHAIN_OPERATORS, MAX_EXPRESSION_DEPTH, chain_expr
 from mimic.parse.csmp.lines import Statement
 from mimic.parse.rules import Rules
 
@@ -97,11 +100,10 @@ def parse(statement: Statement, start: str, text: str | None = None):
     """Parse ``text`` (default the statement's keyword-blanked body) from rule ``start``."""
     text = statement.body if text is None else text
     if start == "assign_stmt":
-        from mimic.parse.fast import csmp_assign
-
-        fast = csmp_assign(statement, text)
-        if fast is not None:
-            return fast
+        quick = fast.csmp_assign(statement, text)  # the common forms, without Lark (None: not one)
+        if quick is not None:
+            targets, expr = quick
+            return AssignStmt(tuple(Named(name, loc) for name, loc in targets), expr, statement)
     from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedToken  # start-up time, as _parser
 
     try:
