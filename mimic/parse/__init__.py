@@ -3,8 +3,9 @@
     from mimic.parse import parse_deck, parse_file
     deck = parse_file("decks/polynomial.deck")
 
-Cards are classified (``cards``), each statement card is parsed by the Lark grammar
-``deck.lark`` into IR (``build``), checked against the function library (``checks``),
+Cards are classified (``cards``), each statement card is parsed into IR by the Lark
+grammar ``deck.lark`` (``build``; the common forms by its hand-written twin ``fast``,
+to the same IR), checked against the function library (``checks``),
 and the data cards after END are given to the CON, CFN and PAR statements (``data``).
 The language is described in ``docs/language.md``.
 """

@@ -222,15 +222,15 @@ class _Checker:
         tables = {n for n, (kind, _) in definitions.items() if kind == "table"}
         statements = self.deck.statements
         reads_of = self._reads = [statement_reads(statement) for statement in statements]  # each statement walked once
-        calls_of = [_table_calls(statement) for statement in statements]
+        tables_of = [_table_calls(statement) for statement in statements]
         read = {name for names in reads_of for name in names}
-        read |= {call.args[0].name for calls in calls_of for call in calls}
+        read |= {call.args[0].name for table_calls in tables_of for call in table_calls}
         unused = [name for name in definitions if name not in read and name not in SPECIAL_NAMES]
-        for statement, names, calls in zip(statements, reads_of, calls_of):
+        for statement, names, table_calls in zip(statements, reads_of, tables_of):
             for name in names:  # once each (statement_reads)
                 if name not in variables:
                     self._undefined(name, statement, variables, tables, unused)
-            for call in calls:
+            for call in table_calls:
                 table = call.args[0].name
                 if table not in tables:
                     hint = did_you_mean(table, sorted(tables), prefer=unused)
