@@ -18,16 +18,19 @@ def register(subparsers) -> None:
             "figures) and DIR/reproduce.json: for each item the thesis value (its words quoted), ours "
             "as the continuous run gives it and at the deck's output interval DT, the difference, "
             "whether it is within the printed digits, and a note with the causes tested where it is "
-            "not; then the explanation search of the open contact margin (docs/reproduction.md)."
+            "not; then the explanation search of the open numbers (docs/reproduction.md)."
         ),
     )
     parser.add_argument("study", choices=STUDIES, help="which study")
     options.add_out(parser, "output directory", required=True)
     parser.add_argument("--decks", help="folder holding polynomial.deck, cycloidal.deck, surface_error.deck (default: the repository's decks/)")
     parser.add_argument("--no-sim", action="store_true", help="closed-form items only (no simulation)")
+    parser.add_argument("--explain", default="default", metavar="WHICH",
+                        help="the open numbers the explanation search scans the deck's constants for: 'default' (the "
+                             "contact margin and the cheap ones), 'all' (every open number), 'none', or item ids "
+                             "separated by commas (docs/reproduction.md lists them)")
     parser.add_argument("--explain-points", type=int, default=None, metavar="N",
-                        help="values per deck constant in the explanation search of the open contact margin "
-                             "(default 5: about 110 runs, 2.4x the report's own; 0 skips it)")
+                        help="values per deck constant in the explanation search (default 5; 0 skips the search)")
     parser.set_defaults(func=run)
 
 
@@ -39,6 +42,6 @@ def run(args: argparse.Namespace) -> int:
     points = explain.DEFAULT_POINTS if args.explain_points is None else args.explain_points
     if points < 0 or points == 1:
         raise UsageError(f"--explain-points must be 0 (no search) or at least 2, not {points}")
-    summary = reproduce(args.out, args.decks, with_simulations=not args.no_sim, explain_points=points)
+    summary = reproduce(args.out, args.decks, with_simulations=not args.no_sim, explain_points=points, explain_which=args.explain)
     print(f"wrote {summary['out']}/report.md and reproduce.json: {summary['items']} items in {summary['seconds']:.1f} s")
     return 0

@@ -1,19 +1,26 @@
-"""The explanation search: what would make the deck give a number the thesis prints and we do not.
+"""The explanation search: which deck constant, alone and within its physical range, would
+make the deck give a number the thesis prints and we do not, and keep what already agrees.
 
-Its target is the cycloid's contact margin at KMC = 5000 (the thesis's "+.7 lbf, almost
-opening", Figure 28; the deck keeps ~6 lbf). Each constant of the deck is scanned alone
-over a physical range (:data:`DIMENSIONS`), the damping also as one group; where the margin
-crosses the target the crossing is refined, and each value that gives the target within the
-printed digit (.65-.75 lbf) is run at every KMC of both decks to see whether it keeps the
-thesis's jump findings (Section IV.A) and which reproduced figures it would move out of their
-digits: the printed closed-form ones (Sections III.D-E, Table 5) and the simulated ones those
-runs measure (the photoreceptor's .002 in and the lens's 120 Hz at KMC 10000, the
-photoreceptor's 30 Hz at 50000). Beside them, probes of the other candidate causes: the
-integrator's tolerance, a fixed-step Runge-Kutta, and the output interval DT.
+Each open item is a target (:mod:`mimic.reproduce.targets`): the runs it needs and the item's
+own measurement of them. One loop serves every target:
 
-The results are candidates, not corrections: every constant is printed in Appendix C's
-listing, and a candidate says which printed figures it contradicts. All runs of a stage go
-into one ``simulate`` call (mimic's batch engine from 32 runs).
+1. **scan**: each constant alone over its physical range (:data:`DIMENSIONS`), ``points``
+   values and the deck's, for every target whose runs do not set that constant themselves
+   (the friction targets set CF, so CF is not scanned for them); every run a target needs at
+   a value, shared between targets that need the same run, goes into one ``simulate`` call
+   per deck (mimic's batch engine, whose cost is mostly per call);
+2. **refine** every crossing of the target's level (the thesis value; half its printed digit
+   either side reaches it) by regula falsi with two guard points a twentieth of the bracket
+   either side, all brackets' trials batched per round;
+3. **check** each value found: run at every KMC of both decks for the jump findings (4
+   stated, 4 implied) and the other reproduced simulated figures (:data:`targets.FINDINGS`),
+   and recompute the printed closed-form figures (resonances, damping ratios, Table 5's tau):
+   a candidate lists every finding it would move out of the printed digits.
+
+The results are candidates, not corrections: Appendix C's listing prints every constant the
+deck uses. Where no value of a constant reaches a target, the search says so and gives the
+value nearest it. Beside the constants, ``probes`` run the deck as it stands under other
+integrator settings and sampling (the contact margin's other candidate causes).
 """
 
 from __future__ import annotations
@@ -25,14 +32,13 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from mimic.reproduce import closed_form, simulated
-from mimic.reproduce import thesis_data as td
-from mimic.reproduce.items import Item
+from mimic.reproduce import targets as tg
 
-TARGET = td.CONTACT_MIN_CYCLOIDAL_KMC5000  # lbf
-TOLERANCE = 0.05  # lbf: half the unit of the printed '.7'
 RTOL, ATOL = 1e-6, 1e-9  # the deck's margin: 5.965382 lbf at 1e-6, 5.965380 at the report's 1e-8
 DEFAULT_POINTS = 5
-REFINE_ROUNDS = 6
+REFINE_ROUNDS = 4
+GUARD = 0.05  # the guard points' distance from the regula-falsi point, as a share of the bracket
+CHUNK = 400  # runs per simulate call at most (a run's states at 4001 output times: ~0.3 MB)
 
 
 @dataclass(frozen=True)
@@ -54,8 +60,16 @@ class Dimension:
     def deck_value(self, deck: dict[str, float]) -> float:
         return 1.0 if self.relative else deck[self.constants[0]]
 
-    def label(self, value: float) -> str:
-        return f"{self.name} x {value:.3g}" if self.relative else f"{self.name} = {value:.4g}"
+    def grid(self, deck: dict[str, float], points: int) -> list[float]:
+        return sorted(set(np.linspace(self.lo, self.hi, points).tolist()) | {self.deck_value(deck)})
+
+    def label(self, value: float, deck: dict[str, float] | None = None) -> str:
+        if not self.relative:
+            return f"{self.name} = {value:.4g}"
+        if deck is None:
+            return f"{self.name} x {value:.3g}"
+        shown = ", ".join(f"{n} = {v:.3g}" for n, v in self.values(deck, value).items())
+        return f"{shown} (x {value:.3g})" if len(self.constants) == 1 else f"{self.name} x {value:.3g} ({shown})"
 
 
 DIMENSIONS = (
@@ -73,49 +87,139 @@ DIMENSIONS = (
     Dimension("CF", ("CF",), 0.0, 1.0, "lens friction coefficient: none to the deck's 1.0 (the thesis runs .05 and 1.0)"),
 )
 
-KMCS = simulated.KMCS
+
+# --------------------------------------------------------------------------- batched runs
+
+
+@dataclass(frozen=True)
+class Point:
+    """A setting of the scan: ``dimension`` at ``value`` (``dimension`` None: the deck)."""
+
+    dimension: Dimension | None
+    value: float = math.nan
+
+    def constants(self, deck: dict[str, float]) -> dict[str, float]:
+        return {} if self.dimension is None else self.dimension.values(deck, self.value)
+
+    def label(self, deck: dict[str, float] | None = None) -> str:
+        return "the deck" if self.dimension is None else self.dimension.label(self.value, deck)
+
+
+class Runner:
+    """The search's runs: each distinct run once, all runs of a round on one deck in one
+    ``simulate`` call, each run measured as soon as it is made (and then let go)."""
+
+    def __init__(self, models: dict, rtol: float = RTOL, atol: float = ATOL, chunk: int = CHUNK):
+        self.models, self.rtol, self.atol, self.chunk = models, rtol, atol, chunk
+        self.runs = 0
+        self.calls = 0
+        self.failed: list[str] = []  # runs that failed twice (their values are None)
+        self.retried: list[str] = []  # runs that failed and passed at the retry tolerances
+
+    def key(self, spec: tg.Spec, point: Point) -> tuple:
+        """The run ``spec`` at ``point``: its deck and the values that differ from the deck's."""
+        deck = self.models[spec.deck].constants
+        values = {**point.constants(deck), **dict(spec.values)}
+        return spec.deck, tuple(sorted((n, v) for n, v in values.items() if deck.get(n) != v))
+
+    def measure(self, wanted: dict[tuple, set]) -> dict[tuple, dict]:
+        """``wanted``: run key -> {(measurement, at_dt)}; returns run key -> {(measurement,
+        at_dt): value} (None where the run failed or the value is not finite)."""
+        out: dict[tuple, dict] = {}
+        by_deck: dict[str, list] = {}
+        for key in wanted:
+            by_deck.setdefault(key[0], []).append(key)
+        for deck, keys in by_deck.items():
+            model = self.models[deck]
+            for start in range(0, len(keys), self.chunk):
+                chunk = keys[start:start + self.chunk]
+                names = sorted({n for _, values in chunk for n, _ in values})
+                overrides = {n: [dict(values).get(n, model.constants.get(n)) for _, values in chunk] for n in names}
+                runs = model.simulate(times=simulated._times(model), rtol=self.rtol, atol=self.atol, **overrides)
+                self.runs += len(runs)
+                self.calls += 1
+                for key, run in zip(chunk, runs):
+                    if not run.ok:
+                        run = self._retry(model, deck, key, run)
+                    out[key] = {m: (_finite(m[0](simulated.at_dt(run) if m[1] else run)) if run.ok else None) for m in wanted[key]}
+        return out
+
+    def _retry(self, model, deck: str, key: tuple, run):
+        """A failed run once more, alone, at the report's retry tolerances (the engine can
+        declare the friction switch chattering at one tolerance and not another)."""
+        again = model.simulate(times=simulated._times(model), rtol=simulated.RETRY_TOLERANCES[0],
+                               atol=simulated.RETRY_TOLERANCES[1], **dict(key[1]))[0]
+        self.runs += 1
+        self.calls += 1
+        if again.ok:
+            self.retried.append(f"{deck} {run.label}")
+            return again
+        self.failed.append(f"{deck} {run.label}: {run.message}")
+        return run
+
+
+def _finite(value):
+    if isinstance(value, (bool, np.bool_)):
+        return bool(value)
+    value = float(value)
+    return value if math.isfinite(value) else None
+
+
+def _want(wanted: dict, runner: Runner, quantity: tg.Quantity, point: Point, at_dt: bool = False) -> None:
+    for spec, measure in zip(quantity.specs, quantity.extract):
+        wanted.setdefault(runner.key(spec, point), set()).add((measure, False))
+        if at_dt:
+            wanted[runner.key(spec, point)].add((measure, True))
+
+
+def _value(measured: dict, runner: Runner, quantity: tg.Quantity, point: Point, at_dt: bool = False):
+    return quantity.value([measured[runner.key(s, point)][(m, at_dt)] for s, m in zip(quantity.specs, quantity.extract)])
+
+
+# --------------------------------------------------------------------------- records
 
 
 @dataclass
 class Scanned:
-    """One dimension's scan: its values and the margin (lbf) each gave (None: run failed)."""
+    """One dimension's scan for one target: its values and the target's value at each (None: a run failed)."""
 
     dimension: Dimension
     values: list[float]
-    margins: list[float | None]
+    measured: list
+    level: float
+    scalar: object = field(default=abs, repr=False)  # the target's comparison (a magnitude's size)
 
     @property
     def crosses(self) -> bool:
-        return next(_brackets(self.values, self.margins), None) is not None
+        return next(_brackets(self.values, [self.scalar(m) for m in self.measured], self.level), None) is not None
 
 
 @dataclass
 class Candidate:
-    """A value of one dimension that gives the target margin, checked on every KMC of both decks."""
+    """A value of one dimension that reaches a target, checked against every reproduced finding."""
 
+    target: str
     dimension: Dimension
     value: float
     constants: dict[str, float]
-    margin: float
-    margin_at_dt: float | None = None
-    jumps: dict = field(default_factory=dict)  # (deck, kmc) -> jumped (None: the run failed)
-    moved: list[str] = field(default_factory=list)  # printed figures it would move out of their digits
+    label: str
+    measured: float
+    at_dt: float | None = None
+    findings: dict = field(default_factory=dict)  # finding id -> value at the candidate
+    jumps: dict = field(default_factory=dict)  # finding id -> kept (None: the run failed)
+    moved: list[str] = field(default_factory=list)  # reproduced figures it moves out of their digits
 
     @property
     def jumps_kept(self) -> int:
-        return sum(1 for key, jumped in self.jumps.items() if jumped is not None and jumped == _thesis_jump(key))
+        return sum(1 for kept in self.jumps.values() if kept)
 
     @property
     def keeps_jump_findings(self) -> bool:
-        return self.jumps_kept == len(self.jumps) == 2 * len(KMCS)
+        return bool(self.jumps) and self.jumps_kept == len(self.jumps)
 
     @property
-    def label(self) -> str:
-        dim = self.dimension
-        if not dim.relative:
-            return dim.label(self.value)
-        shown = ", ".join(f"{n} = {v:.3g}" for n, v in self.constants.items())
-        return shown + f" (x {self.value:.3g})" if len(self.constants) == 1 else f"{dim.name} x {self.value:.3g} ({shown})"
+    def keeps_everything(self) -> bool:
+        return self.keeps_jump_findings and not self.moved
 
 
 @dataclass
@@ -123,197 +227,238 @@ class Probe:
     """A run of the deck as it stands, changed in how it is integrated or sampled."""
 
     label: str
-    margin: float | None
-    time: float | None
+    value: float | None
     message: str = ""
+    detail: str = ""
 
 
 @dataclass
-class Search:
-    target: float
-    tolerance: float
-    points: int
-    deck_margin: float | None
+class Result:
+    """The search for one target: its value on the deck, the scans, the candidates, and the
+    nearest value reached where no constant reaches it."""
+
+    target: tg.Quantity
+    deck_value: float | None
     scans: list[Scanned]
     candidates: list[Candidate]
-    probes: list[Probe]
-    runs: int
-    seconds: float
-    rtol: float
+    closest: tuple[str, float] | None  # (label of the point, the target's value there)
+    probes: list[Probe] = field(default_factory=list)
 
     @property
     def keeping(self) -> list[Candidate]:
         return [c for c in self.candidates if c.keeps_jump_findings]
 
+    def sentence(self) -> str:
+        """One sentence for the item's note: candidates, or the nearest value reached."""
+        t = self.target
+        if not self.candidates:
+            near = f"; nearest {self.closest[0]}: {t.shown(self.closest[1])} {t.unit}".rstrip() if self.closest else ""
+            return (f"Explanation search ({len(self.scans)} constants, each alone over its physical range): no single "
+                    f"constant in its range reaches it{near}.")
+        parts = [f"{c.label} (jump findings {c.jumps_kept}/{len(c.jumps)}, "
+                 + (f"moves {len(c.moved)} reproduced figure{'s' if len(c.moved) > 1 else ''})" if c.moved else
+                    "moves no reproduced figure)") for c in self.candidates]
+        return (f"Explanation search: constants that reach it, each alone: " + "; ".join(parts)
+                + ". Candidates, not corrections (the explanation search section).")
+
     def to_dict(self) -> dict:
-        """JSON-safe: what ``reproduce.json`` carries of the search."""
+        t = self.target
         return {
-            "target_lbf": self.target, "tolerance_lbf": self.tolerance, "deck_margin_lbf": self.deck_margin,
-            "points": self.points, "rtol": self.rtol, "runs": self.runs, "seconds": self.seconds,
+            "id": t.id, "what": t.what, "thesis": t.thesis, "unit": t.unit, "level": t.level, "tolerance": t.tolerance,
+            "kind": t.kind, "band": t.band, "reason": t.reason, "runs": [s.label for s in t.specs],
+            "deck_value": _plain(self.deck_value),
             "scans": [{"dimension": s.dimension.name, "constants": list(s.dimension.constants), "relative": s.dimension.relative,
-                       "reason": s.dimension.reason, "values": s.values, "margins_lbf": s.margins} for s in self.scans],
-            "candidates": [{"label": c.label, "constants": c.constants, "margin_lbf": c.margin, "margin_at_dt_lbf": c.margin_at_dt,
-                            "jump_findings_kept": c.jumps_kept, "jump_findings": len(c.jumps), "moves": c.moved}
-                           for c in self.candidates],
-            "probes": [{"label": p.label, "margin_lbf": p.margin, "time_s": p.time, "message": p.message} for p in self.probes],
+                       "values": s.values, "measured": [_plain(m) for m in s.measured], "crosses": s.crosses} for s in self.scans],
+            "candidates": [{"label": c.label, "dimension": c.dimension.name, "value": c.value, "constants": c.constants,
+                            "measured": _plain(c.measured), "at_dt": _plain(c.at_dt), "jump_findings_kept": c.jumps_kept,
+                            "jump_findings": len(c.jumps), "moves": c.moved} for c in self.candidates],
+            "closest": None if self.closest is None else {"label": self.closest[0], "measured": _plain(self.closest[1])},
+            "probes": [{"label": p.label, "value": _plain(p.value), "message": p.message} for p in self.probes],
         }
 
-    def summary(self) -> str:
-        """One paragraph for the contact-margin item: what was tried and what reaches the target."""
-        text = (f"Candidate causes tested ({self.runs} runs of the explanation search, the last sections): "
-                + "; ".join(_probe_text(p) for p in self.probes) + ". ")
-        if not self.candidates:
-            return text + f"No constant alone, over its physical range, reaches {self.target:g} +- {self.tolerance:g} lbf."
-        parts = [f"{c.label} (jump findings {c.jumps_kept}/{len(c.jumps)}"
-                 + (f", moves {len(c.moved)} printed figures" if c.moved else ", moves no printed figure") + ")" for c in self.candidates]
-        return text + f"Constants that reach it, each alone: " + "; ".join(parts) + ". Candidates, not corrections."
+
+def _plain(value):
+    if value is None or isinstance(value, bool):
+        return value
+    value = float(value)
+    return value if math.isfinite(value) else None
 
 
-def _probe_text(probe: Probe) -> str:
-    if probe.margin is None:
-        return f"{probe.label}: failed ({probe.message})"
-    where = f" at t = {probe.time:.4f} s" if probe.time is not None else ""
-    diverged = " (the run diverges)" if probe.margin < -100.0 else ""
-    return f"{probe.label}: {probe.margin:.3f} lbf{where}{diverged}"
+@dataclass
+class Search:
+    results: list[Result]
+    points: int
+    rtol: float
+    runs: int
+    calls: int
+    seconds: float
+    selection: str = "default"
+    failed: list[str] = field(default_factory=list)
+    retried: list[str] = field(default_factory=list)
+
+    def result(self, ident: str) -> Result | None:
+        return next((r for r in self.results if r.target.id == ident), None)
+
+    def to_dict(self) -> dict:
+        """JSON-safe: what ``reproduce.json`` carries of the search."""
+        return {"selection": self.selection, "points": self.points, "rtol": self.rtol, "runs": self.runs, "calls": self.calls,
+                "seconds": self.seconds, "failed_runs": self.failed, "retried_runs": self.retried, "targets": [r.to_dict() for r in self.results]}
 
 
-def _thesis_jump(key) -> bool:
-    deck, kmc = key
-    return td.JUMP.get((deck, int(kmc)), td.JUMP_IMPLIED.get((deck, int(kmc))))
+# --------------------------------------------------------------------------- the loop
 
 
-def _brackets(values, margins):
-    """Index pairs (i, i+1) between which the margin crosses the target."""
+def _brackets(values, scalars, level):
+    """Index pairs (i, i+1) between which the value crosses ``level``."""
     for i in range(len(values) - 1):
-        a, b = margins[i], margins[i + 1]
-        if a is not None and b is not None and (a - TARGET) * (b - TARGET) < 0:
+        a, b = scalars[i], scalars[i + 1]
+        if a is not None and b is not None and (a - level) * (b - level) < 0:
             yield i
 
 
 @dataclass
 class _Bracket:
-    """A crossing of the target between two scanned values, narrowed by regula falsi."""
+    """A crossing of one target's level between two values of one dimension."""
 
+    target: tg.Quantity
     dimension: Dimension
     lo: float
     m_lo: float
     hi: float
     m_hi: float
-    best: tuple[float, float] | None = None  # (value, margin) nearest the target so far
-    failed: bool = False  # a trial run failed: the bracket is given up
+    best: tuple[float, object] | None = None  # (value, measured) nearest the level so far
+    failed: bool = False
 
     @property
     def found(self) -> bool:
-        return self.best is not None and abs(self.best[1] - TARGET) <= TOLERANCE
+        return self.best is not None and self.target.reaches(self.best[1])
 
     @property
     def open(self) -> bool:
         return not (self.failed or self.found)
 
-    def trial(self) -> float:
-        """The regula-falsi point, kept a tenth of the bracket away from its ends (a margin
-        that bends steeply near one end would otherwise creep toward it)."""
-        x = self.lo + (TARGET - self.m_lo) * (self.hi - self.lo) / (self.m_hi - self.m_lo)
-        width = self.hi - self.lo
-        return min(max(x, self.lo + 0.1 * width), self.hi - 0.1 * width)
+    def trials(self) -> list[float]:
+        """The regula-falsi point (kept a tenth of the bracket from its ends) and a guard point
+        a twentieth of the bracket either side of it: a crossing close to the point is then
+        bracketed tightly after one round."""
+        level, width = self.target.level, self.hi - self.lo
+        x = self.lo + (level - self.m_lo) * width / (self.m_hi - self.m_lo)
+        x = min(max(x, self.lo + 0.1 * width), self.hi - 0.1 * width)
+        return [x - GUARD * width, x, x + GUARD * width]
 
-    def update(self, x: float, margin: float | None) -> None:
-        if margin is None:
+    def update(self, tried: list[tuple[float, object]]) -> None:
+        scalar, level = self.target.scalar, self.target.level
+        if any(scalar(m) is None for _, m in tried):
             self.failed = True
             return
-        if self.best is None or abs(margin - TARGET) < abs(self.best[1] - TARGET):
-            self.best = (x, margin)
-        if (margin - TARGET) * (self.m_lo - TARGET) > 0:
-            self.lo, self.m_lo = x, margin
-        else:
-            self.hi, self.m_hi = x, margin
+        for x, m in tried:
+            if self.best is None or abs(scalar(m) - level) < abs(scalar(self.best[1]) - level):
+                self.best = (x, m)
+        pts = [(self.lo, self.m_lo)] + [(x, scalar(m)) for x, m in sorted(tried)] + [(self.hi, self.m_hi)]
+        pairs = [(b[0] - a[0], a, b) for a, b in zip(pts, pts[1:]) if (a[1] - level) * (b[1] - level) < 0]
+        if not pairs:
+            self.failed = True
+            return
+        _, (self.lo, self.m_lo), (self.hi, self.m_hi) = min(pairs, key=lambda p: p[0])
 
 
-def _margins(model, settings: list[dict[str, float]], kmc: float, rtol: float, atol: float) -> tuple[list, list]:
-    """(margins, runs) of the cycloidal deck at ``kmc`` for each set of constant values, one call."""
-    if not settings:
-        return [], []
-    names = sorted({n for s in settings for n in s})
-    overrides = {n: [s.get(n, model.constants[n]) for s in settings] for n in names}
-    runs = model.simulate(KMC=kmc, times=simulated._times(model), rtol=rtol, atol=atol, **overrides)
-    return [simulated.contact(r)[1] if r.ok else None for r in runs], list(runs)
-
-
-def scan(cycloidal, polynomial, points: int = DEFAULT_POINTS, dimensions=DIMENSIONS, rtol: float = RTOL, atol: float = ATOL,
-         refine_rounds: int = REFINE_ROUNDS, probes: bool = True) -> Search:
-    """Run the explanation search for the cycloid's contact margin at KMC = 5000 (see the module)."""
+def search(models: dict, targets=None, points: int = DEFAULT_POINTS, dimensions=DIMENSIONS, rtol: float = RTOL,
+           atol: float = ATOL, refine_rounds: int = REFINE_ROUNDS, probes: bool = True, findings=None,
+           selection: str = "default") -> Search:
+    """Run the explanation search for ``targets`` (default: :func:`targets.select` ('default'))
+    on ``models`` (:func:`simulated.load_models`); see the module."""
     started = time.perf_counter()
-    deck = cycloidal.constants
-    count = 0
-    # Stage 1: every dimension at `points` values plus the deck's, all in one call.
-    grid = []
-    for dim in dimensions:
-        values = sorted(set(np.linspace(dim.lo, dim.hi, points).tolist()) | {dim.deck_value(deck)})
-        grid += [(dim, v) for v in values]
-    margins, _ = _margins(cycloidal, [d.values(deck, v) for d, v in grid], 5000.0, rtol, atol)
-    count += len(grid)
-    scans = []
-    for dim in dimensions:
-        pairs = [(v, m) for (d, v), m in zip(grid, margins) if d is dim]
-        scans.append(Scanned(dim, [v for v, _ in pairs], [m for _, m in pairs]))
-    deck_margin = next((m for s in scans for v, m in zip(s.values, s.margins) if v == s.dimension.deck_value(deck)), None)
-    # Stage 2: refine every crossing (regula falsi kept inside the bracket), all brackets per call.
-    brackets = [_Bracket(s.dimension, s.values[i], s.margins[i], s.values[i + 1], s.margins[i + 1]) for s in scans
-                for i in _brackets(s.values, s.margins)]
+    targets = tg.select("default") if targets is None else tuple(targets)
+    findings = tg.FINDINGS if findings is None else tuple(findings)
+    runner = Runner(models, rtol, atol)
+    deck = models["cycloidal"].constants
+    deck_point = Point(None)
+    scanned = {t.id: [d for d in dimensions if not (set(d.constants) & t.sets)] for t in targets}
+    grids = {d.name: d.grid(deck, points) for d in dimensions}
+
+    # Stage 1: every target at every value of every dimension it scans, and at the deck.
+    wanted: dict = {}
+    for t in targets:
+        _want(wanted, runner, t, deck_point)
+        for d in scanned[t.id]:
+            for v in grids[d.name]:
+                _want(wanted, runner, t, Point(d, v))
+    measured = runner.measure(wanted)
+    results, brackets, seen = {}, [], {}
+    for t in targets:
+        scans = []
+        for d in scanned[t.id]:
+            values = grids[d.name]
+            got = [_value(measured, runner, t, Point(d, v)) for v in values]
+            scans.append(Scanned(d, values, got, t.level, t.scalar))
+            seen.setdefault(t.id, []).extend((Point(d, v), m) for v, m in zip(values, got))
+            scalars = [t.scalar(m) for m in got]
+            brackets += [_Bracket(t, d, values[i], scalars[i], values[i + 1], scalars[i + 1]) for i in _brackets(values, scalars, t.level)]
+        results[t.id] = Result(t, _value(measured, runner, t, deck_point), scans, [], None)
+
+    # Stage 2: refine every crossing, all brackets' trials in one call per deck and round.
     for _ in range(refine_rounds):
         open_ = [b for b in brackets if b.open]
         if not open_:
             break
-        trials = [b.trial() for b in open_]
-        found, _ = _margins(cycloidal, [b.dimension.values(deck, x) for b, x in zip(open_, trials)], 5000.0, rtol, atol)
-        count += len(trials)
-        for b, x, m in zip(open_, trials, found):
-            b.update(x, m)
-    candidates = [Candidate(b.dimension, b.best[0], b.dimension.values(deck, b.best[0]), b.best[1]) for b in brackets if b.found]
-    # Stage 3: each candidate at every KMC of both decks.
-    count += _check_jumps(cycloidal, polynomial, candidates, rtol, atol)
+        trials = [(b, b.trials()) for b in open_]
+        wanted = {}
+        for b, xs in trials:
+            for x in xs:
+                _want(wanted, runner, b.target, Point(b.dimension, x))
+        measured = runner.measure(wanted)
+        for b, xs in trials:
+            tried = [(x, _value(measured, runner, b.target, Point(b.dimension, x))) for x in xs]
+            seen.setdefault(b.target.id, []).extend((Point(b.dimension, x), m) for x, m in tried)
+            b.update(tried)
+    candidates = [Candidate(b.target.id, b.dimension, b.best[0], b.dimension.values(deck, b.best[0]),
+                            b.dimension.label(b.best[0], deck), b.best[1]) for b in brackets if b.found]
+
+    # Stage 3: each candidate (and the deck, for the findings' own values) against every finding.
+    _check(runner, candidates, findings, {t.id: t for t in targets}, deck)
     for cand in candidates:
-        cand.moved = moved_figures(deck, cand.constants) + cand.moved
-    probe_list = _probes(cycloidal) if probes else []
-    count += len(probe_list)
-    return Search(TARGET, TOLERANCE, points, deck_margin, scans, candidates, probe_list, count, time.perf_counter() - started, rtol)
+        results[cand.target].candidates.append(cand)
+    for t in targets:
+        result = results[t.id]
+        if not result.candidates:
+            near = [(p, m) for p, m in seen.get(t.id, []) if t.scalar(m) is not None]
+            if near:
+                p, m = min(near, key=lambda pm: abs(t.scalar(pm[1]) - t.level))
+                result.closest = (p.label(deck), m)
+        if probes and t.probes:
+            result.probes = _probes(models, t)
+            runner.runs += len(result.probes) * len(t.specs)
+    return Search([results[t.id] for t in targets], points, rtol, runner.runs, runner.calls,
+                  time.perf_counter() - started, selection, runner.failed, runner.retried)
 
 
-# The simulated findings the report reproduces within the printed digits that the stage-3
-# runs measure too: (deck, KMC) -> [(item id, thesis value, printed, measure)].
-SIMULATED_FINDINGS = {
-    ("cycloidal", 10000.0): [("photoreceptor_pp.cycloidal.kmc10000", td.PHOTORECEPTOR_PP_CYCLOIDAL_KMC10000, None, lambda r: simulated.pp(r, "XP1")),
-                             ("freq.cycloidal.kmc10000.lens_mode", 120.0, None, simulated.lens_mode_frequency)],
-    ("polynomial", 10000.0): [("freq.polynomial.kmc10000.lens_mode", 120.0, None, simulated.lens_mode_frequency)],
-    ("cycloidal", 50000.0): [("freq.cycloidal.kmc50000.XP1", td.PHOTORECEPTOR_FREQUENCY, "30.", lambda r: simulated.frequency(r, "XP1"))],
-    ("polynomial", 50000.0): [("freq.polynomial.kmc50000.XP1", td.PHOTORECEPTOR_FREQUENCY, "30.", lambda r: simulated.frequency(r, "XP1"))],
-}
-
-
-def _check_jumps(cycloidal, polynomial, candidates: list[Candidate], rtol: float, atol: float) -> int:
-    """Run every candidate at every KMC of both decks: its jump findings, its margin at the
-    target run, and the simulated findings of :data:`SIMULATED_FINDINGS` it would move."""
+def _check(runner: Runner, candidates: list[Candidate], findings, targets: dict, deck: dict) -> None:
+    """Run every candidate and the deck for every finding and the candidate's own target (also
+    at DT); record what each finding gives and which it moves out of the printed digits."""
     if not candidates:
-        return 0
-    count = 0
-    for name, model in (("cycloidal", cycloidal), ("polynomial", polynomial)):
-        settings = [(c, kmc) for c in candidates for kmc in KMCS]
-        names = sorted({n for c in candidates for n in c.constants})
-        overrides = {n: [c.constants.get(n, model.constants[n]) for c, _ in settings] for n in names}
-        runs = model.simulate(KMC=[k for _, k in settings], times=simulated._times(model), rtol=rtol, atol=atol, **overrides)
-        count += len(runs)
-        for (cand, kmc), run in zip(settings, runs):
-            cand.jumps[(name, kmc)] = simulated.contact(run)[0] if run.ok else None
-            if not run.ok:
-                continue
-            if (name, kmc) == ("cycloidal", 5000.0):
-                cand.margin = simulated.contact(run)[1]
-                cand.margin_at_dt = simulated.contact(simulated.at_dt(run))[1]
-            for ident, thesis, printed, measure in SIMULATED_FINDINGS.get((name, kmc), []):
-                value = measure(run)
-                if not Item(ident, "", "", thesis, value, printed=printed).within_printed:
-                    cand.moved.append(f"{ident} {thesis:g} -> {value:.3g}")
-    return count
+        return
+    points = {id(c): Point(c.dimension, c.value) for c in candidates}
+    wanted: dict = {}
+    for f in findings:
+        _want(wanted, runner, f, Point(None))
+    for c in candidates:
+        for f in findings:
+            _want(wanted, runner, f, points[id(c)])
+        _want(wanted, runner, targets[c.target], points[id(c)], at_dt=True)
+    measured = runner.measure(wanted)
+    on_deck = {f.id: _value(measured, runner, f, Point(None)) for f in findings}
+    for c in candidates:
+        target = targets[c.target]
+        c.measured = _value(measured, runner, target, points[id(c)])
+        c.at_dt = _value(measured, runner, target, points[id(c)], at_dt=True)
+        for f in findings:
+            value = _value(measured, runner, f, points[id(c)])
+            c.findings[f.id] = value
+            if f.id.startswith("jump."):
+                c.jumps[f.id] = f.holds(value)
+            elif f.holds(on_deck[f.id]) and not f.holds(value):
+                c.moved.append(f"{f.id} {f.shown(f.thesis)} -> {f.shown(value)}")
+        c.moved = moved_figures(deck, c.constants) + c.moved
 
 
 def moved_figures(deck: dict[str, float], changed: dict[str, float]) -> list[str]:
@@ -334,18 +479,37 @@ def moved_figures(deck: dict[str, float], changed: dict[str, float]) -> list[str
     return out
 
 
-def _probes(cycloidal) -> list[Probe]:
-    """The deck as it stands at KMC = 5000, integrated otherwise and sampled at DT."""
-    times = simulated._times(cycloidal)
+PROBES = (
+    [("sampled every DT (.001 s), rtol 1e-8", dict(rtol=simulated.RTOL, atol=simulated.ATOL), True)]
+    + [(f"variable step, rtol {r:g}", dict(rtol=r, atol=r * 1e-3), False) for r in (1e-2, 1e-4, 1e-9)]
+    + [(f"fixed-step RK4, h = {h:g} s", dict(method="rk4", h=h), False) for h in (5e-5, 2e-4, 4e-4, 6e-4)]
+)
+
+
+def _probes(models: dict, target: tg.Quantity) -> list[Probe]:
+    """The deck as it stands, integrated otherwise and sampled at DT, measured as ``target``."""
     out = []
-    cases = [("sampled every DT (.001 s), rtol 1e-8", dict(rtol=simulated.RTOL, atol=simulated.ATOL), True)]
-    cases += [(f"variable step, rtol {r:g}", dict(rtol=r, atol=r * 1e-3), False) for r in (1e-2, 1e-4, 1e-9)]
-    cases += [(f"fixed-step RK4, h = {h:g} s", dict(method="rk4", h=h), False) for h in (5e-5, 2e-4, 4e-4, 6e-4)]
-    for label, kwargs, sampled in cases:
-        run = cycloidal.simulate(KMC=5000.0, times=times, **kwargs)[0]
-        if not run.ok:
-            out.append(Probe(label, None, None, run.message))
-            continue
-        _, margin, t_min, _ = simulated.contact(simulated.at_dt(run) if sampled else run)
-        out.append(Probe(label, margin if math.isfinite(margin) else None, t_min))
+    for label, kwargs, sampled in PROBES:
+        measured, message, detail = [], "", ""
+        for spec, measure in zip(target.specs, target.extract):
+            model = models[spec.deck]
+            run = model.simulate(times=simulated._times(model), **kwargs, **dict(spec.values))[0]
+            if not run.ok:
+                measured.append(None)
+                message = run.message
+                continue
+            seen = simulated.at_dt(run) if sampled else run
+            measured.append(_finite(measure(seen)))
+            if target.detail is not None and len(target.specs) == 1:
+                detail = target.detail(seen)
+        out.append(Probe(label, target.value(measured), message, detail))
     return out
+
+
+def probe_text(probe: Probe, unit: str = "") -> str:
+    """'label: value unit at ...' (a contact force below -100 lbf: 'the run diverges')."""
+    if probe.value is None:
+        return f"{probe.label}: failed ({probe.message})" if probe.message else f"{probe.label}: no value"
+    diverged = " (the run diverges)" if unit == "lbf" and probe.value < -100.0 else ""
+    where = f" {probe.detail}" if probe.detail else ""
+    return f"{probe.label}: {probe.value:.4g} {unit}".rstrip() + where + diverged

@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from mimic.errors import UsageError
-from mimic.reproduce import closed_form, explain, figures, simulated
+from mimic.reproduce import closed_form, explain, explain_report, figures, simulated, targets
 from mimic.reproduce.items import Item, fmt
 
 
@@ -61,14 +61,15 @@ def find_decks(decks: str | Path | None = None) -> Path:
     raise UsageError("cannot find the thesis decks (polynomial.deck, cycloidal.deck, surface_error.deck); give --decks DIR")
 
 
-def build(out: Path, decks: Path, with_simulations: bool = True, explain_points: int = explain.DEFAULT_POINTS) -> tuple[list[Section], dict]:
+def build(out: Path, decks: Path, with_simulations: bool = True, explain_points: int = explain.DEFAULT_POINTS,
+          explain_which: str = "default") -> tuple[list[Section], dict]:
     """Compute every item and figure; returns the report's sections and run facts.
 
-    ``explain_points``: values per constant of the explanation search (0: not run)."""
-    import mimic
-
+    ``explain_points``: values per constant of the explanation search (0: not run);
+    ``explain_which``: its targets (:func:`targets.select`: 'default', 'all', 'none' or ids)."""
     out.mkdir(parents=True, exist_ok=True)
-    polynomial = mimic.load(decks / "polynomial.deck")
+    models = simulated.load_models(decks)
+    polynomial = models["polynomial"]
     constants = polynomial.constants
     tr, vs, h = constants["TR"], constants["V"], constants["H"]
     stroke = h + vs * tr
@@ -98,13 +99,14 @@ def build(out: Path, decks: Path, with_simulations: bool = True, explain_points:
     ]
     if with_simulations:
         started = time.perf_counter()
-        sims = simulated.run_all(decks)
+        sims = simulated.run_all(decks, models=models)
         facts["simulation_s"] = time.perf_counter() - started
         facts["runs"] = sum(len(r.runs) for r in sims.values())
         facts["retried"] = sorted({f"{r.name}: {label}" for r in sims.values() for label in r.retried})
         search = None
-        if explain_points > 0:
-            search = explain.scan(sims["cycloidal"].model, polynomial, points=explain_points)
+        chosen = targets.select(explain_which)
+        if explain_points > 0 and chosen:
+            search = explain.search(models, chosen, points=explain_points, selection=explain_which)
             facts["explain_runs"], facts["explain_s"] = search.runs, search.seconds
             facts["explanation"] = search.to_dict()
         table5_items, points = simulated.table5_sim_items(sims, stroke, tr, constants["MD"])
@@ -112,7 +114,7 @@ def build(out: Path, decks: Path, with_simulations: bool = True, explain_points:
         sections[4].text.append(_table5_reading(sections[4].items))
         sections[4].figures.append(figures.residual_spectrum(out, points, stroke))
         sections += [
-            Section("Section IV.A: follower jump (Figure 28)", [], simulated.jump_items(sims, search), [figures.contact_force(out, sims)]),
+            Section("Section IV.A: follower jump (Figure 28)", [], simulated.jump_items(sims), [figures.contact_force(out, sims)]),
             Section("Section IV.A, Table 6: motions at the start of scan", [
                 "Peak-to-peak over t = .2-.3 s (the thesis's plotted window) of the error displacements XD1 = XD - 5t, "
                 "XC1, XP1 and the aerial image XA; frequencies from the spectrum over t = .2-.4 s.",
@@ -132,46 +134,13 @@ def build(out: Path, decks: Path, with_simulations: bool = True, explain_points:
                 "XD1 and aerial image XA), for the polynomial deck at KMC = 10000 and CF = 1.0.",
             ], [], [figures.appendix_e(out, sims)]),
         ]
-        if search is not None:
-            sections.append(Section("Explanation search: the cycloid's contact margin at KMC = 5000", explain_text(search), []))
+        items = [i for section in sections for i in section.items]
+        cover = targets.coverage(items, {r.target.id for r in search.results} if search else set())
+        explain_report.annotate(items, search, cover)
+        facts["open_items"] = cover.to_dict()
+        sections.append(Section("Explanation search: the open numbers", explain_report.blocks(search, cover, {i.id: i for i in items}), []))
     sections.append(Section("Reading the OCR: corrections and choices", [f"- {line}" for line in OCR_NOTES], []))
     return sections, facts
-
-
-def explain_text(search: explain.Search) -> list[str]:
-    """The explanation search as report blocks (paragraphs and tables): candidates, not corrections."""
-    intro = (
-        f"The thesis: '+.7 lbf, almost opening' (Figure 28); the deck: {search.deck_margin:.3f} lbf. Each constant alone over a "
-        f"physical range, {search.points} values and the deck's, on the cycloidal deck at KMC = 5000 (rtol {search.rtol:g}); "
-        f"every crossing of {search.target:g} lbf refined by regula falsi to within {search.tolerance:g} lbf (half the printed "
-        "digit); each value found run at KMC = 2000, 5000, 10000, 50000 on both decks for the jump findings (4 stated, 4 implied); "
-        "the thesis's printed closed-form figures (Sections III.D-E, Table 5) recomputed with it, and the simulated figures "
-        "the report reproduces that those runs measure (the photoreceptor's .002 in and the lens's 120 Hz at KMC = 10000, "
-        "the photoreceptor's 30 Hz at 50000). "
-        f"{search.runs} runs, {search.seconds:.1f} s (`mimic reproduce gunzelmann --explain-points N` sets the values per constant; "
-        "0 skips the search; a wider, joint scan is a `mimic sweep` of the cycloidal deck, docs/reproduction.md)."
-    )
-    scans = ["| constant | range | why this range | value: margin (lbf) | reaches .7 |", "|---|---|---|---|---|"]
-    for s in search.scans:
-        d = s.dimension
-        rng = f"x {d.lo:g} - {d.hi:g}" if d.relative else f"{d.lo:g} - {d.hi:g}"
-        margins = ", ".join(f"{v:.4g}: " + ("failed" if m is None else f"{m:.2f}") for v, m in zip(s.values, s.margins))
-        scans.append(f"| {d.name} | {rng} | {d.reason} | {margins} | {'yes' if s.crosses else 'no'} |")
-    blocks = [intro, "\n".join(scans), "Candidates (each gives the printed digit at KMC = 5000):"]
-    if search.candidates:
-        rows = ["| candidate | margin (lbf) | at DT | jump findings kept | reproduced figures it moves out of their digits |",
-                "|---|---|---|---|---|"]
-        for c in search.candidates:
-            lost = ", ".join(f"{deck} {kmc:.0f}" for (deck, kmc), j in c.jumps.items() if j != explain._thesis_jump((deck, kmc)))
-            kept = f"{c.jumps_kept}/{len(c.jumps)}" + (f" (not: {lost})" if lost else "")
-            rows.append(f"| {c.label} | {c.margin:.3f} | {fmt(c.margin_at_dt, 4)} | {kept} | {'; '.join(c.moved) or 'none'} |")
-        blocks.append("\n".join(rows))
-    else:
-        blocks.append("None.")
-    blocks.append("Other candidate causes, the deck as it stands at KMC = 5000:\n\n"
-                  + "\n".join(f"- {explain._probe_text(p)}" for p in search.probes))
-    blocks.append("These are candidates, not corrections: Appendix C's listing prints every constant of the deck as it stands.")
-    return blocks
 
 
 def write(out: Path, sections: list[Section], facts: dict) -> None:
@@ -336,6 +305,9 @@ def findings(by_id: dict[str, Item], explanation: dict | None = None) -> list[st
                    "implied by its naming only 2000 and 5000: cycloid jumps at KMC = 2000 and not at 5000; polynomial at 2000 "
                    f"and 5000). The cycloid's contact margin at KMC = 5000 stays open: {margin.ours:.3f} lbf ({fmt(margin.at_dt)} at DT) "
                    "against 'about +.7 lbf'. " + _explanation_sentence(explanation))
+    search_line = explain_report.headline(explanation)
+    if search_line:
+        out.append(search_line)
     steps = [by_id.get(f"friction.step{k}.{d}") for k, d in ((1, "polynomial"), (1, "cycloidal"), (2, "polynomial"))]
     if None not in steps:
         out.append(f"Friction steps: the thesis's .0225 and .0175 s are the rows of Tables 7 and 8 where the profile velocity "
@@ -369,14 +341,18 @@ def findings(by_id: dict[str, Item], explanation: dict | None = None) -> list[st
 
 
 def _explanation_sentence(explanation: dict | None) -> str:
-    if explanation is None:
-        return "The explanation search was not run (--explain-points 0)."
-    probes = [p["margin_lbf"] for p in explanation["probes"] if p["margin_lbf"] is not None and p["margin_lbf"] > -100]
+    """The contact margin's part of the jump finding: what the probes and the constants gave."""
+    result = None if explanation is None else next(
+        (t for t in explanation["targets"] if t["id"] == "contact_min.cycloidal.kmc5000"), None)
+    if result is None:
+        return "The explanation search did not run for it (--explain-points 0 or --explain none)."
+    probes = [p["value"] for p in result["probes"] if p["value"] is not None and p["value"] > -100]
     text = (f"No integrator setting or sampling tried reaches it ({min(probes):.2f} to {max(probes):.2f} lbf over the probes that "
             "do not diverge)" if probes else "No integrator setting tried reaches it")
-    keep = [c["label"] for c in explanation["candidates"] if c["jump_findings_kept"] == c["jump_findings"] == 8]
+    keep = [c["label"] for c in result["candidates"] if c["jump_findings_kept"] == c["jump_findings"] == 8]
     if keep:
-        return text + "; constants that do, each alone and keeping every jump finding: " + "; ".join(keep) + " (candidates, not corrections: the explanation search section says which reproduced figures each moves)."
+        return (text + "; constants that do, each alone and keeping every jump finding: " + "; ".join(keep)
+                + " (candidates, not corrections: the explanation search section says which reproduced figures each moves).")
     return text + "; no constant alone, over its physical range, reaches it and keeps every jump finding."
 
 
@@ -398,12 +374,14 @@ def _table5_reading(items: list[Item]) -> str:
 
 
 def reproduce(out: str | Path, decks: str | Path | None = None, with_simulations: bool = True,
-              explain_points: int = explain.DEFAULT_POINTS) -> dict:
-    """Run everything and write ``out/report.md``, ``out/reproduce.json`` and the PNGs."""
+              explain_points: int = explain.DEFAULT_POINTS, explain_which: str = "default") -> dict:
+    """Run everything and write ``out/report.md``, ``out/reproduce.json`` and the PNGs
+    (``explain_which``: the explanation search's targets, :func:`targets.select`)."""
     out = Path(out)
     folder = find_decks(decks)
+    targets.select(explain_which)  # a bad selection is a usage error before any run
     started = time.perf_counter()
-    sections, facts = build(out, folder, with_simulations, explain_points)
+    sections, facts = build(out, folder, with_simulations, explain_points, explain_which)
     facts["total_s"] = time.perf_counter() - started
     write(out, sections, facts)
     return {"items": sum(len(s.items) for s in sections), "seconds": facts["total_s"], "out": str(out)}

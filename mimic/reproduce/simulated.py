@@ -92,15 +92,27 @@ def failed(run) -> str | None:
     return None if run.ok else f"run {run.label} failed: {run.message}"
 
 
-def run_all(decks: Path, batch: bool = True) -> dict[str, Runs]:
-    """Every simulation the report needs (see :func:`_simulate` for ``batch``)."""
+def load_models(decks: Path) -> dict[str, object]:
+    """The thesis decks as models, by the keys the report's runs use: ``polynomial``
+    (Appendix C), ``cycloidal`` (Appendix D), ``surface_1deg`` (Appendix F) and
+    ``surface_05deg`` (Appendix F with equation (77)'s .5 deg wavenumber)."""
     import mimic
 
-    polynomial = mimic.load(decks / "polynomial.deck")
-    cycloidal = mimic.load(decks / "cycloidal.deck")
     surface_text = (decks / "surface_error.deck").read_text()
-    surface_1 = mimic.load(decks / "surface_error.deck")
-    surface_05 = mimic.loads(surface_text.replace("161.5676", ERROR_05DEG), path=str(decks / "surface_error.deck") + " (.5 deg)")
+    return {
+        "polynomial": mimic.load(decks / "polynomial.deck"),
+        "cycloidal": mimic.load(decks / "cycloidal.deck"),
+        "surface_1deg": mimic.load(decks / "surface_error.deck"),
+        "surface_05deg": mimic.loads(surface_text.replace("161.5676", ERROR_05DEG), path=str(decks / "surface_error.deck") + " (.5 deg)"),
+    }
+
+
+def run_all(decks: Path, batch: bool = True, models: dict | None = None) -> dict[str, Runs]:
+    """Every simulation the report needs (see :func:`_simulate` for ``batch``); ``models``
+    those of :func:`load_models` (loaded from ``decks`` if not given)."""
+    models = models or load_models(decks)
+    polynomial, cycloidal = models["polynomial"], models["cycloidal"]
+    surface_1, surface_05 = models["surface_1deg"], models["surface_05deg"]
 
     md = cycloidal.constants["MD"]
     kcds = list(TABLE5_KCD) * 2
@@ -197,6 +209,57 @@ def friction_steps(run, tr: float = 0.2, rule: str = "interpolate") -> tuple[flo
     return (before[-1] if before else None), (after[0] if after else None), changes
 
 
+# The measurements the items make, by name: the explanation search (:mod:`mimic.reproduce.targets`)
+# measures its targets with these same functions, so that it compares what the report compares.
+
+
+def contact_margin(run) -> float:
+    """Minimum follower force F4 after first contact, lbf (:func:`contact`)."""
+    return contact(run)[1]
+
+
+def jumped(run) -> bool:
+    """Did the follower leave the cam after first contact (:func:`contact`)?"""
+    return contact(run)[0]
+
+
+def lens_pp(run) -> float:
+    """Peak-to-peak of the lens error XD1 = XD - 5t over the plotted t = .2-.3 s, in."""
+    return pp(run, "XD1")
+
+
+def photoreceptor_pp(run) -> float:
+    """Peak-to-peak of the photoreceptor error XP1 over t = .2-.3 s, in."""
+    return pp(run, "XP1")
+
+
+def photoreceptor_frequency(run) -> float:
+    """The photoreceptor's dominant frequency over t = .2-.4 s, Hz."""
+    return frequency(run, "XP1")
+
+
+def residual_change(pp_strong: float, pp_weak: float) -> float:
+    """Friction's effect, %: the lens residual p-p at CF = 1.0 against CF = .05."""
+    return 100.0 * (pp_strong - pp_weak) / pp_weak
+
+
+def stiffer_change(pp_10000: float, pp_50000: float) -> float:
+    """The CF = .05 lens residual at KMC = 50000 against 10000, %: positive is the thesis's
+    'increase for a stiffer cam drive'."""
+    return 100.0 * (pp_50000 / pp_10000 - 1.0)
+
+
+def amplification(pp_with_error: float) -> float:
+    """The thesis's amplification: the lens p-p with the surface error over its own no-error
+    p-p, .0018 in (Table 6 p. 83)."""
+    return pp_with_error / td.AMPLIFICATION_DENOMINATOR
+
+
+def own_amplification(pp_with_error: float, pp_without: float) -> float:
+    """The thesis's definition of the amplification on our runs: over our own no-error p-p."""
+    return pp_with_error / pp_without
+
+
 def _deck_mode(run, mass: str):
     """The deck's own mode led by ``mass`` ('XP', 'XD') at this run's constants (Section III.D)."""
     return closed_form.deck_modes(run.model, run.params).mode(mass)
@@ -213,9 +276,9 @@ from mimic.reproduce.items import Item  # noqa: E402  (kept beside the functions
 Q = td.QUOTES
 
 
-def jump_items(sims: dict[str, Runs], search=None) -> list[Item]:
-    """Section IV.A: follower jump and the minimum contact force, Figure 28; ``search`` the
-    explanation search (:mod:`mimic.reproduce.explain`) whose findings the margin's note cites."""
+def jump_items(sims: dict[str, Runs]) -> list[Item]:
+    """Section IV.A: follower jump and the minimum contact force, Figure 28 (the explanation
+    search's findings for the contact margin are added to its note by the report)."""
     items = []
     minima: dict[tuple[str, float], tuple[float, float]] = {}
     for deck in ("cycloidal", "polynomial"):
@@ -243,11 +306,11 @@ def jump_items(sims: dict[str, Runs], search=None) -> list[Item]:
                               td.CONTACT_MIN_CYCLOIDAL_KMC5000 if (deck, kmc) == ("cycloidal", 5000.0) else None, f4_min, "lbf",
                               "", absent="not given in the thesis", at_dt=f4_dt,
                               quote=Q["jump"] if (deck, kmc) == ("cycloidal", 5000.0) else ""))
-    _contact_note(items, minima, search)
+    _contact_note(items, minima)
     return items
 
 
-def _contact_note(items: list[Item], minima: dict, search=None) -> None:
+def _contact_note(items: list[Item], minima: dict) -> None:
     """The cycloidal KMC = 5000 contact margin against the thesis's +.7 lbf: the difference
     and each candidate cause with the runs that tested it."""
     item = next((i for i in items if i.id == "contact_min.cycloidal.kmc5000"), None)
@@ -261,11 +324,7 @@ def _contact_note(items: list[Item], minima: dict, search=None) -> None:
     k = 2000.0 + (target - lo[0]) * (5000.0 - 2000.0) / (hi[0] - lo[0]) if hi[0] != lo[0] else float("nan")
     text = (f"ours keeps {hi[0]:.3f} lbf ({hi[1]:.3f} at the DT samples the plot was drawn from) against "
             f"'+.7 lbf, almost opening', read off the printer plot of Figure 28. Both decks jump at KMC = 2000 and not at 5000, "
-            f"as the thesis says; ours falls to {lo[0]:.2f} lbf at 2000 and, interpolating, to +.7 lbf near KMC = {k:.0f}. ")
-    if search is None:
-        text += "The explanation search (integrator, sampling, constants) was not run (mimic reproduce --explain-points 0)."
-    else:
-        text += search.summary()
+            f"as the thesis says; ours falls to {lo[0]:.2f} lbf at 2000 and, interpolating, to +.7 lbf near KMC = {k:.0f}.")
     item.note = text
 
 
@@ -328,8 +387,8 @@ def scan_items(sims: dict[str, Runs]) -> list[Item]:
                               absent="lost in the OCR (Table 6)"))
     pr = _find(sims, "cycloidal", KMC=10000.0, CF=1.0)
     items.append(Item("photoreceptor_pp.cycloidal.kmc10000", "Section IV.A", "photoreceptor p-p (XP1), t = .2-.3 s, cycloidal, KMC = 10000",
-                      td.PHOTORECEPTOR_PP_CYCLOIDAL_KMC10000, None if failed(pr) else pp(pr, "XP1"), "in",
-                      failed(pr) or "at 30 Hz", at_dt=None if failed(pr) else pp(at_dt(pr), "XP1"), quote=Q["photoreceptor_pp"]))
+                      td.PHOTORECEPTOR_PP_CYCLOIDAL_KMC10000, None if failed(pr) else photoreceptor_pp(pr), "in",
+                      failed(pr) or "at 30 Hz", at_dt=None if failed(pr) else photoreceptor_pp(at_dt(pr)), quote=Q["photoreceptor_pp"]))
     items += _a4_items(sims)
     return items
 
@@ -356,7 +415,7 @@ def _a4_items(sims: dict[str, Runs]) -> list[Item]:
         if failed(run):
             items.append(Item(f"pp.polynomial_a4listed.kmc{kmc:.0f}.XD1", "Section IV.A, Table 6", "lens p-p, A4 as listed", None, None, "", failed(run)))
             continue
-        value, value_dt = pp(run, "XD1"), pp(at_dt(run), "XD1")
+        value, value_dt = lens_pp(run), lens_pp(at_dt(run))
         thesis = td.LENS_PP_POLYNOMIAL_KMC10000 if kmc == 10000.0 else None
         note = (f"Appendix C's listing prints A4 = -2.29687+08 for MONSTER's -2.296875E+08. Run with -2.29687E+08 the return "
                 f"ends {abs(step):.5f} in off the scan line (and {abs((A4_AS_LISTED - exact) * 0.2**5 / 5):.3f} in/s too fast): a "
@@ -441,7 +500,7 @@ def _friction_change_items(sims: dict[str, Runs]) -> list[Item]:
             change = {}
             for label, window, sample in (("cont", SCAN, lambda r: r), ("dt", SCAN, at_dt), ("long", TAIL, lambda r: r)):
                 s, w = pp(sample(strong_run), "XD1", window), pp(sample(weak_run), "XD1", window)
-                change[label] = (100 * (s - w) / w, s, w)
+                change[label] = (residual_change(s, w), s, w)
             weak[(key, kmc)] = (change["cont"][2], change["dt"][2])
             pct, s, w = change["cont"]
             note = (f"p-p {w:.3g} in at CF = .05, {s:.3g} in at CF = 1.0. The thesis gives no sign: compared by size "
@@ -457,11 +516,12 @@ def _friction_change_items(sims: dict[str, Runs]) -> list[Item]:
             items.append(Item(ident, "Section IV.B", what, td.FRICTION_CF005_INCREASES_WITH_KMC, None, "", "a run failed"))
             continue
         (c10, d10), (c50, d50) = pair
-        note = (f"p-p {c10:.3g} in at KMC = 10000, {c50:.3g} in at 50000 ({_pct(c50 / c10 - 1)}; at DT {_pct(d50 / d10 - 1)}). "
-                + ("Agrees." if (c50 > c10) == td.FRICTION_CF005_INCREASES_WITH_KMC else
+        change, change_dt = stiffer_change(c10, c50), stiffer_change(d10, d50)
+        note = (f"p-p {c10:.3g} in at KMC = 10000, {c50:.3g} in at 50000 ({change:+.1f} %; at DT {change_dt:+.1f} %). "
+                + ("Agrees." if (change > 0) == td.FRICTION_CF005_INCREASES_WITH_KMC else
                    "Stays open: the thesis's 'very small increase' is a decrease in ours with either A4."))
-        items.append(Item(ident, "Section IV.B", what, td.FRICTION_CF005_INCREASES_WITH_KMC, bool(c50 > c10), "", note,
-                          at_dt=bool(d50 > d10), absent="not stated", quote=Q["friction_stiffer"]))
+        items.append(Item(ident, "Section IV.B", what, td.FRICTION_CF005_INCREASES_WITH_KMC, bool(change > 0), "", note,
+                          at_dt=bool(change_dt > 0), absent="not stated", quote=Q["friction_stiffer"]))
     return items
 
 
@@ -517,8 +577,8 @@ def surface_error_sim_items(sims: dict[str, Runs]) -> list[Item]:
                 items.append(Item(f"surface_error.{name}_{tag}{suffix}", "Section IV.C", f"{name} with the {what}", None, None, "",
                                   failed(run) or failed(base)))
             continue
-        value, without = pp(run, "XD1"), pp(base, "XD1")
-        value_dt, without_dt = pp(at_dt(run), "XD1"), pp(at_dt(base), "XD1")
+        value, without = lens_pp(run), lens_pp(base)
+        value_dt, without_dt = lens_pp(at_dt(run)), lens_pp(at_dt(base))
         response = signals.peak_to_peak(run.t, run["XD"] - base["XD"], *SCAN)
         at10000 = kmc == 10000.0
         thesis_pp = td.SURFACE_ERROR["pp_lens_05deg"] if tag == "05deg" and at10000 else None
@@ -537,20 +597,20 @@ def surface_error_sim_items(sims: dict[str, Runs]) -> list[Item]:
         compared = at10000
         items.append(Item(f"surface_error.amplification_{tag}{suffix}", "Section IV.C",
                           f"lens p-p with the error / the thesis's no-error .0018 in, {what}",
-                          td.SURFACE_ERROR["amplification_1deg"] if compared else None, value / td.AMPLIFICATION_DENOMINATOR, "",
+                          td.SURFACE_ERROR["amplification_1deg"] if compared else None, amplification(value), "",
                           (f"our {value:.5f} in against the thesis's implied 5.56 x .0018 = .0100 in (its 'about [lost] at 128 Hz', "
                            "lost in the OCR)" + ("; A4 as listed adds the return's step residual" if suffix.endswith("a4listed") else
                            ("; candidate causes tested: A4 as listed (.a4listed), KMC = 50000 (.kmc50000), sampling at DT"
                             if compared else ""))),
-                          absent="the thesis gives 5.56 at KMC = 10000", at_dt=value_dt / td.AMPLIFICATION_DENOMINATOR,
+                          absent="the thesis gives 5.56 at KMC = 10000", at_dt=amplification(value_dt),
                           quote=Q["amplification"] if compared else ""))
         items.append(Item(f"surface_error.amplification_own_{tag}{suffix}", "Section IV.C",
                           f"lens p-p with the error / our lens p-p without it, {what}",
-                          td.SURFACE_ERROR["amplification_1deg"] if compared else None, value / without, "",
+                          td.SURFACE_ERROR["amplification_1deg"] if compared else None, own_amplification(value, without), "",
                           f"the thesis's definition on our runs: {value:.4f} / {without:.4g} in"
                           + ("; with MONSTER's exact A4 our no-error residual is a quarter of the thesis's .0018, so the ratio is large"
                              if not suffix.endswith("a4listed") else ""),
-                          absent="the thesis gives 5.56 at KMC = 10000", at_dt=value_dt / without_dt,
+                          absent="the thesis gives 5.56 at KMC = 10000", at_dt=own_amplification(value_dt, without_dt),
                           quote=Q["amplification"] if compared else ""))
         items.append(Item(f"surface_error.error_amplification_{tag}{suffix}", "Section IV.C", f"lens p-p / error p-p (.002 in), {what}",
                           None, value / error_pp, "", (f"another definition, not the thesis's (the SDOF resonance curve gives "

@@ -6,7 +6,9 @@ from pathlib import Path
 import pytest
 
 import mimic
+from mimic.reproduce import explain
 from mimic.reproduce import simulated as sim
+from mimic.reproduce import targets as tg
 
 DECKS = Path(__file__).resolve().parents[2] / "decks"
 
@@ -28,3 +30,25 @@ def sims():
                                 DCD=[sim.TABLE5_ZETA * sim.dynamics.critical_damping(k, md) for k in sim.TABLE5_KCD], CF=[1.0] * 3),
         "surface_1deg": sim._simulate(surf, "surface 1 deg", KMC=[10000.0], A4=[a4]),
     }
+
+
+@pytest.fixture(scope="session")
+def models():
+    return sim.load_models(DECKS)
+
+
+def _dims(*names):
+    return [d for d in explain.DIMENSIONS if d.name in names]
+
+
+@pytest.fixture(scope="session")
+def margin(models):
+    """The explanation search of the contact margin over KDG (which reaches .7 lbf) and CF."""
+    return explain.search(models, [tg.by_id("contact_min.cycloidal.kmc5000")], points=3, dimensions=_dims("KDG", "CF"), probes=False)
+
+
+@pytest.fixture(scope="session")
+def lens(models):
+    """A second target, the lens's 120 Hz at KMC = 50000, and one no constant reaches, over MD and PL."""
+    chosen = [tg.by_id("freq.cycloidal.kmc50000.lens_mode"), tg.by_id("pp.cycloidal.kmc10000.XD1")]
+    return explain.search(models, chosen, points=2, dimensions=_dims("MD", "PL"), probes=False)

@@ -87,9 +87,16 @@ def test_explain_points_must_be_zero_or_a_scan(tmp_path, capsys):
 def test_the_jump_finding_says_what_the_explanation_search_found():
     from mimic.reproduce import gunzelmann
 
-    search = {"probes": [{"margin_lbf": 6.05}, {"margin_lbf": 3.42}, {"margin_lbf": -2340.0}, {"margin_lbf": None}],
+    margin = {"id": "contact_min.cycloidal.kmc5000",
+              "probes": [{"value": 6.05}, {"value": 3.42}, {"value": -2340.0}, {"value": None}],
               "candidates": [{"label": "KDG = 3.97", "jump_findings_kept": 8, "jump_findings": 8},
                              {"label": "MD = 0.0045", "jump_findings_kept": 6, "jump_findings": 8}]}
-    text = gunzelmann._explanation_sentence(search)
+    text = gunzelmann._explanation_sentence({"targets": [margin]})
     assert "3.42 to 6.05 lbf" in text and "KDG = 3.97" in text and "MD = 0.0045" not in text
-    assert "not run" in gunzelmann._explanation_sentence(None)
+    assert "did not run" in gunzelmann._explanation_sentence(None)
+    assert "did not run" in gunzelmann._explanation_sentence({"targets": []})
+
+
+def test_an_unknown_explain_target_is_a_usage_error(tmp_path, capsys):
+    assert main(["reproduce", "gunzelmann", "--out", str(tmp_path), "--no-sim", "--explain", "pp.bogus"]) == 2
+    assert "no open item pp.bogus" in capsys.readouterr().err

@@ -25,7 +25,7 @@ def test_follower_jump_section_IV_A(sims):
     assert margin.at_dt > margin.ours  # the DT samples miss the bottom of the dip
     if not margin.within_printed:
         assert margin.verdict == "differs" and f"{margin.ours:.3f}" in margin.note and f"{margin.at_dt:.3f}" in margin.note
-        assert "explanation search" in margin.note and "reproduces" not in margin.note
+        assert "near KMC = " in margin.note and "reproduces" not in margin.note  # the report adds the search's findings
 
 
 def test_lens_residual_moves_with_a4_and_explains_the_thesis(sims):
