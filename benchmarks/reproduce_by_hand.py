@@ -11,6 +11,12 @@ the polynomial lens p-p at KMC = 10000 with MONSTER's A4 and with A4 as Appendix
 (the thesis's .0018 in), the surface error's amplification over the thesis's .0018, the
 p-p values at 1e-4 s against 2e-5 s sampling, and the natural modes.
 
+``--candidates`` also runs the explanation search for two open numbers over one constant
+each (the polynomial lens p-p with A4 as listed over the preload PL, the cycloid's lens
+frequency at KMC = 50000 over the lens mass MD) and recomputes each candidate by hand: the
+constant set in the hand-written equations, the lens p-p and the lens frequency measured
+here (the frequency also from the zero crossings of the follower spring's deflection).
+
 ``tests/reproduce/test_by_hand.py`` runs the same functions at a coarser step.
 """
 
@@ -31,25 +37,35 @@ from polynomial_by_hand import make_rhs as polynomial_rhs  # noqa: E402
 A4_AS_LISTED = -2.29687e8
 
 
-def cycloidal_rhs(KMC: float, c=CONSTANTS):
-    """Appendix D: the cycloidal black box, K1-K4 from (14)-(18), otherwise Appendix C's equations."""
+def cycloidal_profile(c=CONSTANTS):
+    """Appendix D's black box: (DCF, VCF), the follower's position and velocity, from (XC, 1DXC)."""
     TR, V, H = c["TR"], c["V"], c["H"]
     S = H + V * TR
     K1, K2 = -S * 2 * math.pi / TR**2, 2 * math.pi / TR
     K3, K4 = V / K1 + TR / (2 * math.pi), H
+
+    def profile(xc, vc):
+        a, sc = xc / V, xc - TR * V
+        vcs = ((-K1 / K2) * math.cos(K2 * a) + K1 * K3) * vc / V
+        dcs = (-K1 / (K2 * K2)) * math.sin(K2 * a) + K1 * K3 * a + K4
+        vcf = (vc if xc < 0 else vcs) if sc < 0 else vc
+        dcf = (xc + H if xc < 0 else dcs) if sc < 0 else sc
+        return dcf, vcf
+
+    return profile
+
+
+def cycloidal_rhs(KMC: float, c=CONSTANTS):
+    """Appendix D: the cycloidal black box, K1-K4 from (14)-(18), otherwise Appendix C's equations."""
     MC, MPR, MD, PL = c["MC"], c["MPR"], c["MD"], c["PL"]
     KPC, KCD, KDG = c["KPC"], c["KCD"], c["KDG"]
     DMC, DPC, DCD = c["DMC"], c["DPC"], c["DCD"]
     FDD = MD * c["G"] * c["CF"]
+    profile = cycloidal_profile(c)
 
     def rhs(t, y):
         xc, vc, xp, vp, xd, vd = y
-        a = xc / V
-        vcs = ((-K1 / K2) * math.cos(K2 * a) + K1 * K3) * vc / V
-        dcs = (-K1 / (K2 * K2)) * math.sin(K2 * a) + K1 * K3 * a + K4
-        sc = xc - TR * V
-        vcf = (vc if xc < 0 else vcs) if sc < 0 else vc
-        dcf = (xc + H if xc < 0 else dcs) if sc < 0 else sc
+        dcf, vcf = profile(xc, vc)
         fd4 = KCD * (dcf - xd) + DCD * (vcf - vd)
         f4 = 0.0 if dcf - xd <= 0 else fd4
         fd1 = KMC * (5.0 * t - xc) + DMC * (5.0 - vc)
@@ -60,9 +76,7 @@ def cycloidal_rhs(KMC: float, c=CONSTANTS):
 
     def follower_force(t, y):
         xc, vc, _, _, xd, vd = y
-        a, sc = xc / V, xc - TR * V
-        vcf = (vc if xc < 0 else ((-K1 / K2) * math.cos(K2 * a) + K1 * K3) * vc / V) if sc < 0 else vc
-        dcf = (xc + H if xc < 0 else (-K1 / (K2 * K2)) * math.sin(K2 * a) + K1 * K3 * a + K4) if sc < 0 else sc
+        dcf, vcf = profile(xc, vc)
         return 0.0 if dcf - xd <= 0 else KCD * (dcf - xd) + DCD * (vcf - vd)
 
     return rhs, follower_force
@@ -92,19 +106,43 @@ def every(ts: np.ndarray, step: float) -> np.ndarray:
     return np.nonzero(np.abs(k - np.round(k)) < 1e-6)[0]
 
 
-def contact_margin(h: float, kmc: float = 5000.0, sample: float | None = None) -> float:
-    """Minimum follower force after it first carries the preload (lbf), cycloid, CF = 1."""
-    rhs, force = cycloidal_rhs(kmc)
-    ts, ys = rk4(rhs, initial_state(), 0.4, h)
+def contact_margin(h: float, kmc: float = 5000.0, sample: float | None = None, **changed: float) -> float:
+    """Minimum follower force after it first carries the preload (lbf), cycloid, CF = 1;
+    ``changed`` constants set otherwise than the deck's."""
+    c = {**CONSTANTS, **changed}
+    rhs, force = cycloidal_rhs(kmc, c)
+    ts, ys = rk4(rhs, initial_state(c), 0.4, h)
     idx = every(ts, sample) if sample else np.arange(len(ts))
     f4 = np.array([force(ts[i], ys[i]) for i in idx])
-    start = int(np.argmax(f4 > CONSTANTS["PL"]))
+    start = int(np.argmax(f4 > c["PL"]))
     return float(f4[start:].min())
 
 
-def lens_pp(h: float, a4: float = CONSTANTS["A4"], kmc: float = 10000.0, sample: float = 1e-4, surface: bool = False) -> float:
+def lens_frequency(h: float, kmc: float = 50000.0, sample: float = 1e-4, **changed: float) -> tuple[float, float]:
+    """The cycloid's lens vibration frequency (Hz) over t = .2-.3 s: the strongest spectral peak
+    above 60 Hz of the follower spring's deflection DCF - XD (the report's measurement) and,
+    independently of it, the frequency its zero crossings give after a straight line is removed."""
+    from mimic.reproduce import signals
+
+    c = {**CONSTANTS, **changed}
+    rhs, _ = cycloidal_rhs(kmc, c)
+    profile = cycloidal_profile(c)
+    ts, ys = rk4(rhs, initial_state(c), 0.3, h)
+    idx = every(ts, sample)
+    t = ts[idx]
+    spring = np.array([profile(y[0], y[1])[0] - y[4] for y in ys[idx]])
+    peak = signals.dominant_frequency(t, spring, 0.2, 0.3, f_min=60.0)
+    window = (t >= 0.2 - 1e-12) & (t <= 0.3 + 1e-12)
+    tw, w = t[window], spring[window]
+    w = w - np.polyval(np.polyfit(tw, w, 1), tw)
+    cross = [tw[i] - w[i] * (tw[i + 1] - tw[i]) / (w[i + 1] - w[i]) for i in np.nonzero(np.sign(w[:-1]) * np.sign(w[1:]) < 0)[0]]
+    return peak, (len(cross) - 1) / (2.0 * (cross[-1] - cross[0]))
+
+
+def lens_pp(h: float, a4: float = CONSTANTS["A4"], kmc: float = 10000.0, sample: float = 1e-4, surface: bool = False,
+            **changed: float) -> float:
     """Lens p-p of XD - 5t over t = .2-.3 s, polynomial deck (optionally with the 1 deg surface error of Appendix F)."""
-    c = {**CONSTANTS, "A4": a4}
+    c = {**CONSTANTS, "A4": a4, **changed}
     rhs = polynomial_rhs(kmc, c=c) if not surface else _surface_rhs(kmc, c)
     ts, ys = rk4(rhs, initial_state(c), 0.3, h)
     idx = every(ts, sample)
@@ -155,9 +193,33 @@ def modes(kmc: float, c=CONSTANTS) -> tuple[list[float], list[float]]:
     return undamped.tolist(), damped.tolist()
 
 
+def candidates(h: float) -> None:
+    """The explanation search for two open numbers over one constant each, each candidate by hand."""
+    from mimic.reproduce import explain, simulated
+    from mimic.reproduce import targets as tg
+
+    models = simulated.load_models(Path(__file__).resolve().parents[1] / "decks")
+    dims = {d.name: d for d in explain.DIMENSIONS}
+    cases = (("pp.polynomial_a4listed.kmc10000.XD1", "PL"), ("freq.cycloidal.kmc50000.lens_mode", "MD"))
+    for ident, dim in cases:
+        started = time.perf_counter()
+        (result,) = explain.search(models, [tg.by_id(ident)], dimensions=[dims[dim]], probes=False).results
+        print(f"{ident} over {dim}: {len(result.candidates)} candidates ({time.perf_counter() - started:.1f} s)")
+        for cand in result.candidates:
+            if ident.startswith("pp."):
+                hand = lens_pp(h, A4_AS_LISTED, **cand.constants)
+                print(f"  {cand.label}: the search {cand.measured:.6f} in (rtol 1e-6); by hand {hand:.6f} in "
+                      f"(thesis .0018: {'reaches' if abs(hand - 0.0018) <= 5e-5 else 'misses'} .00175-.00185)")
+            else:
+                peak, crossings = lens_frequency(h, **cand.constants)
+                print(f"  {cand.label}: the search {cand.measured:.2f} Hz; by hand {peak:.2f} Hz (spectral peak), "
+                      f"{crossings:.2f} Hz (zero crossings) (thesis 120: {'reaches' if abs(peak - 120) <= 5 else 'misses'} 115-125)")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--h", type=float, default=1e-5, help="the fixed step (s), default 1e-5")
+    parser.add_argument("--candidates", action="store_true", help="also check two explanation-search candidates by hand")
     args = parser.parse_args()
     import mimic
     from mimic.reproduce import simulated
@@ -187,6 +249,8 @@ def main() -> None:
         print(f"modes at KMC {kmc:.0f}: undamped " + ", ".join(f"{f:.2f}" for f in undamped)
               + " Hz; damped " + ", ".join(f"{f:.2f}" for f in damped) + " Hz")
     print(f"{time.perf_counter() - started:.1f} s")
+    if args.candidates:
+        candidates(args.h)
 
 
 if __name__ == "__main__":

@@ -1,15 +1,16 @@
 """Time `mimic reproduce gunzelmann` (target: at most 60 s) and the batch vs one-by-one runs.
 
-    /tmp/venv/bin/python benchmarks/reproduce_gunzelmann.py [OUT_DIR]
+    .venv/bin/python benchmarks/reproduce_gunzelmann.py [OUT_DIR] [--explain default|all|none|IDS]
 
-Prints the wall time of the whole report and of its parts (the report's runs, the
-explanation search of the contact margin at its default size), then of the polynomial
-deck's four KMC runs as one ``simulate`` call and as four.
+Prints the wall and CPU time of the whole report and of its parts (the report's runs, the
+explanation search with the targets chosen: by default the contact margin and the cycloid's
+120 Hz at KMC = 50000; ``all``: every open number), then of the polynomial deck's four KMC
+runs as one ``simulate`` call and as four.
 """
 
+import argparse
 import json
 import os
-import sys
 import tempfile
 import time
 from pathlib import Path
@@ -20,12 +21,21 @@ from mimic.reproduce.gunzelmann import find_decks, reproduce
 
 
 def main() -> None:
-    out = Path(sys.argv[1]) if len(sys.argv) > 1 else Path(tempfile.mkdtemp(prefix="gunzelmann-"))
-    summary = reproduce(out)
-    print(f"report: {summary['items']} items in {summary['seconds']:.1f} s (target <= 60 s) -> {out}; load {os.getloadavg()[0]:.1f}")
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("out", nargs="?", help="output directory (default: a new temporary one)")
+    parser.add_argument("--explain", default="default", help="the explanation search's targets (default, all, none or ids)")
+    args = parser.parse_args()
+    out = Path(args.out) if args.out else Path(tempfile.mkdtemp(prefix="gunzelmann-"))
+    cpu = time.process_time()
+    summary = reproduce(out, explain_which=args.explain)
+    cpu = time.process_time() - cpu
+    print(f"report: {summary['items']} items in {summary['seconds']:.1f} s wall, {cpu:.1f} s CPU (target <= 60 s) -> {out}; "
+          f"load {os.getloadavg()[0]:.1f}")
     facts = json.loads((out / "reproduce.json").read_text())["facts"]
-    print(f"  its {facts['runs']} runs: {facts['simulation_s']:.1f} s; the explanation search, {facts.get('explain_runs', 0)} runs: "
-          f"{facts.get('explain_s', 0.0):.1f} s ({facts.get('explain_s', 0.0) / summary['seconds']:.0%} of the report)")
+    targets = len(facts.get("explanation", {}).get("targets", []))
+    print(f"  its {facts['runs']} runs: {facts['simulation_s']:.1f} s; the explanation search ({args.explain}: {targets} targets), "
+          f"{facts.get('explain_runs', 0)} runs: {facts.get('explain_s', 0.0):.1f} s wall "
+          f"({facts.get('explain_s', 0.0) / summary['seconds']:.0%} of the report)")
     model = mimic.load(find_decks() / "polynomial.deck")
     kmcs = list(simulated.KMCS)
     for batch in (True, False):

@@ -258,7 +258,7 @@ class Result:
         parts = [f"{c.label} (jump findings {c.jumps_kept}/{len(c.jumps)}, "
                  + (f"moves {len(c.moved)} reproduced figure{'s' if len(c.moved) > 1 else ''})" if c.moved else
                     "moves no reproduced figure)") for c in self.candidates]
-        return (f"Explanation search: constants that reach it, each alone: " + "; ".join(parts)
+        return ("Explanation search: constants that reach it, each alone: " + "; ".join(parts)
                 + ". Candidates, not corrections (the explanation search section).")
 
     def to_dict(self) -> dict:

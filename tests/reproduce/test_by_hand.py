@@ -39,3 +39,13 @@ def test_the_hand_built_modes_are_the_issue_figures():
     for kmc, printed in ((2000.0, 26.78), (5000.0, 28.60), (10000.0, 29.26), (50000.0, 29.80)):
         assert round(by_hand.modes(kmc)[0][0], 2) == printed
     assert round(by_hand.modes(50000.0)[0][1], 1) == 127.4
+
+
+def test_a_candidate_of_the_explanation_search_gives_its_value_by_hand(lens):
+    """The heavier lens that brings the cycloid's lens mode at KMC = 50000 to the thesis's 120 Hz,
+    set in the hand-written equations: the same frequency, by the spectrum and by zero crossings."""
+    (cand,) = lens.results[0].candidates
+    peak, crossings = by_hand.lens_frequency(5e-5, **cand.constants)
+    assert peak == pytest.approx(cand.measured, abs=0.3) and 115.0 <= peak <= 125.0
+    assert crossings == pytest.approx(peak, rel=0.03)
+    assert by_hand.lens_frequency(5e-5)[0] == pytest.approx(126.88, abs=0.3)  # the deck's own, as the report's
