@@ -15,7 +15,10 @@ own measurement of them. One loop serves every target:
 3. **check** each value found: run at every KMC of both decks for the jump findings (4
    stated, 4 implied) and the other reproduced simulated figures (:data:`targets.FINDINGS`),
    and recompute the printed closed-form figures (resonances, damping ratios, Table 5's tau):
-   a candidate lists every finding it would move out of the printed digits.
+   a candidate lists every finding it would move out of the printed digits; a candidate that
+   keeps every jump finding is also measured for every other target of the search (does the
+   same change bring the other open numbers nearer the thesis, or push them away?);
+4. **verdict** per target (:func:`verdict`) and over all of them (:func:`joint`).
 
 The results are candidates, not corrections: Appendix C's listing prints every constant the
 deck uses. Where no value of a constant reaches a target, the search says so and gives the
@@ -115,6 +118,7 @@ class Runner:
         self.calls = 0
         self.failed: list[str] = []  # runs that failed twice (their values are None)
         self.retried: list[str] = []  # runs that failed and passed at the retry tolerances
+        self.cache: dict[tuple, dict] = {}  # run key -> {(measurement, at_dt): value}: the measured values, not the runs
 
     def key(self, spec: tg.Spec, point: Point) -> tuple:
         """The run ``spec`` at ``point``: its deck and the values that differ from the deck's."""
@@ -124,11 +128,12 @@ class Runner:
 
     def measure(self, wanted: dict[tuple, set]) -> dict[tuple, dict]:
         """``wanted``: run key -> {(measurement, at_dt)}; returns run key -> {(measurement,
-        at_dt): value} (None where the run failed or the value is not finite)."""
-        out: dict[tuple, dict] = {}
+        at_dt): value} (None where the run failed or the value is not finite). A run whose
+        wanted measurements were all taken before is not run again."""
         by_deck: dict[str, list] = {}
-        for key in wanted:
-            by_deck.setdefault(key[0], []).append(key)
+        for key, wants in wanted.items():
+            if not wants <= self.cache.get(key, {}).keys():
+                by_deck.setdefault(key[0], []).append(key)
         for deck, keys in by_deck.items():
             model = self.models[deck]
             for start in range(0, len(keys), self.chunk):
@@ -141,8 +146,9 @@ class Runner:
                 for key, run in zip(chunk, runs):
                     if not run.ok:
                         run = self._retry(model, deck, key, run)
-                    out[key] = {m: (_finite(m[0](simulated.at_dt(run) if m[1] else run)) if run.ok else None) for m in wanted[key]}
-        return out
+                    self.cache.setdefault(key, {}).update(
+                        {m: (_finite(m[0](simulated.at_dt(run) if m[1] else run)) if run.ok else None) for m in wanted[key]})
+        return {key: self.cache[key] for key in wanted}
 
     def _retry(self, model, deck: str, key: tuple, run):
         """A failed run once more, alone, at the report's retry tolerances (the engine can
@@ -204,10 +210,12 @@ class Candidate:
     constants: dict[str, float]
     label: str
     measured: float
+    deck_constants: dict[str, float] = field(default_factory=dict)  # the deck's values of ``constants``
     at_dt: float | None = None
     findings: dict = field(default_factory=dict)  # finding id -> value at the candidate
     jumps: dict = field(default_factory=dict)  # finding id -> kept (None: the run failed)
     moved: list[str] = field(default_factory=list)  # reproduced figures it moves out of their digits
+    others: dict = field(default_factory=dict)  # other target id -> its value at the candidate (jump-keeping candidates)
 
     @property
     def jumps_kept(self) -> int:
@@ -220,6 +228,33 @@ class Candidate:
     @property
     def keeps_everything(self) -> bool:
         return self.keeps_jump_findings and not self.moved
+
+    def effects(self, results: dict[str, "Result"]) -> dict[str, list[str]]:
+        """The other targets at this candidate, sorted: 'reaches' (within its digits),
+        'unchanged' (moved by half its tolerance at most from the deck's value), else
+        'nearer' or 'farther' (from the thesis than the deck's value); each entry 'id deck ->
+        here'."""
+        out: dict[str, list[str]] = {"reaches": [], "nearer": [], "farther": [], "unchanged": []}
+        for ident, value in self.others.items():
+            other = results.get(ident)
+            if other is None:
+                continue
+            out[_effect(other.target, other.deck_value, value)].append(
+                f"{ident} {other.target.shown(other.deck_value)} -> {other.target.shown(value)}")
+        return out
+
+
+def _effect(target: tg.Quantity, before, after) -> str:
+    a, b = target.scalar(before), target.scalar(after)
+    if b is None:
+        return "unchanged" if a is None else "farther"
+    if target.reaches(after):
+        return "reaches"
+    if a is None:
+        return "nearer"
+    if abs(b - a) <= 0.5 * target.tolerance:
+        return "unchanged"
+    return "nearer" if abs(b - target.level) < abs(a - target.level) else "farther"
 
 
 @dataclass
@@ -271,7 +306,8 @@ class Result:
                        "values": s.values, "measured": [_plain(m) for m in s.measured], "crosses": s.crosses} for s in self.scans],
             "candidates": [{"label": c.label, "dimension": c.dimension.name, "value": c.value, "constants": c.constants,
                             "measured": _plain(c.measured), "at_dt": _plain(c.at_dt), "jump_findings_kept": c.jumps_kept,
-                            "jump_findings": len(c.jumps), "moves": c.moved} for c in self.candidates],
+                            "jump_findings": len(c.jumps), "moves": c.moved,
+                            "other_targets": {i: _plain(v) for i, v in c.others.items()}} for c in self.candidates],
             "closest": None if self.closest is None else {"label": self.closest[0], "measured": _plain(self.closest[1])},
             "probes": [{"label": p.label, "value": _plain(p.value), "message": p.message} for p in self.probes],
         }
@@ -299,10 +335,125 @@ class Search:
     def result(self, ident: str) -> Result | None:
         return next((r for r in self.results if r.target.id == ident), None)
 
+    @property
+    def by_id(self) -> dict[str, Result]:
+        return {r.target.id: r for r in self.results}
+
+    def verdict(self, result: Result) -> Verdict:
+        return verdict(result, self.by_id)
+
     def to_dict(self) -> dict:
         """JSON-safe: what ``reproduce.json`` carries of the search."""
+        targets = []
+        for r in self.results:
+            entry = r.to_dict()
+            v = self.verdict(r)
+            entry["verdict"] = {"kind": v.kind, "text": v.text, "best": v.best.label if v.best else None,
+                                "found_by": v.source or None}
+            targets.append(entry)
         return {"selection": self.selection, "points": self.points, "rtol": self.rtol, "runs": self.runs, "calls": self.calls,
-                "seconds": self.seconds, "failed_runs": self.failed, "retried_runs": self.retried, "targets": [r.to_dict() for r in self.results]}
+                "seconds": self.seconds, "failed_runs": self.failed, "retried_runs": self.retried, "targets": targets,
+                "joint": joint(self)}
+
+
+# --------------------------------------------------------------------------- verdicts
+
+
+@dataclass(frozen=True)
+class Verdict:
+    """Where a target stands after the search. ``kind``: 'unreached' (no constant alone
+    reaches it), 'loses jumps' (every value that does loses a jump finding), 'costly' (every
+    one that keeps them moves a reproduced figure), 'clean' (one keeps every reproduced
+    finding). ``best``: the candidate the verdict names (clean first, then the fewest
+    figures moved, then the most other open numbers brought nearer)."""
+
+    kind: str
+    text: str
+    best: Candidate | None = None
+    source: str = ""  # the target whose search found ``best``
+
+
+def _rank(c: Candidate, results: dict[str, Result]):
+    e = c.effects(results)
+    return (not c.keeps_jump_findings, len(c.moved), -(len(e["reaches"]) + len(e["nearer"])), len(e["farther"]))
+
+
+def _effects_text(c: Candidate, results: dict[str, Result], exclude: str = "") -> str:
+    e = {k: [x for x in v if x.split(" ")[0] != exclude] for k, v in c.effects(results).items()}
+    count = sum(len(v) for v in e.values())
+    if not count:
+        return ""
+    words = {"reaches": ("reaches the thesis", "reach the thesis"), "nearer": ("moves nearer it", "move nearer it"),
+             "farther": ("moves away from it", "move away from it"), "unchanged": ("barely moves", "barely move")}
+    parts = [f"{len(e[k])} {words[k][len(e[k]) > 1]}" + (f" ({'; '.join(e[k][:3])}{f' and {len(e[k]) - 3} more' if len(e[k]) > 3 else ''})"
+                                                        if e[k] and k != "unchanged" else "")
+             for k in ("reaches", "nearer", "farther", "unchanged") if e[k]]
+    return f" At it, of the {count} other open number{'s' if count > 1 else ''} searched: " + ", ".join(parts) + "."
+
+
+def pooled(result: Result, results: dict[str, Result]) -> list[tuple[Candidate, object, str]]:
+    """The values that reach ``result``'s target: its own candidates, and those the search of
+    another target found that, measured for this one, reach it too; as (candidate, this
+    target's value there, the target whose search found it)."""
+    t = result.target
+    out = [(c, c.measured, t.id) for c in result.candidates]
+    for other in results.values():
+        if other is result:
+            continue
+        out += [(c, c.others[t.id], other.target.id) for c in other.candidates if t.id in c.others and t.reaches(c.others[t.id])]
+    return out
+
+
+def verdict(result: Result, results: dict[str, Result]) -> Verdict:
+    """The honest reading of one target's search (see :class:`Verdict`), over its own
+    candidates and those of the other targets that reach it (:func:`pooled`)."""
+    t = result.target
+    pool = pooled(result, results)
+    if not pool:
+        near = f" (nearest: {t.shown(result.closest[1])} {t.unit} at {result.closest[0]})".replace(" )", ")") if result.closest else ""
+        return Verdict("unreached", f"Verdict: unexplained. No deck constant alone, within its physical range, reaches it{near}; "
+                                    "a cause outside the deck's constants (or two of them together) is needed.")
+    best, value, source = min(pool, key=lambda p: (_rank(p[0], results), p[2] != t.id))
+    found = "" if source == t.id else f" (found by the search of `{source}`; {t.shown(value)} {t.unit} here)".replace(" )", ")")
+    if not best.keeps_jump_findings:
+        lost = [i.split(".", 1)[1] for i, kept in best.jumps.items() if not kept]
+        return Verdict("loses jumps", f"Verdict: unexplained. Every constant that reaches it loses a jump finding ({best.label}"
+                                      f"{found}: {', '.join(lost) or 'a run failed'}).", best, source)
+    moved = ", ".join(best.moved[:3]) + (f" and {len(best.moved) - 3} more" if len(best.moved) > 3 else "")
+    effects = _effects_text(best, results, exclude=t.id)
+    if best.moved:
+        return Verdict("costly", f"Verdict: open. Every constant that reaches it and keeps the jump findings moves a reproduced "
+                                 f"figure out of its printed digits; the fewest, {len(best.moved)}, {best.label}{found} ({moved})."
+                                 + effects, best, source)
+    clean = [f"{c.label}" + ("" if s == t.id else f" (from `{s}`)") for c, _, s in pool if c.keeps_everything]
+    listed = f"the deck has {_listed(best)}, as Appendix C lists it"
+    return Verdict("clean", f"Verdict: a candidate explanation, not a correction: {best.label}{found} reaches it and keeps "
+                            f"every reproduced finding ({len(clean)} such value{'s' if len(clean) > 1 else ''}: "
+                            + "; ".join(clean) + f"); {listed}." + effects, best, source)
+
+
+def _listed(c: Candidate) -> str:
+    return ", ".join(f"{n} = {v:.3g}" for n, v in c.deck_constants.items())
+
+
+def joint(search: "Search") -> dict:
+    """Over all targets: which candidates bring the most other open numbers to the thesis
+    (a single change that explained several would be the strongest candidate), and which
+    constants are wanted at different values by different targets."""
+    results = search.by_id
+    keeping = [(r.target.id, c) for r in search.results for c in r.candidates if c.keeps_jump_findings and c.others]
+    best = []
+    for ident, c in keeping:
+        e = c.effects(results)
+        best.append({"target": ident, "candidate": c.label, "moves": len(c.moved), "reaches": [x.split(" ")[0] for x in e["reaches"]],
+                     "farther": [x.split(" ")[0] for x in e["farther"]]})
+    best.sort(key=lambda b: (-len(b["reaches"]), b["moves"], len(b["farther"])))
+    values: dict[str, list] = {}
+    for r in search.results:
+        for c in r.candidates:
+            if c.keeps_everything:
+                values.setdefault(c.dimension.name, []).append((c.value, r.target.id))
+    return {"most_reached": best[:3], "clean_values": {d: sorted(v) for d, v in values.items()}}
 
 
 # --------------------------------------------------------------------------- the loop
@@ -384,7 +535,7 @@ def search(models: dict, targets=None, points: int = DEFAULT_POINTS, dimensions=
             for v in grids[d.name]:
                 _want(wanted, runner, t, Point(d, v))
     measured = runner.measure(wanted)
-    results, brackets, seen = {}, [], {}
+    results, brackets, seen, direct = {}, [], {}, []
     for t in targets:
         scans = []
         for d in scanned[t.id]:
@@ -393,7 +544,13 @@ def search(models: dict, targets=None, points: int = DEFAULT_POINTS, dimensions=
             scans.append(Scanned(d, values, got, t.level, t.scalar))
             seen.setdefault(t.id, []).extend((Point(d, v), m) for v, m in zip(values, got))
             scalars = [t.scalar(m) for m in got]
-            brackets += [_Bracket(t, d, values[i], scalars[i], values[i + 1], scalars[i + 1]) for i in _brackets(values, scalars, t.level)]
+            deck_value = d.deck_value(deck)
+            hits = {i for i, (v, m) in enumerate(zip(values, got)) if v != deck_value and t.reaches(m)}
+            direct += [Candidate(t.id, d, values[i], d.values(deck, values[i]), d.label(values[i], deck), got[i],
+                                 {n: deck[n] for n in d.constants}) for i in sorted(hits)]
+            # a crossing next to a scan value that reaches the target already has its candidate
+            brackets += [_Bracket(t, d, values[i], scalars[i], values[i + 1], scalars[i + 1])
+                         for i in _brackets(values, scalars, t.level) if not {i, i + 1} & hits]
         results[t.id] = Result(t, _value(measured, runner, t, deck_point), scans, [], None)
 
     # Stage 2: refine every crossing, all brackets' trials in one call per deck and round.
@@ -411,8 +568,11 @@ def search(models: dict, targets=None, points: int = DEFAULT_POINTS, dimensions=
             tried = [(x, _value(measured, runner, b.target, Point(b.dimension, x))) for x in xs]
             seen.setdefault(b.target.id, []).extend((Point(b.dimension, x), m) for x, m in tried)
             b.update(tried)
-    candidates = [Candidate(b.target.id, b.dimension, b.best[0], b.dimension.values(deck, b.best[0]),
-                            b.dimension.label(b.best[0], deck), b.best[1]) for b in brackets if b.found]
+    candidates = direct + [Candidate(b.target.id, b.dimension, b.best[0], b.dimension.values(deck, b.best[0]),
+                                     b.dimension.label(b.best[0], deck), b.best[1], {n: deck[n] for n in b.dimension.constants})
+                           for b in brackets if b.found]
+    order = {d.name: k for k, d in enumerate(dimensions)}
+    candidates.sort(key=lambda c: (c.target, order[c.dimension.name], c.value))
 
     # Stage 3: each candidate (and the deck, for the findings' own values) against every finding.
     _check(runner, candidates, findings, {t.id: t for t in targets}, deck)
@@ -445,6 +605,12 @@ def _check(runner: Runner, candidates: list[Candidate], findings, targets: dict,
         for f in findings:
             _want(wanted, runner, f, points[id(c)])
         _want(wanted, runner, targets[c.target], points[id(c)], at_dt=True)
+    # the other targets whose runs are among these are measured on them now (no extra run);
+    # the rest below, for the candidates that keep the jump findings
+    for c in candidates:
+        for t in _others(c, targets):
+            if all(runner.key(spec, points[id(c)]) in wanted for spec in t.specs):
+                _want(wanted, runner, t, points[id(c)])
     measured = runner.measure(wanted)
     on_deck = {f.id: _value(measured, runner, f, Point(None)) for f in findings}
     for c in candidates:
@@ -459,6 +625,21 @@ def _check(runner: Runner, candidates: list[Candidate], findings, targets: dict,
             elif f.holds(on_deck[f.id]) and not f.holds(value):
                 c.moved.append(f"{f.id} {f.shown(f.thesis)} -> {f.shown(value)}")
         c.moved = moved_figures(deck, c.constants) + c.moved
+    # The other targets at each candidate that keeps the jump findings (most of their runs are
+    # the check's: both decks at every KMC).
+    keeping = [c for c in candidates if c.keeps_jump_findings]
+    wanted = {}
+    for c in keeping:
+        for t in _others(c, targets):
+            _want(wanted, runner, t, points[id(c)])
+    measured = runner.measure(wanted) if wanted else {}
+    for c in keeping:
+        c.others = {t.id: _value(measured, runner, t, points[id(c)]) for t in _others(c, targets)}
+
+
+def _others(c: Candidate, targets: dict) -> list:
+    """The targets of the search other than ``c``'s that scan ``c``'s constants."""
+    return [t for t in targets.values() if t.id != c.target and not (set(c.dimension.constants) & t.sets)]
 
 
 def moved_figures(deck: dict[str, float], changed: dict[str, float]) -> list[str]:

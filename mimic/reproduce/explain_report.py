@@ -22,14 +22,18 @@ def accepted(t: tg.Quantity) -> str:
     return f"{size}{lo:.4g}-{hi:.4g}{unit} (half the printed unit either side)"
 
 
-def note(result: explain.Result) -> str:
-    """The sentence a searched item's note ends with (the probes first, where run)."""
+def note(result: explain.Result, search: explain.Search | None = None) -> str:
+    """The sentences a searched item's note ends with: the probes (where run), the
+    candidates, and the verdict (given the whole ``search``)."""
     text = ""
     if result.probes:
         unit = result.target.unit
         text = ("Other candidate causes, the deck as it stands: " + "; ".join(explain.probe_text(p, unit) for p in result.probes)
                 + ". ")
-    return text + result.sentence()
+    text += result.sentence()
+    if search is not None:
+        text += " " + search.verdict(result).text
+    return text
 
 
 def annotate(items: list[Item], search: explain.Search | None, cover: tg.Coverage) -> None:
@@ -39,7 +43,7 @@ def annotate(items: list[Item], search: explain.Search | None, cover: tg.Coverag
     for ident in cover.searched:
         result = search.result(ident) if search is not None else None
         if result is not None:
-            _append(by_id[ident], note(result))
+            _append(by_id[ident], note(result, search))
     for ident in cover.not_searched:
         why = ("not run in this report (--explain-points 0 or --explain none)" if search is None else
                "not searched by default (`mimic reproduce gunzelmann --explain all`, or `--explain " + ident + "`, searches it)")
@@ -64,6 +68,7 @@ def blocks(search: explain.Search | None, cover: tg.Coverage, by_id: dict[str, I
     out.append(_dimensions_table())
     for result in search.results:
         out += _target_blocks(result, by_id.get(result.target.id), search)
+    out.append(_joint_text(search))
     if search.failed:
         out.append("Runs that failed at both tolerances (their values are missing): " + "; ".join(search.failed) + ".")
     out.append("These are candidates, not corrections: Appendix C's listing prints every constant of the deck as it stands "
@@ -123,12 +128,18 @@ def _target_blocks(result: explain.Result, item: Item | None, search: explain.Se
         rows.append(f"| {s.dimension.name} | {cells} | {'yes' if s.crosses else 'no'} |")
     out = [head, "\n".join(rows)]
     if result.candidates:
-        cand = ["| candidate | value | at DT | jump findings kept | reproduced figures it moves out of their digits |",
-                "|---|---|---|---|---|"]
+        cand = ["| candidate | value | at DT | jump findings kept | reproduced figures it moves out of their digits "
+                "| the other open numbers at it: reach / nearer / farther / unchanged |", "|---|---|---|---|---|---|"]
+        results = search.by_id
         for c in result.candidates:
             lost = [i.split(".", 1)[1] for i, kept in c.jumps.items() if not kept]
             kept = f"{c.jumps_kept}/{len(c.jumps)}" + (f" (not: {', '.join(lost)})" if lost else "")
-            cand.append(f"| {c.label} | {t.shown(c.measured)} | {t.shown(c.at_dt)} | {kept} | {'; '.join(c.moved) or 'none'} |")
+            e = c.effects(results)
+            others = (" / ".join(str(len(e[k])) for k in ("reaches", "nearer", "farther", "unchanged"))
+                      + (f" (reaches: {', '.join(x.split(' ')[0] for x in e['reaches'])})" if e["reaches"] else "")
+                      if c.others else "—")
+            cand.append(f"| {c.label} | {t.shown(c.measured)} | {t.shown(c.at_dt)} | {kept} | {'; '.join(c.moved) or 'none'} "
+                        f"| {others} |")
         out += ["Candidates (each reaches the thesis value alone):", "\n".join(cand)]
     else:
         near = (f" The nearest value reached: {t.shown(result.closest[1])}{unit} at {result.closest[0]}."
@@ -137,25 +148,64 @@ def _target_blocks(result: explain.Result, item: Item | None, search: explain.Se
     if result.probes:
         out.append("Other candidate causes, the deck as it stands:\n\n"
                    + "\n".join(f"- {explain.probe_text(p, t.unit)}" for p in result.probes))
+    out.append(f"**{search.verdict(result).text}**")
     return out
+
+
+def _joint_text(search: explain.Search) -> str:
+    """The search's reading over all its targets: does one change explain several open
+    numbers, and do the targets want the same values?"""
+    verdicts = {}
+    for r in search.results:
+        verdicts.setdefault(search.verdict(r).kind, []).append(f"`{r.target.id}`")
+    words = {"clean": "a candidate that keeps every reproduced finding", "costly": "candidates, each moving a reproduced figure",
+             "loses jumps": "candidates, each losing a jump finding", "unreached": "no constant alone reaches it"}
+    text = "Over the " + str(len(search.results)) + " numbers searched: " + "; ".join(
+        f"{words[k]}: {len(v)} ({', '.join(v)})" for k, v in verdicts.items()) + "."
+    joint = explain.joint(search)
+    if len(search.results) > 1:
+        best = joint["most_reached"][0] if joint["most_reached"] else None
+        if best and best["reaches"]:
+            text += (f" The candidate that brings the most other open numbers to the thesis: {best['candidate']} (for "
+                     f"`{best['target']}`) also reaches {', '.join(f'`{i}`' for i in best['reaches'])}, moving "
+                     f"{best['moves']} reproduced figure{'s' if best['moves'] != 1 else ''}.")
+        else:
+            text += " No candidate that keeps the jump findings brings another open number to the thesis as well."
+        spread = {d: v for d, v in joint["clean_values"].items() if len({round(x, 6) for x, _ in v}) > 1}
+        if spread:
+            text += (" The clean candidates want different values of the same constant for different numbers ("
+                     + "; ".join(f"{d}: " + ", ".join(f"{x:.4g}" for x, _ in v) for d, v in spread.items())
+                     + "), so no one change explains them together.")
+    return text
 
 
 def headline(explanation: dict | None) -> str:
     """The findings' line on the search (``explanation``: ``Search.to_dict()``)."""
     if not explanation:
         return ""
-    found, none = [], []
+    kinds: dict[str, list] = {}
     for t in explanation["targets"]:
-        keep = [c for c in t["candidates"] if c["jump_findings_kept"] == c["jump_findings"]]
-        clean = [c["label"] for c in keep if not c["moves"]]
-        if keep:
-            found.append(f"{len(keep)} for `{t['id']}`" + (f" ({'; '.join(clean)} moving no reproduced figure)" if clean else ""))
-        else:
-            none.append(f"`{t['id']}`")
+        v = t.get("verdict", {})
+        kinds.setdefault(v.get("kind", "unreached"), []).append(t)
+    parts = []
+    if kinds.get("clean"):
+        parts.append("a candidate keeping every reproduced finding for " + ", ".join(
+            f"`{t['id']}` ({_best(t)})" for t in kinds["clean"]))
+    if kinds.get("costly"):
+        parts.append("only candidates that move a reproduced figure for " + ", ".join(
+            f"`{t['id']}` (fewest: {_best(t)})" for t in kinds["costly"]))
+    if kinds.get("loses jumps"):
+        parts.append("only candidates that lose a jump finding for " + ", ".join(f"`{t['id']}`" for t in kinds["loses jumps"]))
+    if kinds.get("unreached"):
+        parts.append("no single constant reaching " + ", ".join(f"`{t['id']}`" for t in kinds["unreached"]))
     text = (f"Explanation search ({len(explanation['targets'])} open numbers, each deck constant alone over its physical range, "
-            f"{explanation['runs']} runs): candidates that keep every jump finding: " + (", ".join(found) or "none"))
-    if none:
-        text += "; no single constant reaches " + ", ".join(none)
+            f"{explanation['runs']} runs): " + "; ".join(parts))
     if explanation.get("selection") != "all":
         text += " (`--explain all` searches every open number)"
     return text + ". Candidates, not corrections."
+
+
+def _best(target: dict) -> str:
+    v = target["verdict"]
+    found = v.get("found_by")
+    return v["best"] + (f", found for `{found}`" if found and found != target["id"] else "")

@@ -110,3 +110,88 @@ def test_a_changed_constant_lists_the_printed_figures_it_moves():
     moved = explain.moved_figures(deck, {"MD": deck["MD"] * 1.23})
     assert any(m.startswith("resonance.lens_kcd2000 129 -> ") for m in moved)
     assert explain.moved_figures(deck, {"PL": 9.0}) == []
+
+
+def test_a_jump_keeping_candidate_is_measured_for_the_other_targets(lens):
+    freq, bound = lens.results
+    (cand,) = freq.candidates
+    # the heavier lens (x 1.12) at KMC 10000: the cycloid's lens p-p, the other target of this search
+    assert set(cand.others) == {"pp.cycloidal.kmc10000.XD1"} and cand.others["pp.cycloidal.kmc10000.XD1"] > 0.0
+    effects = cand.effects(lens.by_id)
+    assert sum(len(v) for v in effects.values()) == 1
+    # the check's runs are measured again, not run again: the other target costs no run of its own here
+    assert lens.runs <= 2 * 4 + 2 + 3 * explain.REFINE_ROUNDS + 10 + 2
+
+
+def _result(target, deck_value, *candidates):
+    return explain.Result(target, deck_value, [], list(candidates), None)
+
+
+def _candidate(target, dim, value, measured, jumps=True, moved=(), others=None):
+    deck = {"PL": 15.0, "KDG": 1.0}
+    return explain.Candidate(target, _dims(dim)[0], value, {dim: value}, f"{dim} = {value:g}", measured, {dim: deck[dim]},
+                             jumps={f"jump.{i}": jumps for i in range(8)}, moved=list(moved), others=others or {})
+
+
+def test_the_verdict_reads_where_a_number_stands():
+    margin = tg.by_id("contact_min.cycloidal.kmc5000")
+    freq = tg.by_id("freq.cycloidal.kmc50000.lens_mode")
+    none = _result(margin, 5.965)
+    none.closest = ("KDG = 5", 1.2)
+    assert explain.verdict(none, {}).kind == "unreached" and "nearest: 1.2 lbf at KDG = 5" in explain.verdict(none, {}).text
+    lost = _result(margin, 5.965, _candidate(margin.id, "KDG", 4.0, 0.7, jumps=False))
+    assert explain.verdict(lost, {}).kind == "loses jumps"
+    costly = _candidate(margin.id, "KDG", 3.97, 0.7, moved=["a 1 -> 2", "b 1 -> 2"])
+    cheaper = _candidate(margin.id, "PL", 9.0, 0.7, moved=["a 1 -> 2"], others={freq.id: 126.9})
+    results = {margin.id: _result(margin, 5.965, costly, cheaper), freq.id: _result(freq, 126.9)}
+    v = explain.verdict(results[margin.id], results)
+    assert v.kind == "costly" and v.best is cheaper and "the fewest, 1, PL = 9" in v.text and "1 barely moves" in v.text
+    clean = _candidate(margin.id, "PL", 12.0, 0.7, others={freq.id: 121.0})
+    results[margin.id].candidates.append(clean)
+    v = explain.verdict(results[margin.id], results)
+    assert v.kind == "clean" and v.best is clean and "the deck has PL = 15, as Appendix C lists it" in v.text
+    assert "1 reaches the thesis (freq.cycloidal.kmc50000.lens_mode 126.9 -> 121)" in v.text
+
+
+def test_an_other_number_counts_as_nearer_farther_or_unchanged_against_the_deck():
+    freq = tg.by_id("freq.cycloidal.kmc50000.lens_mode")  # 120 Hz, reached by 115-125
+    assert explain._effect(freq, 126.9, 124.0) == "reaches"
+    assert explain._effect(freq, 126.9, 125.5) == "unchanged"  # within half the tolerance (2.5 Hz) of the deck's value
+    assert explain._effect(freq, 126.9, 114.0) == "nearer" and explain._effect(freq, 126.9, 130.0) == "farther"
+    assert explain._effect(freq, 126.9, None) == "farther"
+
+
+def test_the_joint_reading_finds_one_constant_wanted_at_different_values():
+    a, b = tg.by_id("pp.polynomial_a4listed.kmc10000.XD1"), tg.by_id("friction.residual_change_cf005_cf1")
+    ca = _candidate(a.id, "PL", 17.68, 0.0018, others={b.id: -30.0})
+    cb = _candidate(b.id, "PL", 7.56, -22.9, others={a.id: 0.0018})
+    search = explain.Search([_result(a, 0.002, ca), _result(b, -36.6, cb)], 5, 1e-6, 0, 0, 0.0)
+    joint = explain.joint(search)
+    assert joint["clean_values"] == {"PL": [(7.56, b.id), (17.68, a.id)]}
+    assert joint["most_reached"][0]["candidate"] == "PL = 7.56" and joint["most_reached"][0]["reaches"] == [a.id]
+
+
+def test_a_scan_value_that_reaches_the_target_is_a_candidate_itself(models):
+    # the cycloid's lens p-p at KMC 10000 meets the thesis's '< .0002 in' at the stiffest follower
+    # scanned, KCD = 5000 (.000195 in), with no crossing of the search's level (.000175) to refine
+    bound = tg.by_id("pp.cycloidal.kmc10000.XD1")
+    search = explain.search(models, [bound], points=2, dimensions=_dims("KCD"), probes=False)
+    (result,) = search.results
+    (cand,) = result.candidates
+    assert cand.value == 5000.0 and bound.reaches(cand.measured) and cand.measured < 0.0002
+    assert len(cand.jumps) == 8 and search.verdict(result).kind in ("clean", "costly", "loses jumps")
+
+
+def test_the_verdict_counts_a_value_another_target_found_that_reaches_this_one():
+    freq = tg.by_id("freq.cycloidal.kmc50000.lens_mode")
+    amp = tg.by_id("surface_error.amplification_1deg.a4listed")
+    costly = _candidate(freq.id, "KDG", 1.5, 120.0, moved=["freq.cycloidal.kmc10000.lens_mode 120 -> 111.6"])
+    clean = _candidate(amp.id, "PL", 9.75, 5.561, others={freq.id: 124.2})
+    results = {freq.id: _result(freq, 126.9, costly), amp.id: _result(amp, 5.676, clean)}
+    assert [s for _, _, s in explain.pooled(results[freq.id], results)] == [freq.id, amp.id]
+    v = explain.verdict(results[freq.id], results)
+    assert v.kind == "clean" and v.best is clean and v.source == amp.id
+    assert f"PL = 9.75 (found by the search of `{amp.id}`; 124.2 Hz here) reaches it" in v.text
+    # a value that misses this target is not pooled
+    clean.others[freq.id] = 126.0
+    assert explain.verdict(results[freq.id], results).kind == "costly"

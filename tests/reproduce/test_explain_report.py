@@ -55,7 +55,18 @@ def test_without_the_search_the_open_items_say_it_was_not_run():
     assert explain_report.blocks(None, cover, {})[0].startswith("The explanation search was not run")
 
 
-def test_the_headline_counts_candidates_that_keep_the_jump_findings(lens):
+def test_the_headline_gives_each_searched_number_its_verdict(lens):
     text = explain_report.headline(lens.to_dict())
-    assert "1 for `freq.cycloidal.kmc50000.lens_mode`" in text and "no single constant reaches `pp.cycloidal.kmc10000.XD1`" in text
+    freq, bound = lens.results
+    assert f"only candidates that move a reproduced figure for `freq.cycloidal.kmc50000.lens_mode` (fewest: {freq.candidates[0].label})" in text
+    assert "no single constant reaching `pp.cycloidal.kmc10000.XD1`" in text
     assert text.endswith("Candidates, not corrections.") and explain_report.headline(None) == ""
+
+
+def test_each_target_block_ends_with_its_verdict_and_the_section_with_the_joint_reading(lens):
+    items = _items()
+    cover = tg.coverage(items, {r.target.id for r in lens.results})
+    text = "\n\n".join(explain_report.blocks(lens, cover, {i.id: i for i in items}))
+    assert text.count("**Verdict: ") == 2 and "**Verdict: unexplained. No deck constant alone" in text
+    assert "| the other open numbers at it: reach / nearer / farther / unchanged |" in text
+    assert "Over the 2 numbers searched: " in text and "no constant alone reaches it: 1 (`pp.cycloidal.kmc10000.XD1`)" in text
