@@ -27,7 +27,7 @@ import numpy as np
 from mimic import ir
 from mimic.compile import compile_model
 from mimic.compile.interpret import evaluate, fault_message
-from mimic.errors import STOPPED, DeckError, Diagnostic, UsageError, closest, meant, stop_reason
+from mimic.errors import STOPPED, DeckError, Diagnostic, UsageError, checkpoint, closest, meant, stop_reason
 from mimic.integrate import integrate
 from mimic.integrate.methods import METHOD_NAMES
 from mimic.irwalk import expr_text, statement_reads
@@ -61,7 +61,9 @@ def loads(text: str, path: str = "<deck>", dialect: str | None = None, *, strict
     """Like :func:`load` for a deck given as text."""
     with bulk():
         deck, listing = parse_source(text, path, dialect)
+        checkpoint()  # --timeout between the stages (mimic.errors.stop_check)
         sorted_model = sort_deck(deck, strict=strict)
+        checkpoint()
         system = compile_model(sorted_model)
     return Model(deck=deck, sorted=sorted_model, system=system, listing=listing)
 
@@ -88,7 +90,8 @@ class Run:
     first use); ``events`` every switch the run made, ``(t, crossing index, old mode,
     new mode)`` with the crossings numbered as ``mimic check`` lists them; ``settings``
     what the run used (method, rtol, atol, dt, h, dtmax, dtmin, t_end); ``parameters``
-    the numbers in its label. In a notebook: a one-line ``repr``, ``_repr_html_``,
+    the numbers in its label; ``warnings`` what an ``ok`` run should not be trusted for
+    (a fixed step whose error estimate passed the tolerance, or that is unstable). In a notebook: a one-line ``repr``, ``_repr_html_``,
     :meth:`to_pandas` and :meth:`plot`.
     """
 
@@ -107,6 +110,7 @@ class Run:
     context: object = field(default=None, repr=False)  # the run's memory (DLY, logical control)
     settings: dict = field(default_factory=dict)  # what the run was asked for: rtol, atol, method, h, dt, ...
     label_names: tuple = ()  # the names in the label: PAR names, keyword names, anything that differs
+    warnings: list = field(default_factory=list)
     _values: dict | None = field(default=None, repr=False)
 
     # ----------------------------------------------------------------- notebook
@@ -325,6 +329,7 @@ class Model:
         progress: Callable | None = None,
         max_steps: int | None = None,
         engine: str = "auto",
+        strict: bool = False,
         **overrides,
     ) -> list[Run]:
         """Run the deck: one :class:`Run` per PAR set or keyword value (see module docstring).
@@ -337,7 +342,9 @@ class Model:
         ``times`` asks for output exactly at those times instead of every DT.
         ``max_steps`` caps each run's steps (a run that needs more fails, its output kept).
         ``engine``: ``"auto"`` (floats run by run below 32 runs, else one numpy batch),
-        ``"batch"`` or ``"scalar"`` (``mimic.integrate.integrate``).
+        ``"batch"`` or ``"scalar"`` (``mimic.integrate.integrate``). ``strict``: a run with a
+        warning (``Run.warnings``: a fixed step past its tolerance) fails instead, its
+        output kept.
         """
         if method not in METHOD_NAMES:
             hint = closest(str(method), list(METHOD_NAMES))
@@ -421,11 +428,14 @@ class Model:
                 context=res.context,
                 settings=settings[i],
                 label_names=tuple(varying),
+                warnings=list(res.warnings),
             )
             if not run.ok:
                 run.message = self._explain_fault(res)
                 if stop_reason(run.message):  # --timeout, Ctrl-C, max steps: the part done is kept
                     run.status = "stopped"
+            elif strict and run.warnings:
+                run.status, run.message = "failed", f"{run.warnings[0]} (an error with --strict)"
             runs.append(run)
         self._stop_at_nonfinite(runs)
         return Runs(runs)

@@ -123,7 +123,8 @@ def register(subparsers) -> None:
     options.add_solver(parser)
     parser.add_argument("--dt", type=options.number, help="output interval (default: the deck's DT); never the integration step")
     parser.add_argument("--quiet", action="store_true", help="print only the one-line summary per run")
-    parser.add_argument("--strict", action="store_true", help="refuse algebraic loops as MIMIC did (default: solve them by Newton)")
+    parser.add_argument("--strict", action="store_true", help="refuse algebraic loops as MIMIC did (default: solve them by "
+                        "Newton), and fail a fixed-step run whose error estimate passes the tolerance")
     parser.add_argument("--max-steps", type=options.whole(1), metavar="N",
                         help="stop a run after N integration steps (it fails, its output so far kept); default 1000000")
     parser.add_argument("--timeout", type=options.number, metavar="SECONDS",
@@ -195,13 +196,18 @@ class Watchdog:
         self.interrupted = False
 
     def __call__(self, *args) -> None:
+        self.check()
+        self.bar(*args)
+
+    def check(self) -> None:
+        """Raise :class:`~mimic.errors.RunStopped` once the time is out or Ctrl-C was pressed
+        (also while the deck compiles: :func:`mimic.errors.stop_check`)."""
         from mimic.errors import RunStopped
 
         if self.interrupted:
             raise RunStopped.interrupted()
         if self.deadline is not None and self.clock() > self.deadline:
             raise RunStopped.timeout(self.timeout)
-        self.bar(*args)
 
     def interrupt(self, signum=None, frame=None) -> None:
         """SIGINT: the first asks for a clean stop, the second raises KeyboardInterrupt."""
@@ -240,73 +246,12 @@ def simulate(model, overrides, args, progress, times=None):
 
     try:
         return model.simulate(**options.solver_keywords(args, model), dt=args.dt,
-                              progress=progress, times=times, max_steps=getattr(args, "max_steps", None), **overrides)
+                              progress=progress, times=times, max_steps=getattr(args, "max_steps", None),
+                              strict=bool(getattr(args, "strict", False)), **overrides)
     except RunError as exc:
         if not exc.partial:
             raise
         return list(exc.partial)
-
-
-def listed_constants(model, overrides) -> dict[str, float]:
-    """The CON values this invocation uses: the deck's, with single-valued overrides applied."""
-    constants = dict(model.constants)
-    for name, value in overrides.items():
-        if name in constants and not isinstance(value, list):
-            constants[name] = value
-    return constants
-
-
-def distinguishing_names(model, overrides) -> list[str]:
-    """The names whose values tell the runs apart: PAR names and swept overrides."""
-    names = list(model.parameter_names)
-    names += [n for n, v in overrides.items() if isinstance(v, list) and n not in names]
-    return names
-
-
-def printed_listing(model, data, table_columns, overrides, printer_plot: bool) -> str:
-    """Title cards, program constants, then each run's table (and printer plots)."""
-    from mimic.report import table
-
-    shown = distinguishing_names(model, overrides)
-    parts = [table.title_block(model.titles, model.path), "", table.constants_listing(listed_constants(model, overrides))]
-    for i, run in enumerate(data, start=1):
-        parts += ["", table.run_title(i, len(data), run, shown), table.run_table(run, table_columns, model.headings)]
-        if not run.ok:
-            parts.append(f"*** RUN {i} FAILED: {run.message}")
-        if printer_plot:
-            parts += ["", *printer_plots(model, run, i, len(data))]
-    return "\n".join(parts) + "\n"
-
-
-def csmp_listing(model, data, overrides) -> str:
-    """A CSMP deck's printed output (``mimic.report.csmp``), from its ``Listing``."""
-    from mimic.report import csmp
-
-    listing = model.listing
-    hidden = {"DT", "DTMAX", "DTMIN", *listing.generated}
-    constants = {n: v for n, v in listed_constants(model, overrides).items() if n not in hidden}
-    return csmp.listing(model.titles, listing.labels, constants, data, prints=listing.prints, plots=listing.plots,
-                        ranges=listing.ranges, prdel=listing.prdel, outdel=listing.outdel,
-                        shown=distinguishing_names(model, overrides), method=listing.method)
-
-
-def printer_plots(model, run, index: int, total: int) -> list[str]:
-    """One line-printer plot per PLO statement of ``run``, inside the STP window."""
-    from mimic.report.printer import printer_plot
-
-    window = model.plot_window
-    plots = []
-    for plot in model.plots:
-        x_name, *y_names = plot
-        rows = range(len(run.t))
-        if window is not None:
-            w = run.column(window[0])
-            rows = [k for k in rows if window[1] <= w[k] <= window[2]]
-        x = [run.column(x_name)[k] for k in rows]
-        ys = {name: [run.column(name)[k] for k in rows] for name in y_names}
-        title = f"PLO({', '.join(plot)})   RUN {index} OF {total}   {run.label}"
-        plots.append(printer_plot(x_name, x, ys, title=title) + "\n")
-    return plots
 
 
 def dense_plot_data(model, runs, overrides, args, needed):
@@ -431,7 +376,14 @@ def run_command(args) -> int:
         check_target(args.json)  # before the run, not after it
     with catching_interrupts(watchdog):
         folder = output_folder(args.out, deck.stem) if args.out else None
-        model = mimic.load(str(deck), dialect=args.dialect, strict=args.strict)
+        from mimic.errors import RunStopped, stop_check
+
+        try:
+            with stop_check(watchdog.check):
+                model = mimic.load(str(deck), dialect=args.dialect, strict=args.strict)
+        except RunStopped as stop:
+            print(f"mimic run: {stop} while the deck was compiled; nothing was run", file=sys.stderr)
+            return EXIT_INTERRUPTED if watchdog.interrupted else EXIT_RUN_FAILED
         model.check_overrides(overrides)
         options.solver_keywords(args, model)  # checked before the run, in words
         for warning in model.sorted.warnings:
@@ -460,6 +412,8 @@ def report_runs(args, model, runs, overrides, folder, watchdog) -> int:
     # The listing is printed without --out (it is the output), or when asked for; with
     # --out the files are the output and a line says what they hold.
     if not args.quiet and not to_stdout and (folder is None or args.table or args.printer_plot):
+        from mimic.report.listing import csmp_listing, printed_listing
+
         if model.listing is not None:  # a CSMP deck: CSMP's PRINT table, PRTPLT plots and RANGE
             out.write(csmp_listing(model, data, overrides))
         else:
@@ -483,6 +437,9 @@ def report_runs(args, model, runs, overrides, folder, watchdog) -> int:
         if wall > LONG_RUN_S:
             print(f"mimic run: {run.label}: {steps} steps in {wall:.1f} s ({steps / wall:,.0f} steps/s)", file=sys.stderr)
     failed = [run for run in data if not run.ok]
+    for run in data:
+        for warning in run.warnings if run.ok else ():
+            print(f"mimic run: {run.label}: warning: {warning}", file=sys.stderr)
     for run in failed:
         reached = f" (output up to T = {float(run.t[-1]):.6g} kept)" if len(run.t) else ""
         how = "stopped" if run.status == "stopped" else "failed"
