@@ -27,8 +27,8 @@ def register(subparsers) -> None:
     parser.add_argument("--no-sim", action="store_true", help="closed-form items only (no simulation)")
     parser.add_argument("--explain", default="default", metavar="WHICH",
                         help="the open numbers the explanation search scans the deck's constants for: 'default' (the "
-                             "cycloid's contact margin and its lens frequency at KMC 50000, ~200 runs), 'all' (the 18 "
-                             "open numbers, ~2200 runs), 'none', or item ids separated by commas (docs/reproduction.md)")
+                             "cycloid's contact margin and its lens frequency at KMC 50000, ~220 runs), 'all' (the 18 "
+                             "open numbers, ~2500 runs), 'none', or item ids separated by commas (docs/reproduction.md)")
     parser.add_argument("--explain-points", type=int, default=None, metavar="N",
                         help="values per deck constant in the explanation search (default 5; 0 skips the search)")
     parser.set_defaults(func=run)
