@@ -88,35 +88,65 @@ def model_for(deck: DeckSource):
     return model
 
 
-class Deadline:
-    """The batch engine's progress callback that stops the chunk's runs still going
-    ``seconds`` after it was made (each run of a chunk starts with the chunk)."""
+#: The Dask event topic of a chunk's part done (``{"chunk", "runs", "fraction"}``).
+PROGRESS_TOPIC = "mimic-sweep-progress"
+#: Seconds between two reports of a chunk's part done.
+REPORT_SECONDS = 2.0
 
-    def __init__(self, seconds: float):
-        self.seconds = seconds
-        self.end = time.monotonic() + seconds
 
-    def __call__(self, *args) -> None:
-        if time.monotonic() > self.end:
+class ChunkWatch:
+    """The engine's progress callback over one chunk, ``(t, t_end)`` (the slowest active
+    run's time and the end time; the runs of a chunk start together at T = 0):
+
+    * with ``timeout``, stops the chunk's runs still going ``timeout`` s after it was made;
+    * with ``report``, calls ``report(fraction)`` every :data:`REPORT_SECONDS`, the part of
+      the chunk done (t / t_end), so that the sweep's progress moves inside a long chunk.
+    """
+
+    def __init__(self, timeout: float | None = None, report=None, clock=time.monotonic):
+        self.timeout, self.report, self.clock = timeout, report, clock
+        began = clock()
+        self.end = None if timeout is None else began + timeout
+        self.next_report = began + REPORT_SECONDS
+
+    def __call__(self, t: float, t_end: float) -> None:
+        now = self.clock()
+        if self.end is not None and now > self.end:
             from mimic.errors import RunStopped
 
-            raise RunStopped.timeout(self.seconds)
+            raise RunStopped.timeout(self.timeout)
+        if self.report is not None and now >= self.next_report:
+            self.next_report = now + REPORT_SECONDS
+            self.report(min(max(t / t_end, 0.0), 1.0) if t_end > 0 else 0.0)
 
 
-def make_runs(settings: Settings, index):
-    """The runs ``index`` (integers) through the batch engine, and their CON/PAR values."""
+def worker_reporter(chunk: int, runs: int):
+    """``report(fraction)`` for a chunk run on a Dask worker (an event on
+    :data:`PROGRESS_TOPIC`, which the driver subscribes to), or None off a worker."""
+    try:
+        from distributed import get_worker
+
+        worker = get_worker()
+    except (ImportError, ValueError):  # not in a worker (this process, or no cluster extra)
+        return None
+    return lambda fraction: worker.log_event(PROGRESS_TOPIC, {"chunk": chunk, "runs": runs, "fraction": fraction})
+
+
+def make_runs(settings: Settings, index, report=None):
+    """The runs ``index`` (integers) through the batch engine, and their CON/PAR values;
+    ``report(fraction)`` is told the part done now and then (:class:`ChunkWatch`)."""
     with limits.raised(**asdict(settings.limits)):
         model = model_for(settings.deck)
         index = np.asarray(index, dtype=np.int64)
         values = settings.design.values_at(index)
-        return _simulated(model, settings, index, values), values
+        return _simulated(model, settings, index, values, report), values
 
 
-def _simulated(model, settings: Settings, index, values):
+def _simulated(model, settings: Settings, index, values, report=None):
     options = {k: v for k, v in (("rtol", settings.rtol), ("atol", settings.atol), ("dt", settings.dt),
                                  ("max_steps", settings.max_steps)) if v is not None}
-    if settings.timeout is not None:
-        options["progress"] = Deadline(settings.timeout)
+    if settings.timeout is not None or report is not None:
+        options["progress"] = ChunkWatch(settings.timeout, report)
     # Always the batch engine: a run's row must not depend on how many runs share its chunk
     # (the float engine, which "auto" takes below 32 runs, differs in the last digits).
     if index.size == 0:
@@ -145,16 +175,19 @@ def rows_of(settings: Settings, index, runs, values) -> dict[str, list]:
     return columns
 
 
-def chunk_rows(settings: Settings, index) -> dict[str, list]:
+def chunk_rows(settings: Settings, index, report=None) -> dict[str, list]:
     """The rows of the runs ``index`` (integers), computed in this process."""
-    runs, values = make_runs(settings, index)
+    runs, values = make_runs(settings, index, report)
     return rows_of(settings, index, runs, values)
 
 
-def run_chunk(job: ChunkJob) -> ChunkDone:
-    """Make, reduce and write one chunk (the task a worker runs)."""
+def run_chunk(job: ChunkJob, report=None) -> ChunkDone:
+    """Make, reduce and write one chunk (the task a worker runs). ``report(fraction)``:
+    the part done now and then; on a Dask worker, an event to the driver by default."""
     began = time.perf_counter()
-    columns = chunk_rows(job.settings, np.arange(job.start, job.stop))
+    if report is None:
+        report = worker_reporter(job.chunk, job.stop - job.start)
+    columns = chunk_rows(job.settings, np.arange(job.start, job.stop), report)
     failed = int(len(columns["ok"]) - np.count_nonzero(columns["ok"]))
     if job.folder is None:
         return ChunkDone(job.chunk, job.stop - job.start, failed, time.perf_counter() - began, columns)

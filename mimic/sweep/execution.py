@@ -12,10 +12,12 @@ leaves one file, and no run is lost or duplicated.
 from __future__ import annotations
 
 import contextlib
+import functools
 import logging
 import math
 import os
 import sys
+import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -24,7 +26,7 @@ import numpy as np
 
 from mimic.errors import MimicError, UsageError
 from mimic.sweep import dataset
-from mimic.sweep.chunks import ChunkDone, ChunkJob, Settings, model_for, run_chunk
+from mimic.sweep.chunks import PROGRESS_TOPIC, ChunkDone, ChunkJob, Settings, model_for, run_chunk
 from mimic.sweep.progress import SweepProgress
 
 MIN_CHUNK = 32  # the batch engine's smallest batch (fewer runs go one by one on floats)
@@ -236,7 +238,8 @@ def execute(settings: Settings, folder: str | Path, manifest: dict, *, client=No
         tally = Tally(bar, skipped)
         if c is None:
             for i in todo:
-                tally.add(run_chunk(job(i)))
+                j = job(i)
+                tally.add(run_chunk(j, functools.partial(tally.partial, i, j.stop - j.start)))
         else:
             _run_dask(c, todo, job, tally, n_workers, retries)
         bar.close()
@@ -245,15 +248,32 @@ def execute(settings: Settings, folder: str | Path, manifest: dict, *, client=No
 
 
 class Tally:
-    """Runs made and failed so far (counts, not a list: the driver stays flat in memory)."""
+    """Runs made and failed so far (counts, not a list: the driver stays flat in memory), and
+    the part done of the chunks under way (:meth:`partial`, from their reports, which may
+    come from another thread and after their chunk is done)."""
 
     def __init__(self, bar: SweepProgress, skipped: int):
         self.bar, self.skipped, self.made, self.failed = bar, skipped, 0, 0
+        self.running: dict[int, float] = {}  # chunk -> its runs times the part done
+        self.finished: set[int] = set()
+        self.lock = threading.Lock()
 
     def add(self, done: ChunkDone) -> None:
-        self.made += done.runs
-        self.failed += done.failed
-        self.bar.update(self.skipped + self.made)
+        with self.lock:
+            self.running.pop(done.chunk, None)
+            self.finished.add(done.chunk)
+            self.made += done.runs
+            self.failed += done.failed
+            self._draw()
+
+    def partial(self, chunk: int, runs: int, fraction: float) -> None:
+        with self.lock:
+            if chunk not in self.finished:
+                self.running[chunk] = runs * fraction
+                self._draw()
+
+    def _draw(self) -> None:
+        self.bar.update(self.skipped + self.made, sum(self.running.values()))
 
 
 def _run_dask(client, todo, job, tally: Tally, n_workers: int, retries: int) -> None:
@@ -269,25 +289,33 @@ def _run_dask(client, todo, job, tally: Tally, n_workers: int, retries: int) -> 
         chunk_of[future.key] = i
         return future
 
-    pending = as_completed()
-    for _ in range(in_flight(n_workers)):
-        i = next(todo, None)
-        if i is None:
-            break
-        pending.add(submit(i))
-    for future in pending:
-        i = chunk_of.pop(future.key)
-        if future.status != "finished":
-            error = future.exception()
+    def reported(event) -> None:  # the workers' chunk reports, on the client's event thread
+        message = event[1]
+        tally.partial(message["chunk"], message["runs"], message["fraction"])
+
+    client.subscribe_topic(PROGRESS_TOPIC, reported)
+    try:
+        pending = as_completed()
+        for _ in range(in_flight(n_workers)):
+            i = next(todo, None)
+            if i is None:
+                break
+            pending.add(submit(i))
+        for future in pending:
+            i = chunk_of.pop(future.key)
+            if future.status != "finished":
+                error = future.exception()
+                future.release()
+                attempts[i] = attempts.get(i, 0) + 1
+                if attempts[i] > retries:
+                    raise SweepFailed(f"chunk {i} failed {attempts[i]} times; the last error: {type(error).__name__}: "
+                                      f"{error} (the chunks written so far are kept: --resume continues)")
+                pending.add(submit(i))
+                continue
+            tally.add(future.result())
             future.release()
-            attempts[i] = attempts.get(i, 0) + 1
-            if attempts[i] > retries:
-                raise SweepFailed(f"chunk {i} failed {attempts[i]} times; the last error: {type(error).__name__}: {error} "
-                                  "(the chunks written so far are kept: --resume continues)")
-            pending.add(submit(i))
-            continue
-        tally.add(future.result())
-        future.release()
-        i = next(todo, None)
-        if i is not None:
-            pending.add(submit(i))
+            i = next(todo, None)
+            if i is not None:
+                pending.add(submit(i))
+    finally:
+        client.unsubscribe_topic(PROGRESS_TOPIC)

@@ -85,3 +85,44 @@ def test_max_steps_and_timeout_bound_each_run_of_a_chunk(tmp_path):
     columns = chunk_rows(settings, np.arange(3))
     assert time.monotonic() - began < 30
     assert columns["ok"][0] and columns["message"][1].startswith("stopped: the --timeout of 0.2 s ran out")
+
+
+class _Clock:
+    def __init__(self):
+        self.now = 0.0
+
+    def __call__(self):
+        return self.now
+
+
+def test_a_chunks_watch_reports_the_part_done_every_few_seconds_and_stops_it_at_its_timeout():
+    from mimic.errors import RunStopped
+    from mimic.sweep.chunks import REPORT_SECONDS, ChunkWatch
+
+    clock, said = _Clock(), []
+    watch = ChunkWatch(timeout=10 * REPORT_SECONDS, report=said.append, clock=clock)
+    for k in range(1, 10):
+        clock.now = k * REPORT_SECONDS / 2
+        watch(0.1 * k, 2.0)
+    assert said == pytest.approx([0.1, 0.2, 0.3, 0.4])  # at 1, 2, 3 and 4 report intervals
+    clock.now = 10.5 * REPORT_SECONDS
+    with pytest.raises(RunStopped):
+        watch(1.5, 2.0)
+
+
+def test_the_part_done_of_chunks_made_in_this_process_reaches_the_bar_and_a_late_report_is_dropped():
+    import io
+
+    from mimic.sweep.chunks import ChunkDone
+    from mimic.sweep.execution import Tally
+    from mimic.sweep.progress import SweepProgress
+
+    stream = io.StringIO()
+    tally = Tally(SweepProgress(200, stream=stream), 0)
+    tally.partial(0, 100, 0.5)
+    tally.partial(1, 100, 0.3)
+    assert tally.running == {0: 50.0, 1: 30.0}
+    tally.add(ChunkDone(0, 100, 0, 1.0))
+    tally.partial(0, 100, 0.9)  # a report that left the worker before its chunk ended
+    assert tally.running == {1: 30.0} and tally.made == 100
+    assert "100/200 runs (+30 under way)" in stream.getvalue()

@@ -154,3 +154,21 @@ def test_the_main_module_is_hidden_from_the_workers_only_while_the_cluster_runs(
     with execution.main_module_left_out():
         assert getattr(main, "__file__", None) is None and getattr(main, "__spec__", None) is None
     assert (getattr(main, "__file__", None), getattr(main, "__spec__", None)) == before
+
+
+def test_a_chunks_report_on_a_worker_reaches_the_driver(client):
+    """The part done of a chunk under way travels as a Dask event (chunks.worker_reporter)."""
+    from mimic.sweep.chunks import PROGRESS_TOPIC, worker_reporter
+
+    got = []
+    client.subscribe_topic(PROGRESS_TOPIC, lambda event: got.append(event[1]))
+    try:
+        assert client.submit(lambda: worker_reporter(3, 40) is not None and worker_reporter(3, 40)(0.25) is None,
+                             pure=False).result()
+        deadline = time.monotonic() + 30
+        while not got and time.monotonic() < deadline:
+            time.sleep(0.05)
+    finally:
+        client.unsubscribe_topic(PROGRESS_TOPIC)
+    assert len(got) == 1 and {k: got[0][k] for k in ("chunk", "runs", "fraction")} == {"chunk": 3, "runs": 40, "fraction": 0.25}
+    assert worker_reporter(3, 40) is None  # in the driver's own process: no worker

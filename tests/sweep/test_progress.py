@@ -44,3 +44,20 @@ def test_quiet_writes_nothing():
     bar.update(10)
     bar.close()
     assert stream.getvalue() == ""
+
+
+def test_the_runs_under_way_move_the_bar_the_rate_and_the_time_left_not_the_count_done():
+    text = render(0, 10000, elapsed=10.0, running=500.0)
+    assert "0/10,000 runs (+500 under way)" in text and "50 runs/s" in text and "3:10 left" in text
+    assert text.startswith("[" + "#" * 2 + " ")
+    assert "under way" not in render(10000, 10000, elapsed=10.0, running=0.0)
+
+
+def test_off_a_terminal_the_runs_under_way_count_toward_the_tenths():
+    stream, clock = io.StringIO(), Clock()
+    bar = SweepProgress(1000, stream=stream, clock=clock)
+    for running in (0.0, 50.0, 120.0, 250.0):  # one chunk of 1000 runs, a quarter done
+        clock.now += 2
+        bar.update(0, running)
+    assert [line.split("]")[1].split("  ")[0] for line in stream.getvalue().splitlines()] == [
+        " 0/1,000 runs", " 0/1,000 runs (+120 under way)", " 0/1,000 runs (+250 under way)"]
