@@ -19,7 +19,7 @@ from mimic import ir
 from mimic.errors import DeckError, did_you_mean
 from mimic.library import CONSTANTS, SPECIAL_NAMES
 from mimic.parse.codes import diagnostic
-from mimic.irwalk import expr_text, is_state_statement, reads, statement_expressions, statement_reads
+from mimic.irwalk import calls, expr_text, is_state_statement, reads, statement_expressions, statement_reads
 from mimic.sort import graph, loops, summary
 from mimic.sort.expand import expand_deck
 from mimic.sort.switches import SwitchFinder, logical_variables
@@ -47,8 +47,10 @@ def sort_deck(deck: ir.Deck, *, strict: bool = False) -> ir.SortedModel:
     assigns = _first_definitions(deck.assigns())  # a second definition is already an error
     algebraic = {a.target: a for a in assigns if not is_state_statement(a)}
     states = [a for a in assigns if is_state_statement(a)]
-    depends = {target: tuple(statement_reads(a)) for target, a in algebraic.items()}
-    components = graph.cycles(depends)
+    uses = {a.target: checker.reads_of(a) for a in assigns}
+    depends = {target: uses[target] for target in algebraic}
+    first_order, left = graph.stable_topological_order(depends)
+    components = graph.cycles(depends, left)
     if strict:
         checker.check_loops(depends, algebraic)
     if checker.errors:
@@ -60,9 +62,12 @@ def sort_deck(deck: ir.Deck, *, strict: bool = False) -> ir.SortedModel:
         members = loops.loop_order(component, tears, depends)
         loop_records.append(ir.Loop(k, tuple(members), tuple(tears), tuple(graph.one_cycle(component, depends))))
         checker.note_loop(loop_records[-1], algebraic)
-    merged, node_of = loops.condensed(depends, components)
+    if components:
+        merged, node_of = loops.condensed(depends, components)
+        nodes, _ = graph.stable_topological_order(merged)
+    else:  # the graph is its own condensation (reads are once each, none its own): sorted already
+        merged, node_of, nodes = depends, {n: n for n in depends}, first_order
     members_of = {node_of[r.statements[0]]: r.statements for r in loop_records}
-    nodes, _ = graph.stable_topological_order(merged)
     order = [m for node in nodes for m in members_of.get(node, (node,))]
     node_level = graph.levels(merged, nodes)
     level_of = {m: node_level[node_of[m]] for m in order}
@@ -90,7 +95,7 @@ def sort_deck(deck: ir.Deck, *, strict: bool = False) -> ir.SortedModel:
         levels=_level_groups(sources, order, level_of, {t: i for i, t in enumerate(algebraic)}),
         switches=tuple(finder.switches),
         crossings=tuple(finder.crossings),
-        uses={a.target: tuple(statement_reads(a)) for a in assigns},
+        uses=uses,
         warnings=tuple(checker.warnings),
         loops=tuple(loop_records),
         events=events,
@@ -176,6 +181,8 @@ class _Checker:
         self.path = deck.path
         self.errors: list = []
         self.warnings: list = []
+        self._reads: list = []  # statement_reads of each statement of the deck read
+        self._kept: dict = {}  # id of an expanded statement that reads as before -> its reads
 
     def _emit(self, code, message, line=0, column=0, card="", notes=()):
         d = diagnostic(code, message, line, column, card, tuple(notes), self.path)
@@ -213,16 +220,17 @@ class _Checker:
     def check_reads(self, definitions) -> None:
         variables = {n for n, (kind, _) in definitions.items() if kind != "table"} | {"T"} | set(CONSTANTS)
         tables = {n for n, (kind, _) in definitions.items() if kind == "table"}
-        read = {name for statement in self.deck.statements for name in statement_reads(statement)}
-        read |= {call.args[0].name for statement in self.deck.statements for call in _table_calls(statement)}
+        statements = self.deck.statements
+        reads_of = self._reads = [statement_reads(statement) for statement in statements]  # each statement walked once
+        tables_of = [_table_calls(statement) for statement in statements]
+        read = {name for names in reads_of for name in names}
+        read |= {call.args[0].name for table_calls in tables_of for call in table_calls}
         unused = [name for name in definitions if name not in read and name not in SPECIAL_NAMES]
-        for statement in self.deck.statements:
-            reported: set[str] = set()
-            for name in statement_reads(statement):
-                if name not in variables and name not in reported:
-                    reported.add(name)
+        for statement, names, table_calls in zip(statements, reads_of, tables_of):
+            for name in names:  # once each (statement_reads)
+                if name not in variables:
                     self._undefined(name, statement, variables, tables, unused)
-            for call in _table_calls(statement):
+            for call in table_calls:
                 table = call.args[0].name
                 if table not in tables:
                     hint = did_you_mean(table, sorted(tables), prefer=unused)
@@ -243,7 +251,9 @@ class _Checker:
     def expand(self, definitions) -> ir.Deck:
         """The deck with its library forms rewritten (:mod:`mimic.sort.expand`); the later
         checks see the expanded deck."""
-        deck, problems = expand_deck(self.deck, set(definitions))
+        deck, problems, rewritten = expand_deck(self.deck, set(definitions))
+        if len(self._reads) == len(rewritten):
+            self._kept = {id(s): names for s, names, new in zip(deck.statements, self._reads, rewritten) if not new}
         for statement, exc in problems:
             self._emit(
                 "no-derivative", str(exc),
@@ -252,6 +262,12 @@ class _Checker:
             )  # fmt: skip
         self.deck = deck
         return deck
+
+    def reads_of(self, statement) -> tuple[str, ...]:
+        """:func:`statement_reads` of a statement of the expanded deck (what the read check
+        found, for a statement the expansion left as it was)."""
+        kept = self._kept.get(id(statement))
+        return tuple(statement_reads(statement) if kept is None else kept)
 
     def _undefined(self, name, statement, variables, tables, unused) -> None:
         column = _column_of(statement, name)
@@ -359,8 +375,8 @@ def _table_calls(statement) -> list[ir.Call]:
     return [
         node
         for expr in statement_expressions(statement)
-        for node in ir.walk(expr)
-        if isinstance(node, ir.Call) and node.func == "FUN" and node.args and isinstance(node.args[0], ir.Name)
+        for node in calls(expr)
+        if node.func == "FUN" and node.args and isinstance(node.args[0], ir.Name)
     ]
 
 
