@@ -72,13 +72,16 @@ class Expander:
         problems = []
         statements = []
         rewritten = []
+        seen: set[int] = set()  # the operator nodes kept as parsed (a second sighting is copied)
         for s in self.deck.statements:
             self._rewrote = False
             try:
                 if isinstance(s, ir.Assign):
-                    s = dataclasses.replace(s, expr=self.expand(s.expr))
+                    if not self._as_parsed(s.expr, seen):
+                        s = dataclasses.replace(s, expr=self.expand(s.expr))
                 elif isinstance(s, ir.Fin):
-                    s = dataclasses.replace(s, limit=self.expand(s.limit))
+                    if not self._as_parsed(s.limit, seen):
+                        s = dataclasses.replace(s, limit=self.expand(s.limit))
                 elif isinstance(s, ir.When):  # its relation and reset values read library forms too
                     c = s.condition
                     condition = dataclasses.replace(c, left=self.expand(c.left), right=self.expand(c.right))
@@ -91,6 +94,37 @@ class Expander:
         return dataclasses.replace(self.deck, statements=tuple(statements)), problems, rewritten
 
     # ----------------------------------------------------------------- expansion
+    def _as_parsed(self, e: ir.Expr, seen: set[int]) -> bool:
+        """Whether :meth:`expand` would leave ``e`` as it is, so that the statement can keep
+        its parsed nodes instead of a copy: no library form, no library constant, and no
+        operator node met before (the CSMP front end may share a node between two places,
+        and a switch is found by its node's identity: a shared node is copied apart)."""
+        constants, stack = self.constants, [e]
+        while stack:
+            node = stack.pop()
+            kind = type(node)
+            if kind is ir.Name:
+                if node.name in constants:
+                    return False
+                continue
+            if kind is ir.Num:
+                continue
+            if id(node) in seen:
+                return False
+            seen.add(id(node))
+            if kind is ir.Binary or kind is ir.Compare:
+                stack.append(node.left)
+                stack.append(node.right)
+            elif kind is ir.Call:
+                if node.func in _LIBRARY_FORMS:
+                    return False
+                stack.extend(node.args)
+            elif kind is ir.Unary:
+                stack.append(node.operand)
+            else:  # a subclass: the general path
+                return False
+        return True
+
     def expand(self, e: ir.Expr) -> ir.Expr:
         """``e`` with every library form rewritten (fresh nodes where anything changed)."""
         if isinstance(e, ir.Name):
