@@ -51,6 +51,10 @@ class Transformer:
     """
 
     def transform(self, expr: ir.Expr):
+        kind = type(expr)
+        if kind is ir.Binary or kind is ir.Compare:  # the commonest operator node, inline
+            transform = self.transform
+            return getattr(self, kind.__name__, self.__default__)(expr, transform(expr.left), transform(expr.right))
         operands = ir.children(expr)
         results = tuple(map(self.transform, operands)) if operands else ()  # map: no generator per node
         return getattr(self, type(expr).__name__, self.__default__)(expr, *results)
@@ -131,12 +135,16 @@ def read_names(expr: ir.Expr, library=LIBRARY) -> list[ir.Name]:
     the CSMP front end passes its own, where AFGEN and NLFGEN do)."""
     found = []
     stack = [expr]
-    while stack:  # a loop, not a generator, and numbers skipped: the sort walks every statement
+    Name, Num, Binary, Compare = ir.Name, ir.Num, ir.Binary, ir.Compare
+    while stack:  # a loop, not a generator, the commonest shapes inline: the sort walks every statement
         node = stack.pop()
         kind = type(node)
-        if kind is ir.Name:
+        if kind is Name:
             found.append(node)
-        elif kind is not ir.Num:
+        elif kind is Binary or kind is Compare:
+            stack.append(node.right)
+            stack.append(node.left)
+        elif kind is not Num:
             stack.extend(reversed(_read_operands(node, library)))
     return found
 
@@ -150,13 +158,20 @@ def calls(expr: ir.Expr) -> list[ir.Call]:
     """Every call in an expression, in the order of the text (pre-order, as :func:`ir.walk`)."""
     found = []
     stack = [expr]
+    Name, Num, Binary, Compare, Call = ir.Name, ir.Num, ir.Binary, ir.Compare, ir.Call
     while stack:
         node = stack.pop()
         kind = type(node)
-        if kind is ir.Name or kind is ir.Num:
+        if kind is Name or kind is Num:
             continue
-        if kind is ir.Call:
+        if kind is Binary or kind is Compare:
+            stack.append(node.right)
+            stack.append(node.left)
+            continue
+        if kind is Call:
             found.append(node)
+            if not node.args:
+                continue
         stack.extend(reversed(ir.children(node)))
     return found
 
