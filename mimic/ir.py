@@ -12,6 +12,7 @@ Names are canonical: upper case, exactly as the grammar validated them
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Union
 
 
@@ -313,10 +314,26 @@ class Deck:
 
     # Convenience views, all derived from ``statements``.
     def assigns(self) -> tuple[Assign, ...]:
-        return tuple(s for s in self.statements if isinstance(s, Assign))
+        return self.of_type(Assign)
 
     def of_type(self, kind: type) -> tuple:
-        return tuple(s for s in self.statements if isinstance(s, kind))
+        """The statements that are a ``kind``, in deck order (one pass over the deck,
+        shared by every kind asked: the sort asks for about twenty)."""
+        groups = self._by_type
+        matching = [t for t in groups if issubclass(t, kind)]
+        if len(matching) == 1:
+            return groups[matching[0]]
+        if not matching:
+            return ()
+        return tuple(s for s in self.statements if isinstance(s, kind))  # several classes: deck order
+
+    @cached_property
+    def _by_type(self) -> dict[type, tuple]:
+        """The statements grouped by their exact class, each group in deck order."""
+        groups: dict[type, list] = {}
+        for s in self.statements:
+            groups.setdefault(type(s), []).append(s)
+        return {t: tuple(group) for t, group in groups.items()}
 
     @property
     def parameter_names(self) -> tuple[str, ...]:
