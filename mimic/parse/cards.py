@@ -98,6 +98,9 @@ def bad_character_diagnostics(lines, path: str) -> dict:
     """line -> the ``bad-character`` error of every line (a :class:`~mimic.parse.cards.RawCard`
     or a plain string) holding a character :func:`mimic.text.bad_character` refuses."""
     found = {}
+    texts = [line.text if isinstance(line, RawCard) else line for line in lines]
+    if bad_character("\n".join(texts)) is None:  # one search of the deck (no line holds a line end)
+        return found
     for number, line in enumerate(lines, start=1):
         text = line.text if isinstance(line, RawCard) else line
         bad = bad_character(text)

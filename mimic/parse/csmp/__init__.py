@@ -28,7 +28,7 @@ from mimic.parse.csmp.lines import Statement, read_statements
 from mimic.parse.csmp.lower import TIME, Lowering, unknown_function
 from mimic.parse.csmp.macros import Expander, Macro, check_definition
 from mimic.parse.csmp.syntax import AssignStmt, CsmpSyntaxError
-from mimic.text import split_lines
+from mimic.text import BYTE_ORDER_MARK, split_lines
 
 __all__ = ["read", "detect", "Listing", "CsmpSource", "KEYWORDS"]
 
@@ -104,7 +104,12 @@ _MIMIC_WORD = re.compile(r"^[^*/\r\n].*?\b(CON|PAR|CFN|FIN|OUT|PLO)[ \t]*\(|\bIN
 def detect(text: str) -> str | None:
     """'csmp' when the deck's words are CSMP's (INTGRL, TIMER, PARAMETER, ...) and none are
     MIMIC's (CON(, FIN(, INT( ...), 'mimic' for the opposite, None when it cannot tell."""
-    text = "\n".join(split_lines(text))  # '^' of the patterns: the start of every line, whatever its end
+    # '^' of the patterns: the start of every line, whatever its end (split_lines' lines
+    # joined by '\n'; without a '\r' that is the text less a byte-order mark and a last '\n')
+    if "\r" in text:
+        text = "\n".join(split_lines(text))
+    else:
+        text = text.removeprefix(BYTE_ORDER_MARK).removesuffix("\n")
     csmp = bool(_CSMP_WORD.search(text) or _INTGRL.search(text))
     mimic = bool(_MIMIC_WORD.search(text))
     if csmp and not mimic:
