@@ -154,6 +154,13 @@ class SwitchFinder:
         self.switches.append(ir.Switch(len(self.switches), func, site, statement, crossings))
 
     def _visit(self, expr: ir.Expr, statement: ir.Assign) -> None:
+        kind = type(expr)
+        if kind is ir.Name or kind is ir.Num:  # the commonest nodes: nothing to find
+            return
+        if kind is ir.Binary:
+            self._visit(expr.left, statement)
+            self._visit(expr.right, statement)
+            return
         if isinstance(expr, ir.Compare):
             crossing = self._crossing(ir.Binary("-", expr.left, expr.right, expr.loc))
             self._compare_crossing[id(expr)] = crossing
