@@ -310,6 +310,14 @@ class _Printer(Transformer):
         self.comma = "," if compact else ", "
         self.space = "" if compact else " "
 
+    def transform(self, expr: ir.Expr):
+        kind = type(expr)  # names and arithmetic, the commonest nodes, without the fold's lookup
+        if kind is ir.Name:
+            return expr.name, ATOM
+        if kind is ir.Binary:
+            return self.Binary(expr, self.transform(expr.left), self.transform(expr.right))
+        return Transformer.transform(self, expr)
+
     def Num(self, node: ir.Num, *_):
         text = node.text or literal(node.value)
         return text, SIGN if text.startswith(("-", "+")) else ATOM
