@@ -157,22 +157,23 @@ def reads(expr: ir.Expr) -> list[str]:
 def calls(expr: ir.Expr) -> list[ir.Call]:
     """Every call in an expression, in the order of the text (pre-order, as :func:`ir.walk`)."""
     found = []
-    stack = [expr]
     Name, Num, Binary, Compare, Call = ir.Name, ir.Num, ir.Binary, ir.Compare, ir.Call
-    while stack:
+    stack = [] if type(expr) is Name or type(expr) is Num else [expr]
+    while stack:  # only operator nodes are pushed: names and numbers hold no call
         node = stack.pop()
         kind = type(node)
-        if kind is Name or kind is Num:
-            continue
         if kind is Binary or kind is Compare:
-            stack.append(node.right)
-            stack.append(node.left)
+            right, left = node.right, node.left
+            if type(right) is not Name and type(right) is not Num:
+                stack.append(right)
+            if type(left) is not Name and type(left) is not Num:
+                stack.append(left)
             continue
         if kind is Call:
             found.append(node)
-            if not node.args:
-                continue
-        stack.extend(reversed(ir.children(node)))
+        for operand in reversed(ir.children(node)):
+            if type(operand) is not Name and type(operand) is not Num:
+                stack.append(operand)
     return found
 
 
