@@ -193,7 +193,9 @@ def statement_reads(statement: ir.Statement) -> list[str]:
     LCV first, then its expression; FIN's variable, then its limit; OUT and PLO their names;
     STP its variable; WHEN its condition, then each reset's state and expression."""
     if isinstance(statement, ir.Assign):
-        found = ([statement.lcv] if statement.lcv else []) + reads(statement.expr)
+        if not statement.lcv:
+            return reads(statement.expr)  # once each already
+        found = [statement.lcv] + reads(statement.expr)
     elif isinstance(statement, ir.Fin):
         found = [statement.variable] + reads(statement.limit)
     elif isinstance(statement, (ir.Out, ir.Plo)):
