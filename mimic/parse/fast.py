@@ -148,7 +148,9 @@ class _Parser:
         if kind == NAME and kinds[i + 1] != LPAR:  # the commonest operand, read here
             self.i = i + 1
             token = tokens[i]
-            left, left_kind, left_height = ir.Name(token[NAME].upper(), self.loc(token, NAME)), None, 1
+            pieces = self.pieces  # self.loc, inline for the commonest token
+            loc = ir.Loc(self.line, token.start(NAME) + 1) if pieces is None else pieces(token.start(NAME))
+            left, left_kind, left_height = ir.Name(token[NAME].upper(), loc), None, 1
         elif kind == NOT:
             if least > _NOT_LEVEL:
                 raise _NotOurs
