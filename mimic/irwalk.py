@@ -51,6 +51,10 @@ class Transformer:
     """
 
     def transform(self, expr: ir.Expr):
+        kind = type(expr)
+        if kind is ir.Binary or kind is ir.Compare:  # the commonest operator node, inline
+            transform = self.transform
+            return getattr(self, kind.__name__, self.__default__)(expr, transform(expr.left), transform(expr.right))
         operands = ir.children(expr)
         results = tuple(map(self.transform, operands)) if operands else ()  # map: no generator per node
         return getattr(self, type(expr).__name__, self.__default__)(expr, *results)
@@ -131,12 +135,16 @@ def read_names(expr: ir.Expr, library=LIBRARY) -> list[ir.Name]:
     the CSMP front end passes its own, where AFGEN and NLFGEN do)."""
     found = []
     stack = [expr]
-    while stack:  # a loop, not a generator, and numbers skipped: the sort walks every statement
+    Name, Num, Binary, Compare = ir.Name, ir.Num, ir.Binary, ir.Compare
+    while stack:  # a loop, not a generator, the commonest shapes inline: the sort walks every statement
         node = stack.pop()
         kind = type(node)
-        if kind is ir.Name:
+        if kind is Name:
             found.append(node)
-        elif kind is not ir.Num:
+        elif kind is Binary or kind is Compare:
+            stack.append(node.right)
+            stack.append(node.left)
+        elif kind is not Num:
             stack.extend(reversed(_read_operands(node, library)))
     return found
 
@@ -149,15 +157,23 @@ def reads(expr: ir.Expr) -> list[str]:
 def calls(expr: ir.Expr) -> list[ir.Call]:
     """Every call in an expression, in the order of the text (pre-order, as :func:`ir.walk`)."""
     found = []
-    stack = [expr]
-    while stack:
+    Name, Num, Binary, Compare, Call = ir.Name, ir.Num, ir.Binary, ir.Compare, ir.Call
+    stack = [] if type(expr) is Name or type(expr) is Num else [expr]
+    while stack:  # only operator nodes are pushed: names and numbers hold no call
         node = stack.pop()
         kind = type(node)
-        if kind is ir.Name or kind is ir.Num:
+        if kind is Binary or kind is Compare:
+            right, left = node.right, node.left
+            if type(right) is not Name and type(right) is not Num:
+                stack.append(right)
+            if type(left) is not Name and type(left) is not Num:
+                stack.append(left)
             continue
-        if kind is ir.Call:
+        if kind is Call:
             found.append(node)
-        stack.extend(reversed(ir.children(node)))
+        for operand in reversed(ir.children(node)):
+            if type(operand) is not Name and type(operand) is not Num:
+                stack.append(operand)
     return found
 
 
@@ -177,7 +193,9 @@ def statement_reads(statement: ir.Statement) -> list[str]:
     LCV first, then its expression; FIN's variable, then its limit; OUT and PLO their names;
     STP its variable; WHEN its condition, then each reset's state and expression."""
     if isinstance(statement, ir.Assign):
-        found = ([statement.lcv] if statement.lcv else []) + reads(statement.expr)
+        if not statement.lcv:
+            return reads(statement.expr)  # once each already
+        found = [statement.lcv] + reads(statement.expr)
     elif isinstance(statement, ir.Fin):
         found = [statement.variable] + reads(statement.limit)
     elif isinstance(statement, (ir.Out, ir.Plo)):
@@ -294,6 +312,14 @@ class _Printer(Transformer):
         self.dialect = dialect
         self.comma = "," if compact else ", "
         self.space = "" if compact else " "
+
+    def transform(self, expr: ir.Expr):
+        kind = type(expr)  # names and arithmetic, the commonest nodes, without the fold's lookup
+        if kind is ir.Name:
+            return expr.name, ATOM
+        if kind is ir.Binary:
+            return self.Binary(expr, self.transform(expr.left), self.transform(expr.right))
+        return Transformer.transform(self, expr)
 
     def Num(self, node: ir.Num, *_):
         text = node.text or literal(node.value)
