@@ -3,12 +3,12 @@
 For each class (every effect kind of the registry; missing terms of several shapes; the
 measurement chain; two effects at once; partial observation; null records; records with an
 effect no kind or term can express) the benchmark draws instances: a system of
-``benchmarks/families/systems.py`` (several per class, not only the thesis's decks), its
+``benchmarks/families/family_systems.py`` (several per class, not only the thesis's decks), its
 parameters and the effect's size from physical ranges, white noise of 0.5-5 % of each
 channel's standard deviation, 15 to 4000 samples (and at least 8 a period of the system's
 fastest motion: a record that resolves what it measures), uniform, jittered or random times, a fresh
 seed per instance. The truth is the system's equations written out by hand and integrated by
-``scipy.integrate.solve_ivp`` at rtol 1e-10 (``families/truth.py``), never by mimic's engine
+``scipy.integrate.solve_ivp`` at rtol 1e-10 (``families/family_truth.py``), never by mimic's engine
 or ``mimic synth``. The fit gets the plain deck and the noisy record.
 
 An instance is drawn again (up to 40 times) until its effect is identifiable: each checked
@@ -56,9 +56,9 @@ import numpy as np
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE / "families"))
 
-from classes import CLASSES, Draw, Expect, ExpectTerm  # noqa: E402
-from systems import RESOLUTION, SYSTEMS  # noqa: E402
-from truth import TruthError, evaluate  # noqa: E402
+from family_classes import CLASSES, Draw, Expect, ExpectTerm  # noqa: E402
+from family_systems import RESOLUTION, SYSTEMS  # noqa: E402
+from family_truth import TruthError, evaluate  # noqa: E402
 
 MIN_CHI = 100.0  # the effect's change of the record, root of its summed squares in noise units
 MIN_RMS = 1.5  # ... and its RMS in noise sigmas on some channel

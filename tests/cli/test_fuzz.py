@@ -245,8 +245,14 @@ def test_mutated_records_are_read_or_refused_with_a_located_error(tmp_path):
             continue
         read += 1
         values = [record.t, *record.channels.values()]
-        if not all(np.isfinite(v).all() for v in values) or not (np.diff(record.t) > 0).all():
+        # A NaN in a channel is a missing sample (an empty or NaN cell), counted and noted;
+        # the times and every value present must be finite, the times strictly increasing.
+        present = [record.t, *(v[~np.isnan(v)] for v in record.channels.values())]
+        if not all(np.isfinite(v).all() for v in present) or not (np.diff(record.t) > 0).all():
             failures.append(f"seed {seed} ({what}): a record with non-finite values or unordered time was accepted")
+        gaps = {n: k for n, k in record.missing().items() if k}
+        if gaps and not any(all(f"{n} {k}" in note for n, k in gaps.items()) for note in record.notes):
+            failures.append(f"seed {seed} ({what}): missing samples not noted with their counts: {gaps}")
         if not all(math.isclose(float(v[0]), float(v[0])) for v in values):
             failures.append(f"seed {seed}: bad first value")
     assert not failures, "\n".join(failures[:10])

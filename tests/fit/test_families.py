@@ -51,7 +51,7 @@ def test_a_drawn_instance_of_the_family_is_recovered_as_the_benchmark_judges(cls
 def test_the_by_hand_truth_of_a_quick_system_matches_mimics_own_run_of_its_deck():
     # the families' truths are independent of mimic's engine; the plain decks they hand the
     # fit must still be the same systems (else every verdict would judge a different deck)
-    from systems import SYSTEMS
+    from family_systems import SYSTEMS
 
     for name in ("oscillator", "pendulum", "lotka", "shaker"):
         system = SYSTEMS[name]

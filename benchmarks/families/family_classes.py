@@ -14,7 +14,7 @@ from typing import Callable
 
 import numpy as np
 
-from systems import SYSTEMS, TWO_PI, logu
+from family_systems import SYSTEMS, TWO_PI, logu
 
 
 @dataclass

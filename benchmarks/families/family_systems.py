@@ -3,7 +3,7 @@ the same physics written out by hand, with every effect the families inject (no 
 
 A system draws its parameters from physical ranges (:meth:`System.draw`), writes its plain
 deck (:meth:`System.deck`) and integrates its truth with effects ``fx`` (a dict: effect name
--> its parameters) by :func:`truth.integrate`. Effects follow the physics the fit's effect
+-> its parameters) by :func:`family_truth.integrate`. Effects follow the physics the fit's effect
 library documents (docs/architecture.md, 'The fit's effect library'), derived here again
 from the mechanics (a spring's mass lumped at its middle, a Rayleigh dissipation for the
 surge's modal damping, Reynolds' film, Kloss's linear motor), not copied from mimic's code.
@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from truth import TWO_PI, Switch, dzn, integrate
+from family_truth import TWO_PI, Switch, dzn, integrate
 
 SURGE_ZETA = 0.02  # the modal damping ratio the fit's grounded surge assumes (docs/architecture.md)
 RESOLUTION = 8  # samples a period of the fastest motion, at least
