@@ -87,19 +87,13 @@ def test_max_steps_and_timeout_bound_each_run_of_a_chunk(tmp_path):
     assert columns["ok"][0] and columns["message"][1].startswith("stopped: the --timeout of 0.2 s ran out")
 
 
-class _Clock:
-    def __init__(self):
-        self.now = 0.0
-
-    def __call__(self):
-        return self.now
-
-
 def test_a_chunks_watch_reports_the_part_done_every_few_seconds_and_stops_it_at_its_timeout():
     from mimic.errors import RunStopped
     from mimic.sweep.chunks import REPORT_SECONDS, ChunkWatch
 
-    clock, said = _Clock(), []
+    from test_progress import Clock  # a settable clock
+
+    clock, said = Clock(), []
     watch = ChunkWatch(timeout=10 * REPORT_SECONDS, report=said.append, clock=clock)
     for k in range(1, 10):
         clock.now = k * REPORT_SECONDS / 2
