@@ -120,6 +120,13 @@ def residual_spectrum(out: Path, points: list[tuple[float, float, float]], strok
     ax.set_xlabel("tau = lens period / return time")
     ax.set_ylabel("lens residual p-p (in)")
     ax.set_ylim(1e-6, 1)
+    # Plain labels at chosen taus: matplotlib's default labels every minor tick of a range
+    # this short as 3x10^-2, 4x10^-2 ..., which run into each other.
+    from matplotlib.ticker import FixedLocator, NullFormatter, StrMethodFormatter
+
+    ax.xaxis.set_major_locator(FixedLocator([0.02, 0.05, 0.1, 0.2, 0.5]))
+    ax.xaxis.set_major_formatter(StrMethodFormatter("{x:g}"))
+    ax.xaxis.set_minor_formatter(NullFormatter())
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=8)
     ax.set_title(f"Table 5: residual vibration after a {stroke:g} in cycloidal return (KMC = 50000)")
