@@ -13,6 +13,7 @@ import sys
 
 from mimic.cli import options
 from mimic.errors import DeckError
+from mimic.numbers import is_number
 
 EXIT_OK, EXIT_DECK = 0, 1
 
@@ -84,12 +85,6 @@ def _number(value) -> str:
     return "?" if value is None else literal(float(value))
 
 
-def _is_number(text: str) -> bool:
-    try:
-        float(text)
-    except ValueError:
-        return False
-    return True
 
 
 def _columns(items: list[str], width: int = 96, indent: str = "  ") -> list[str]:
@@ -121,7 +116,7 @@ def format_summary(summary: dict, warnings) -> str:
     out += ["", f"States ({len(summary['states'])})"]
     for s in summary["states"]:
         values = list(dict.fromkeys(_number(v) for v in s["initial_values"]))
-        initial = s["initial"] if _is_number(s["initial"]) else f"{s['initial']} = {' | '.join(values)}"
+        initial = s["initial"] if is_number(s["initial"]) else f"{s['initial']} = {' | '.join(values)}"
         gate = f"   [while {s['lcv']}]" if s["lcv"] else ""
         out.append(f"  {s['name']:<8} d/dT = {s['derivative']:<28} from {initial}{gate}   (line {s['line']})")
     levels = summary["levels"]

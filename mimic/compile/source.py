@@ -124,16 +124,25 @@ def rhs_function(plan: Plan, batch: bool) -> str:
         lines += [f"    g[{j}] = {c}" for j, c in enumerate(crossings)]
         lines.append("    return dy, g")
     else:
-        bound = "".join(f", {alias}={qualified}" for alias, qualified in sorted(w.local_functions.items()))
-        signature = f"def {name}(t, y, p, m, lam, ctx{', *' + bound if bound else ''}):"
-        lines = [signature, f'    """d/dT of the states and the crossing values ({doc})."""']
-        lines += _header(plan, batch, "    ")
-        lines.append("    try:")
-        lines += body
-        lines.append(f"        return {_tuple(derivs)}, {_tuple(crossings)}")
-        lines.append("    except _ARITH:  # x/0.0, log(0.0), exp overflow: NaN derivatives, a fault")
-        lines.append("        return _NAN_DY, _NAN_G")
+        lines = _guarded_function(plan, w, name, f"d/dT of the states and the crossing values ({doc}).", batch, body,
+                                  f"{_tuple(derivs)}, {_tuple(crossings)}", "_NAN_DY, _NAN_G", "NaN derivatives")
     return "\n".join(lines)
+
+
+def _guarded_function(plan: Plan, w, name: str, doc: str, batch: bool, body: list[str], returned: str,
+                      fault: str, fault_says: str) -> list[str]:
+    """``def name(t, y, p, m, lam, ctx, *, <the writer's local functions>)``: the docstring,
+    the unpacking header, ``body`` returning ``returned``; an arithmetic fault (x/0.0,
+    log(0.0), exp overflow) returns ``fault`` instead (the engine's sign of a fault)."""
+    bound = "".join(f", {alias}={qualified}" for alias, qualified in sorted(w.local_functions.items()))
+    lines = [f"def {name}(t, y, p, m, lam, ctx{', *' + bound if bound else ''}):", f'    """{doc}"""']
+    lines += _header(plan, batch, "    ")
+    lines.append("    try:")
+    lines += body
+    lines.append(f"        return {returned}")
+    lines.append(f"    except _ARITH:  # x/0.0, log(0.0), exp overflow: {fault_says}, a fault")
+    lines.append(f"        return {fault}")
+    return lines
 
 
 def _derivative_lines(plan: Plan, derivs: list[str]) -> list[str]:
@@ -246,16 +255,9 @@ def reset_function(plan: Plan, event) -> str:
     for i, target in assigned:  # a state reset twice takes the later value
         new[i] = target
     when = event.statement
-    bound = "".join(f", {alias}={qualified}" for alias, qualified in sorted(w.local_functions.items()))
-    lines = [f"def reset_{event.index}(t, y, p, m, lam, ctx{', *' + bound if bound else ''}):",
-             f'    """The states after the event of line {int(when.card.line)} (WHEN {deck_form(when.condition)})."""']
-    lines += _header(plan, False, "    ")
-    lines.append("    try:")
-    lines += body
-    lines.append(f"        return {_tuple(new)}")
-    lines.append("    except _ARITH:  # x/0.0, log(0.0), exp overflow: NaN states, a fault")
-    lines.append("        return _NAN_Y")
-    return "\n".join(lines)
+    doc = f"The states after the event of line {int(when.card.line)} (WHEN {deck_form(when.condition)})."
+    return "\n".join(_guarded_function(plan, w, f"reset_{event.index}", doc, False, body, _tuple(new), "_NAN_Y",
+                                       "NaN states"))
 
 
 def index_comments(plan: Plan) -> list[str]:

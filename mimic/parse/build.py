@@ -138,6 +138,25 @@ def _chain_kind(node) -> str | None:
     return kind if kind in CHAIN_OPERATORS else None
 
 
+def binary_expr(children, expr) -> ir.Expr:
+    """The IR of a Lark ``binary`` node of either dialect (``expr`` builds an operand).
+
+    ``**`` is right-associative real nesting; a chain A op B op C ... of ``+ -`` or ``* /``
+    (a flat sum of 1,000 terms, continued over 1,000 lines) is walked down its left spine
+    without recursion and regrouped by :func:`~mimic.parse.exprs.chain_expr`."""
+    left, op, right = children
+    if op.type not in CHAIN_OPERATORS:
+        left_expr = expr(left)
+        return ir.Binary(op.value, left_expr, expr(right), left_expr.loc)
+    items = [(op, right)]
+    while _chain_kind(left) == op.type:
+        left, inner_op, inner_right = left.children
+        items.append((inner_op, inner_right))
+    items.reverse()
+    first = expr(left)
+    return chain_expr(op.type, first, [(o.value, expr(r)) for o, r in items])
+
+
 def _tree_depth(tree) -> int:
     """The real nesting of a Lark tree, without recursion (a deep tree is what we guard
     against): a sum or product continued to the left (``A+B+C+...``, a left-deep tree as
@@ -297,19 +316,8 @@ class _Builder(Rules):
         exprs = tuple(self.expr(a) for a in args if a is not None)
         return ir.Call(func.value.upper(), exprs, _loc(self.line, func))
 
-    def _binary(self, children) -> ir.Binary:
-        left, op, right = children
-        if op.type not in CHAIN_OPERATORS:  # '**': right-associative, real nesting
-            left_expr = self.expr(left)
-            return ir.Binary(op.value, left_expr, self.expr(right), left_expr.loc)
-        # A chain A op B op C ...: walked down its left spine without recursion.
-        items = [(op, right)]
-        while _chain_kind(left) == op.type:
-            left, inner_op, inner_right = left.children
-            items.append((inner_op, inner_right))
-        items.reverse()
-        first = self.expr(left)
-        return chain_expr(op.type, first, [(o.value, self.expr(r)) for o, r in items])
+    def _binary(self, children) -> ir.Expr:
+        return binary_expr(children, self.expr)
 
     def _unary(self, children) -> ir.Unary:
         op, operand = children

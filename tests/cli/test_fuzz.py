@@ -137,17 +137,18 @@ DECK_SLICE = 100  # seeds a test: the slices spread over the suite's workers
 EXIT_CODES = (0, 1, 2, 3, 124)  # 124: --timeout stopped a run (its output kept)
 
 
-@pytest.mark.parametrize("first", range(0, DECK_BUDGET, DECK_SLICE))
-def test_mutated_decks_never_crash_check_or_run(first, tmp_path, monkeypatch):
+def check_and_run_mutations(tmp_path, monkeypatch, seeds, mutate, suffix):
+    """``mimic check`` and ``mimic run`` of the decks ``mutate(rng)`` gives for ``seeds``
+    (each ``(seed, rng)``): no exception, no traceback, exit codes of EXIT_CODES only, no
+    run reported ok with NaN outputs; the mutations reach both ends (some exit 0, some 1)."""
     import mimic.cli.run as run_module
 
     seen = RunsSeen(run_module.report_runs)
     monkeypatch.setattr(run_module, "report_runs", seen)
     failures, nan_seeds, codes = [], [], {}
-    for seed in range(first, min(first + DECK_SLICE, DECK_BUDGET)):
-        rng = random.Random(seed)
-        text, what = mutate_deck(rng)
-        path = tmp_path / f"fuzz{seed}.deck"
+    for seed, rng in seeds:
+        text, what = mutate(rng)
+        path = tmp_path / f"fuzz{seed}{suffix}"
         path.write_text(text, encoding="utf-8", errors="surrogateescape")
         for argv in (["check", str(path)], ["run", str(path), "--quiet", "--max-steps", MAX_STEPS, "--timeout", "2"]):
             try:
@@ -161,8 +162,14 @@ def test_mutated_decks_never_crash_check_or_run(first, tmp_path, monkeypatch):
             if argv[0] == "run" and seen.nan_in_ok_runs():
                 nan_seeds.append(seed)
     assert not failures, "\n".join(failures[:10])
-    assert codes.get(0, 0) > DECK_SLICE / 10 and codes.get(1, 0) > DECK_SLICE / 10  # the mutations reach both ends
+    assert codes.get(0, 0) > len(seeds) / 10 and codes.get(1, 0) > len(seeds) / 10
     assert not nan_seeds, f"runs reported ok with NaN outputs, seeds {nan_seeds}"
+
+
+@pytest.mark.parametrize("first", range(0, DECK_BUDGET, DECK_SLICE))
+def test_mutated_decks_never_crash_check_or_run(first, tmp_path, monkeypatch):
+    seeds = [(seed, random.Random(seed)) for seed in range(first, min(first + DECK_SLICE, DECK_BUDGET))]
+    check_and_run_mutations(tmp_path, monkeypatch, seeds, mutate_deck, ".deck")
 
 
 def record_text(rng: random.Random) -> str:
@@ -316,29 +323,8 @@ CSMP_SLICE = 75
 
 @pytest.mark.parametrize("first", range(0, CSMP_BUDGET, CSMP_SLICE))
 def test_mutated_csmp_decks_never_crash_check_or_run(first, tmp_path, monkeypatch):
-    import mimic.cli.run as run_module
-
-    seen = RunsSeen(run_module.report_runs)
-    monkeypatch.setattr(run_module, "report_runs", seen)
-    failures, nan_seeds, codes = [], [], {}
-    for seed in range(first, min(first + CSMP_SLICE, CSMP_BUDGET)):
-        text, what = mutate_csmp(random.Random(20_000 + seed))
-        path = tmp_path / f"fuzz{seed}.csmp"
-        path.write_text(text, encoding="utf-8", errors="surrogateescape")
-        for argv in (["check", str(path)], ["run", str(path), "--quiet", "--max-steps", MAX_STEPS, "--timeout", "2"]):
-            try:
-                code, output = run_cli(argv)
-            except Exception:  # noqa: BLE001 - exactly what the fuzz hunts
-                failures.append(f"seed {seed} ({what}) {argv[0]}: {traceback.format_exc(limit=3)}")
-                continue
-            codes[code] = codes.get(code, 0) + 1
-            if code not in EXIT_CODES or "Traceback" in output:
-                failures.append(f"seed {seed} ({what}) {argv[0]}: exit {code}: {output[-300:]}")
-            if argv[0] == "run" and seen.nan_in_ok_runs():
-                nan_seeds.append(seed)
-    assert not failures, "\n".join(failures[:10])
-    assert codes.get(0, 0) > CSMP_SLICE / 10 and codes.get(1, 0) > CSMP_SLICE / 10
-    assert not nan_seeds, f"runs reported ok with NaN outputs, seeds {nan_seeds}"
+    seeds = [(seed, random.Random(20_000 + seed)) for seed in range(first, min(first + CSMP_SLICE, CSMP_BUDGET))]
+    check_and_run_mutations(tmp_path, monkeypatch, seeds, mutate_csmp, ".csmp")
 
 
 # --------------------------------------------------------------------------- sweep SPECs and manifests

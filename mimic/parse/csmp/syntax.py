@@ -16,8 +16,8 @@ from pathlib import Path
 
 from mimic import ir, limits
 from mimic.parse import fast
-from mimic.parse.build import _chain_kind, _tree_depth
-from mimic.parse.exprs import CHAIN_OPERATORS, MAX_EXPRESSION_DEPTH, chain_expr
+from mimic.parse.build import _tree_depth, binary_expr
+from mimic.parse.exprs import MAX_EXPRESSION_DEPTH
 from mimic.parse.csmp.lines import Statement
 from mimic.parse.rules import Rules
 
@@ -282,19 +282,7 @@ class _Builder(Rules):
         return ir.Call(func.value.upper(), tuple(self.expr(a) for a in args if a is not None), self.loc(func))
 
     def _binary(self, children) -> ir.Expr:
-        left, op, right = children
-        if op.type not in CHAIN_OPERATORS:  # '**': right-associative, real nesting (depth-checked)
-            left_expr = self.expr(left)
-            return ir.Binary(op.value, left_expr, self.expr(right), left_expr.loc)
-        # A chain A op B op C ... (a flat sum of 1,000 terms, continued over 1,000 lines):
-        # walked down its left spine without recursion, regrouped as the MIMIC dialect does.
-        items = [(op, right)]
-        while _chain_kind(left) == op.type:
-            left, inner_op, inner_right = left.children
-            items.append((inner_op, inner_right))
-        items.reverse()
-        first = self.expr(left)
-        return chain_expr(op.type, first, [(o.value, self.expr(r)) for o, r in items])
+        return binary_expr(children, self.expr)
 
     def _unary(self, children) -> ir.Unary:
         op, operand = children
