@@ -55,6 +55,13 @@ RIVAL_SHARE = 0.2  # ... and at least this share of what the best-screened candi
 #: only their refits tell them apart (the criterion then decides).
 CLOSE_RIVAL = 0.8
 EXTRA_RIVALS = 2  # refitted beyond Options.n_full: close rivals, or any while no refit leaves only noise
+#: ... but a close rival is refitted after a refit that leaves only noise only where its own
+#: screen leaves at most this many times the noise: a rival that leaves a *weak* residual
+#: (a backlash at 86 % of a drive variation's screen, leaving 3 times the noise). A screen
+#: that leaves 6e4 times the noise (a surface error beside a cam drive's ripple, whose
+#: refined start explains all but the noise) cannot come near the noise by its refit
+#: (that refit, a 200-value scan and 12 iterations, was 60 % of the ripple case's time).
+RIVAL_REACH = 10.0
 HELDOUT_FACTOR = 2.0  # held-out chi-square must fall by this many units per added parameter
 AT_NOISE = signals.AT_NOISE  # weighted RSS per point below which a fit leaves only noise (white: 1)
 UNEXPLAINED = 2.0  # a residual RMS above this many noise sigmas is unexplained
@@ -565,7 +572,7 @@ def _refit_named(state: FitState, rnd: Round) -> None:
         if cand.screen < max(SCREEN_MIN, RIVAL_SHARE * leader):
             cand.note = "explains too little of the residual to refit"
             continue
-        if at_noise and cand.screen < CLOSE_RIVAL * leader:
+        if at_noise and (cand.screen < CLOSE_RIVAL * leader or rnd.rss0 * (1.0 - cand.screen) > RIVAL_REACH * AT_NOISE * rnd.n_points):
             cand.note = "not refitted: a stronger candidate already leaves only noise"
             continue
         if not state.room(len(e.param_names)):

@@ -56,6 +56,7 @@ class Problem:
     until: float | None = None  # the runs end here (a prefix of the record), else at FIN
     steps: int = 0  # the steps of the first run (the plain deck's), a measure of a run's cost
     parent: "Problem | None" = field(default=None, repr=False)  # a prefix's whole problem (counts its runs)
+    fine_delay: bool | None = None  # the delay's runs report a finer grid (:meth:`delay_grid`)
     _mask_cache: dict = field(default_factory=dict, repr=False)
 
     @property
@@ -89,46 +90,97 @@ class Problem:
             counted.calls += 1
             counted.runs += len(distinct)
             counted = counted.parent
-        times, at = self._run_times(chain)
-        try:
-            with np.errstate(all="ignore"):  # a trial value may blow the deck up: that run fails, no warning
-                runs = self.model.simulate(times=times, rtol=rtol if loose else self.rtol, atol=self.atol * (rtol / self.rtol if loose else 1.0),
-                                           method=self.method_at(loose), max_steps=self.max_steps,
-                                           engine=self.engine_for(alike), until=self.until, **kwargs)
-        except MimicError:
-            return [None] * len(param_sets)
-        if self.max_steps is None and all(run.ok for run in runs):
-            self.steps = max(int(run.stats.get("steps", 0)) for run in runs)
-            self.max_steps = max(STEP_FLOOR, STEP_FACTOR * self.steps)
-            self.explicit = not any(run.stats.get("method_switches") for run in runs)
-        if len(runs) == 1 and len(distinct) > 1:
-            runs = list(runs) * len(distinct)  # a deck whose parameters are all fixed runs once
-        runs = [runs[j] for j in which]
+        # a row read through a trigger delay reports the finer grid (where the record needs it)
+        delayed = [False] * len(distinct)
+        for ps, j in zip(param_sets, which):
+            delayed[j] = delayed[j] or any(e.spec.shifts_time and float(ps.get(n, e.spec.neutral)) != e.spec.neutral for n, e in chain.items())
+        settings = dict(rtol=rtol if loose else self.rtol, atol=self.atol * (rtol / self.rtol if loose else 1.0), method=self.method_at(loose),
+                        engine=self.engine_for(alike))
+        fine = self.delay_grid() if any(delayed) else False
+        groups = [[j for j in range(len(distinct)) if delayed[j] == flag] for flag in (False, True)] if fine else [list(range(len(distinct)))]
+        grids = [(self.t, None), self._fine_times()] if fine else [(self.t, None)]
+        runs: list = [None] * len(distinct)
+        for rows, (times, _) in zip(groups, grids):
+            if not rows:
+                continue
+            got = self._run_rows(times, {k: [v[j] for j in rows] if isinstance(v, list) else v for k, v in kwargs.items()}, settings)
+            if got is None:
+                return [None] * len(param_sets)
+            if len(got) == 1 and len(rows) > 1:
+                got = list(got) * len(rows)  # a deck whose parameters are all fixed runs once
+            for j, run in zip(rows, got):
+                runs[j] = (run, times)
+        if fine is None:  # the first delayed call: is the record's own grid fine enough?
+            fine = self._decide_delay_grid([runs[j][0] for j in range(len(distinct)) if delayed[j]])
+            if fine:
+                return self.simulate(param_sets, extra, rtol, alike)
         out: list[dict[str, np.ndarray] | None] = []
-        for run, ps in zip(runs, param_sets):
+        for (run, times), ps in zip((runs[j] for j in which), param_sets):
             if not run.ok or run.t.shape != times.shape:
                 out.append(None)
                 continue
             values = {c: np.array(run[c], dtype=float) for c in list(self.channels) + list(extra)}
             for n, e in chain.items():  # the sensor reads the model's channels through the chain
                 e.spec.measure(e, float(ps.get(n, e.spec.neutral)), times, values)
-            if at is not None:
-                values = {c: v[at] for c, v in values.items()}
+            if times.size != self.t.size:
+                values = {c: v[::DELAY_REFINE] for c, v in values.items()}
             if not all(np.all(np.isfinite(v)) for v in values.values()):
                 out.append(None)
                 continue
             out.append(values)
         return out
 
-    def _run_times(self, chain: dict) -> tuple[np.ndarray, np.ndarray | None]:
-        """The times the runs report: the record's, or with a trigger delay in the chain the
-        record's with :data:`DELAY_REFINE` - 1 more between each two samples (and the indices
-        of the record's among them). The delay reads the model between its samples (a
-        cubic spline, :class:`mimic.fit.kinds.TimeOffset`); on a sparse record's samples
-        alone the spline's own error was the residual (a pendulum at 8 samples a period:
-        52 noise sigmas after a delay fitted to 0.2 %)."""
-        if not any(e.spec.shifts_time for e in chain.values()) or self.t.size < 2:
-            return self.t, None
+    def _run_rows(self, times: np.ndarray, kwargs: dict, settings: dict):
+        """One ``Model.simulate`` call of the given rows' values at ``times`` (None if it fails)."""
+        try:
+            with np.errstate(all="ignore"):  # a trial value may blow the deck up: that run fails, no warning
+                runs = self.model.simulate(times=times, max_steps=self.max_steps, until=self.until, **settings, **kwargs)
+        except MimicError:
+            return None
+        if self.max_steps is None and all(run.ok for run in runs):
+            self.steps = max(int(run.stats.get("steps", 0)) for run in runs)
+            self.max_steps = max(STEP_FLOOR, STEP_FACTOR * self.steps)
+            self.explicit = not any(run.stats.get("method_switches") for run in runs)
+        return list(runs)
+
+    def delay_grid(self) -> bool | None:
+        """Whether the runs a trigger delay reads report the finer grid (:meth:`_fine_times`):
+        None until the first such call decides (:meth:`_decide_delay_grid`; a prefix asks
+        its whole problem)."""
+        return self.parent.delay_grid() if self.parent is not None and self.fine_delay is None else self.fine_delay
+
+    def _decide_delay_grid(self, runs) -> bool:
+        """The delay's cubic spline is read between the record's samples. Its error there,
+        estimated from the spline through every other sample at the samples between (its
+        error scales as the spacing's fourth power: a sixteenth of that on the record's own
+        grid), is compared with the noise: under a tenth of it on every channel, the
+        record's samples suffice (a dense record: no finer grid, whose output times cost
+        up to twice a run's time); else the runs report :data:`DELAY_REFINE` times as many
+        (a sparse record: a pendulum at 8 samples a period left 52 noise sigmas after a
+        delay fitted to 0.2 % on its own samples)."""
+        from scipy.interpolate import CubicSpline
+
+        fine = self.t.size < 8
+        for run in runs:
+            if fine or run is None or not run.ok or run.t.shape != self.t.shape:
+                continue
+            for c in self.channels:
+                v = np.asarray(run[c], dtype=float)
+                if not np.all(np.isfinite(v)):
+                    continue
+                half = CubicSpline(self.t[::2], v[::2])(self.t[1::2])
+                if float(np.max(np.abs(half - v[1::2]))) / 16.0 > 0.1 * self.sigma[c]:
+                    fine = True
+            break
+        target = self
+        while target is not None:
+            target.fine_delay = fine
+            target = target.parent
+        return fine
+
+    def _fine_times(self) -> tuple[np.ndarray, np.ndarray]:
+        """The record's times with :data:`DELAY_REFINE` - 1 more between each two samples
+        (and the indices of the record's among them)."""
         k = DELAY_REFINE
         fine = (self.t[:-1, None] + np.diff(self.t)[:, None] * (np.arange(k) / k)[None, :]).ravel()
         return np.append(fine, self.t[-1]), np.arange(0, k * (self.t.size - 1) + 1, k)

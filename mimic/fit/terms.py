@@ -422,7 +422,7 @@ def _trial(state, terms: list) -> tuple[object, object] | None:
         return None
     p = state.problem
     return Problem(trial, p.t, p.data, p.sigma, p.fit_mask, p.fixed, p.rtol, p.atol, chain=p.chain, method=p.method,
-                   max_steps=p.max_steps, explicit=p.explicit)
+                   max_steps=p.max_steps, explicit=p.explicit, fine_delay=p.fine_delay)
 
 
 def record_proposal(state) -> list[tuple[Term, float]]:

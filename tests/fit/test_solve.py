@@ -26,3 +26,27 @@ def test_runs_of_different_effects_on_a_switched_deck_go_one_by_one_and_a_scan_i
     switched, timed, smooth = problem(True, False), problem(True), problem()
     assert switched.engine_for(alike=False) == "scalar" and switched.engine_for(alike=True) == "auto"
     assert timed.engine_for(alike=False) == "auto" and smooth.engine_for(alike=False) == "auto"
+
+
+def test_a_trigger_delay_reads_a_finer_grid_only_where_the_records_own_samples_are_too_sparse():
+    from pathlib import Path
+
+    import mimic
+    from mimic.fit.effects import discover, find, working_model
+    from mimic.fit.structure import Structure
+
+    model = mimic.load(Path(__file__).parent / "decks" / "pendulum.deck")
+    struct = Structure(model.sorted)
+    delay = find(discover(struct, channels=("TH",)), "time_offset", "T")
+    deck = working_model(model, [delay], struct, delay.absent())
+    for n, fine in ((33, True), (801, False)):  # about 8 and 200 samples a period
+        t = np.linspace(0.0, 7.5, n)
+        truth = model.simulate(times=t + 0.05, rtol=1e-10, atol=1e-12)[0]["TH"]
+        problem = Problem(deck, t, {"TH": truth}, {"TH": 1e-4}, np.ones(n, bool), {}, 1e-10, 1e-12, chain=[delay])
+        plain = problem.simulate([delay.absent()])[0]
+        assert problem.fine_delay is None  # no delay read yet: the record's own grid
+        late = problem.simulate([{"TMO1D": 0.05}, delay.absent()])
+        assert problem.fine_delay is fine
+        inside = t + 0.05 <= t[-1]  # the samples the delay reads within the run
+        assert np.max(np.abs(late[0]["TH"] - truth)[inside]) < 1e-5  # a tenth of the noise
+        assert np.array_equal(late[1]["TH"], plain["TH"])
