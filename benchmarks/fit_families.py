@@ -173,7 +173,11 @@ def instance(cls: str, index: int, seed: int, cheap: bool = False) -> Instance:
             best = max(best, float(np.sqrt(np.mean(change**2))))
         if cls != "null" and (math.sqrt(chi2) < MIN_CHI or best < MIN_RMS):
             continue
-        if cls != "null" and not _identifiable(system, p, draw, t + delay, truth, channels, sigma):
+        try:
+            if cls != "null" and not _identifiable(system, p, draw, t + delay, truth, channels, sigma):
+                continue
+        except (TruthError, ValueError, FloatingPointError, OverflowError, ZeroDivisionError) as exc:
+            last = exc  # a moved parameter's truth failed: another draw
             continue
         data = {c: clean[c] + rng.normal(0.0, sigma[c], t.size) for c in channels}
         env = {k: np.asarray(v, dtype=float) for k, v in truth.items()}

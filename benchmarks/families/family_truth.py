@@ -10,7 +10,13 @@ side is smooth there; a switching function's zero ends the piece (located by sol
 event search) and the side flips. A switch whose two sides both push the state onto its
 surface slides on it (Filippov): the field is the convex combination of the two sides'
 that keeps the switching function at zero (a friction's stick phase), until the combination
-leaves [0, 1].
+leaves [0, 1]. A switch without a rate that fires again at the start of the piece its own
+flip began (a grazing touch: the state meets its surface tangentially, where the field is
+continuous: a contact's spring and damper push nothing at zero gap and zero closing speed, a
+dead zone's force is zero at its edges) keeps its side for :data:`DWELL` of the span with its
+event disarmed, and takes the side of its ``g``'s sign after it: flipping at once had
+ping-ponged at one time until :data:`MAX_PIECES` (a cam follower grazing its cam under a
+drive that slows under load).
 """
 
 from __future__ import annotations
@@ -25,6 +31,7 @@ from scipy.integrate import solve_ivp
 
 RTOL = 1e-10
 MAX_PIECES = 20000
+DWELL = 1e-6  # share of the span a grazing switch keeps its side, its event disarmed
 
 
 @dataclass
@@ -90,12 +97,15 @@ def integrate(rhs: Callable, x0: Sequence[float], t_eval: np.ndarray, t_end: flo
     out = np.full((t_eval.size, x.size), np.nan)
     t = t0
     pieces = 0
+    dwell: dict[int, float] = {}  # a grazing switch -> the time its event is armed again
     while t < t_end:
         pieces += 1
         if pieces > MAX_PIECES:
             raise TruthError(f"more than {MAX_PIECES} switchings before t = {t_end}")
         events, owners = [], []
         for j, sw in enumerate(switches):
+            if j in dwell:
+                continue
             if modes[j] == 0:
                 for edge, direction, leave in ((1.0, 1.0, 1), (0.0, -1.0, -1)):
                     def ev(tt, xx, j=j, edge=edge, modes=modes):
@@ -110,7 +120,8 @@ def integrate(rhs: Callable, x0: Sequence[float], t_eval: np.ndarray, t_end: flo
                 ev.terminal, ev.direction = True, -float(modes[j])
                 events.append(ev)
                 owners.append((j, -modes[j]))
-        sol = solve_ivp(lambda tt, xx: field(tt, xx, modes), (t, t_end), x, method="DOP853", rtol=rtol, atol=atol,
+        t_stop = min([t_end] + list(dwell.values()))
+        sol = solve_ivp(lambda tt, xx: field(tt, xx, modes), (t, t_stop), x, method="DOP853", rtol=rtol, atol=atol,
                         events=events or None, dense_output=True)
         if sol.status < 0:
             raise TruthError(f"solve_ivp failed at t = {sol.t[-1]:.6g}: {sol.message}")
@@ -124,12 +135,22 @@ def integrate(rhs: Callable, x0: Sequence[float], t_eval: np.ndarray, t_end: flo
             j, side = owners[k]
             x = np.array(sol.y_events[k][0], dtype=float)
             if t_hit <= t and pieces > 1 and modes[j] != 0:
+                if switches[j].rate is None:  # a grazing touch: keep this side, the event disarmed a while
+                    dwell[j] = t + DWELL * (t_end - t0)
+                    continue
                 t_hit = t  # an event at the piece's start: flip and go on
             t = t_hit
             new = side_of(j, t, x, modes, side) if modes[j] != 0 else side
             if new == 0 and switches[j].project is not None:
                 x = switches[j].project(x)
             modes = _with(modes, j, new)
+        elif t1 < t_end:  # a dwell ends: its switch takes the side its g is on
+            t, x = t1, np.array(sol.y[:, -1], dtype=float)
+            for j in [j for j, until in dwell.items() if until <= t1 * (1 + 1e-15)]:
+                del dwell[j]
+                g = switches[j].g(t, x)
+                if g != 0.0:
+                    modes = _with(modes, j, 1 if g > 0 else -1)
         else:
             t = t1
             break

@@ -82,3 +82,26 @@ def test_the_judge_refuses_an_extra_effect_and_a_wrong_size():
     assert not ff.judge(inst, wrong)["ok"]
     extra = {**clean, "effects": clean["effects"] + [{"kind": "sensor_offset", "target": channels[0], "params": {"offset": 0.1}}]}
     assert not ff.judge(inst, extra)["ok"]
+
+
+def test_the_by_hand_truth_passes_a_grazing_contact_without_ping_ponging_at_one_time():
+    # a jumping follower that grazes its cam under a drive that slows under load (a drive
+    # motor's draw of seed 91): flipping the contact's side at once had ping-ponged at one
+    # time until the truth gave up (more than 20000 switchings); a grazing switch keeps its
+    # side for a moment instead, and the truth does not depend on that moment's length
+    import family_truth
+    from family_systems import SYSTEMS
+
+    p = {"MC": 0.012253716877621033, "KMC": 2139.245674213318, "DMC": 0.669234320365248, "VM": 5.022904045566673,
+         "MD": 0.005, "KCD": 4921.390452602897, "DCD": 2.2367104348049263, "KDG": 1.1225253500908638,
+         "PL": 0.7484669859733901, "H": 1.0, "WP": 6.283185307179586, "TFIN": 0.4}
+    fx = {"motor": {"compliance": 0.0249914891223617, "slip_time": 0.006085262080505135, "torque": 0.0}}
+    t = np.linspace(0.0, 0.4, 401)
+    xd = SYSTEMS["camjump"].run(p, fx, t)["XD"]
+    dwell = family_truth.DWELL
+    try:
+        family_truth.DWELL = dwell / 100
+        finer = SYSTEMS["camjump"].run(p, fx, t)["XD"]
+    finally:
+        family_truth.DWELL = dwell
+    assert np.max(np.abs(xd - finer)) < 1e-9 * np.ptp(xd)
