@@ -387,6 +387,9 @@ SPARSE_REFIT = 6
 #: stages (the first quarter, the first half, the whole record).
 STAGED_SAMPLES = 60
 HORIZONS = (0.25, 0.5, 1.0)
+#: ... where the deck's run is off by more than this share of the record's standard
+#: deviation on some channel (:func:`_far`).
+FAR_SHARE = 0.2
 
 
 def _term_effects(found: list[tuple[Term, float]], taken: set[str]) -> list[tuple[object, float]]:
@@ -654,7 +657,7 @@ def group_candidate(state, rnd) -> list:
     if limit < 1:
         return []
     state.say(f"round {rnd.number}: looking for missing terms")
-    horizons = HORIZONS if int(state.fit_mask.sum()) >= STAGED_SAMPLES else (1.0,)
+    horizons = HORIZONS if int(state.fit_mask.sum()) >= STAGED_SAMPLES and _far(state, rnd) else (1.0,)
     out: list = []
     seen: list = []
 
@@ -677,5 +680,41 @@ def group_candidate(state, rnd) -> list:
     # then the pursuit on the true cost), each only while the earlier leave more than noise
     if confirm(record_proposal(state)[:limit]):
         return out
+    if _named_wins(rnd, out):
+        return out
     sensitivity_proposals(state, rnd, limit, lambda: not any(c.significant and rnd.at_noise(c.solution.rss) for c in out), confirm)
     return out
+
+
+def _far(state, rnd) -> bool:
+    """Whether the deck's run is far from the record: the round's residual RMS above
+    :data:`FAR_SHARE` of the record's own standard deviation on some channel (a phase that
+    drifts within the record, where the whole record's cost has a narrow basin and the
+    refit's horizon is lengthened in stages). Near the record (a cam deck's residual 3 % of
+    its follower's travel) the linearisation holds over the whole record: one refit, a
+    third of the staged work."""
+    for c, r in rnd.residual.items():
+        data = state.problem.data[c]
+        present = np.isfinite(data) & np.isfinite(r)
+        if present.sum() > 1 and signal_rms(r[present]) > FAR_SHARE * float(np.std(data[present])):
+            return True
+    return False
+
+
+def _named_wins(rnd, out) -> bool:
+    """Whether a physical named effect of the round is significant and ahead of every term
+    group confirmed so far (information criterion with the groups' margin): the record's
+    own states' terms lost to it, so the sensitivity search (one batched run a direction
+    and a pursuit on the true cost, the costliest stage of a round: 270 of a cam record's
+    400 s) is left to the next round, which looks at what that effect leaves. A
+    measurement-chain effect never stands in for physics, so it does not stop the search
+    (a partial record's offset beside an unmeasured compartment's flux)."""
+    from mimic.fit.loop import choose
+
+    named = [c for c in rnd.significant() if not c.group and not any(m.spec.measurement for m in c.members)]
+    best = choose(named)
+    if best is None:
+        return False
+    rivals = [c for c in out if c.significant]
+    n = max([best.n_eff] + [c.n_eff for c in rivals])
+    return all(best.criterion(n) < c.criterion(n) for c in rivals)
