@@ -25,34 +25,43 @@ from mimic.sort import graph
 
 
 def tear_variables(component: list, depends: dict) -> list:
-    """A small set of members whose removal leaves the loop acyclic, in source order."""
+    """A small set of members whose removal leaves the loop acyclic, in source order.
+
+    Linear in the loop's edges per tear: each member keeps its inputs and users among the
+    members not yet removed, and a removal rechecks only its neighbours.
+    """
     rank = {n: i for i, n in enumerate(component)}
+    inputs = {n: {d for d in depends[n] if d in rank} for n in component}
+    users: dict = {n: set() for n in component}
+    for n, found in inputs.items():
+        for d in found:
+            users[d].add(n)
     remaining = set(component)
+
+    def remove(node) -> set:
+        remaining.discard(node)
+        for d in inputs[node]:
+            users[d].discard(node)
+        for u in users[node]:
+            inputs[u].discard(node)
+        return (inputs[node] | users[node]) - {node}
+
     tears: list = []
+    check = set(component)
     while True:
-        changed = True
-        while changed:
-            changed = False
-            for node in sorted(remaining, key=rank.__getitem__):
-                inputs = [d for d in depends[node] if d in remaining]
-                users = [u for u in remaining if node in depends[u]]
-                if not inputs or not users:
-                    remaining.discard(node)
-                    changed = True
+        while check:  # step 1: the core of the loop (every member has an input and a user in it)
+            node = check.pop()
+            if node in remaining and (not inputs[node] or not users[node]):
+                check |= remove(node)
         if not remaining:
             return sorted(tears, key=rank.__getitem__)
-        own = [n for n in remaining if n in depends[n]]
+        own = [n for n in remaining if n in inputs[n]]
         if own:
             pick = min(own, key=rank.__getitem__)
         else:
-            def weight(n):
-                inputs = sum(d in remaining for d in set(depends[n]))
-                users = sum(n in depends[u] for u in remaining)
-                return (inputs * users, -rank[n])
-
-            pick = max(remaining, key=weight)
+            pick = max(remaining, key=lambda n: (len(inputs[n]) * len(users[n]), -rank[n]))
         tears.append(pick)
-        remaining.discard(pick)
+        check = remove(pick)
 
 
 def loop_order(component: list, tears: list, depends: dict) -> list:

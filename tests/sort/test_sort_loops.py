@@ -67,3 +67,27 @@ def test_a_loop_is_a_warning_saying_it_will_be_solved_and_strict_refuses_it():
     with pytest.raises(DeckError) as info:
         sort_deck(parse_deck(text), strict=True)
     assert [d.code for d in info.value.errors] == ["algebraic-loop"]
+
+
+def test_random_loops_are_cut_by_their_tears():
+    import random
+
+    rng = random.Random(7)
+    for _ in range(300):
+        n = rng.randint(1, 30)
+        component = [f"N{i}" for i in range(n)]
+        deps = {c: tuple(rng.sample(component + ["X"], rng.randint(1, min(4, n + 1)))) for c in component}
+        tears = tear_variables(component, deps)
+        assert tears == sorted(tears, key=component.index)
+        assert sorted(loop_order(component, tears, deps)) == sorted(component)  # asserts the tears cut every cycle
+
+
+def test_a_loop_of_thousands_of_statements_is_torn():
+    # a ring with chords: the reduction rechecks only a removed statement's neighbours
+    # (it rescanned the whole loop per removal, ~30 s at 800 statements)
+    n = 3000
+    component = [f"N{i}" for i in range(n)]
+    deps = {component[i]: (component[i - 1], component[(7 * i + 3) % n]) for i in range(n)}
+    tears = tear_variables(component, deps)
+    assert 0 < len(tears) < n
+    assert len(loop_order(component, tears, deps)) == n
