@@ -110,10 +110,21 @@ class Problem:
                 got = list(got) * len(rows)  # a deck whose parameters are all fixed runs once
             for j, run in zip(rows, got):
                 runs[j] = (run, times)
-        if fine is None:  # the first delayed call: is the record's own grid fine enough?
-            fine = self._decide_delay_grid([runs[j][0] for j in range(len(distinct)) if delayed[j]])
-            if fine:
-                return self.simulate(param_sets, extra, rtol, alike)
+        if self.delay_grid() is None and any(e.spec.shifts_time for e in chain.values()):
+            # the first call (the plain deck's run) decides whether the record's own grid is
+            # fine enough for a delay's spline; a first call that reads a delay already runs
+            # those rows again on the finer grid
+            self._decide_delay_grid([run for run, _ in runs])
+            again = [j for j in range(len(distinct)) if delayed[j]] if self.fine_delay else []
+            if again:
+                times = self._fine_times()[0]
+                got = self._run_rows(times, {k: [v[j] for j in again] if isinstance(v, list) else v for k, v in kwargs.items()}, settings)
+                if got is None:
+                    return [None] * len(param_sets)
+                if len(got) == 1 and len(again) > 1:
+                    got = list(got) * len(again)
+                for j, run in zip(again, got):
+                    runs[j] = (run, times)
         out: list[dict[str, np.ndarray] | None] = []
         for (run, times), ps in zip((runs[j] for j in which), param_sets):
             if not run.ok or run.t.shape != times.shape:
@@ -145,11 +156,11 @@ class Problem:
 
     def delay_grid(self) -> bool | None:
         """Whether the runs a trigger delay reads report the finer grid (:meth:`_fine_times`):
-        None until the first such call decides (:meth:`_decide_delay_grid`; a prefix asks
-        its whole problem)."""
+        None until the first call with a delay in the chain decides from its runs
+        (:meth:`_decide_delay_grid`; a prefix asks its whole problem)."""
         return self.parent.delay_grid() if self.parent is not None and self.fine_delay is None else self.fine_delay
 
-    def _decide_delay_grid(self, runs) -> bool:
+    def _decide_delay_grid(self, runs) -> bool | None:
         """The delay's cubic spline is read between the record's samples. Its error there,
         estimated from the spline through every other sample at the samples between (its
         error scales as the spacing's fourth power: a sixteenth of that on the record's own
@@ -160,10 +171,11 @@ class Problem:
         delay fitted to 0.2 % on its own samples)."""
         from scipy.interpolate import CubicSpline
 
-        fine = self.t.size < 8
+        fine = True if self.t.size < 8 else None
         for run in runs:
-            if fine or run is None or not run.ok or run.t.shape != self.t.shape:
+            if fine is not None or run is None or not run.ok or run.t.shape != self.t.shape:
                 continue
+            fine = False
             for c in self.channels:
                 v = np.asarray(run[c], dtype=float)
                 if not np.all(np.isfinite(v)):
@@ -171,7 +183,8 @@ class Problem:
                 half = CubicSpline(self.t[::2], v[::2])(self.t[1::2])
                 if float(np.max(np.abs(half - v[1::2]))) / 16.0 > 0.1 * self.sigma[c]:
                     fine = True
-            break
+        if fine is None:  # no run to read: decided by a later call
+            return None
         target = self
         while target is not None:
             target.fine_delay = fine

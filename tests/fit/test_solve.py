@@ -43,10 +43,12 @@ def test_a_trigger_delay_reads_a_finer_grid_only_where_the_records_own_samples_a
         t = np.linspace(0.0, 7.5, n)
         truth = model.simulate(times=t + 0.05, rtol=1e-10, atol=1e-12)[0]["TH"]
         problem = Problem(deck, t, {"TH": truth}, {"TH": 1e-4}, np.ones(n, bool), {}, 1e-10, 1e-12, chain=[delay])
-        plain = problem.simulate([delay.absent()])[0]
-        assert problem.fine_delay is None  # no delay read yet: the record's own grid
-        late = problem.simulate([{"TMO1D": 0.05}, delay.absent()])
+        assert problem.fine_delay is None
+        plain = problem.simulate([delay.absent()])[0]  # the first run decides
         assert problem.fine_delay is fine
+        late = problem.simulate([{"TMO1D": 0.05}, delay.absent()])
         inside = t + 0.05 <= t[-1]  # the samples the delay reads within the run
         assert np.max(np.abs(late[0]["TH"] - truth)[inside]) < 1e-5  # a tenth of the noise
         assert np.array_equal(late[1]["TH"], plain["TH"])
+        first = Problem(deck, t, {"TH": truth}, {"TH": 1e-4}, np.ones(n, bool), {}, 1e-10, 1e-12, chain=[delay])
+        assert np.array_equal(first.simulate([{"TMO1D": 0.05}])[0]["TH"], late[0]["TH"])  # a first call that reads the delay
