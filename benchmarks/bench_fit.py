@@ -4,7 +4,7 @@ Cases (``--case NAME``, repeatable; default all):
 
 * ``surface`` — the thesis polynomial deck (Gunzelmann 1982, App. C) with the App. F surface
   error (0.001 in at 161.5676 rad/in, eq. 76), XD at 10 kHz over 0.4 s, noise 1e-5 in; target
-  120 s;
+  60 s (issue 22);
 * ``ripple`` — the cycloidal deck (App. D), KMC 10000, a drive ripple a little above the
   photoreceptor's resonance (32 Hz, 1e-3), XD at 10 kHz, noise 2e-5 in: the global search
   must land on the forcing; target 60 s;
@@ -13,7 +13,7 @@ Cases (``--case NAME``, repeatable; default all):
 * ``pendulum`` — a pendulum deck without drag against a record with quadratic drag; target 60 s;
 * ``two`` — two effects in one record (issue 11, point 4): the polynomial deck with its lens
   friction (CF = 1, App. C) and the App. F surface error, XD at 2 kHz, noise 1e-5 in, fitted
-  with the frictionless deck (CF = 0), up to three effects: both should be found; target 120 s;
+  with the frictionless deck (CF = 0), up to three effects: both should be found; target 60 s (issue 22);
 * ``two_cam`` — the record of tests/fit/test_two_effects.py at 2 kHz: a surface error and
   follower friction on the test cam-follower deck; target 60 s;
 * ``knock`` — the out-of-library control of tests/fit/test_constancy.py: a force pulse the
@@ -67,7 +67,7 @@ def case_surface():
     t, data, _ = synthesize(model, [parse_effect("surface_error:target=DCF,amplitude=1e-3,wavenumber=161.5676,phase=0")], ["XD"], 10000.0, noise=1e-5, seed=1, overrides=run)
     start = time.perf_counter()
     result = fit(model, Record("bench.csv", t, data), run, Options(max_effects=2))
-    return result, time.perf_counter() - start, 120.0, "surface_error amplitude 1e-3, wavenumber 161.5676"
+    return result, time.perf_counter() - start, 60.0, "surface_error amplitude 1e-3, wavenumber 161.5676"
 
 
 def case_ripple():
@@ -125,7 +125,7 @@ def case_two():
     start = time.perf_counter()
     result = fit(model, Record("bench.csv", t, data), {"KMC": 10000.0, "CF": 0.0}, Options(max_effects=3))
     force = float(model.constants["MD"]) * float(model.constants["G"]) * truth["CF"]
-    return result, time.perf_counter() - start, 120.0, f"surface_error amplitude 1e-3, wavenumber 161.5676; lens friction {force:.4g} lbf (CF 1)"
+    return result, time.perf_counter() - start, 60.0, f"surface_error amplitude 1e-3, wavenumber 161.5676; lens friction {force:.4g} lbf (CF 1)"
 
 
 def case_chain():
