@@ -103,6 +103,28 @@ class ExprWriter:
     def _difference(self, x: ir.Expr, y: ir.Expr) -> str:
         return f"{self.operand(x, ADD)} - {self.operand(y, ADD + 1)}"
 
+    # ----------------------------------------------------------------- memory
+    # How this flavour reads the run's memory (the compiled engine's flavour,
+    # mimic.compile.kernelgen, reads its history through other helpers).
+    def held_value(self, slot: int) -> str:
+        """A held (inactive) statement's value: its record at the last accepted point."""
+        if self.memory != "ctx":
+            return "0.0"
+        return f"ctx.{'held_batch' if self.batch else 'held_scalar'}({slot}, t)"
+
+    def tear_guess(self, slot: int) -> str:
+        """An implicit loop's first guess of a tear: its value at the run's last accepted point."""
+        if self.memory != "ctx":
+            return "0.0"
+        if not self.batch:
+            return f"(ctx.held_scalar({slot}, t) if ctx is not None else 0.0)"
+        where = "np.broadcast_to(t, np.shape(y)[1:])" if self.plan.state_names else "t"
+        return f"(ctx.held_batch({slot}, {where}) if ctx is not None else 0.0)"
+
+    def loop_failure(self, index: int, tears: list[str]) -> list[str]:
+        """The lines after an implicit loop's Newton iteration ran out of steps (scalar code)."""
+        return [f"raise _LoopFailed({int(index)})"]
+
     # ----------------------------------------------------------------- values
     def invariant(self, e: ir.Expr) -> bool:
         """``e`` depends on the parameters only (not on T, a state, a mode or memory)."""
@@ -403,11 +425,7 @@ def statement_lines(w: ExprWriter, stmt: ir.Assign, indent: str, target: str | N
     if not stmt.lcv:
         return [indent + line for line in pre] + [f"{indent}{target} = {code}"]
     truth = w.lcv_truth(stmt)
-    if w.memory == "ctx":
-        slot = w.plan.hold_slot[stmt.target]
-        held = f"ctx.{'held_batch' if w.batch else 'held_scalar'}({slot}, t)"
-    else:
-        held = "0.0"
+    held = w.held_value(w.plan.hold_slot[stmt.target]) if w.memory == "ctx" else "0.0"
     if w.batch:
         return [indent + line for line in pre] + [f"{indent}{target} = np.where({truth}, {code}, {held})"]
     inner = indent + "    "

@@ -61,13 +61,7 @@ class _Loop:
 
 def _start(w: ExprWriter, name: str) -> str:
     """The first guess of a tear: its value at the run's last accepted point."""
-    if w.memory != "ctx":
-        return "0.0"
-    slot = w.plan.tear_slot[name]
-    if not w.batch:
-        return f"(ctx.held_scalar({slot}, t) if ctx is not None else 0.0)"
-    where = "np.broadcast_to(t, np.shape(y)[1:])" if w.plan.state_names else "t"
-    return f"(ctx.held_batch({slot}, {where}) if ctx is not None else 0.0)"
+    return w.tear_guess(w.plan.tear_slot[name]) if w.memory == "ctx" else "0.0"
 
 
 def _members(w: ExprWriter, lp: _Loop, indent: str, values: bool) -> list[str]:
@@ -169,7 +163,7 @@ def loop_lines(w: ExprWriter, loop: ir.Loop, indent: str) -> list[str]:
         lines += [f"{deeper}if {small}:", f"{deeper}    break"]
         lines += [f"{inner}else:  # the residual grew: half the last step", f"{deeper}{lp.damping} = 0.5 * {lp.damping}"]
         lines += [f"{deeper}{z} = {zp} - {lp.damping} * {sp}" for z, zp, sp in zip(lp.z, lp.zp, lp.sp)]
-        lines += [f"{indent}else:", f"{indent}    raise _LoopFailed({int(loop.index)})"]
+        lines += [f"{indent}else:"] + [f"{indent}    {line}" for line in w.loop_failure(loop.index, lp.z)]
     w.powers = powers
     lines += _members(w, lp, indent, values=False)
     return lines

@@ -71,6 +71,31 @@ class CompiledSystem:
         self.event_info = plan.event_info  # the WHEN events (mimic.compile.plan.EventInfo)
         self._resets = tuple(namespace[f"reset_{e.index}"] for e in plan.events)
         self.max_step = self._deck_max_step()
+        self._kernel = None
+
+    # ----------------------------------------------------------------- the compiled engine's functions
+    @property
+    def kernel(self):
+        """The deck's functions for the compiled engine (:class:`mimic.compile.kernelgen.
+        KernelFunctions`): generated and compiled on first use, cached on disk by the hash
+        of their source (the second run of a deck compiles nothing)."""
+        if self._kernel is None:
+            from mimic.compile.kernelgen import KernelFunctions
+
+            self._kernel = KernelFunctions(self.plan, self._context_from_history)
+        return self._kernel
+
+    def _context_from_history(self, rows):
+        """A run's history as the compiled engine recorded it (``rows (K, 1 + 6 S)``: time,
+        the slots' values, their step quartics) as the memory ``outputs`` reads."""
+        S = len(self.plan.slots)
+        K = rows.shape[0]
+        history = runtime._History(1, S, max(K, 1))
+        history.times[0, :K] = rows[:, 0]
+        history.values[:, 0, :K] = rows[:, 1:1 + S].T
+        history.coef[:, 0, :K, :] = rows[:, 1 + S:].reshape(K, S, runtime._DEGREE + 1).transpose(1, 0, 2)
+        history.count[0] = K
+        return runtime.Context(1, S, _history=history)
 
     # ----------------------------------------------------------------- Jacobian
     # Generated on first use: most runs never need it, and compiling a deck stays as fast.

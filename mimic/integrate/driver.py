@@ -41,7 +41,7 @@ BATCH_MIN_RUNS = 32
 # process at ~72% of a core), against 5.4-5.7 s CPU for the whole batch in one.
 SPLIT_MIN_RUNS = 256
 MAX_PROCESSES = 1
-ENGINES = ("auto", "batch", "scalar")
+ENGINES = ("auto", "batch", "scalar", "compiled")
 
 
 @dataclass(frozen=True)
@@ -129,6 +129,10 @@ def integrate(system: System, p, *, t0=0.0, t_end, dt_out, rtol=1e-6, atol=1e-9,
     """
     if engine not in ENGINES:
         raise UsageError(f"unknown engine {engine!r}; choose one of {', '.join(ENGINES)}")
+    if engine == "compiled":
+        return _compiled(system, p, t0=t0, t_end=t_end, dt_out=dt_out, rtol=rtol, atol=atol, method=method, h=h,
+                         dtmax=dtmax, dtmin=dtmin, times=times, max_steps=max_steps, progress=progress, breaks=breaks,
+                         actions=actions)
     if method == "rk45":
         method = "dp5"
     if method not in METHOD_NAMES:
@@ -189,6 +193,26 @@ def integrate(system: System, p, *, t0=0.0, t_end, dt_out, rtol=1e-6, atol=1e-9,
     else:
         results = run_batch(system, y0, p_batch, settings)
     return _stiff_runs_alone(system, y0, p_batch, settings, results)
+
+
+def _compiled(system, p, *, t0, t_end, dt_out, rtol, atol, method, h, dtmax, dtmin, times, max_steps, progress,
+              breaks, actions) -> list[RunResult]:
+    """:func:`integrate` by the compiled engine (:mod:`mimic.integrate.engine`): one
+    :class:`~mimic.integrate.settings.Settings` record, checked once."""
+    from mimic.integrate import engine
+    from mimic.integrate.settings import Settings, method_named
+
+    if actions:
+        raise UsageError("the compiled engine takes a deck's WHEN events as its resets (System.reset); "
+                         "actions= (Python callables) are not compiled")
+    p = [v if np.ndim(v) == 0 else np.asarray(v, dtype=float) for v in p]
+    R = _n_runs(p, (t0, t_end, dt_out, rtol, atol, h, dtmax, dtmin))
+    if system.max_step:  # DLY: no step longer than the shortest delay
+        dtmax = np.minimum(np.inf if dtmax is None else np.asarray(dtmax, dtype=float), float(system.max_step))
+    settings = Settings.make(R, method=method, rtol=rtol, atol=atol, t0=t0, t_end=t_end, dt_out=dt_out, times=times,
+                             step=h if method_named(method).fixed_step else None, dtmax=dtmax, dtmin=dtmin,
+                             max_steps=max_steps, breaks=breaks)
+    return engine.run(system, p, settings, progress=progress)
 
 
 def _stiff_runs_alone(system, y0, p, settings, results) -> list[RunResult]:

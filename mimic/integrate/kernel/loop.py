@@ -1,0 +1,519 @@
+"""The run loop, compiled: one run, any method, every rule of the engine.
+
+Per iteration (:func:`_iteration`):
+
+1. **propose** the step end: ``t + h``, clipped to the end time, a breaking time, a
+   scheduled time-only zero, or a pending event to land on;
+2. **trial step** with the modes held (the method's step);
+3. **error test** (the controller): reject and shrink, or go on;
+4. **fired test** (:mod:`~mimic.integrate.kernel.switching`): a crossing that disagrees
+   with its mode at the step end is located on the dense output and the step re-taken
+   to end just before the root;
+5. **accept**: outputs from the dense output, memory, the next step size; then the event
+   landed on (flip, slide, reset, FIN) or the scheduled zero, and a fresh evaluation
+   under the new modes;
+6. with ``method="auto"``, **stiffness**: the run moves to Radau IIA when the explicit
+   step is limited by stability, and back (:mod:`~mimic.integrate.kernel.stiffness`).
+
+:func:`advance` runs iterations until the run is over, a budget of iterations is spent
+(the driver then reports progress, checks the timeout and calls again) or the run waits
+for room in its logs or for the deck's Jacobian (the driver makes it and calls again).
+All of a run's state lives in its :class:`~mimic.integrate.kernel.layout.Run` arrays, so
+a call resumes exactly where the last one stopped. :func:`advance_many` does that for a
+share of a batch's runs, each with its own steps.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from mimic.integrate.kernel import breaks, control, dense as dn, field, memory, radau, rk, roots, stiffness
+from mimic.integrate.kernel import switching as sw
+from mimic.integrate.kernel.access import fm, fv, history, im, iv
+from mimic.integrate.kernel.jit import kernel, kernel_inline
+from mimic.integrate.kernel.pointers import offset, ptr
+from mimic.integrate.kernel.units import EVENTS, START, U_EVENTS, U_FIRST_BAD, U_PROBE, U_RADAU_STEP, U_START, unit
+from mimic.integrate.kernel.layout import (
+    ATOL, AT_BREAK, CHATTER_EVENTS, DONE, DP5, DTMAX, DTMIN, EVENT_RETAKES, F_DYT, F_ERR, F_F0, F_FNEW, F_FO, F_G0,
+    F_GNEW, F_GO, F_GT, F_INITIAL, F_K, F_LAM, F_MAX_STEPS, F_NEWTON, F_NONFINITE, F_OUT_LAM, F_OUT_T, F_OUT_Y,
+    F_P, F_RAW, F_UNDERFLOW, F_Y, F_YOLD, F_YE, F_YNEW, F_YT, F_YT2, FAIL_X, FIELD_NFEV, FIN_J, FINISHED, H, H_FIXED,
+    H_MAX, H_MIN, HAS_JAC, HAS_PEND, HAS_SCHED, I_BREAK, I_JS, I_M, I_OUT_M, I_PEND, I_SCHED, ITER, M, MAX_STEPS,
+    METHOD, MONITOR, N, N_BREAKS, N_DELAY_BREAKS, N_EV, N_GIVEN, N_SWITCH, N_TAUS, N_TIME_JS, N_STATE_JS, NEED,
+    NEED_JACOBIAN, NEED_NOTHING, NEED_SPACE, NFEV, OUT_K, OUT_N, OVER, PEND_T, RADAU, REJECTED, RK4, ROOT_EVALS,
+    RTOL, RUNNING, SCHED_T, SLIDING_FIELD, SLIDING_TIME, STARTED, STATUS, STEPPER_FIELD, STEPPER_NFEV, STEPS, T,
+    T0, T_END, T_NEW, TIME_CHECKED, TIME_SEARCH, WAITING, YIELD,
+)
+
+#: Room the event log must have before an iteration: a crossing flips at most
+#: CHATTER_EVENTS times at one instant before the run stops as chattering, and a FIN is
+#: logged once per crossing.
+EVENT_ROOM_PER_CROSSING = CHATTER_EVENTS + 1
+
+
+@kernel
+def _copy(src, dst):
+    for i in range(src.shape[0]):
+        dst[i] = src[i]
+
+
+@kernel_inline
+def _outputs(run, method, t_lo, t_hi, y_lo, y_hi, K, step):
+    """Outputs at the output times up to ``t_hi``: from the step's dense output (``step``),
+    else the state itself (the start)."""
+    ia = run.ia
+    k = ia[OUT_K]
+    n = ia[OUT_N]
+    out_t = fv(run, F_OUT_T)
+    if k >= n or out_t[k] > t_hi:
+        return
+    out_y = fm(run, F_OUT_Y)
+    out_m = im(run, I_OUT_M)
+    out_lam = fm(run, F_OUT_LAM)
+    m = iv(run, I_M)
+    lam = fv(run, F_LAM)
+    yt = fv(run, F_YT2)
+    Nn = y_hi.shape[0]
+    while k < n and out_t[k] <= t_hi:
+        tk = out_t[k]
+        if tk == t_hi or not step:
+            for i in range(Nn):
+                out_y[i, k] = y_hi[i]
+        else:
+            dn.dense(method, t_lo, t_hi, y_lo, y_hi, K, tk, yt)
+            for i in range(Nn):
+                out_y[i, k] = yt[i]
+        for j in range(m.shape[0]):
+            out_m[j, k] = m[j]
+            out_lam[j, k] = lam[j]
+        k += 1
+    ia[OUT_K] = k
+
+
+@kernel_inline
+def _record(fns, run, method, t_old, t_new, y_old, y_new, K, step):
+    """The memory at an accepted point: after a step, every slot at the step's nodes (its
+    dense output from the last record) and its quartic through them; at the first time
+    (``step`` False) the straight line."""
+    S = run.hi[memory.SLOTS]
+    if S == 0:
+        return
+    p = fv(run, F_P)
+    m = iv(run, I_M)
+    lam = fv(run, F_LAM)
+    values = np.empty(S)
+    n = run.hi[memory.COUNT]
+    if not step or n == 0:
+        fns[2](t_new, ptr(y_new), ptr(p), ptr(m), ptr(lam), run.hist, run.hi, ptr(values))
+        memory.record(history(run), run.hi, t_new, values, np.empty((S, 0)))
+        return
+    start = run.hist[(n - 1) * run.w_hist]
+    nodes = np.empty((S, memory.DEGREE + 1))
+    yq = np.empty(y_new.shape[0])
+    for q in range(memory.DEGREE + 1):
+        theta = memory.HISTORY_NODES[q]
+        if theta == 1.0:
+            tq = t_new
+            for i in range(y_new.shape[0]):
+                yq[i] = y_new[i]
+        else:
+            tq = start + theta * (t_new - start)
+            dn.dense(method, t_old, t_new, y_old, y_new, K, tq, yq)
+        fns[2](tq, ptr(yq), ptr(p), ptr(m), ptr(lam), run.hist, run.hi, ptr(values))
+        for s in range(S):
+            nodes[s, q] = values[s]
+    memory.record(history(run), run.hi, t_new, values, nodes)
+
+
+@unit(START)
+def start_unit(fns, l0, run):
+    """Initial modes, the first evaluation, the first outputs and the first step; 1 when
+    the run failed there."""
+    ia, fa = run.ia, run.fa
+    t = fa[T0]
+    fa[T] = t
+    fa[TIME_CHECKED] = t
+    y = fv(run, F_Y)
+    m = iv(run, I_M)
+    lam = fv(run, F_LAM)
+    f0 = fv(run, F_F0)
+    g0 = fv(run, F_G0)
+    for j in range(m.shape[0]):
+        m[j] = 1
+        lam[j] = 0.0
+    if ia[N_TAUS] > 0:
+        breaks.seed(run, t)
+    breaks.merge(run, t)
+    ia[I_BREAK] = 0
+    if m.shape[0]:
+        ia[NFEV] += roots.settle_initial(fns, run, t, y)
+        fired, failed = sw.fire_at_start(fns, l0, run, t, y)
+        if failed:
+            return 1
+        if fired:
+            _copy(fv(run, F_YE), y)
+    _record(fns, run, DP5, t, t, y, y, fm(run, F_K), False)  # the history starts at t0
+    field.make(run)
+    ok = sw.safe_eval(fns, run, t, y, f0, g0)
+    ia[NFEV] += 1
+    if not ok:
+        return sw.fail(run, F_INITIAL, t, 0, 0, y, m, lam)
+    _outputs(run, DP5, t, t, y, y, fm(run, F_K), False)
+    method = ia[METHOD]
+    if not np.isnan(fa[H_FIXED]):
+        h = fa[H_FIXED]
+    else:  # Hairer-Norsett-Wanner I, II.4 (the algorithm on p. 169): one more evaluation
+        order = 5
+        scale = np.empty(y.shape[0])
+        h0, d1 = control.first_step_guess(y, f0, order, fa[RTOL], fa[ATOL], scale)
+        yt = fv(run, F_YT)
+        for i in range(y.shape[0]):
+            yt[i] = y[i] + h0 * f0[i]
+        f1 = fv(run, F_DYT)
+        field.evaluate(fns, run, t + h0, yt, f1, fv(run, F_GT))
+        ia[NFEV] += 1
+        h = control.first_step(h0, d1, f0, f1, order, scale)
+    if h > fa[DTMAX]:
+        h = fa[DTMAX]
+    fa[H] = h
+    ia[STARTED] = 1
+    return 0
+
+
+@kernel_inline
+def _propose(fns, l0, run):
+    """The trial step's end (into ``T_NEW``) and whether it was clipped (to the end, a
+    breaking time, a pending landing or a scheduled zero: such a step does not set the
+    next ``h``)."""
+    ia, fa = run.ia, run.fa
+    t = fa[T]
+    h = fa[H]
+    t_end = fa[T_END]
+    if not np.isnan(fa[H_FIXED]):
+        t_new = fa[T0] + (math.floor((t - fa[T0]) / h + 1e-7) + 1) * h
+    else:
+        t_new = t + h
+    clipped = False
+    if t_new >= t_end or t_end - t_new < 1e-12 * abs(t_end):
+        t_new = t_end
+        clipped = True
+    nb = ia[N_BREAKS]
+    ib = ia[I_BREAK]
+    if nb > 0 and ib < nb and run.bk[run.n_bk + ib] < t_new:
+        t_new = run.bk[run.n_bk + ib]
+        clipped = True
+    if ia[HAS_PEND] == 1 and fa[PEND_T] < t_new:
+        t_new = fa[PEND_T]
+        clipped = True
+    if ia[N_TIME_JS] > 0:
+        if ia[HAS_SCHED] == 0 and t_new > fa[TIME_CHECKED]:
+            l0[U_PROBE](fns, run, t, t_new)
+        if ia[HAS_SCHED] == 1 and fa[SCHED_T] <= t_new:
+            t_new = fa[SCHED_T]
+            clipped = True
+    fa[T_NEW] = t_new
+    return 1 if clipped else 0
+
+
+@kernel
+def _take(fns, run, failed, finished, js, n_js):
+    """The run goes on from an event's outcome (the field made, the state after its
+    resets in ``F_YE``, the field's first evaluation there in ``F_FO``, ``F_GO``);
+    returns 1 when the run is over (failed, or at a FIN crossing)."""
+    if failed:
+        return 1
+    _copy(fv(run, F_YE), fv(run, F_Y))  # a WHEN event's resets (also when they reached a FIN)
+    if finished:
+        run.ia[FIN_J] = sw.fin_crossing(run, js, n_js)
+        run.ia[STATUS] = FINISHED
+        return 1
+    _copy(fv(run, F_FO), fv(run, F_F0))
+    _copy(fv(run, F_GO), fv(run, F_G0))
+    breaks.after_event(run, run.fa[T], run.fa[T0])
+    return 0
+
+
+@kernel
+def _event(fns, l0, run, js, n_js):
+    """The events of crossings ``js`` at the current point; 1 when the run is over."""
+    g_before = fv(run, F_G0).copy()
+    failed, finished = sw.apply_event(fns, l0, run, js, n_js, run.fa[T], fv(run, F_Y), g_before)
+    return _take(fns, run, failed, finished, js, n_js)
+
+
+@kernel
+def _fired(fns, l0, run, js, n_js, t_new):
+    """Crossings fired in the trial step ``(t, t_new]``: leave the surface value at once,
+    apply an event found at the step start, or schedule the re-take that lands on the
+    earliest root; 1 when the run is over."""
+    ia, fa = run.ia, run.fa
+    t = fa[T]
+    m = iv(run, I_M)
+    zero = np.empty(n_js, dtype=np.int64)
+    n_zero = 0
+    for q in range(n_js):
+        if m[js[q]] == 0:
+            zero[n_zero] = js[q]
+            n_zero += 1
+    if n_zero > 0:
+        # Leaving the surface value B: the departure is at the step start.
+        ia[HAS_PEND] = 0
+        g0 = fv(run, F_G0)
+        fired, failed, finished = sw.depart_zero(fns, l0, run, zero, n_zero, fv(run, F_GNEW), t, fv(run, F_Y), g0.copy())
+        if failed:
+            return 1
+        if fired:  # a WHEN's relation became true as it left zero
+            return _take(fns, run, failed, finished, zero, n_zero)
+        field.make(run)
+        field.evaluate(fns, run, t, fv(run, F_Y), fv(run, F_F0), g0)
+        ia[NFEV] += 1
+        return 0
+    t_land, n_land, n_root = sw.locate(fns, run, js, n_js, t, t_new, sw.just_switched(run, t))
+    ia[ROOT_EVALS] += n_root
+    ia[NFEV] += n_root
+    if t_land <= t:
+        ia[HAS_PEND] = 0
+        return _event(fns, l0, run, js, n_land)
+    ia[HAS_PEND] = 1
+    fa[PEND_T] = t_land
+    pend = iv(run, I_PEND)
+    for j in range(m.shape[0]):
+        pend[j] = 0
+    for q in range(n_land):
+        pend[js[q]] = 1
+    ia[EVENT_RETAKES] += 1
+    return 0
+
+
+@kernel_inline
+def _accept(fns, run, method, h_step, en, clipped):
+    """Accept the trial step ending at ``T_NEW``: the run moves there; outputs from the
+    dense output, memory, the next step, the breaking times, the stiffness test."""
+    ia, fa = run.ia, run.fa
+    t_new = fa[T_NEW]
+    t_old = fa[T]
+    y = fv(run, F_Y)
+    y_old = fv(run, F_YOLD)  # the start of the step, for the dense output below
+    _copy(y, y_old)
+    fa[T] = t_new
+    _copy(fv(run, F_YNEW), y)
+    _copy(fv(run, F_FNEW), fv(run, F_F0))
+    _copy(fv(run, F_GNEW), fv(run, F_G0))
+    ia[STEPS] += 1
+    if h_step < fa[H_MIN]:
+        fa[H_MIN] = h_step
+    if h_step > fa[H_MAX]:
+        fa[H_MAX] = h_step
+    if ia[SLIDING_FIELD] == 1:
+        fa[SLIDING_TIME] += h_step
+        m = iv(run, I_M)
+        lam = fv(run, F_LAM)
+        raw = fv(run, F_RAW)
+        for j in range(m.shape[0]):
+            if m[j] == sw.MODE_SLIDING:
+                r = raw[j]
+                lam[j] = 0.0 if r < 0.0 else (1.0 if r > 1.0 else r)
+    K = fm(run, F_K)
+    _outputs(run, method, t_old, t_new, y_old, y, K, True)
+    _record(fns, run, method, t_old, t_new, y_old, y, K, True)
+    if method != RK4 and np.isnan(fa[H_FIXED]) and not clipped:
+        if method == RADAU:
+            fa[H] = control.after_accept(h_step, en, radau.ERROR_ORDER, radau.HOLD)
+        else:
+            fa[H] = control.after_accept(h_step, en, 4, 1.0)
+    if fa[H] > fa[DTMAX]:
+        fa[H] = fa[DTMAX]
+    nb = ia[N_BREAKS]
+    if nb > 0:
+        brk = offset(run.bk, run.n_bk)
+        ia[AT_BREAK] = 1 if (ia[N_TAUS] > 0 and ia[I_BREAK] < nb and brk[ia[I_BREAK]] == t_new) else 0
+        while ia[I_BREAK] < nb and brk[ia[I_BREAK]] <= t_new:
+            ia[I_BREAK] += 1
+    if ia[MONITOR] == 1 and stiffness.due(run, method):
+        switch_to = stiffness.observe(run, method, h_step, t_new, y_old, y, fv(run, F_F0), K)
+        if switch_to != stiffness.NO_SWITCH:
+            ia[METHOD] = switch_to
+            k = ia[N_SWITCH]
+            if k < run.n_sw:
+                run.sw[2 * k] = t_new
+                run.sw[2 * k + 1] = switch_to
+            ia[N_SWITCH] = k + 1
+            ia[STEPPER_FIELD] = -1  # the implicit method starts afresh
+            if switch_to == RADAU and ia[HAS_JAC] == 0:
+                ia[NEED] = NEED_JACOBIAN  # the driver may compile the deck's Jacobian now
+    return 0
+
+
+FIRED, AFTER = 0, 1  # the events unit's operations
+
+
+@unit(EVENTS)
+def events_unit(fns, l0, run, op, n_js):
+    """The switching part of an iteration: the crossings fired in the trial step (``op``
+    :data:`FIRED`, their indices the first ``n_js`` of ``I_JS``), or what follows an
+    accepted step (:data:`AFTER`: the event it landed on, the scheduled zero, the restart
+    at a breaking point). 1 when the run is over."""
+    ia, fa = run.ia, run.fa
+    js = iv(run, I_JS)
+    if op == FIRED:
+        return _fired(fns, l0, run, js, n_js, fa[T_NEW])
+    y = fv(run, F_Y)
+    M_ = ia[M]
+    if ia[HAS_PEND] == 1 and fa[T] == fa[PEND_T]:
+        ia[HAS_PEND] = 0
+        pend = iv(run, I_PEND)
+        n = 0
+        for j in range(M_):
+            if pend[j] == 1:
+                js[n] = j
+                n += 1
+        if _event(fns, l0, run, js, n):
+            return 1
+    if ia[HAS_SCHED] == 1 and fa[T] == fa[SCHED_T]:
+        ia[HAS_SCHED] = 0
+        sched = iv(run, I_SCHED)
+        g0 = fv(run, F_G0).copy()
+        failed, finished = sw.apply_scheduled(fns, l0, run, sched, fa[T], y, g0)
+        n = 0
+        for j in range(M_):
+            if sched[j] == 1:
+                js[n] = j
+                n += 1
+        if _take(fns, run, failed, finished, js, n):
+            return 1
+    if ia[AT_BREAK] == 1:
+        # A delayed value jumps here: the next step starts from the right of the jump.
+        ia[AT_BREAK] = 0
+        g0 = fv(run, F_G0).copy()
+        jumped, failed, finished = sw.restart_at_break(fns, l0, run, fa[T], y, g0)
+        if jumped or failed:  # a WHEN fired at the jump: its resets, as after an event
+            return _take(fns, run, failed, finished, js, 0)
+        _copy(fv(run, F_FO), fv(run, F_F0))
+        _copy(fv(run, F_GO), fv(run, F_G0))
+    return 0
+
+
+@kernel_inline
+def _iteration(fns, l0, l1, run):
+    """One trial step and what follows from it; 1 when the run is over."""
+    ia, fa = run.ia, run.fa
+    ia[ITER] += 1
+    y = fv(run, F_Y)
+    if ia[ITER] > ia[MAX_STEPS]:
+        return sw.fail(run, F_MAX_STEPS, fa[T], 0, 0, y, iv(run, I_M), fv(run, F_LAM))
+    t = fa[T]
+    method = ia[METHOD]
+    clipped = _propose(fns, l0, run)
+    t_new = fa[T_NEW]
+    ynew = fv(run, F_YNEW)
+    fnew = fv(run, F_FNEW)
+    gnew = fv(run, F_GNEW)
+    # ---- trial step
+    newton_failed = False
+    if method == RADAU:
+        nfev = l0[U_RADAU_STEP](fns, run, method)
+        if nfev == radau.NEWTON_FAILED:
+            newton_failed = True
+            good = False
+        else:
+            good = field.all_finite(ynew) and field.all_finite(fnew) and field.all_finite(gnew)
+    else:
+        nfev = rk.step(fns, run, method)
+        good = field.all_finite(ynew) and field.all_finite(fnew) and field.all_finite(gnew)
+    if ia[SLIDING_FIELD] == 1:
+        ia[NFEV] += ia[FIELD_NFEV]  # five evaluations per stage while sliding
+        ia[FIELD_NFEV] = 0
+    elif method == RADAU:
+        ia[NFEV] += ia[STEPPER_NFEV]
+    else:
+        ia[NFEV] += nfev
+    h_step = t_new - t
+    floor = max(fa[DTMIN], control.UNDERFLOW_RTOL * abs(t))
+    fixed = not np.isnan(fa[H_FIXED])
+    if not good:
+        ia[REJECTED] += 1
+        ia[HAS_PEND] = 0
+        shrink = control.NEWTON_SHRINK if newton_failed else control.NONFINITE_SHRINK
+        if h_step * shrink > floor and not fixed:
+            fa[H] = h_step * shrink
+            return 0
+        m = iv(run, I_M)
+        lam = fv(run, F_LAM)
+        if newton_failed:
+            fa[FAIL_X] = h_step
+            return sw.fail(run, F_NEWTON, t, 0, 0, y, m, lam)
+        t_bad = np.nan
+        if method != RADAU:
+            t_bad = l0[U_FIRST_BAD](fns, run, method)
+        if np.isnan(t_bad):
+            return sw.fail(run, F_NONFINITE, t_new, 0, 0, y, m, lam)
+        return sw.fail(run, F_NONFINITE, t_bad, 0, 0, fv(run, F_YT2), m, lam)
+    en = 0.0
+    if method != RK4 and not fixed:
+        en = control.error_norm(fv(run, F_ERR), y, ynew, fa[RTOL], fa[ATOL])
+        if en > 1.0:
+            ia[REJECTED] += 1
+            ia[HAS_PEND] = 0
+            fa[H] = control.after_reject(h_step, en, radau.ERROR_ORDER if method == RADAU else 4)
+            if fa[H] < floor:
+                fa[FAIL_X] = fa[H]
+                return sw.fail(run, F_UNDERFLOW, t, 0, 0, y, iv(run, I_M), fv(run, F_LAM))
+            return 0
+    # ---- crossings at the step end
+    if ia[N_STATE_JS] > 0:
+        n_js = sw.fired(run, gnew, iv(run, I_JS))
+        if n_js > 0:
+            return l1[U_EVENTS](fns, l0, run, FIRED, n_js)
+    # ---- accept
+    _accept(fns, run, method, h_step, en, clipped)
+    if ia[HAS_PEND] == 1 or ia[HAS_SCHED] == 1 or ia[AT_BREAK] == 1:
+        return l1[U_EVENTS](fns, l0, run, AFTER, 0)
+    return 0
+
+
+@kernel
+def room(run):
+    """Has the run room in its logs for one more iteration?"""
+    ia = run.ia
+    if ia[N_EV] + EVENT_ROOM_PER_CROSSING * ia[M] + 1 > run.n_ev:
+        return False
+    if ia[N_SWITCH] + 1 > run.n_sw:
+        return False
+    if run.hi[memory.SLOTS] > 0 and run.hi[memory.COUNT] + 2 > run.n_hist:
+        return False
+    if ia[N_TAUS] > 0 and ia[N_DELAY_BREAKS] + ia[N_GIVEN] + breaks.MAX_POINTS + 1 > run.n_bk:
+        breaks.drop_before(run, run.fa[T])
+        if ia[N_DELAY_BREAKS] + ia[N_GIVEN] + breaks.MAX_POINTS + 1 > run.n_bk:
+            return False
+    return True
+
+
+@kernel_inline
+def advance(fns, l0, l1, run, budget):
+    """Iterate the run until it is over (:data:`OVER`), ``budget`` iterations are done
+    (:data:`YIELD`) or it waits for the driver (:data:`WAITING`: ``ia[NEED]`` says for
+    what). A run starts with its first call."""
+    ia = run.ia
+    if ia[STATUS] != RUNNING:
+        return OVER
+    ia[NEED] = NEED_NOTHING
+    if ia[STARTED] == 0:
+        if l1[U_START](fns, l0, run):
+            return OVER
+    done = 0
+    while run.fa[T] < run.fa[T_END]:
+        if done >= budget:
+            return YIELD
+        if not room(run):
+            ia[NEED] = NEED_SPACE
+            return WAITING
+        done += 1
+        if _iteration(fns, l0, l1, run):
+            if ia[STATUS] == RUNNING:
+                ia[STATUS] = FINISHED
+            return OVER
+        if ia[NEED] != NEED_NOTHING:
+            return WAITING
+    ia[STATUS] = DONE
+    return OVER
