@@ -16,14 +16,24 @@ from __future__ import annotations
 
 import math
 import re
+from collections import Counter
 from dataclasses import dataclass, field
+from html import escape
 from pathlib import Path
 from typing import Callable, Iterable, Sequence
 
 import numpy as np
 
 from mimic import ir
+from mimic.compile import compile_model
+from mimic.compile.interpret import evaluate, fault_message
 from mimic.errors import DeckError, Diagnostic, UsageError, closest, meant
+from mimic.integrate import integrate
+from mimic.integrate.methods import METHOD_NAMES
+from mimic.irwalk import expr_text, statement_reads
+from mimic.parse import parse_source
+from mimic.report.plots import axis_label, equal_scales
+from mimic.sort import sort_deck
 
 #: Defaults where neither the deck, the API nor the command line says otherwise.
 DEFAULT_RTOL = 1e-6
@@ -49,10 +59,6 @@ def load(path: str | Path, dialect: str | None = None, *, strict: bool = False) 
 
 def loads(text: str, path: str = "<deck>", dialect: str | None = None, *, strict: bool = False) -> "Model":
     """Like :func:`load` for a deck given as text."""
-    from mimic.compile import compile_model
-    from mimic.parse import parse_source
-    from mimic.sort import sort_deck
-
     deck, listing = parse_source(text, path, dialect)
     sorted_model = sort_deck(deck, strict=strict)
     system = compile_model(sorted_model)
@@ -171,7 +177,7 @@ class Run:
         return name.upper() in self.values() or name.upper() in self.params
 
 
-@dataclass
+@dataclass(repr=False)
 class Model:
     """A loaded deck: its IR, sorted block graph and compiled system."""
 
@@ -236,6 +242,30 @@ class Model:
     @property
     def variable_names(self) -> tuple[str, ...]:
         return ("T",) + self.sorted.state_names + self.sorted.algebraic_names
+
+    # ----------------------------------------------------------------- notebook
+    def __repr__(self) -> str:
+        """One line: deck, title, states, constants, runs, switches (not the whole IR)."""
+        title = f" {_shortened(self.titles[0], 60)!r}" if self.titles and self.titles[0] else ""
+        counts = ", ".join(f"{n} {what if n != 1 else _ONE[what]}" for what, n, _ in self._facts())
+        return f"<Model {self.path}:{title} {counts}>"
+
+    def _facts(self) -> list[tuple[str, int, str]]:
+        """(what, how many, the names or values) of the deck, for the reprs."""
+        s = self.sorted
+        sets = self.parameter_sets
+        runs = "; ".join(" ".join(f"{k}={_fmt(v)}" for k, v in p.items()) for p in sets if p)
+        kinds = ", ".join(f"{f} {n}" for f, n in Counter(sw.func for sw in s.switches).items())
+        return [("states", len(s.states), ", ".join(s.state_names)),
+                ("constants", len(self.constants), ", ".join(f"{k}={_fmt(v)}" for k, v in self.constants.items())),
+                ("runs", len(sets), runs),
+                ("switches", len(s.switches), kinds + (f"; {len(s.crossings)} crossings" if s.crossings else ""))]
+
+    def _repr_html_(self) -> str:
+        rows = "".join(f"<tr><th>{what}</th><td>{n}</td><td>{escape(_shortened(detail))}</td></tr>"
+                       for what, n, detail in self._facts())
+        title = escape(self.titles[0] if self.titles and self.titles[0] else self.path)
+        return f"<div><b>{title}</b> ({escape(self.path)})<table><tbody>{rows}</tbody></table></div>"
 
     # ----------------------------------------------------------------- runs
     def check_overrides(self, names: Iterable[str]) -> None:
@@ -304,10 +334,6 @@ class Model:
         ``engine``: ``"auto"`` (floats run by run below 32 runs, else one numpy batch),
         ``"batch"`` or ``"scalar"`` (``mimic.integrate.integrate``).
         """
-        from mimic.integrate import integrate
-
-        from mimic.integrate.methods import METHOD_NAMES
-
         if method not in METHOD_NAMES:
             hint = closest(str(method), list(METHOD_NAMES))
             raise UsageError(f"unknown method {method!r}" + (f"; did you mean {hint}?" if hint else f" (choose {', '.join(METHOD_NAMES)})"))
@@ -430,8 +456,6 @@ class Model:
 
     def _fail_at_output(self, run: Run, k: int) -> None:
         """Stop ``run`` at its output ``k``, where a computed variable is not finite."""
-        from mimic.compile.interpret import fault_message
-
         tk = float(run.t[k])
         if not run.ok and run.message and len(run.t) and k >= len(run.t) - 1 and "not finite" in run.message:
             return  # the engine's own fault at (or before) this output already names the origin
@@ -470,8 +494,6 @@ class Model:
                 i, k = (int(v) for v in bad[0])
                 state = self.sorted.states[i]
                 stmt = state.statement
-                from mimic.parse.unparse import expr_text
-
                 k = min(k, len(runs_params) - 1)
                 raise DeckError([Diagnostic(
                     "error", "bad-initial-value",
@@ -502,9 +524,6 @@ class Model:
         fault = getattr(res, "fault", None)
         if fault is None or message.startswith(STOPPED):  # stopped from outside: nothing to diagnose
             return message
-        from mimic.compile.interpret import evaluate, fault_message
-        from mimic.compile.plan import statement_reads
-
         t, y, p_run, m, lam = fault
         try:
             bad = fault_message(self.sorted, t, y, p_run, m, lam, res.context,
@@ -540,6 +559,18 @@ def _label(params: dict[str, float]) -> str:
 
 def _fmt(value: float) -> str:
     return f"{value:g}"
+
+
+_ONE = {"states": "state", "constants": "constant", "runs": "run", "switches": "switch"}
+
+
+def _shortened(text: str, at_most: int = 240) -> str:
+    """``text`` cut at a separator before ``at_most`` characters, with '...' where it was cut."""
+    if len(text) <= at_most:
+        return text
+    head = text[: at_most - 3]
+    cut = max(head.rfind(", "), head.rfind("; "), head.rfind(" "))
+    return (head[:cut] if cut > 0 else head) + " ..."
 
 
 def _positive(name: str, value):
@@ -584,8 +615,6 @@ class Runs(list):
 
 
 def _runs_html(runs: list[Run]) -> str:
-    from html import escape
-
     if not runs:
         return "<p>no runs</p>"
     params = list(dict.fromkeys(k for r in runs for k in r.parameters))
@@ -625,7 +654,7 @@ def to_pandas(runs, *names: str, form: str = "wide"):
     if form not in ("wide", "long"):
         raise UsageError(f"form must be 'wide' or 'long', got {form!r}")
     try:
-        import pandas as pd
+        import pandas as pd  # an optional dependency (the cluster extra)
     except ImportError:
         raise UsageError("to_pandas needs pandas: pip install pandas") from None
     runs = list(runs) if not isinstance(runs, Run) else [runs]
@@ -661,7 +690,7 @@ def plot(runs, *names: str, ax=None, x: str = "T", **line_kwargs):
     """
     runs = list(runs) if not isinstance(runs, Run) else [runs]
     if ax is None:
-        import matplotlib.pyplot as plt
+        import matplotlib.pyplot as plt  # start-up time: pyplot only when a plot is drawn
 
         _, ax = plt.subplots()
     several = len(runs) > 1
@@ -672,8 +701,6 @@ def plot(runs, *names: str, ax=None, x: str = "T", **line_kwargs):
         for n in chosen:
             label = f"{n}, {r.label}" if several else n
             ax.plot(r[x], r[n], label=label, **line_kwargs)
-    from mimic.report.plots import axis_label, equal_scales
-
     units = runs[0].model.units if runs else {}
     ax.set_xlabel(axis_label(x.upper(), units))
     if chosen_all and equal_scales(x, chosen_all, units):
