@@ -40,11 +40,37 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+class _CompileNotices:
+    """The compiled engine's notices (logger ``mimic.compile``: a deck or the engine being
+    compiled, once) on stderr, as ``mimic COMMAND: compiling (once) ...``."""
+
+    def __init__(self, command: str):
+        import logging
+
+        self.logger = logging.getLogger("mimic.compile")
+        self.handler = logging.StreamHandler(sys.stderr)
+        self.handler.setFormatter(logging.Formatter(f"mimic {command}: %(message)s"))
+
+    def __enter__(self):
+        import logging
+
+        self.level = self.logger.level
+        self.logger.setLevel(logging.INFO)
+        self.logger.addHandler(self.handler)
+        return self
+
+    def __exit__(self, *exc):
+        self.logger.removeHandler(self.handler)
+        self.logger.setLevel(self.level)
+        return False
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        return int(args.func(args) or 0)
+        with _CompileNotices(args.command):
+            return int(args.func(args) or 0)
     except DeckError as exc:
         print(exc.format(), file=sys.stderr)
         return EXIT_DECK

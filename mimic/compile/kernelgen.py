@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import hashlib
 import importlib.util
+import logging
 import sys
 import threading
 import time
@@ -52,7 +53,9 @@ class KernelWriter(ExprWriter):
             return f"{table}_{'slope' if method.startswith('slope') else 'value'}"
         if qualified == "_noise_s":
             return "_noise"
-        return qualified  # abs, min, max and math.*: numba knows them
+        if qualified == "math.fmod":  # numba has numpy's (the same C fmod)
+            return "np.fmod"
+        return qualified  # abs, min, max and the rest of math.*: numba knows them
 
     def _delay(self, e: ir.Call) -> tuple[str, int]:
         x, tau = e.args[0], e.args[1]
@@ -276,9 +279,10 @@ def _module(plan: Plan, parts, tables_used) -> str:
 
 
 _LOCK = threading.Lock()
+LOG = logging.getLogger("mimic.compile")
 
 
-def load(source: str, kind: str):
+def load(source: str, kind: str, title: str = "the deck"):
     """The module of ``source`` (its functions compiled), written to this version's cache
     folder under the hash of its text and imported from there: ``(module, seconds)``, the
     seconds spent compiling (0.0 when numba's cache had it)."""
@@ -311,6 +315,7 @@ def load(source: str, kind: str):
         seconds = time.perf_counter() - began
         if not cached:
             done.write_text(f"{seconds:.3f}\n")
+            LOG.info("compiling (once) %s%s: %.2f s", "the Jacobian of " if kind == "jac" else "", title, seconds)
         return module, (0.0 if cached else seconds)
 
 
@@ -322,7 +327,8 @@ class KernelFunctions:
     this process (0.0 when cached)."""
 
     def __init__(self, plan: Plan, context_of):
-        module, seconds = load(module_source(plan), "deck")
+        self.title = plan.deck.path or "the deck"
+        module, seconds = load(module_source(plan), "deck", self.title)
         self.plan = plan
         self.rhs = module.rhs
         self.reset = getattr(module, "reset", None) if plan.events else None
@@ -334,7 +340,7 @@ class KernelFunctions:
 
     def jacobian(self):
         if self._jac is None:
-            module, seconds = load(jacobian_source(self.plan), "jac")
+            module, seconds = load(jacobian_source(self.plan), "jac", self.title)
             self.compile_seconds += seconds
             self._jac = module.jac
         return self._jac

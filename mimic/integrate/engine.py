@@ -14,6 +14,7 @@ failure (a code and numbers, :mod:`mimic.integrate.kernel.layout`) written in wo
 
 from __future__ import annotations
 
+import logging
 import math
 import os
 import threading
@@ -36,6 +37,7 @@ ROUND_BUDGET = 20000
 #: The chattering guard's span, as a fraction of the run's time span.
 CHATTER_SPAN = 1e-6
 STIFF_HINT = 0.9  # an explicit run "looks stiff" above this fraction of the stability boundary
+LOG = logging.getLogger("mimic.compile")
 
 
 def threads_for(n_runs: int) -> int:
@@ -215,6 +217,14 @@ def run(system, p, settings, progress=None) -> list[RunResult]:
     if jit.DISABLED:  # the kernel as Python: numpy scalars warn where IEEE arithmetic gives inf/NaN
         with np.errstate(all="ignore"):
             return _run(system, p, settings, progress)
+    if not jit.compiled_before():
+        LOG.info("compiling (once) the engine for this mimic version: about a minute; it is cached in %s",
+                 jit.cache_dir())
+        began = time.perf_counter()
+        results = _run(system, p, settings, progress)
+        jit.mark_compiled(time.perf_counter() - began)
+        LOG.info("compiled the engine in %.1f s", time.perf_counter() - began)
+        return results
     return _run(system, p, settings, progress)
 
 

@@ -57,6 +57,8 @@ _VERSION: str | None = None
 def cache_dir() -> Path:
     """The folder of this mimic version's compiled code (created on first use)."""
     root = os.environ.get("MIMIC_CACHE_DIR")
+    if _CACHE_DIR and _CACHE_DIR[0] == root:
+        return _CACHE_DIR[1]
     if root:
         base = Path(root)
     else:
@@ -64,7 +66,11 @@ def cache_dir() -> Path:
         base = (Path(xdg) if xdg else Path.home() / ".cache") / "mimic"
     path = base / engine_version()
     path.mkdir(parents=True, exist_ok=True)
+    _CACHE_DIR[:] = [root, path]
     return path
+
+
+_CACHE_DIR: list = []
 
 
 class _KernelLocator(caching.UserProvidedCacheLocator):
@@ -100,6 +106,21 @@ if _KernelLocator not in caching.CacheImpl._locator_classes:
     caching.CacheImpl._locator_classes.insert(0, _KernelLocator)
 
 _OPTIONS = dict(cache=True, nogil=True, error_model="numpy")
+
+
+def compiled_before() -> bool:
+    """Has this mimic version's kernel been compiled (and cached) on this machine?"""
+    if not _COMPILED:
+        _COMPILED.append(True) if (cache_dir() / "kernel.ok").exists() else None
+    return bool(_COMPILED)
+
+
+_COMPILED: list = []
+
+
+def mark_compiled(seconds: float) -> None:
+    (cache_dir() / "kernel.ok").write_text(f"{seconds:.1f}\n")
+    _COMPILED[:] = [True]
 
 
 def kernel(fn):
