@@ -29,7 +29,6 @@ from mimic.compile import compile_model
 from mimic.compile.interpret import evaluate, fault_message
 from mimic.errors import DeckError, Diagnostic, UsageError, closest, meant
 from mimic.integrate import integrate
-from mimic.integrate.methods import METHOD_NAMES
 from mimic.irwalk import expr_text, statement_reads
 from mimic.parse import parse_source
 from mimic.report.plots import axis_label, equal_scales
@@ -331,13 +330,13 @@ class Model:
         DTMAX; never DT); ``dt`` overrides the output interval;
         ``times`` asks for output exactly at those times instead of every DT.
         ``max_steps`` caps each run's steps (a run that needs more fails, its output kept).
-        ``engine``: ``"auto"`` (floats run by run below 32 runs, else one numpy batch),
-        ``"batch"`` or ``"scalar"`` (``mimic.integrate.integrate``).
+        ``engine``: ``"auto"`` (the compiled engine, :mod:`mimic.integrate.engine`), or the
+        Python engines it replaces, ``"batch"`` and ``"scalar"``, while they remain.
+        Every setting is checked once, in one record (:class:`mimic.integrate.settings.Settings`).
         """
-        if method not in METHOD_NAMES:
-            hint = closest(str(method), list(METHOD_NAMES))
-            raise UsageError(f"unknown method {method!r}" + (f"; did you mean {hint}?" if hint else f" (choose {', '.join(METHOD_NAMES)})"))
-        rtol, atol, dt, h = (_positive(name, v) for name, v in (("rtol", rtol), ("atol", atol), ("dt", dt), ("h", h)))
+        from mimic.integrate.settings import DEFAULT_MAX_STEPS, Settings, method_named
+
+        method = method_named(method)
         runs_params = self.run_parameters(**overrides)
         system = self.system
         n = len(runs_params)
@@ -346,55 +345,30 @@ class Model:
         p = [_shared_or_array([rp[name] for rp in runs_params]) for name in system.param_names]
         specials = [system.specials([rp[name] for name in system.param_names]) for rp in runs_params]
 
-        def per_run(key, given, default):
-            vals = []
-            for s in specials:
-                v = given if given is not None else s.get(key)
-                vals.append(default if v is None else float(v))
-            return np.array(vals)
+        def deck_values(key, default):
+            """The deck's value of a special name per run (``default`` where it sets none)."""
+            return np.array([default if s.get(key) is None else float(s.get(key)) for s in specials])
 
-        t_end = per_run("TFIN", None, math.nan)
+        t_end = deck_values("TFIN", math.nan)
         if np.isnan(t_end).any():
             raise DeckError([Diagnostic("error", "no-fin", "the deck has no FIN(T, TMAX) card: nothing tells the run when to end", path=self.path)])
-        dt_out = per_run("DT", dt, math.nan)
-        dt_out = np.where(np.isnan(dt_out), t_end / DEFAULT_OUTPUT_POINTS, dt_out)
-        if times is not None:
-            times = np.asarray(times, dtype=float)
-            if times.ndim != 1 or times.size == 0 or np.any(np.diff(times) < 0):
-                raise UsageError("times= must be a non-empty increasing sequence")
-        if (dt_out <= 0).any() and times is None:
-            raise DeckError([Diagnostic("error", "bad-dt", f"DT must be positive (DT = {dt_out.min():g})", path=self.path)])
-        kwargs = dict(
-            t_end=t_end,
-            dt_out=dt_out,
-            rtol=per_run("RTOL", rtol, DEFAULT_RTOL),
-            atol=per_run("ATOL", atol, DEFAULT_ATOL),
-            method=method,
-            dtmax=per_run("DTMAX", None, math.inf),
-            dtmin=per_run("DTMIN", None, 0.0),
-            times=times,
-            progress=progress,
-            engine=engine,
-        )
-        self._check_run_values(runs_params, kwargs, p)
-        if max_steps is not None:
-            kwargs["max_steps"] = int(max_steps)
-        if method == "rk4":
-            # A fixed step is a step, never the output interval: h, else the deck's DTMAX.
-            step = np.full(n, float(h)) if h is not None else kwargs["dtmax"]
-            if not np.isfinite(step).all():
-                raise UsageError("method 'rk4' needs a fixed step: give h= (e.g. h=1e-5) or DTMAX in the deck; "
-                                 "the output interval DT is not a step")
-            kwargs["h"] = step
-        results = integrate(system, p, **kwargs)
-        settings = [
-            {"method": method, "rtol": float(kwargs["rtol"][i]), "atol": float(kwargs["atol"][i]),
-             "dt": float(dt_out[i]), "t_end": float(t_end[i]),
-             "dtmax": _finite_or_none(kwargs["dtmax"][i]), "dtmin": float(kwargs["dtmin"][i]),
-             "h": float(kwargs["h"][i]) if method == "rk4" else None,
-             "times": None if times is None else [float(v) for v in times]}
-            for i in range(n)
-        ]
+        dt_deck = deck_values("DT", math.nan)
+        dt_deck = np.where(np.isnan(dt_deck), t_end / DEFAULT_OUTPUT_POINTS, dt_deck)
+        if dt is None and times is None and (dt_deck <= 0).any():
+            raise DeckError([Diagnostic("error", "bad-dt", f"DT must be positive (DT = {dt_deck.min():g})", path=self.path)])
+        # The one record of the runs' settings: every value checked there, once.
+        settings = Settings.make(
+            n, method=method,
+            rtol=rtol if rtol is not None else deck_values("RTOL", DEFAULT_RTOL),
+            atol=atol if atol is not None else deck_values("ATOL", DEFAULT_ATOL),
+            t_end=t_end, dt_out=dt if dt is not None else dt_deck, times=times,
+            step=h if method.fixed_step else None,
+            dtmax=deck_values("DTMAX", math.inf), dtmin=deck_values("DTMIN", 0.0),
+            max_steps=DEFAULT_MAX_STEPS if max_steps is None else max_steps,
+            labels=[_label(rp) for rp in runs_params])
+        self._check_initial_values(runs_params, p)
+        results = integrate(system, p, settings=settings, progress=progress, engine=engine)
+        settings = [settings.of_run(i) for i in range(n)]
         varying = self._varying_names(runs_params, overrides)
         runs = []
         for i, (rp, res) in enumerate(zip(runs_params, results)):
@@ -476,17 +450,10 @@ class Model:
         run.t, run.states, run.modes, run.lam = run.t[:k], run.states[:, :k], run.modes[:, :k], run.lam[:, :k]
         run._values = None
 
-    def _check_run_values(self, runs_params, kwargs, p) -> None:
-        """Settings and initial values made bad by overrides (the deck's own are checked by
-        the sort): a clear error naming the run, never a failure deep in the engine."""
-        for key, name in (("rtol", "RTOL"), ("atol", "ATOL"), ("dt_out", "DT"), ("dtmax", "DTMAX"), ("t_end", "the FIN time")):
-            values = np.asarray(kwargs[key], dtype=float)
-            bad = np.flatnonzero(~(values > 0) | (np.isnan(values)) | ((values == np.inf) & (key != "dtmax")))
-            if key == "dt_out" and kwargs["times"] is not None:
-                continue
-            if bad.size:
-                k = int(bad[0])
-                raise UsageError(f"{name} must be a positive finite number; run {k + 1} ({_label(runs_params[k])}) has {values[k]:g}")
+    def _check_initial_values(self, runs_params, p) -> None:
+        """Initial values made bad by overrides (the deck's own are checked by the sort): a
+        clear error naming the state's statement and the run, never a failure deep in the
+        engine."""
         if self.system.n_states:
             y0 = np.asarray(self.system.initial_state(p), dtype=float).reshape(self.system.n_states, -1)
             bad = np.argwhere(~np.isfinite(y0))
@@ -571,24 +538,6 @@ def _shortened(text: str, at_most: int = 240) -> str:
     head = text[: at_most - 3]
     cut = max(head.rfind(", "), head.rfind("; "), head.rfind(" "))
     return (head[:cut] if cut > 0 else head) + " ..."
-
-
-def _positive(name: str, value):
-    """``value`` as a positive finite float (None stays None), else a UsageError in words."""
-    if value is None:
-        return None
-    try:
-        number = float(value)
-    except (TypeError, ValueError):
-        raise UsageError(f"{name} must be a positive number, got {value!r}") from None
-    if not (math.isfinite(number) and number > 0.0):
-        raise UsageError(f"{name} must be positive, got {_fmt(number)}")
-    return number
-
-
-def _finite_or_none(value) -> float | None:
-    value = float(value)
-    return value if math.isfinite(value) else None
 
 
 class Runs(list):

@@ -88,9 +88,9 @@ def _check_positive(name, value, allow_zero=False):
         raise UsageError(f"{name} must be {'non-negative' if allow_zero else 'positive'}, got {value!r}")
 
 
-def integrate(system: System, p, *, t0=0.0, t_end, dt_out, rtol=1e-6, atol=1e-9, method="auto", h=None,
+def integrate(system: System, p, *, t0=0.0, t_end=None, dt_out=None, rtol=1e-6, atol=1e-9, method="auto", h=None,
               dtmax=None, dtmin=None, times=None, max_steps=DEFAULT_MAX_STEPS, progress=None,
-              engine="auto", breaks=None, actions=None) -> list[RunResult]:
+              engine="auto", breaks=None, actions=None, settings=None) -> list[RunResult]:
     """Integrate ``system`` for every run in ``p``.
 
     ``p``: the parameter list (``system.param_names`` order), each a float or an
@@ -112,6 +112,16 @@ def integrate(system: System, p, *, t0=0.0, t_end, dt_out, rtol=1e-6, atol=1e-9,
     """
     if engine not in ENGINES:
         raise UsageError(f"unknown engine {engine!r}; choose one of {', '.join(ENGINES)}")
+    if settings is not None:  # one record (mimic.integrate.settings), checked already
+        if engine in ("auto", "compiled"):
+            from mimic.integrate import engine as compiled
+
+            return compiled.run(system, p, settings, progress=progress)
+        s = settings
+        return integrate(system, p, t0=s.t0, t_end=s.t_end, dt_out=s.dt_out, rtol=s.rtol, atol=s.atol,
+                         method=s.method.name, h=s.step, dtmax=s.dtmax, dtmin=s.dtmin, times=s.times,
+                         max_steps=s.max_steps, progress=progress, engine=engine,
+                         breaks=s.breaks if any(s.breaks) else None)
     if engine == "compiled":
         return _compiled(system, p, t0=t0, t_end=t_end, dt_out=dt_out, rtol=rtol, atol=atol, method=method, h=h,
                          dtmax=dtmax, dtmin=dtmin, times=times, max_steps=max_steps, progress=progress, breaks=breaks,

@@ -83,8 +83,10 @@ class Controller:
     atol: np.ndarray
 
 
-def _per_run(name, value, R, *, default=None, positive=True, allow_zero=False, allow_inf=False) -> np.ndarray:
-    """``value`` (a number or ``R`` numbers) as ``(R,)`` floats, checked in words."""
+def _per_run(name, value, R, *, default=None, positive=True, allow_zero=False, allow_inf=False, labels=None) -> np.ndarray:
+    """``value`` (a number or ``R`` numbers) as ``(R,)`` floats, checked in words: a number
+    given for every run is named as given (``rtol must be positive, got -1``), one run's
+    value by its run (``labels``: what names each run)."""
     if value is None:
         if default is None:
             raise UsageError(f"{name} is required")
@@ -92,9 +94,10 @@ def _per_run(name, value, R, *, default=None, positive=True, allow_zero=False, a
     try:
         arr = np.asarray(value, dtype=float)
     except (TypeError, ValueError):
-        raise UsageError(f"{name} must be a number, got {value!r}") from None
+        raise UsageError(f"{name} must be a positive number, got {value!r}") from None
     if arr.ndim > 1 or (arr.ndim == 1 and arr.shape[0] != R):
         raise UsageError(f"{name} has {arr.size} values for {R} runs")
+    shared = arr.ndim == 0
     arr = np.broadcast_to(arr, (R,)).astype(float)
     bad = np.isnan(arr) | (np.isinf(arr) & ~allow_inf)
     if positive:
@@ -102,8 +105,11 @@ def _per_run(name, value, R, *, default=None, positive=True, allow_zero=False, a
     if bad.any():
         k = int(np.flatnonzero(bad)[0])
         what = "non-negative" if allow_zero else "positive"
-        where = f" (run {k + 1})" if R > 1 else ""
-        raise UsageError(f"{name} must be a {what} {'number' if allow_inf else 'finite number'}, got {arr[k]:g}{where}")
+        if shared:
+            raise UsageError(f"{name} must be {what}, got {arr[k]:g}")
+        label = f" ({labels[k]})" if labels is not None else ""
+        raise UsageError(f"{name} must be a {what} {'number' if allow_inf else 'finite number'}; run {k + 1}{label} "
+                         f"has {arr[k]:g}")
     return arr
 
 
@@ -139,29 +145,34 @@ class Settings:
 
     @classmethod
     def make(cls, n_runs: int = 1, *, method="auto", rtol=None, atol=None, t0=0.0, t_end, dt_out, times=None,
-             step=None, dtmax=None, dtmin=None, max_steps=DEFAULT_MAX_STEPS, breaks=None) -> "Settings":
+             step=None, dtmax=None, dtmin=None, max_steps=DEFAULT_MAX_STEPS, breaks=None, labels=None) -> "Settings":
         """Check every setting once and make the per-run arrays (a number applies to every
         run). ``step``: the fixed step of ``rk4`` (default ``dtmax``, never ``dt_out``);
-        ``breaks``: breaking times shared by the runs, or one sequence per run."""
+        ``breaks``: breaking times shared by the runs, or one sequence per run; ``labels``:
+        what names each run in a message."""
         R = int(n_runs)
         method = method_named(method)
-        rtol = _per_run("rtol", rtol, R, default=DEFAULT_RTOL)
-        atol = _per_run("atol", atol, R, default=DEFAULT_ATOL)
-        t0 = _per_run("t0", t0, R, positive=False)
-        t_end = _per_run("the end time", t_end, R, positive=False)
+        kw = dict(labels=labels)
+        rtol = _per_run("rtol", rtol, R, default=DEFAULT_RTOL, **kw)
+        atol = _per_run("atol", atol, R, default=DEFAULT_ATOL, **kw)
+        t0 = _per_run("t0", t0, R, positive=False, **kw)
+        t_end = _per_run("the FIN time", t_end, R, positive=False, **kw)
         if np.any(t_end - t0 <= 0.0):
             k = int(np.flatnonzero(t_end - t0 <= 0.0)[0])
             raise UsageError(f"the end time must be after the start: T = {t0[k]:g} to {t_end[k]:g}")
-        dt_out = _per_run("dt", dt_out, R, allow_inf=True)
-        dtmax = _per_run("dtmax", dtmax, R, default=math.inf, allow_inf=True)
-        dtmin = _per_run("dtmin", dtmin, R, default=0.0, allow_zero=True)
+        if times is None:
+            dt_out = _per_run("dt", dt_out, R, **kw)
+        else:
+            dt_out = np.broadcast_to(np.asarray(np.inf if dt_out is None else dt_out, dtype=float), (R,)).copy()
+        dtmax = _per_run("dtmax", dtmax, R, default=math.inf, allow_inf=True, **kw)
+        dtmin = _per_run("dtmin", dtmin, R, default=0.0, allow_zero=True, **kw)
         fixed = None
         if method.fixed_step:
             given = step if step is not None else (dtmax if np.isfinite(dtmax).all() else None)
             if given is None:
                 raise UsageError(f"method '{method.name}' needs a fixed step: give h= (--step H, e.g. 1e-5) or DTMAX "
                                  "in the deck; the output interval DT is not a step")
-            fixed = _per_run("the fixed step", given, R)
+            fixed = _per_run("h", given, R, **kw)
         elif step is not None:
             raise UsageError(f"a fixed step is the step of a fixed-step method (rk4); {method.name} chooses its own "
                              "steps (use rtol/atol)")

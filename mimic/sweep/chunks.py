@@ -1,4 +1,4 @@
-"""One chunk of a sweep: its runs through the batch engine, reduced to rows, written as a part.
+"""One chunk of a sweep: its runs through the compiled engine, reduced to rows, written as a part.
 
 :func:`run_chunk` is what a Dask worker executes. It takes a :class:`ChunkJob` (small:
 the deck's text, the design, the metrics, a range of run indices), loads and compiles
@@ -84,19 +84,15 @@ def model_for(deck: DeckSource):
 
 
 def make_runs(settings: Settings, index):
-    """The runs ``index`` (integers) through the batch engine, and their CON/PAR values."""
+    """The runs ``index`` (integers), and their CON/PAR values. Each run takes its own steps
+    in the compiled engine: its row does not depend on the runs that share its chunk."""
     model = model_for(settings.deck)
     index = np.asarray(index, dtype=np.int64)
     values = settings.design.values_at(index)
     options = {k: v for k, v in (("rtol", settings.rtol), ("atol", settings.atol), ("dt", settings.dt)) if v is not None}
-    # Always the batch engine: a run's row must not depend on how many runs share its chunk
-    # (the float engine, which "auto" takes below 32 runs, differs in the last digits).
     if index.size == 0:
         return [], values
-    if index.size == 1:  # the integrator takes a lone run on floats whatever the engine: make it a pair
-        runs = model.simulate(**options, engine="batch", **{k: np.repeat(v, 2) for k, v in values.items()})
-        return runs[:1], values
-    return model.simulate(**options, engine="batch", **values), values
+    return model.simulate(**options, **values), values
 
 
 def rows_of(settings: Settings, index, runs, values) -> dict[str, list]:

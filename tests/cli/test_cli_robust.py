@@ -145,7 +145,9 @@ def test_max_steps_and_timeout_stop_a_runaway_run_with_its_output(tmp_path, caps
     code, out, err = cli(capsys, "run", path, "--max-steps", "3000", "--quiet")
     assert code == 3 and "more than 3000 steps" in err
     start = time.monotonic()
-    code, out, err = cli(capsys, "run", path, "--timeout", "0.5", "--quiet", "--out", tmp_path / "o")
+    # A step cap the compiled engine would reach in about a minute: the timeout stops it first.
+    code, out, err = cli(capsys, "run", path, "--timeout", "0.5", "--max-steps", "100000000", "--quiet",
+                         "--out", tmp_path / "o")
     assert code == 3 and "--timeout of 0.5 s ran out" in err and time.monotonic() - start < 20
     assert verify_set(tmp_path / "o", "d") == []
     for bad in (["--max-steps", "0"], ["--timeout", "-1"]):
@@ -156,7 +158,8 @@ def test_ctrl_c_stops_cleanly_with_the_output_so_far_written_as_a_set(tmp_path):
     path = deck(tmp_path, SLOW)
     out = tmp_path / "o"
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    process = subprocess.Popen([sys.executable, "-m", "mimic", "run", path, "--quiet", "--out", str(out), "--dt", "0.001"],
+    process = subprocess.Popen([sys.executable, "-m", "mimic", "run", path, "--quiet", "--out", str(out), "--dt", "0.001",
+                                "--max-steps", "100000000"],
                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
     deadline = time.monotonic() + 60
     while not out.exists() and time.monotonic() < deadline:  # the folder is made just before the run starts

@@ -285,3 +285,19 @@ class Excursion(Base):
         t1 = (3 - math.sqrt(5)) / 2
         return np.where(t < t1, -1 + 3 * t - t * t,
                         np.where(t < 1 - t1, (t - t1) * (1 - t - t1), np.where(t < 1.5, 0.0, -(t - 1.5) ** 2)))
+
+
+class Prothero(Base):
+    """Prothero-Robinson: y' = LAM (y - cos T) - sin T, y(0) = 1: y = cos T, stiff for
+    LAM << 0 (p = [LAM])."""
+
+    n_states, state_names, param_names = 1, ("Y",), ("LAM",)
+
+    def initial_state(self, p):
+        return np.ones_like(np.asarray(p[0], dtype=float))[None]
+
+    def rhs_scalar(self, t, y, p, m, lam, ctx):
+        return (p[0] * (y[0] - math.cos(t)) - math.sin(t),), ()
+
+    def rhs_batch(self, t, y, p, m, lam, ctx):
+        return p[0] * (y - np.cos(t)) - np.sin(t), np.zeros((0, y.shape[1]))

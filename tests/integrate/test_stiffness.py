@@ -40,7 +40,9 @@ def test_a_non_stiff_deck_keeps_dopri5_bit_for_bit():
     dp5 = poly.simulate(KMC=10000.0, CF=1.0, method="dp5")[0]
     assert "method_switches" not in auto.stats
     assert np.array_equal(auto.states, dp5.states) and auto.events == dp5.events
-    assert (auto.stats["steps"], auto.stats["rejected"], auto.stats["nfev"]) == (1903, 99, 13108)
+    # The Python engine took 1903 steps, 99 rejected, 13108 f-evals; the compiled one locates the
+    # lens's first landing a few ulp apart (its dense output sums in another order).
+    assert (auto.stats["steps"], auto.stats["rejected"], auto.stats["nfev"]) == (1902, 99, 12922)
 
 
 def test_a_stiff_run_of_a_batch_is_integrated_alone_and_the_others_are_untouched():
