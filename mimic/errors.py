@@ -8,6 +8,7 @@ run are :class:`RunError` (exit code 3 on the command line).
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass, field
 
 
@@ -32,20 +33,25 @@ class Diagnostic:
     path: str = ""
 
     def format(self) -> str:
-        where = self.path or "deck"
+        """The diagnostic as lines for a terminal: deck text is shown through
+        :func:`mimic.text.terminal_text` (a control character as its escape, ``\\x1b``),
+        the caret still under the character it points at."""
+        from mimic.text import terminal_text, terminal_width
+
+        where = terminal_text(self.path or "deck")
         if self.line:
             where += f":{self.line}"
             if self.column:
                 where += f":{self.column}"
-        out = [f"{where}: {self.severity}: {self.message}"]
+        out = [f"{where}: {self.severity}: {terminal_text(self.message)}"]
         if self.line and self.card:
             gutter = f"{self.line:>5} | "
-            out.append(gutter + self.card.rstrip("\n"))
+            out.append(gutter + terminal_text(self.card.rstrip("\n")))
             if self.column:
                 # Tabs are kept so that the caret lines up under the same character.
-                pad = "".join("\t" if c == "\t" else " " for c in self.card[: self.column - 1])
+                pad = "".join("\t" if c == "\t" else " " * terminal_width(c) for c in self.card[: self.column - 1])
                 out.append(" " * (len(gutter) - 2) + "| " + pad + "^")
-        out.extend(f"      = {n}" for n in self.notes)
+        out.extend(f"      = {terminal_text(n)}" for n in self.notes)
         return "\n".join(out)
 
     def to_dict(self) -> dict:
@@ -95,7 +101,35 @@ class OutputError(UsageError):
 
 class RunStopped(MimicError):
     """Raised by a progress callback to stop the runs early (``--timeout``, Ctrl-C); the
-    engine keeps the output computed so far and marks the unfinished runs failed."""
+    engine keeps the output computed so far and marks the unfinished runs failed, their
+    message beginning with the stop's (``stopped: ...``, :func:`stop_reason` reads it)."""
+
+    @classmethod
+    def timeout(cls, seconds: float) -> "RunStopped":
+        return cls(f"{_TIMEOUT} {seconds:g} s ran out")
+
+    @classmethod
+    def interrupted(cls) -> "RunStopped":
+        return cls(_INTERRUPTED)
+
+
+#: How the message of a run stopped by RunStopped begins.
+STOPPED = "stopped:"
+_TIMEOUT = f"{STOPPED} the --timeout of"
+_INTERRUPTED = f"{STOPPED} interrupted (Ctrl-C)"
+_MAX_STEPS = re.compile(r"more than \d+ steps before T=")  # the engines' step-limit message
+
+
+def stop_reason(message: str) -> str | None:
+    """Why a run that did not finish was stopped: ``"timeout"``, ``"interrupted"``,
+    ``"max-steps"``, or None (it failed: a NaN, a step-size underflow, ...)."""
+    if message.startswith(_TIMEOUT):
+        return "timeout"
+    if message.startswith(_INTERRUPTED):
+        return "interrupted"
+    if _MAX_STEPS.match(message):
+        return "max-steps"
+    return None
 
 
 class RunError(MimicError):

@@ -27,18 +27,18 @@ import numpy as np
 from mimic import ir
 from mimic.compile import compile_model
 from mimic.compile.interpret import evaluate, fault_message
-from mimic.errors import DeckError, Diagnostic, UsageError, closest, meant
+from mimic.errors import STOPPED, DeckError, Diagnostic, UsageError, closest, meant, stop_reason
 from mimic.integrate import integrate
 from mimic.irwalk import expr_text, statement_reads
-from mimic.parse import parse_source
-from mimic.report.plots import axis_label, equal_scales
+from mimic.parse import bulk, parse_source
+from mimic.report.plots import AS_WRITTEN, as_written, axis_label, equal_scales
 from mimic.sort import sort_deck
+from mimic.sort.values import run_call_problems
 
 #: Defaults where neither the deck, the API nor the command line says otherwise.
 DEFAULT_RTOL = 1e-6
 DEFAULT_ATOL = 1e-9
 DEFAULT_OUTPUT_POINTS = 100  # DT = (TFIN - T0) / 100 when the deck defines no DT
-STOPPED = "stopped:"  # how the message of a run stopped by RunStopped (timeout, Ctrl-C) begins
 
 
 def load(path: str | Path, dialect: str | None = None, *, strict: bool = False) -> "Model":
@@ -58,9 +58,10 @@ def load(path: str | Path, dialect: str | None = None, *, strict: bool = False) 
 
 def loads(text: str, path: str = "<deck>", dialect: str | None = None, *, strict: bool = False) -> "Model":
     """Like :func:`load` for a deck given as text."""
-    deck, listing = parse_source(text, path, dialect)
-    sorted_model = sort_deck(deck, strict=strict)
-    system = compile_model(sorted_model)
+    with bulk():
+        deck, listing = parse_source(text, path, dialect)
+        sorted_model = sort_deck(deck, strict=strict)
+        system = compile_model(sorted_model)
     return Model(deck=deck, sorted=sorted_model, system=system, listing=listing)
 
 
@@ -297,13 +298,17 @@ class Model:
             detail = ", ".join(f"{k} has {len(v)}" for k, v in lists.items())
             raise UsageError(f"value lists of different lengths cannot be paired run by run ({detail})")
         n_keyword_runs = lengths.pop() if lengths else 1
-        keyword_runs = [
-            {**scalars, **{k: (v[i] if len(v) > 1 else v[0]) for k, v in lists.items()}} for i in range(n_keyword_runs)
-        ]
         given = set(scalars) | set(lists)
         par_sets = self.deck.parameter_sets or ({},)
         if set(self.parameter_names) <= given or len(par_sets) == 1:
             par_sets = par_sets[:1]
+        from mimic import limits
+
+        limits.check("runs", len(par_sets) * n_keyword_runs,
+                     f"{len(par_sets)} PAR set(s) x {n_keyword_runs} value(s) give {{n}} runs")
+        keyword_runs = [
+            {**scalars, **{k: (v[i] if len(v) > 1 else v[0]) for k, v in lists.items()}} for i in range(n_keyword_runs)
+        ]
         base = dict(self.deck.constants)
         return [{**base, **dict(ps), **kw} for ps in par_sets for kw in keyword_runs]
 
@@ -367,6 +372,7 @@ class Model:
             max_steps=DEFAULT_MAX_STEPS if max_steps is None else max_steps,
             labels=[_label(rp) for rp in runs_params])
         self._check_initial_values(runs_params, p)
+        self._check_history(p, t_end, n, settings.max_steps)
         results = integrate(system, p, settings=settings, progress=progress, engine=engine)
         settings = [settings.of_run(i) for i in range(n)]
         varying = self._varying_names(runs_params, overrides)
@@ -392,6 +398,8 @@ class Model:
             )
             if not run.ok:
                 run.message = self._explain_fault(res)
+                if stop_reason(run.message):  # --timeout, Ctrl-C, max steps: the part done is kept
+                    run.status = "stopped"
             runs.append(run)
         self._stop_at_nonfinite(runs)
         return Runs(runs)
@@ -454,6 +462,10 @@ class Model:
         """Initial values made bad by overrides (the deck's own are checked by the sort): a
         clear error naming the state's statement and the run, never a failure deep in the
         engine."""
+        # LIM/DZN bounds and noise seeds an override may have made bad (the deck's own: the sort)
+        problems = run_call_problems(self.sorted, runs_params, lambda k: f" (run {k + 1}: {_label(runs_params[k])})")
+        if problems:
+            raise DeckError(problems)
         if self.system.n_states:
             y0 = np.asarray(self.system.initial_state(p), dtype=float).reshape(self.system.n_states, -1)
             bad = np.argwhere(~np.isfinite(y0))
@@ -467,6 +479,25 @@ class Model:
                     f"the initial value of {state.name}, {expr_text(state.initial)}, is {y0[i, k]:g} "
                     f"in run {k + 1} ({_label(runs_params[k])})",
                     stmt.card.line, state.initial.loc.column or stmt.loc.column, stmt.card.text, path=self.path)])
+
+    def _check_history(self, p, t_end, n_runs: int, max_steps: int | None) -> None:
+        """The DLY history the runs will keep, within the limit ``history`` (bytes), before
+        any is allocated: a step never exceeds a delay, so a run keeps at least
+        (FIN - T0) / TAU points per delayed argument, up to its step limit."""
+        system = self.system
+        if not getattr(system, "has_memory", False):
+            return
+        from mimic import limits
+        from mimic.integrate.driver import DEFAULT_MAX_STEPS
+
+        cap = float(max_steps or DEFAULT_MAX_STEPS)
+        taus = [np.broadcast_to(np.asarray(v, dtype=float), (n_runs,)) for v in system.delay_times(p)]
+        if not taus:
+            return
+        with np.errstate(all="ignore"):
+            points = sum(np.minimum(np.where(tau > 0, t_end / tau, 1.0), cap).sum() for tau in taus)
+        limits.check("history", points * limits.HISTORY_POINT_BYTES,
+                     f"the {len(taus)} delay(s) of {n_runs} run(s) keep {points:,.0f} history points, {{n}} bytes")
 
     def _varying_names(self, runs_params: list[dict[str, float]], given=()) -> list[str]:
         """PAR names, the names given as keywords (``CF=0.05`` of a KMC sweep labels
@@ -503,7 +534,8 @@ class Model:
         if message.startswith(("chattering", "Zeno")):
             return message  # the message names the switch or event itself
         rtol, atol = DEFAULT_RTOL, DEFAULT_ATOL
-        rates = [abs(d) / (atol + rtol * abs(v)) for d, v in zip(point.derivatives, y)]
+        with np.errstate(all="ignore"):  # a derivative of 1e308 is the point here, not a warning
+            rates = [abs(d) / (atol + rtol * abs(v)) for d, v in zip(point.derivatives, y)]
         if not rates:
             return message
         state = self.sorted.states[max(range(len(rates)), key=rates.__getitem__)]
@@ -651,13 +683,13 @@ def plot(runs, *names: str, ax=None, x: str = "T", **line_kwargs):
             label = f"{n}, {r.label}" if several else n
             ax.plot(r[x], r[n], label=label, **line_kwargs)
     units = runs[0].model.units if runs else {}
-    ax.set_xlabel(axis_label(x.upper(), units))
+    ax.set_xlabel(axis_label(x.upper(), units), **AS_WRITTEN)
     if chosen_all and equal_scales(x, chosen_all, units):
         ax.set_aspect("equal", adjustable="datalim")
     if len(chosen_all) == 1:
-        ax.set_ylabel(axis_label(chosen_all[0], units))
+        ax.set_ylabel(axis_label(chosen_all[0], units), **AS_WRITTEN)
     if several or len(chosen_all) > 1:
-        ax.legend()
+        as_written(ax.legend())
     return ax
 
 

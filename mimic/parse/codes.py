@@ -10,6 +10,7 @@ from mimic.errors import Diagnostic
 
 #: code -> (severity, what it means); the list that docs/language.md shows.
 CODES: dict[str, tuple[str, str]] = {
+    "bad-character": ("error", "a control character (ESC, NUL, a form feed...), a line or paragraph separator (U+2028, U+2029, U+0085) or a bidirectional control in a card: lines end at a line end only"),
     "syntax-error": ("error", "a statement card that does not follow the grammar (what was expected is named)"),
     "expression-too-deep": ("error", "an expression nested more than 200 levels deep (calls, signs, powers, parenthesised operands; a flat sum or product counts once)"),
     "number-out-of-range": ("error", "a number that overflows (beyond 1.8E308) or underflows to zero or a denormal (below 2.2E-308)"),
@@ -37,9 +38,13 @@ CODES: dict[str, tuple[str, str]] = {
     "when-condition": ("error", "a WHEN statement whose condition is not a relation .LT. .LE. .GT. .GE. or .EQ."),
     "reset-not-state": ("error", "a WHEN statement resetting a name that is not a state (an INT output)"),
     "bad-fin": ("error", "a FIN(T, TMAX) time that is not a finite number after the start"),
-    "bad-setting": ("error", "RTOL, ATOL, DT, DTMAX or DTMIN that is not a positive number, or a DT giving more than 10,000,000 output times"),
+    "bad-setting": ("error", "RTOL, ATOL, DT, DTMAX or DTMIN that is not a positive number"),
     "bad-initial-value": ("error", "an INT initial value that is not a finite number (LOG(-1.0), 1/0)"),
     "bad-window": ("error", "an STP(X, LO, HI) window with LO not below HI"),
+    "limit-exceeded": ("error", "a size the deck asks for beyond a limit (runs, output times, DLY history): the limit is named, with the --limit option that raises it"),
+    "bad-limits": ("error", "LIM(X, LO, HI) or DZN(X, LO, HI) (CSMP LIMIT, DEADSP) with LO above HI"),
+    "bad-seed": ("error", "a GAUSS or UNIF seed (CSMP GAUSS, RNDGEN) that is not a whole number of at most 2**53 in size"),
+    "short-delay": ("warning", "a DLY whose delay is far below the run's span: a step never exceeds the delay, so the run takes more than 100,000 steps"),
     "unused-variable": ("warning", "a variable, constant or parameter that nothing reads"),
     "missing-end": ("warning", "a deck without an END card (data cards cannot be told from statements)"),
 }
@@ -54,12 +59,7 @@ def diagnostic(
     notes: tuple[str, ...] = (),
     path: str = "",
 ) -> Diagnostic:
-    """A Diagnostic whose severity comes from :data:`CODES` (so a code is always one severity)."""
+    """A Diagnostic whose severity comes from :data:`CODES` (so a code is always one severity).
+    ``card`` is kept as the deck holds it; :meth:`Diagnostic.format` shows it terminal-safe."""
     severity, _ = CODES[code]
-    return Diagnostic(severity, code, message, line, column, printable(card), tuple(notes), path)
-
-
-def printable(text: str) -> str:
-    """The card as it may be shown on a terminal: control characters (a binary file, an
-    escape sequence) become U+FFFD one for one, so the caret still lines up."""
-    return "".join(c if c.isprintable() or c == "\t" else "\ufffd" for c in text)
+    return Diagnostic(severity, code, message, line, column, card, tuple(notes), path)

@@ -13,8 +13,8 @@ from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
 
-from mimic import ir
-from mimic.parse.build import MAX_EXPRESSION_DEPTH, _tree_depth
+from mimic import ir, limits
+from mimic.parse.build import CHAIN_OPERATORS, MAX_EXPRESSION_DEPTH, _chain_kind, _tree_depth, chain_expr
 from mimic.parse.csmp.lines import Statement
 from mimic.parse.rules import Rules
 
@@ -180,6 +180,14 @@ class _Builder(Rules):
 
     def _param_series(self, children) -> Value:
         name, series = children
+        # The list's size before it is made (one run per value): PARAMETER K = (100000000*1.)
+        # would be 10^8 values, three tuples of them.
+        repeats = [e.children[0] for e in series.children if getattr(e, "data", None) == "repeat"]
+        wanted = sum(int(c.value) for c in repeats) + len(series.children) - len(repeats)
+        if wanted > limits.active().runs:
+            where = max(repeats, key=lambda c: int(c.value)).start_pos if repeats else name.start_pos
+            raise CsmpSyntaxError(where, limits.active().exceeded(
+                "runs", wanted, f"PARAMETER {name.value.upper()} gives {{n}} runs").sentence(), "limit-exceeded")
         entries = [self.build(entry) for entry in series.children]  # (value, text) runs
         return Value(self.named(name), tuple(v for run in entries for v, _ in run), tuple(t for run in entries for _, t in run), True)
 
@@ -265,10 +273,20 @@ class _Builder(Rules):
         func, *args = children
         return ir.Call(func.value.upper(), tuple(self.expr(a) for a in args if a is not None), self.loc(func))
 
-    def _binary(self, children) -> ir.Binary:
+    def _binary(self, children) -> ir.Expr:
         left, op, right = children
-        left_expr = self.expr(left)
-        return ir.Binary(op.value, left_expr, self.expr(right), left_expr.loc)
+        if op.type not in CHAIN_OPERATORS:  # '**': right-associative, real nesting (depth-checked)
+            left_expr = self.expr(left)
+            return ir.Binary(op.value, left_expr, self.expr(right), left_expr.loc)
+        # A chain A op B op C ... (a flat sum of 1,000 terms, continued over 1,000 lines):
+        # walked down its left spine without recursion, regrouped as the MIMIC dialect does.
+        items = [(op, right)]
+        while _chain_kind(left) == op.type:
+            left, inner_op, inner_right = left.children
+            items.append((inner_op, inner_right))
+        items.reverse()
+        first = self.expr(left)
+        return chain_expr(op.type, first, [(o.value, self.expr(r)) for o, r in items])
 
     def _unary(self, children) -> ir.Unary:
         op, operand = children
