@@ -8,7 +8,10 @@ run are :class:`RunError` (exit code 3 on the command line).
 
 from __future__ import annotations
 
+import contextlib
+import contextvars
 import re
+
 from dataclasses import dataclass, field
 
 
@@ -130,6 +133,28 @@ def stop_reason(message: str) -> str | None:
     if _MAX_STEPS.match(message):
         return "max-steps"
     return None
+
+
+_STOP_CHECK: contextvars.ContextVar = contextvars.ContextVar("mimic_stop_check", default=None)
+
+
+@contextlib.contextmanager
+def stop_check(check):
+    """While in this context, :func:`checkpoint` calls ``check()`` (which may raise
+    :class:`RunStopped`): how ``--timeout`` and Ctrl-C reach the stages that are not runs
+    (compiling a deck of 10^4 statements takes seconds)."""
+    token = _STOP_CHECK.set(check)
+    try:
+        yield
+    finally:
+        _STOP_CHECK.reset(token)
+
+
+def checkpoint() -> None:
+    """A place where a long stage may be stopped (see :func:`stop_check`)."""
+    check = _STOP_CHECK.get()
+    if check is not None:
+        check()
 
 
 class RunError(MimicError):

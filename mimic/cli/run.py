@@ -123,7 +123,8 @@ def register(subparsers) -> None:
     options.add_solver(parser)
     parser.add_argument("--dt", type=options.number, help="output interval (default: the deck's DT); never the integration step")
     parser.add_argument("--quiet", action="store_true", help="print only the one-line summary per run")
-    parser.add_argument("--strict", action="store_true", help="refuse algebraic loops as MIMIC did (default: solve them by Newton)")
+    parser.add_argument("--strict", action="store_true", help="refuse algebraic loops as MIMIC did (default: solve them by "
+                        "Newton), and fail a fixed-step run whose error estimate passes the tolerance")
     parser.add_argument("--max-steps", type=options.whole(1), metavar="N",
                         help="stop a run after N integration steps (it fails, its output so far kept); default 1000000")
     parser.add_argument("--timeout", type=options.number, metavar="SECONDS",
@@ -195,13 +196,18 @@ class Watchdog:
         self.interrupted = False
 
     def __call__(self, *args) -> None:
+        self.check()
+        self.bar(*args)
+
+    def check(self) -> None:
+        """Raise :class:`~mimic.errors.RunStopped` once the time is out or Ctrl-C was pressed
+        (also while the deck compiles: :func:`mimic.errors.stop_check`)."""
         from mimic.errors import RunStopped
 
         if self.interrupted:
             raise RunStopped.interrupted()
         if self.deadline is not None and self.clock() > self.deadline:
             raise RunStopped.timeout(self.timeout)
-        self.bar(*args)
 
     def interrupt(self, signum=None, frame=None) -> None:
         """SIGINT: the first asks for a clean stop, the second raises KeyboardInterrupt."""
@@ -240,7 +246,8 @@ def simulate(model, overrides, args, progress, times=None):
 
     try:
         return model.simulate(**options.solver_keywords(args, model), dt=args.dt,
-                              progress=progress, times=times, max_steps=getattr(args, "max_steps", None), **overrides)
+                              progress=progress, times=times, max_steps=getattr(args, "max_steps", None),
+                              strict=bool(getattr(args, "strict", False)), **overrides)
     except RunError as exc:
         if not exc.partial:
             raise
@@ -431,7 +438,14 @@ def run_command(args) -> int:
         check_target(args.json)  # before the run, not after it
     with catching_interrupts(watchdog):
         folder = output_folder(args.out, deck.stem) if args.out else None
-        model = mimic.load(str(deck), dialect=args.dialect, strict=args.strict)
+        from mimic.errors import RunStopped, stop_check
+
+        try:
+            with stop_check(watchdog.check):
+                model = mimic.load(str(deck), dialect=args.dialect, strict=args.strict)
+        except RunStopped as stop:
+            print(f"mimic run: {stop} while the deck was compiled; nothing was run", file=sys.stderr)
+            return EXIT_INTERRUPTED if watchdog.interrupted else EXIT_RUN_FAILED
         model.check_overrides(overrides)
         options.solver_keywords(args, model)  # checked before the run, in words
         for warning in model.sorted.warnings:
@@ -483,6 +497,9 @@ def report_runs(args, model, runs, overrides, folder, watchdog) -> int:
         if wall > LONG_RUN_S:
             print(f"mimic run: {run.label}: {steps} steps in {wall:.1f} s ({steps / wall:,.0f} steps/s)", file=sys.stderr)
     failed = [run for run in data if not run.ok]
+    for run in data:
+        for warning in run.warnings if run.ok else ():
+            print(f"mimic run: {run.label}: warning: {warning}", file=sys.stderr)
     for run in failed:
         reached = f" (output up to T = {float(run.t[-1]):.6g} kept)" if len(run.t) else ""
         how = "stopped" if run.status == "stopped" else "failed"

@@ -15,6 +15,7 @@ import re
 from dataclasses import replace
 
 from mimic import ir, irwalk
+from mimic.errors import checkpoint
 from mimic.compile import names
 from mimic.compile.fold import fold
 from mimic.compile.names import number, table, variable
@@ -344,7 +345,7 @@ class ExprWriter:
         slot = self.plan.delay_slot_of(e)
         self.pre.append(f"x_dly{slot} = {self.code(x)}")
         reader = "delayed_batch" if self.batch else "delayed_scalar"
-        return f"ctx.{reader}({slot}, t - {self.operand(tau, ADD + 1)}, x_dly{slot}, {before})", ATOM
+        return f"ctx.{reader}({slot}, t - {self.operand(tau, ADD + 1)}, x_dly{slot}, {before}, t)", ATOM
 
     # ----------------------------------------------------------------- logicals
     def truth(self, e: ir.Expr, parent: ir.Call | None = None) -> str:
@@ -414,6 +415,7 @@ def _comment(stmt: ir.Assign) -> str:
 
 
 def statement_lines(w: ExprWriter, stmt: ir.Assign, indent: str, target: str | None = None) -> list[str]:
+    checkpoint()  # --timeout while a deck of 10^4 statements compiles
     """The lines computing one algebraic statement (its held value when inactive), into
     its variable or into ``target`` (a generated local: a tear's computed value)."""
     w.pre = []

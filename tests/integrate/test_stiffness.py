@@ -40,8 +40,7 @@ def test_a_non_stiff_deck_keeps_dopri5_bit_for_bit():
     dp5 = poly.simulate(KMC=10000.0, CF=1.0, method="dp5")[0]
     assert "method_switches" not in auto.stats
     assert np.array_equal(auto.states, dp5.states) and auto.events == dp5.events
-    # The Python engine took 1903 steps, 99 rejected, 13108 f-evals; the compiled one locates the
-    # lens's first landing a few ulp apart (its dense output sums in another order).
+    # The Python engine takes 1904 steps, 91 rejected, 13140 f-evals (the events rules).
     assert (auto.stats["steps"], auto.stats["rejected"], auto.stats["nfev"]) == (1902, 99, 12922)
 
 
