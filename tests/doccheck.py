@@ -149,11 +149,20 @@ def normalise(text: str) -> str:
     return text.rstrip()
 
 
+#: The engine's notices on stderr (logger ``mimic.compile``): a deck compiled on its first run
+#: (whether it prints depends on the machine's cache) and a deck the Python engine runs.
+#: They are not a command's output: a document need not show them.
+ENGINE_NOTICE = re.compile(r"^(mimic \w+: )?(compiling \(once\)|compiled the engine|the Python engine runs) ")
+
+
 def matches(expected, actual) -> bool:
     """Whether ``actual`` lines fit ``expected``, where an expected ``...`` line stands for
-    any number of lines (a glob over lines; both sides normalised)."""
+    any number of lines (a glob over lines; both sides normalised; the engine's notices,
+    :data:`ENGINE_NOTICE`, left out of ``actual`` unless ``expected`` shows them)."""
     want = [normalise(e) for e in expected]
     have = [normalise(a) for a in actual]
+    if not any(ENGINE_NOTICE.match(w) for w in want):
+        have = [a for a in have if not ENGINE_NOTICE.match(a)]
     memo: dict[tuple[int, int], bool] = {}
 
     def fit(i: int, j: int) -> bool:

@@ -113,15 +113,27 @@ def integrate(system: System, p, *, t0=0.0, t_end=None, dt_out=None, rtol=1e-6, 
     if engine not in ENGINES:
         raise UsageError(f"unknown engine {engine!r}; choose one of {', '.join(ENGINES)}")
     if settings is not None:  # one record (mimic.integrate.settings), checked already
-        if engine in ("auto", "compiled"):
-            from mimic.integrate import engine as compiled
+        from mimic.integrate import engine as compiled
 
-            return compiled.run(system, p, settings, progress=progress)
+        if engine == "auto":  # the compiled engine where it follows every rule, else said and Python
+            reason = compiled.not_followed(system, settings.method)
+            if reason is None:
+                engine = "compiled"
+            else:
+                compiled.say_not_followed(system, reason)
+        if engine == "compiled":
+            results = compiled.run(system, p, settings, progress=progress)
+            for res in results:
+                res.stats["engine"] = "compiled"
+            return results
         s = settings
-        return integrate(system, p, t0=s.t0, t_end=s.t_end, dt_out=s.dt_out, rtol=s.rtol, atol=s.atol,
+        results = integrate(system, p, t0=s.t0, t_end=s.t_end, dt_out=s.dt_out, rtol=s.rtol, atol=s.atol,
                          method=s.method.name, h=s.step, dtmax=s.dtmax, dtmin=s.dtmin, times=s.times,
                          max_steps=s.max_steps, progress=progress, engine=engine,
                          breaks=s.breaks if any(s.breaks) else None)
+        for res in results:
+            res.stats["engine"] = "python"
+        return results
     if engine == "compiled":
         return _compiled(system, p, t0=t0, t_end=t_end, dt_out=dt_out, rtol=rtol, atol=atol, method=method, h=h,
                          dtmax=dtmax, dtmin=dtmin, times=times, max_steps=max_steps, progress=progress, breaks=breaks,

@@ -202,6 +202,38 @@ class Batch:
         self.runs = B._replace(**changes)
 
 
+# ----------------------------------------------------------------------------- what it runs
+
+
+def not_followed(system, method) -> str | None:
+    """Why the compiled engine does not run ``system`` by ``method`` (a name or a
+    :class:`~mimic.integrate.settings.Method`), in words (None: it does). The event rules of :mod:`mimic.integrate.rules` (issue 21: an event at the far
+    end of its root's bracket, crossings inside a step found on its dense output, WHEN at
+    the first time, the side after a reset) are not yet compiled, nor RK4's watch of its
+    error estimate: a deck with switches or events, and a fixed-step run, take the Python
+    engine, which follows them, and the run says so (:func:`mimic.integrate.integrate`)."""
+    if len(system.crossing_info):
+        return "its switches and events (the event rules of mimic.integrate.rules are not yet compiled)"
+    from mimic.integrate.settings import method_named
+
+    method = method_named(method)
+    if method.fixed_step:
+        return f"method {method.name} (its error watch is not yet compiled)"
+    return None
+
+
+def say_not_followed(system, reason: str) -> None:
+    """Log (once per deck and reason, logger ``mimic.compile``: on stderr in the CLI) that a
+    run takes the Python engine, and why."""
+    said = system.__dict__.setdefault("_python_engine_said", set())
+    if reason in said:
+        return
+    said.add(reason)
+    title = getattr(getattr(system, "plan", None), "deck", None)
+    title = getattr(title, "path", None) or "the deck"
+    LOG.warning("the Python engine runs %s: the compiled engine does not follow %s", title, reason)
+
+
 # ----------------------------------------------------------------------------- running
 
 

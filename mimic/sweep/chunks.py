@@ -120,7 +120,16 @@ def _simulated(model, settings: Settings, index, values):
         options["progress"] = Deadline(settings.timeout)
     if index.size == 0:
         return []
-    return model.simulate(**options, **values)
+    from mimic.integrate.engine import not_followed
+
+    if not_followed(model.system, "auto") is None:  # the compiled engine: every run its own steps
+        return model.simulate(**options, **values)
+    # The Python engine (said by Model.simulate): always its batch, so that a run's row does
+    # not depend on how many runs share its chunk (the float engine, which "auto" takes
+    # below 32 runs, differs in the last digits); a lone run made a pair.
+    if index.size == 1:
+        return model.simulate(**options, engine="batch", **{k: np.repeat(v, 2) for k, v in values.items()})[:1]
+    return model.simulate(**options, engine="batch", **values)
 
 
 def rows_of(settings: Settings, index, runs, values) -> dict[str, list]:

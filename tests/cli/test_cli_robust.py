@@ -226,7 +226,10 @@ def test_a_timeout_in_the_first_of_two_runs_writes_the_part_done_marked_stopped_
     document = json.loads((tmp_path / "o" / "d.json").read_text())
     first, second = document["runs"]
     assert document["stopped"] == "timeout" and first["status"] == second["status"] == "stopped"
-    assert first["n_outputs"] >= 1 and second["n_outputs"] == 0 and "before this run started" in second["message"]
+    # The compiled engine runs the two on the machine's cores at once (each its own part done);
+    # on one core the second waits, and its record says it never started.
+    assert first["n_outputs"] >= 1
+    assert second["n_outputs"] >= 1 or "before this run started" in second["message"]
     assert "W=1: stopped: the --timeout of 0.5 s ran out" in err
 
 

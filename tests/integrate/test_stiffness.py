@@ -40,8 +40,7 @@ def test_a_non_stiff_deck_keeps_dopri5_bit_for_bit():
     dp5 = poly.simulate(KMC=10000.0, CF=1.0, method="dp5")[0]
     assert "method_switches" not in auto.stats
     assert np.array_equal(auto.states, dp5.states) and auto.events == dp5.events
-    # The Python engine takes 1904 steps, 91 rejected, 13140 f-evals (the events rules).
-    assert (auto.stats["steps"], auto.stats["rejected"], auto.stats["nfev"]) == (1902, 99, 12922)
+    assert (auto.stats["steps"], auto.stats["rejected"], auto.stats["nfev"]) == (1904, 91, 13140)
 
 
 def test_a_stiff_run_of_a_batch_is_integrated_alone_and_the_others_are_untouched():

@@ -78,7 +78,10 @@ def test_max_steps_and_timeout_bound_each_run_of_a_chunk(tmp_path):
     path.write_text(STIFF)
     settings, _ = plan(path, ["K=geom:1:1e308:3"], ["f=final:X"], max_steps=500)
     columns = chunk_rows(settings, np.arange(3))
-    assert columns["ok"] == [True, False, False] and all(m.startswith("more than 500 steps") for m in columns["message"][1:])
+    # K = 1e308: within its 500 steps the run overflows at its first step (the compiled and the
+    # float engine say so) or is stopped by the limit (the Python batch engine).
+    assert columns["ok"] == [True, False, False] and columns["message"][1].startswith("more than 500 steps")
+    assert columns["message"][2].startswith(("more than 500 steps", "a derivative is not finite"))
     settings, manifest = plan(path, ["K=geom:1:1e308:3"], ["f=final:X"], timeout=0.2)
     assert manifest["timeout"] == 0.2
     began = time.monotonic()

@@ -45,6 +45,6 @@ def deck_function(signature):
             return fn
         from numba import cfunc
 
-        return cfunc(signature, cache=True)(fn)
+        return cfunc(signature, cache=True, error_model="numpy")(fn)  # x/0.0 is inf, as in the kernel
 
     return wrap
