@@ -80,8 +80,13 @@ def bench_poly(repeat):
     print("1. The polynomial deck, KMC 10000 (warm; final-state errors scaled by atol + rtol|y|)")
     for cf in (0.0, 1.0):
         ref = reference_final(10000.0, cf)
-        model.simulate(KMC=10000.0, CF=cf, rtol=RTOL, atol=ATOL)  # warm: compiled and loaded
-        t_mimic, runs = median(lambda: model.simulate(KMC=10000.0, CF=cf, rtol=RTOL, atol=ATOL), repeat)
+        # The compiled engine by name: engine="auto" runs this switched deck in the Python engine
+        # until the kernel follows the event rules (docs/architecture.md, "The compiled engine").
+        model.simulate(KMC=10000.0, CF=cf, rtol=RTOL, atol=ATOL, engine="compiled")  # warm: compiled and loaded
+        t_mimic, runs = median(lambda: model.simulate(KMC=10000.0, CF=cf, rtol=RTOL, atol=ATOL, engine="compiled"),
+                               repeat)
+        t_python, _ = median(lambda: model.simulate(KMC=10000.0, CF=cf, rtol=RTOL, atol=ATOL, engine="scalar"),
+                             max(2, repeat // 5))
         run = runs[0]
         e_mimic = final_error(run.states[:, -1], ref)
         f = make_rhs(10000.0, CF=cf)
@@ -95,6 +100,8 @@ def bench_poly(repeat):
         print(f"   CF={cf:g}: mimic {t_mimic * 1e3:7.3f} ms ({s['steps']} steps, {s['nfev']} f-evals, error {e_mimic:.2g}); "
               f"solve_ivp RK45 {t_ivp * 1e3:7.1f} ms ({sol.nfev} f-evals, error {e_ivp:.2g}); "
               f"numba floor {t_floor * 1e3:6.3f} ms ({out[3]} f-evals, error {e_floor:.2g})")
+        print(f"      Python engine (what engine='auto' runs today) {t_python * 1e3:7.1f} ms: compiled / Python "
+              f"{t_mimic / t_python:.4f}x")
         print(f"      mimic / solve_ivp  {verdict(t_mimic / t_ivp, 0.02)}")
         print(f"      mimic / floor      {verdict(t_mimic / t_floor, 3.0)}"
               f"{'' if e_mimic <= max(e_floor, 1.0) else '  (error larger than the floor: NOT met)'}")
@@ -123,10 +130,15 @@ def bench_first(repeat, baseline=None):
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
         deck = _fresh_deck(folder)
-        wall, done = _mimic_cli(python, ["run", str(deck), "--out", str(folder / "out1")])
+        # In the compiled engine by name (mimic run takes the Python engine for this switched deck).
+        code = ("import logging, sys, mimic; logging.basicConfig(level=logging.INFO, format='%(message)s')\n"
+                "mimic.load(sys.argv[1]).simulate(engine='compiled')\n")
+        t = time.perf_counter()
+        done = subprocess.run([python, "-c", code, str(deck)], capture_output=True, text=True)
+        wall = time.perf_counter() - t
         compiled = [line for line in done.stderr.splitlines() if "compiling" in line]
-        print(f"   first run of a deck not seen before: {wall:.2f} s end to end ({'; '.join(compiled) or 'no compile line'}) "
-              f"(aim <= 3 s: {'met' if wall <= 3.0 else 'NOT met'})")
+        print(f"   first run of a deck not seen before (a fresh process, import and compile included): {wall:.2f} s "
+              f"({'; '.join(compiled) or 'no compile line'}) (aim <= 3 s: {'met' if wall <= 3.0 else 'NOT met'})")
         _mimic_cli(python, ["run", str(POLY), "--out", str(folder / "warm")])
         walls_new = [_mimic_cli(python, ["run", str(POLY), "--out", str(folder / f"n{k}")])[0] for k in range(repeat)]
         new = statistics.median(walls_new)
@@ -150,8 +162,9 @@ def bench_sweep(repeat, n_runs=1000):
     kmc = np.repeat(np.geomspace(2000.0, 50000.0, side), side)
     kcd = np.tile(np.geomspace(1000.0, 4000.0, side), side)
     R = kmc.size
-    model.simulate(KMC=list(kmc[:4]), KCD=list(kcd[:4]), CF=0.05)  # warm
-    t_mimic, runs = median(lambda: model.simulate(KMC=list(kmc), KCD=list(kcd), CF=0.05), max(1, repeat // 5))
+    model.simulate(KMC=list(kmc[:4]), KCD=list(kcd[:4]), CF=0.05, engine="compiled")  # warm
+    t_mimic, runs = median(lambda: model.simulate(KMC=list(kmc), KCD=list(kcd), CF=0.05, engine="compiled"),
+                           max(1, repeat // 5))
     sample = np.linspace(0, R - 1, 12).astype(int)
     c = dict(__import__("polynomial_by_hand").CONSTANTS)
     t_one = []

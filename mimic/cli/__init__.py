@@ -48,15 +48,19 @@ FLOATING_POINT_WARNINGS = r"(overflow|invalid value|divide by zero|underflow) en
 
 
 class _CompileNotices:
-    """The compiled engine's notices (logger ``mimic.compile``: a deck or the engine being
-    compiled, once) on stderr, as ``mimic COMMAND: compiling (once) ...``."""
+    """The engine's notices (logger ``mimic.compile``: a deck or the engine being compiled,
+    once; a deck the Python engine runs) on stderr, as ``mimic COMMAND: compiling (once)
+    ...``; none under ``--quiet`` (the run's JSON still says which engine ran)."""
 
-    def __init__(self, command: str):
+    def __init__(self, command: str, quiet: bool = False):
         import logging
 
         self.logger = logging.getLogger("mimic.compile")
-        self.handler = logging.StreamHandler(sys.stderr)
-        self.handler.setFormatter(logging.Formatter(f"mimic {command}: %(message)s"))
+        if quiet:
+            self.handler = logging.NullHandler()
+        else:
+            self.handler = logging.StreamHandler(sys.stderr)
+            self.handler.setFormatter(logging.Formatter(f"mimic {command}: %(message)s"))
 
     def __enter__(self):
         import logging
@@ -93,7 +97,7 @@ def _main(argv: list[str] | None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        with limits.raised(**dict(args.limit or ())), _CompileNotices(args.command):
+        with limits.raised(**dict(args.limit or ())), _CompileNotices(args.command, bool(getattr(args, "quiet", False))):
             return int(args.func(args) or 0)
     except DeckError as exc:
         print(exc.format(), file=sys.stderr)

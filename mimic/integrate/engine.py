@@ -250,14 +250,71 @@ def run(system, p, settings, progress=None) -> list[RunResult]:
         with np.errstate(all="ignore"):
             return _run(system, p, settings, progress)
     if not jit.compiled_before():
-        LOG.info("compiling (once) the engine for this mimic version: about a minute; it is cached in %s",
+        return _first_run(system, p, settings, progress)
+    return _run(system, p, settings, progress)
+
+
+def _compile_lock(folder):
+    """The lock file of a version's first compile (``kernel.lock`` in its cache ``folder``),
+    open: ``fcntl.flock`` it to be the one process that compiles the engine while the others
+    (a sweep's workers, the suite's) wait for its cache instead of compiling it again. None
+    where there are no file locks (the processes then compile side by side, as numba allows)."""
+    try:
+        import fcntl  # noqa: F401 - POSIX only
+    except ImportError:
+        return None
+    try:
+        return open(folder / "kernel.lock", "a+")
+    except OSError:
+        return None
+
+
+def compile_engine(on_lock=None) -> float:
+    """Compile and cache the engine now, as the first run of a version does, or wait for the
+    process compiling it: the seconds spent here. ``on_lock()`` is called once this process
+    holds the compile lock (the test suite's controller starts this in a process of its own
+    and lets its workers start once it is called)."""
+    import mimic
+
+    began = time.perf_counter()
+    model = mimic.loads("X = INT(-X, 1.0)\nFIN(T, 1.0)\nOUT(X)\nEND\n", "the engine's first run")
+    from mimic.integrate.kernel import jit
+    from mimic.integrate.settings import Settings
+
+    settings = Settings.make(1, t_end=1.0, dt_out=0.5)
+    p = []  # the deck has no parameters
+    if jit.DISABLED or (jit.compiled_before() and on_lock is None):
+        return 0.0
+    _first_run(model.system, p, settings, None, on_lock=on_lock)
+    return time.perf_counter() - began
+
+
+def _first_run(system, p, settings, progress, on_lock=None) -> list[RunResult]:
+    """A run of a process that finds no compiled engine in the cache: one process at a time
+    compiles it (:func:`_compile_lock`); one that waited for another's loads its cache."""
+    from mimic.integrate.kernel import jit
+
+    lock = _compile_lock(jit.cache_dir())
+    try:
+        if lock is not None:
+            import fcntl
+
+            fcntl.flock(lock, fcntl.LOCK_EX)
+            if on_lock is not None:
+                on_lock()
+            jit._COMPILED.clear()
+            if jit.compiled_before():  # another process compiled it while this one waited
+                return _run(system, p, settings, progress)
+        LOG.info("compiling (once) the engine for this mimic version: about two minutes of CPU; it is cached in %s",
                  jit.cache_dir())
         began = time.perf_counter()
         results = _run(system, p, settings, progress)
         jit.mark_compiled(time.perf_counter() - began)
         LOG.info("compiled the engine in %.1f s", time.perf_counter() - began)
         return results
-    return _run(system, p, settings, progress)
+    finally:
+        if lock is not None:
+            lock.close()  # releases the flock
 
 
 def _run(system, p, settings, progress) -> list[RunResult]:
