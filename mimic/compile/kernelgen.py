@@ -327,7 +327,9 @@ class KernelFunctions:
     this process (0.0 when cached)."""
 
     def __init__(self, plan: Plan, context_of):
-        self.title = plan.deck.path or "the deck"
+        from mimic.text import terminal_text
+
+        self.title = terminal_text(plan.deck.path or "the deck")  # a path may hold control characters
         module, seconds = load(module_source(plan), "deck", self.title)
         self.plan = plan
         self.rhs = module.rhs

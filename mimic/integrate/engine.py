@@ -230,7 +230,9 @@ def say_not_followed(system, reason: str) -> None:
         return
     said.add(reason)
     title = getattr(getattr(system, "plan", None), "deck", None)
-    title = getattr(title, "path", None) or "the deck"
+    from mimic.text import terminal_text
+
+    title = terminal_text(getattr(title, "path", None) or "the deck")
     LOG.warning("the Python engine runs %s: the compiled engine does not follow %s", title, reason)
 
 

@@ -169,7 +169,7 @@ def test_ctrl_c_stops_cleanly_with_the_output_so_far_written_as_a_set(tmp_path):
     deadline = time.monotonic() + 60
     while not out.exists() and time.monotonic() < deadline:  # the folder is made just before the run starts
         time.sleep(0.05)
-    time.sleep(0.5)
+    time.sleep(4.0)  # past the compiled engine's load from its cache (1-3 s here) into the run
     process.send_signal(signal.SIGINT)
     stdout, stderr = process.communicate(timeout=60)
     assert process.returncode == 130, stderr

@@ -107,8 +107,12 @@ CASES = [
 ]
 
 
-@pytest.mark.parametrize("old, new, p, kw", CASES, ids=[f"{type(c.values[0] if hasattr(c, 'values') else c[0]).__name__}-"
-                                                 f"{(c.values if hasattr(c, 'values') else c)[3].get('method', 'auto')}" for c in CASES])
+def _case_id(case) -> str:
+    old, _, _, kw = getattr(case, "values", case)
+    return f"{type(old).__name__}-{kw.get('method', 'auto')}"
+
+
+@pytest.mark.parametrize("old, new, p, kw", CASES, ids=[_case_id(c) for c in CASES])
 def test_the_compiled_engine_takes_the_steps_of_the_python_engine(old, new, p, kw):
     a = integrate(old, p, engine="scalar", **kw)[0]
     kw = dict(kw)
