@@ -169,7 +169,7 @@ def _cpu_seconds(pid: int) -> float:
 
 
 def test_ctrl_c_stops_cleanly_with_the_output_so_far_written_as_a_set(tmp_path):
-    path = deck(tmp_path, SLOW)
+    path = deck(tmp_path, SLOW.replace("FIN(T, 100.0)", "FIN(T, 1E4)"))  # the compiled engine: ~5 min
     out = tmp_path / "o"
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     process = subprocess.Popen([sys.executable, "-m", "mimic", "run", path, "--quiet", "--out", str(out), "--dt", "0.001",
