@@ -44,7 +44,7 @@ sys.path.insert(0, str(HERE))
 sys.path.insert(0, str(ROOT))
 
 import mimic  # noqa: E402
-from polynomial_by_hand import initial_state, make_rhs  # noqa: E402
+from polynomial_by_hand import STATES, initial_state, make_rhs  # noqa: E402
 
 RTOL, ATOL = 1e-6, 1e-9
 POLY = ROOT / "decks" / "polynomial.deck"
@@ -88,7 +88,7 @@ def bench_poly(repeat):
         t_python, _ = median(lambda: model.simulate(KMC=10000.0, CF=cf, rtol=RTOL, atol=ATOL, engine="scalar"),
                              max(2, repeat // 5))
         run = runs[0]
-        e_mimic = final_error(run.states[:, -1], ref)
+        e_mimic = final_error([run[name][-1] for name in STATES], ref)  # the by-hand order of the states
         f = make_rhs(10000.0, CF=cf)
         t_ivp, sol = median(lambda: solve_ivp(f, (0.0, 0.4), initial_state(), method="RK45", rtol=RTOL, atol=ATOL),
                             max(2, repeat // 5))
