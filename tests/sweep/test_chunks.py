@@ -82,7 +82,8 @@ def test_max_steps_and_timeout_bound_each_run_of_a_chunk(tmp_path):
     # float engine say so) or is stopped by the limit (the Python batch engine).
     assert columns["ok"] == [True, False, False] and columns["message"][1].startswith("more than 500 steps")
     assert columns["message"][2].startswith(("more than 500 steps", "a derivative is not finite"))
-    settings, manifest = plan(path, ["K=geom:1:1e308:3"], ["f=final:X"], timeout=0.2)
+    # A step limit the compiled engine (~5 M steps/s here) would reach first: the timeout stops it.
+    settings, manifest = plan(path, ["K=geom:1:1e308:3"], ["f=final:X"], timeout=0.2, max_steps=10**9)
     assert manifest["timeout"] == 0.2
     began = time.monotonic()
     columns = chunk_rows(settings, np.arange(3))
