@@ -328,6 +328,7 @@ class Model:
         progress: Callable | None = None,
         max_steps: int | None = None,
         engine: str = "auto",
+        until: float | None = None,
         strict: bool = False,
         **overrides,
     ) -> list[Run]:
@@ -343,6 +344,8 @@ class Model:
         ``engine``: ``"auto"`` (the compiled engine, :mod:`mimic.integrate.engine`), or the
         Python engines it replaces, ``"batch"`` and ``"scalar"``, while they remain.
         Every setting is checked once, in one record (:class:`mimic.integrate.settings.Settings`).
+        ``until`` ends the runs at that time when it comes before the FIN time (a fit on the
+        first part of a record).
         ``strict``: a run with a warning (``Run.warnings``: a fixed step past its tolerance)
         fails instead, its output kept.
         """
@@ -364,6 +367,8 @@ class Model:
         t_end = deck_values("TFIN", math.nan)
         if np.isnan(t_end).any():
             raise DeckError([Diagnostic("error", "no-fin", "the deck has no FIN(T, TMAX) card: nothing tells the run when to end", path=self.path)])
+        if until is not None:
+            t_end = np.minimum(t_end, float(until))
         dt_deck = deck_values("DT", math.nan)
         dt_deck = np.where(np.isnan(dt_deck), t_end / DEFAULT_OUTPUT_POINTS, dt_deck)
         if dt is None and times is None and (dt_deck <= 0).any():

@@ -126,6 +126,11 @@ class Kind:
     measurement: bool = False
     #: ``mimic synth --effect`` can inject it (placed by the deck's structure).
     injectable: bool = True
+    #: Proposed by the term search from the record (:mod:`mimic.fit.terms`), not placed by
+    #: the deck's structure: one kind, the missing term.
+    proposed: bool = False
+    #: One line for ``mimic fit --help`` (default: the reported parameters).
+    summary: str = ""
 
     # -------------------------------------------------------- where it applies
     def places(self, struct: "Structure") -> Iterable[tuple[str, str | None, dict]]:
@@ -152,6 +157,15 @@ class Kind:
 
     def internal(self, effect: "Placed", public: dict) -> dict[str, float]:
         raise NotImplementedError
+
+    def sizes(self, effect: "Placed", values: dict) -> dict[str, float]:
+        """Each internal parameter's size at ``values`` (the scale of the steadiness test's
+        relative tolerance, :mod:`mimic.fit.constancy`): its magnitude (a measurement kind's:
+        its distance from its neutral value, a gain's from 1)."""
+        if self.measurement:
+            absent = self.absent(effect)
+            return {n: abs(values[n] - absent[n]) for n in effect.param_names}
+        return {n: abs(values[n]) for n in effect.param_names}
 
     def strength(self, effect: "Placed", values: dict, cov: np.ndarray | None) -> float:
         """How many standard deviations the effect's size stands away from 'absent'."""
@@ -245,6 +259,11 @@ class Sinusoid(Kind):
             pc = jac @ cov @ jac.T
             unc = {n: float(math.sqrt(max(pc[i, i], 0.0))) for i, n in enumerate(params)}
         return params, unc
+
+    def sizes(self, effect, values):
+        a, b, k = effect.param_names
+        amp = math.hypot(values[a], values[b])
+        return {a: amp, b: amp, k: abs(values[k])}
 
     def internal(self, effect, public):
         amp = float(public["amplitude"])
@@ -941,7 +960,9 @@ class MissingTerm(Single):
     name = "missing_term"
     code = "TRM"
     injectable = False
+    proposed = True
     public_names = ("term", "coefficient")
+    summary = "a term built from the deck's own variables, found where no named kind fits"
 
     def strength(self, effect, values, cov):
         params, unc = self.public(effect, values, cov)
@@ -981,6 +1002,7 @@ class Measurement(Kind):
     injectable = False
     smooth = True
     neutral = 0.0  # the parameter's 'absent' value
+    shifts_time = False  # reads the model between the record's samples (a trigger delay)
 
     def chain_places(self, channels: list[str]) -> Iterable[tuple[str, str | None, dict]]:
         for c in channels:
@@ -1032,6 +1054,7 @@ class TimeOffset(Measurement):
 
     name = "time_offset"
     code = "TMO"
+    shifts_time = True  # reads the model between samples: the runs report a finer grid
     roles = ("D",)
     public_names = ("delay",)
 
@@ -1084,24 +1107,6 @@ class SensorGain(Measurement):
 
     def measure(self, effect, value, t, outputs):
         outputs[effect.target] = outputs[effect.target] * value
-
-
-# ============================================================================ the registry
-
-#: Every kind, in the order the fit places and reports them (a stable order: the slots
-#: ``SRF1``, ``DRV1``, ... and the candidates' ranks of equal screens follow it).
-REGISTRY: dict[str, Kind] = {}
-
-
-def register(kind: Kind) -> Kind:
-    if kind.name in REGISTRY or any(k.code == kind.code for k in REGISTRY.values()):
-        raise ValueError(f"effect kind {kind.name} ({kind.code}) registered twice")
-    REGISTRY[kind.name] = kind
-    return kind
-
-
-for _kind in (SurfaceError(), DriveVariation(), CoulombFriction(), Backlash(), Hysteresis(), SpringSurge(), ViscousDamping(), MissingTerm(), TimeOffset(), SensorOffset(), SensorGain()):
-    register(_kind)
 
 
 # ============================================================================ Koster's effects
@@ -1235,24 +1240,52 @@ class SqueezeFilm(Kind):
             return [widest * 4.0**-j for j in range(4)]
         return [float(np.ptp(gap)) or 1.0]
 
+    #: Dampings of the screen's finite trials, shares of the damping whose force at the
+    #: contact's RMS relative speed equals the contact force's range (see :meth:`screen`).
+    FINITE = (0.02, 0.1, 0.5)
+
     def probes(self, effect, values, scales, trials):
+        """A small damping at each film thickness (the linear screen); each entry of the plan
+        also holds the finite trials at that thickness (:data:`FINITE`), run by
+        :meth:`screen` only where the linear screen finds nothing."""
         base = {**values, **effect.absent()}
         c, t = effect.param_names
-        return [{**base, c: scales[c], t: h} for h in trials], list(trials)
+        unit = 1e3 * scales[c]  # the scales' probe is 1e-3 of this unit
+        sets = [{**base, c: scales[c], t: h} for h in trials]
+        plan = [(h, None, [{**base, c: share * unit, t: h} for share in self.FINITE]) for h in trials]
+        return sets, plan
 
     def _gains(self, problem, r0, effect, outs, scales, plan) -> tuple[float, dict]:
+        """The best of the plan's runs: a linear gain where its size is None (the step on
+        the damping by least squares, at least 0), else the true cost's drop at that size."""
         c, t = effect.param_names
         best: tuple[float, dict] = (0.0, {})
-        for o, h in zip(outs, plan):
+        total = float(r0 @ r0) or 1e-300
+        for o, (h, size, _) in zip(outs, plan):
             if o is None:
                 continue
-            gain, d = linear_gain(r0, [(problem.weighted(o) - r0) / scales[c]], [True])
+            if size is None:
+                gain, d = linear_gain(r0, [(problem.weighted(o) - r0) / scales[c]], [True])
+                found = {c: max(float(d[0]), 0.0), t: h}
+            else:
+                rest = problem.weighted(o)
+                gain, found = max(0.0, 1.0 - float(rest @ rest) / total), {c: size, t: h}
             if gain > best[0]:
-                best = (gain, {c: max(float(d[0]), 0.0), t: h})
+                best = (gain, found)
         return best
 
     def screen(self, problem, r0, effect, outs, scales, plan):
-        return self._gains(problem, r0, effect, outs, scales, plan)
+        """The linear gain of a small damping at each film thickness; where no thickness
+        wants a positive damping, the true cost of finite dampings (one more batched call):
+        around a deck far from the record (its follower's jumps out of phase with the
+        record's) the linear estimate's sign is wrong at every thickness, and the damping's
+        true effect shows only at a finite size (issue 22: a squeeze film never refitted)."""
+        gain, found = self._gains(problem, r0, effect, outs, scales, plan)
+        if gain > 0:
+            return gain, found
+        sets = [ps for _, _, fin in plan for ps in fin]
+        finite = [(ps[effect.param_names[1]], ps[effect.param_names[0]], ()) for ps in sets]
+        return self._gains(problem, r0, effect, problem.simulate(sets), scales, finite) if sets else (gain, found)
 
     def refine(self, problem, r0, effect, values, scales, start, scene, say):
         """Scan the film thickness on a ratio-sqrt(2) grid around the start (linear in C)."""
@@ -1263,6 +1296,8 @@ class SqueezeFilm(Kind):
         say(f"scanning the film thickness of {effect.label()}")
         hs = [start[t] * 2 ** (j / 2) for j in range(-2, 3)]
         sets, plan = self.probes(effect, values, scales, hs)
+        sets += [{**values, **effect.absent(), c: start[c], t: h} for h in hs]  # the start's size, true cost
+        plan += [(h, start[c], ()) for h in hs]
         gain, found = self._gains(problem, r0, effect, problem.simulate(sets), scales, plan)
         start = found or start
         return (gain if found else None), start, {**scales, t: 1e-3 * start[t]}
@@ -1420,5 +1455,25 @@ class DriveMotor(Kind):
         return [f"a drive that slows under load: inertia {1 / q:.4g}, slip stiffness {1 / (q * tau):.4g}"]
 
 
-for _kind in (SqueezeFilm(), DriveMotor()):
+# ============================================================================ the registry
+
+#: Every kind, in the order the fit places and reports them (a stable order: the slots
+#: ``SRF1``, ``DRV1``, ... and the candidates' ranks of equal screens follow it).
+REGISTRY: dict[str, Kind] = {}
+
+
+def register(kind: Kind) -> Kind:
+    if kind.name in REGISTRY or any(k.code == kind.code for k in REGISTRY.values()):
+        raise ValueError(f"effect kind {kind.name} ({kind.code}) registered twice")
+    REGISTRY[kind.name] = kind
+    return kind
+
+
+for _kind in (SurfaceError(), DriveVariation(), CoulombFriction(), Backlash(), Hysteresis(), SpringSurge(), ViscousDamping(),
+              MissingTerm(), TimeOffset(), SensorOffset(), SensorGain(), SqueezeFilm(), DriveMotor()):
     register(_kind)
+
+
+def proposed_kind() -> Kind:
+    """The kind the term search proposes (:mod:`mimic.fit.terms`), not the deck's structure."""
+    return next(k for k in REGISTRY.values() if k.proposed)
