@@ -2,12 +2,15 @@
 raw pointers to them (:mod:`~mimic.integrate.kernel.pointers`) for the calls of a
 deck's functions, which a view would cost two atomic reference counts each.
 
-Each accessor is compiled into its caller (``inline="always"``): as a call of its own it
-would pass the run's eight array descriptors, costing more than the work it does."""
+Each accessor is a small compiled function of its own, which LLVM inlines into its
+callers (a :class:`~.layout.Run` is pointers and sizes: a call passes no array
+descriptors). Inlined by numba at the IR level instead (``inline="always"``), each of
+their ~260 call sites was typed and lowered again: the kernel's first compile took
+104 s of CPU, 90 s without (benchmarks/bench_compiled.py, ``compile``), at the same speed."""
 
 from __future__ import annotations
 
-from mimic.integrate.kernel.jit import kernel_inline as kernel
+from mimic.integrate.kernel.jit import kernel
 from mimic.integrate.kernel.layout import NF_ITEMS, TABLE
 from mimic.integrate.kernel.pointers import offset, view
 
