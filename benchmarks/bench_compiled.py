@@ -19,6 +19,14 @@ ratios, and read the load average printed first).
 4. ``stiff``: Robertson, Van der Pol mu = 1000 and HIRES against scipy's LSODA by hand, at
    the deck's tolerances, errors scaled by them against tight Radau references.
 
+5. ``cost``: where the compiled engine's own costs go (issue 23's cost side): a warm
+   process's load, phase by phase (numba's import, numba's target set-up, the kernel's
+   cache, the deck's functions, the first run), against the Python engine's first run in a
+   fresh process; one warm run of the polynomial deck, part by part (``Model.simulate``,
+   the engine's driver, the kernel call), against the floor; with ``--cold``, the kernel's
+   first compile in a fresh cache folder (about 1.5 minutes of CPU), its CPU and wall time
+   and where LLVM's part of it goes.
+
 The sweep's distributed figures and the Koster chart are ``bench_sweep.py``'s, the fit
 cases ``bench_fit.py``'s.
 """
@@ -210,7 +218,142 @@ def bench_stiff(repeat):
     print()
 
 
-BENCHES = {"poly": bench_poly, "first": bench_first, "sweep": bench_sweep, "stiff": bench_stiff}
+_WARM_PHASES = r"""
+import json, sys, time
+marks = [("start", time.perf_counter())]
+def mark(name):
+    marks.append((name, time.perf_counter()))
+import mimic
+model = mimic.load(sys.argv[1]); mark("import mimic, load the deck")
+engine = sys.argv[2]
+if engine == "compiled":
+    import numba; mark("import numba")
+    from numba.core.registry import cpu_target
+    cpu_target.target_context.refresh(); mark("numba's target set-up")
+    from mimic.integrate.kernel import batch, units
+    units.level0(), units.level1(); mark("the kernel from its cache")
+    model.system.kernel; mark("the deck's functions")
+model.simulate(engine=engine); mark("the first run")
+print(json.dumps([(name, t - marks[0][1]) for name, t in marks[1:]]))
+"""
+
+_COLD = r"""
+import collections, json, resource, time
+from numba.core import codegen as cg
+acc = collections.defaultdict(float)
+def timed(cls, name, label):
+    orig = getattr(cls, name)
+    def wrapper(self, *a, **k):
+        t = time.perf_counter()
+        try:
+            return orig(self, *a, **k)
+        finally:
+            acc[label] += time.perf_counter() - t
+    setattr(cls, name, wrapper)
+timed(cg.CPUCodeLibrary, "_optimize_functions", "LLVM function passes")
+timed(cg.CPUCodeLibrary, "_optimize_final_module", "LLVM module passes")
+timed(cg.JITCodeLibrary, "_finalize_specific", "LLVM machine code")
+t = time.perf_counter()
+from mimic.integrate import engine
+engine.compile_engine()
+wall = time.perf_counter() - t
+ru = resource.getrusage(resource.RUSAGE_SELF)
+print(json.dumps(dict(wall=wall, cpu=ru.ru_utime + ru.ru_stime, **acc)))
+"""
+
+
+def _fresh_process(code, *args, env=None):
+    import json
+
+    done = subprocess.run([sys.executable, "-c", code, *map(str, args)], capture_output=True, text=True, env=env)
+    if done.returncode:
+        raise RuntimeError(done.stderr[-2000:])
+    return json.loads(done.stdout.strip().splitlines()[-1])
+
+
+def bench_cost(repeat, cold=False):
+    """Where the compiled engine's costs go: a warm process's load, one warm run, the first compile."""
+    import polynomial_numba as pn
+
+    from mimic.integrate import engine
+    from mimic.integrate.kernel import batch as kb, units
+
+    print("5. The compiled engine's own costs")
+    n = max(3, repeat // 3)
+    phases = [_fresh_process(_WARM_PHASES, POLY, "compiled") for _ in range(n)]
+    python = [_fresh_process(_WARM_PHASES, POLY, "scalar") for _ in range(n)]
+    print(f"   a warm process, the polynomial deck's first run (fresh processes, medians of {n}; seconds from start):")
+    before = 0.0
+    for k, (name, _) in enumerate(phases[0]):
+        at = statistics.median(p[k][1] for p in phases)
+        print(f"      {name:<30} {at - before:6.3f} s  (at {at:6.3f} s)")
+        before = at
+    t_new = statistics.median(p[-1][1] for p in phases)
+    t_old = statistics.median(p[-1][1] for p in python)
+    t_deck = statistics.median(p[0][1] for p in python)
+    print(f"   the same in the Python engine: {t_old:.3f} s ({t_old - t_deck:.3f} s after the deck's load)")
+    print(f"      compiled / Python, whole process {verdict(t_new / t_old, 1.0)}")
+
+    model = mimic.load(POLY)
+    kw = dict(KMC=10000.0, CF=0.0, rtol=RTOL, atol=ATOL, engine="compiled")
+    run = model.simulate(**kw)[0]
+    system = model.system
+    from mimic.integrate.settings import Settings
+
+    settings = Settings.make(1, rtol=RTOL, atol=ATOL, t_end=0.4, dt_out=run.settings["dt"])
+    p = [run.params[name] for name in system.param_names]
+    fns, _ = engine._functions(system.kernel, False)
+    l0, l1 = units.level0(), units.level1()
+
+    def kernel_only():
+        b = engine.Batch(system, np.array([p]), np.array([system.initial_state(p)]), settings, [()])
+        shares, states = np.zeros(1, dtype=np.int64), np.zeros(1, dtype=np.int64)
+        engine._entry(kb.advance_many, (fns, l0, l1, b.runs, shares, 1, states))(
+            fns, l0, l1, b.runs, shares, engine.UNWATCHED_BUDGET, states)
+
+    def once(fn):
+        w, c = time.perf_counter(), time.process_time()
+        fn()
+        return time.perf_counter() - w, time.process_time() - c
+
+    # Interleaved, so that the load of the moment weighs on each part alike. On a shared
+    # machine a call of a millisecond is often preempted for a time slice (~8 ms: the same
+    # call measured 1.1 or 9.2 ms at load 5), so the cost is the CPU time (the median) and
+    # the best wall time; the median wall time is what the load adds.
+    reps = 10 * repeat
+    pn.dopri5(10000.0, 0.0, 0.4, RTOL, ATOL, 1e-5)
+    parts = {"Model.simulate": lambda: model.simulate(**kw),
+             "the engine's driver (engine.run)": lambda: engine.run(system, p, settings),
+             "the kernel (its arrays and one call)": kernel_only,
+             "the numba floor": lambda: pn.dopri5(10000.0, 0.0, 0.4, RTOL, ATOL, 1e-5)}
+    got = {name: [] for name in parts}
+    for _ in range(reps):
+        for name, fn in parts.items():
+            got[name].append(once(fn))
+    cpu = {name: statistics.median(c for _, c in v) for name, v in got.items()}
+    best = {name: min(w for w, _ in v) for name, v in got.items()}
+    wall = {name: statistics.median(w for w, _ in v) for name, v in got.items()}
+    floor = cpu["the numba floor"]
+    print(f"   one warm run, the polynomial deck KMC 10000 CF 0 ({run.stats['steps']} steps; {reps} calls each, "
+          f"interleaved): CPU time (median), best and median wall time")
+    for name in parts:
+        print(f"      {name:<38} {cpu[name] * 1e3:7.3f} ms CPU  {cpu[name] / floor:6.2f}x the floor   "
+              f"(wall: best {best[name] * 1e3:7.3f} ms, median {wall[name] * 1e3:7.3f} ms)")
+    t_sim, t_drv, t_ker = (cpu[k] for k in list(parts)[:3])
+    print(f"      Model.simulate around the driver {(t_sim - t_drv) * 1e3:.3f} ms; the driver around the kernel "
+          f"{(t_drv - t_ker) * 1e3:.3f} ms")
+    print(f"      Model.simulate / floor {verdict(t_sim / floor, 3.0)}")
+    if cold:
+        import tempfile as tf
+
+        with tf.TemporaryDirectory() as folder:
+            c = _fresh_process(_COLD, env=dict(os.environ, MIMIC_CACHE_DIR=folder))
+        print(f"   the kernel's first compile (a fresh cache folder): {c.pop('wall'):.1f} s wall, {c.pop('cpu'):.1f} s CPU; "
+              + ", ".join(f"{k} {v:.1f} s" for k, v in c.items()))
+    print()
+
+
+BENCHES = {"poly": bench_poly, "first": bench_first, "sweep": bench_sweep, "stiff": bench_stiff, "cost": bench_cost}
 
 
 def main(argv=None):
@@ -218,6 +361,7 @@ def main(argv=None):
     ap.add_argument("--quick", action="store_true", help="fewer repeats")
     ap.add_argument("--only", nargs="*", choices=sorted(BENCHES), help="these targets only")
     ap.add_argument("--baseline", metavar="PYTHON", help="the python of a checkout before the compiled engine")
+    ap.add_argument("--cold", action="store_true", help="cost: also the kernel's first compile (~1.5 min of CPU)")
     args = ap.parse_args(argv)
     repeat = 3 if args.quick else 9
     load = os.getloadavg() if hasattr(os, "getloadavg") else ("?",)
@@ -227,6 +371,8 @@ def main(argv=None):
     for name in args.only or BENCHES:
         if name == "first":
             bench_first(repeat, args.baseline)
+        elif name == "cost":
+            bench_cost(repeat, args.cold)
         else:
             BENCHES[name](repeat)
 

@@ -326,8 +326,7 @@ def _run(system, p, settings, progress) -> list[RunResult]:
     R = settings.n_runs
     P = np.empty((R, len(p)))
     for k, v in enumerate(p):
-        P[:, k] = np.broadcast_to(np.asarray(v, dtype=float), (R,))
-    P = np.ascontiguousarray(P)
+        P[:, k] = v  # a float, or one value a run
     p_runs = [[float(v) for v in P[r]] for r in range(R)]
     y0 = np.array([np.asarray(system.initial_state(p_runs[r]), dtype=float).reshape(-1) for r in range(R)])
     y0 = y0.reshape(R, int(system.n_states))
