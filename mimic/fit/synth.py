@@ -15,7 +15,7 @@ import numpy as np
 
 from mimic.errors import RunError, UsageError
 from mimic.numbers import NumberError, value_of
-from mimic.fit.effects import KINDS, Effect, discover, find, rewrite
+from mimic.fit.effects import KINDS, Effect, discover, find, working_model, written_deck
 from mimic.fit.kinds import REGISTRY
 from mimic.fit.structure import Structure
 
@@ -113,7 +113,6 @@ def synthesize(
     offset: sample k is the system at ``t_k + offset``.
     """
     from mimic.fit.loop import _run_values, _t_end
-    from mimic.model import loads
 
     fixed = _run_values(model, overrides or {})
     names = [c.upper() for c in channels]
@@ -122,8 +121,8 @@ def synthesize(
         raise UsageError(f"--channels: {', '.join(unknown)} not a variable of the deck")
     struct = Structure(model.sorted, {**model.constants, **fixed})
     effects, values = place(model, specs, fixed)
-    text = rewrite(model.deck, effects, struct, values, given=fixed)
-    injected = loads(text, path=model.path)
+    text = written_deck(model, effects, struct, values, given=fixed)
+    injected = working_model(model, effects, struct, values, working=False)  # the IR, never the text re-read
     t_end = _t_end(model, {**model.constants, **fixed})
     if not (math.isfinite(offset) and abs(offset) < t_end):
         raise UsageError(f"--offset must be a number of seconds shorter than the run (FIN time {t_end:g}), got {offset:g}")
