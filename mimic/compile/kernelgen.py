@@ -63,7 +63,7 @@ class KernelWriter(ExprWriter):
         slot = self.plan.delay_slot_of(e)
         self.pre.append(f"x_dly{slot} = {self.code(x)}")
         has = "1" if before is not None else "0"
-        return (f"_delayed(hist, hi, {slot}, t - {self.operand(tau, 4)}, x_dly{slot}, {before or '0.0'}, {has})",
+        return (f"_delayed(hist, hi, {slot}, t - {self.operand(tau, 4)}, x_dly{slot}, {before or '0.0'}, {has}, t)",
                 ATOM)
 
     def held_value(self, slot: int) -> str:

@@ -94,7 +94,7 @@ class CompiledSystem:
         the slots' values, their step quartics) as the memory ``outputs`` reads."""
         S = len(self.plan.slots)
         K = rows.shape[0]
-        history = runtime._History(1, S, max(K, 1))
+        history = runtime._History(1, S, max(K, 2))  # room for two: the readers bracket a time between records
         history.times[0, :K] = rows[:, 0]
         history.values[:, 0, :K] = rows[:, 1:1 + S].T
         history.coef[:, 0, :K, :] = rows[:, 1 + S:].reshape(K, S, runtime._DEGREE + 1).transpose(1, 0, 2)

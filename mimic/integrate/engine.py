@@ -20,10 +20,12 @@ import os
 import threading
 import time
 from concurrent.futures import ThreadPoolExecutor
+from typing import NamedTuple
 
 import numpy as np
 
 from mimic.errors import RunStopped
+from mimic.integrate import control, rules
 from mimic.integrate.kernel import layout as L
 from mimic.integrate.result import RunResult
 
@@ -61,6 +63,17 @@ def _functions(kern, with_jacobian: bool):
 
     jac = kern.jacobian() if with_jacobian else None
     return (kern.rhs, kern.reset or stubs.no_reset, kern.memory or stubs.no_memory, jac or stubs.no_jacobian), jac
+
+
+class _BoundSettings(NamedTuple):
+    """What :func:`mimic.integrate.control.step_bound_message` reads of a run's settings."""
+
+    t0: float
+    t_end: float
+    dtmax: float | None
+    h_fixed: float | None
+    max_steps: int
+    delays: tuple
 
 
 def _event_room(M: int) -> int:
@@ -106,7 +119,10 @@ class Batch:
         fa[:, L.T_END] = settings.t_end
         fa[:, L.RTOL] = settings.rtol
         fa[:, L.ATOL] = settings.atol
-        fa[:, L.DTMAX] = settings.dtmax
+        dtmax = np.broadcast_to(np.asarray(settings.dtmax, dtype=float), (R,))
+        if system.max_step:  # DLY: no step longer than the shortest delay (as the Python engine)
+            dtmax = np.minimum(dtmax, float(system.max_step))
+        fa[:, L.DTMAX] = dtmax
         fa[:, L.DTMIN] = settings.dtmin
         fa[:, L.H_FIXED] = settings.step if settings.step is not None else np.nan
         fa[:, L.H_MIN] = math.inf
@@ -117,6 +133,18 @@ class Batch:
         ia[:, L.AUTO] = 1 if method.switches else 0
         ia[:, L.MONITOR] = 0 if method.fixed_step else 1
         ia[:, L.MAX_STEPS] = settings.max_steps
+        # A run whose largest step cannot reach its end within the step limit fails at once,
+        # naming the bound (control.step_bound_message): its first iteration is past the limit.
+        self.bound = {}
+        for r in range(R):
+            cfg = _BoundSettings(float(settings.t0[r]), float(settings.t_end[r]),
+                                 float(dtmax[r]) if math.isfinite(dtmax[r]) else None,
+                                 float(settings.step[r]) if settings.step is not None else None,
+                                 int(settings.max_steps), tuple(delays[r]))
+            message = control.step_bound_message(cfg)
+            if message:
+                self.bound[r] = message
+                ia[r, L.MAX_STEPS] = 0
         ia[:, L.EVERY] = 50
         ia[:, L.STEPPER_FIELD] = -1
         ia[:, L.FIN_J] = -1
@@ -138,6 +166,7 @@ class Batch:
         self.iv(L.I_EV_CROSSING)[:] = [int(e.crossing) for e in events]
         self.iv(L.I_EV_DIRECTION)[:] = [int(e.direction) for e in events]
         self.iv(L.I_EV_AT_START)[:] = [1 if e.at_start else 0 for e in events]
+        self.iv(L.I_EV_OP)[:] = [rules.OP_CODES[str(e.op)] for e in events]
         self.iv(L.I_STATE_JS)[:] = state_js
         self.iv(L.I_TIME_JS)[:] = time_js
         out_t = self.fv(L.F_OUT_T)
@@ -207,13 +236,12 @@ class Batch:
 
 def not_followed(system, method) -> str | None:
     """Why the compiled engine does not run ``system`` by ``method`` (a name or a
-    :class:`~mimic.integrate.settings.Method`), in words (None: it does). The event rules of :mod:`mimic.integrate.rules` (issue 21: an event at the far
-    end of its root's bracket, crossings inside a step found on its dense output, WHEN at
-    the first time, the side after a reset) are not yet compiled, nor RK4's watch of its
-    error estimate: a deck with switches or events, and a fixed-step run, take the Python
-    engine, which follows them, and the run says so (:func:`mimic.integrate.integrate`)."""
-    if len(system.crossing_info):
-        return "its switches and events (the event rules of mimic.integrate.rules are not yet compiled)"
+    :class:`~mimic.integrate.settings.Method`), in words (None: it does). It follows every
+    event rule (:mod:`mimic.integrate.rules`, compiled as they are: switches, sliding, WHEN
+    events at the far end of their root's bracket, crossings inside a step, the first
+    time, delays' breaking points); RK4's watch of its error estimate is not compiled yet,
+    so a fixed-step run takes the Python engine, and the run says so
+    (:func:`mimic.integrate.integrate`)."""
     from mimic.integrate.settings import method_named
 
     method = method_named(method)
@@ -457,6 +485,8 @@ def failure_message(system, batch, r) -> str:
     infos = system.crossing_info
     if code == L.F_INITIAL:
         return f"the derivatives are not finite at the initial point T={t:.9g}"
+    if code == L.F_MAX_STEPS and r in batch.bound:  # it would crawl to the step limit: said at once
+        return batch.bound[r]
     if code == L.F_MAX_STEPS:
         return (f"more than {iv[L.MAX_STEPS]} steps before T={fs[L.T_END]:.9g} (stopped at T={fs[L.T]:.9g})"
                 + stiff_advice(iv, fs))
@@ -529,7 +559,7 @@ def _result(system, batch, r, p_run, stop, wall) -> RunResult:
     events = [(float(t), int(j), int(o), int(n)) for t, j, o, n in ev]
     stats = dict(steps=int(iv[L.STEPS]), rejected=int(iv[L.REJECTED]), nfev=int(iv[L.NFEV]), events=n_ev,
                  sliding_time=float(fs[L.SLIDING_TIME]), h_min=float(fs[L.H_MIN]) if np.isfinite(fs[L.H_MIN]) else 0.0,
-                 h_max=float(fs[L.H_MAX]), event_retakes=int(iv[L.EVENT_RETAKES]),
+                 h_max=float(fs[L.H_MAX]), interior_evaluations=int(iv[L.INTERIOR_EVALS]),
                  root_evaluations=int(iv[L.ROOT_EVALS]), time_search_evaluations=int(iv[L.TIME_SEARCH]),
                  wall_s=wall)
     n_sw = int(iv[L.N_SWITCH])

@@ -254,51 +254,33 @@ def step_crossings_scalar(state_crossings, m, field, dense, t, t_new, y, y_new, 
     its ends; ``dg0`` the derivatives at the step start (None: unknown; estimates unless
     ``dg0_exact``). Crossings whose roots lie within the time tolerance of the earliest one
     are candidates to switch with it (two switches on one variable)."""
-    # One pass over the crossings (ev.disagrees inlined: this runs at every step): across at
-    # the end (fired), on the surface leaving it (zero), or on its side at both ends and not
-    # cleared by the screen from the start's slope, the end's estimated by the parabola
-    # through u0, du0, u1 (need: its derivatives are looked at, rules.far_from_zero).
+    # One pass over the crossings: across at the end (fired), on the surface leaving it
+    # (zero), or on its side at both ends and not cleared by the screen from the start's
+    # slope, the end's estimated by the parabola through u0, du0, u1 (need: its
+    # derivatives are looked at): rules.at_step_end.
     h = t_new - t
-    far = rules.FAR_FRACTION
     screen = dg0 is not None
     fired, zero, need = [], [], []
+    at_step_end = rules.at_step_end
     for j in state_crossings:
-        mj, gj = m[j], g_new[j]
-        if mj == 1:
-            if gj < 0.0:
+        mj = m[j]
+        if mj == 1 or mj == -1:
+            verdict = at_step_end(mj, g0[j], g_new[j], screen, dg0[j] if screen else 0.0, h)
+            if verdict == rules.FIRED:
                 fired.append(j)
-                continue
-            g0j = g0[j]
-            if g0j < 0.0:
-                continue
-            if screen:
-                d = dg0[j]
-                if 2.0 * h * (abs(d) + abs(2.0 * (gj - g0j) / h - d)) <= far * (g0j if g0j < gj else gj):
-                    continue
-            need.append(j)
-        elif mj == -1:
-            if gj > 0.0:
-                fired.append(j)
-                continue
-            g0j = g0[j]
-            if g0j > 0.0:
-                continue
-            if screen:
-                d = dg0[j]
-                if 2.0 * h * (abs(d) + abs(2.0 * (gj - g0j) / h - d)) <= -far * (g0j if g0j > gj else gj):
-                    continue
-            need.append(j)
+            elif verdict == rules.LOOK_INSIDE:
+                need.append(j)
         elif mj == sl.MODE_SLIDING:
             raw = field.raw[j]
             if raw < 0.0 or raw > 1.0:
                 fired.append(j)
-        elif mj == 0 and gj != 0.0:
+        elif mj == 0 and g_new[j] != 0.0:
             zero.append(j)
     if zero:
         return StepCrossings("zero", departures=[(j, ev.sign_mode(g_new[j])) for j in zero]), None, 0, 0, False
     if not (fired or need):
         if screen:  # every crossing cleared: the next step starts from the estimates
-            return None, [2.0 * (b - a) / h - d for a, b, d in zip(g0, g_new, dg0)], 0, 0, False
+            return None, [rules.estimated_slope(a, b, d, h) for a, b, d in zip(g0, g_new, dg0)], 0, 0, False
         return None, None, 0, 0, False
     n_total, n_inside, dg1, dg1_exact = 0, 0, None, False
     xtol = ev.ROOT_RTOL * (t_new if t_new > h else h) + 1e-300  # (ev.root_tolerance; t_new > t >= 0 here)
@@ -317,18 +299,17 @@ def step_crossings_scalar(state_crossings, m, field, dense, t, t_new, y, y_new, 
         dg1_exact = True
         inside = need
     elif screen:
-        dg1 = [2.0 * (b - a) / h - d for a, b, d in zip(g0, g_new, dg0)]
+        dg1 = [rules.estimated_slope(a, b, d, h) for a, b, d in zip(g0, g_new, dg0)]
     if inside:
         w_min = ev.TIME_SEARCH_MIN_TOLS * xtol
         for j in inside:
             s = m[j]
             u0, u1, du0, du1 = s * g0[j], s * g_new[j], s * dg0[j], s * dg1[j]
-            if h * (abs(du0) + abs(du1)) <= far * (u0 if u0 < u1 else u1):
-                continue  # too far from zero for its slopes to reach it (rules.far_from_zero)
-            if u0 == 0.0 and du0 < 0.0:  # on its boundary at the start and leaving it across: there
+            verdict = rules.inside_verdict(u0, u1, du0, du1, h)
+            if verdict == rules.AT_START:  # on its boundary at the start and leaving it across: there
                 now.append(j)
                 continue
-            if not rules.suspect(u0, u1, du0, du1, h):
+            if verdict == rules.CLEAR:
                 continue
             bracket, k = rules.search_dip(lambda tt, j=j, s=s: s * crossing_at(tt, j), t, t_new, u0, u1, du0, du1,
                                           w_min)
@@ -660,8 +641,7 @@ def fire_at_start(system, log: RunLog, t, y, p, m, lam, ctx) -> EventOutcome | N
         if not isinstance(a, StateReset):
             continue
         gj = g[j]
-        going = (1 if gj > 0.0 else -1) if gj != 0.0 else (m[j] if m[j] in (-1, 0, 1) else 0)
-        if rules.fires_at_first_time(a.op, a.at_start, gj, going):
+        if rules.fires_at_first_time(rules.OP_CODES[a.op], a.at_start, gj, rules.going_side(gj, m[j])):
             resets.append(a)
     if not resets:
         return None

@@ -23,6 +23,7 @@ class Event:
     card: str = ""
     line: int = 0
     at_start: bool = False
+    op: str = "EQ"  # the relation (LT LE GT GE EQ), as mimic.protocol.EventInfo
 
 
 @dataclass

@@ -161,7 +161,7 @@ def _reset_delay_exact(tau: float, t: float) -> float:
     return x(t)
 
 
-@pytest.mark.parametrize("engine", ["scalar", "batch"])
+@pytest.mark.parametrize("engine", ["scalar", "batch", "compiled"])
 @pytest.mark.parametrize("tau, t_end", [(1.0, 1.8), (0.7, 1.4), (0.55, 1.3)])
 def test_a_reset_makes_breaking_points_one_delay_later_and_the_steps_land_on_them(tau, t_end, engine):
     # Issue 21: X = INT(-D, 1.0), D = DLY(X, 1.0, 1.0), WHEN(X .LT. 0.5) X = 2.0: X(1.8) = 0.57.
@@ -177,7 +177,7 @@ def test_a_reset_makes_breaking_points_one_delay_later_and_the_steps_land_on_the
         assert len([e for e in run.events if e[3] == -1]) == 1
 
 
-@pytest.mark.parametrize("engine", ["scalar", "batch"])
+@pytest.mark.parametrize("engine", ["scalar", "batch", "compiled"])
 def test_a_delay_far_below_the_run_fails_at_once_saying_so_instead_of_crawling(engine):
     # DLY(Y, 1E-12) bounds every step to 1e-12 s: 1e12 steps to T = 1, far past the limit.
     run = mimic.loads("Y = INT(-Y, 1.0)\nZ = DLY(Y, 1.0E-12)\nFIN(T, 1.0)\nOUT(Y, Z)\nEND\n").simulate(engine=engine)[0]

@@ -91,18 +91,17 @@ def test_auto_moves_a_stiff_run_to_radau_and_stays_cheap():
     assert res.stats["steps"] < 200  # DOPRI5 alone: ~36000
 
 
-RULES = pytest.mark.xfail(strict=True, reason="the compiled engine does not yet follow the event rules of mimic.integrate.rules (issue 21); Model.simulate runs such decks in the Python engine and says so")
 CASES = [
     (systems.Harmonic(), ks.harmonic(), [2.0], dict(t_end=10.0, dt_out=1.0, rtol=1e-8, atol=1e-10, method="dp5")),
     (systems.Harmonic(), ks.harmonic(), [2.0], dict(t_end=10.0, dt_out=1.0, method="rk4", h=0.01)),
     (systems.Harmonic(), ks.harmonic(), [2.0], dict(t_end=10.0, dt_out=1.0, rtol=1e-8, atol=1e-10, method="radau")),
-    pytest.param(systems.Decay(fin=0.1), ks.decay(fin=0.1), [1.0, 0.1], dict(t_end=10.0, dt_out=0.5), marks=RULES),
-    pytest.param(systems.Coulomb(), ks.coulomb(), [1.0, 1.0, 0.1, 1.0], dict(t_end=20.0, dt_out=1.0), marks=RULES),
-    pytest.param(systems.Bouncer(), ks.bouncer(), [9.81, 1e4, 1.0], dict(t_end=5.0, dt_out=0.1), marks=RULES),
-    pytest.param(systems.TimeSwitch(), ks.time_switch(), [1.3], dict(t_end=5.0, dt_out=0.5), marks=RULES),
+    (systems.Decay(fin=0.1), ks.decay(fin=0.1), [1.0, 0.1], dict(t_end=10.0, dt_out=0.5)),
+    (systems.Coulomb(), ks.coulomb(), [1.0, 1.0, 0.1, 1.0], dict(t_end=20.0, dt_out=1.0)),
+    (systems.Bouncer(), ks.bouncer(), [9.81, 1e4, 1.0], dict(t_end=5.0, dt_out=0.1)),
+    (systems.TimeSwitch(), ks.time_switch(), [1.3], dict(t_end=5.0, dt_out=0.5)),
     (systems.Blowup(), ks.blowup(), [0.5], dict(t_end=1.0, dt_out=0.1)),
-    pytest.param(systems.Chatter(), ks.chatter(), [0.5], dict(t_end=2.0, dt_out=0.1), marks=RULES),
-    pytest.param(systems.Excursion(), ks.excursion(), [2.0, 2.0, 1.0, -1.0], dict(t_end=2.0, dt_out=0.1), marks=RULES),
+    (systems.Chatter(), ks.chatter(), [0.5], dict(t_end=2.0, dt_out=0.1)),
+    (systems.Excursion(), ks.excursion(), [2.0, 2.0, 1.0, -1.0], dict(t_end=2.0, dt_out=0.1)),
     (systems.Prothero(), ks.prothero(with_jacobian=False), [-1e4], dict(t_end=10.0, dt_out=1.0)),
 ]
 

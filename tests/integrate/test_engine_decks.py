@@ -1,6 +1,6 @@
-"""The compiled engine on the shipped decks it runs (those without switches or events, under
-an adaptive method): the steps, f-evaluations and final states of the Python engine, and the
-same kernel run as plain Python (``NUMBA_DISABLE_JIT=1``) takes the same steps."""
+"""The compiled engine on every shipped deck (switches, sliding, WHEN events, delays, time-only
+crossings, stiff decks): the steps, f-evaluations and final states of the Python engine, and
+the same kernel run as plain Python (``NUMBA_DISABLE_JIT=1``) takes the same steps."""
 
 from __future__ import annotations
 
@@ -20,27 +20,46 @@ ROOT = Path(__file__).resolve().parents[2]
 DECKS = sorted(str(p.relative_to(ROOT)) for p in [*ROOT.glob("decks/*.deck"), *ROOT.glob("decks/examples/*.deck"),
                                                   *ROOT.glob("decks/examples/stiff/*.deck")])
 FOLLOWED = [d for d in DECKS if not_followed(mimic.load(ROOT / d).system, "auto") is None]
-#: Decks run again with the kernel as plain Python (slow: a few seconds each).
+#: Decks run again with the kernel as plain Python (slow: a few seconds each): smooth, stiff,
+#: and switched ones (a WHEN with resets, a sliding friction, a time-only square wave).
 UNCOMPILED = ["decks/examples/kepler.deck", "decks/examples/added_mass.deck", "decks/examples/stiff/robertson.deck",
-              "decks/examples/table_pendulum.deck"]
+              "decks/examples/table_pendulum.deck", "decks/examples/bouncing_ball_events.deck",
+              "decks/examples/coulomb_friction.deck", "decks/examples/rc_square_wave.deck"]
+
+
+#: How far the compiled engine's final states may lie from the Python engine's, in
+#: tolerances (atol + rtol |y|): a smooth deck's numbers agree but for rounding; a switched
+#: deck's stick-slip runs (the thesis decks at CF 1 and above) amplify the last bits in which
+#: the compiled right-hand side and the Python one differ to tens of tolerances, as much as
+#: the Python batch engine's differ from its scalar engine's on the same runs (polynomial
+#: deck: 54 and 51 tolerances, cycloidal 76 and 76).
+SMOOTH_TOLERANCES = 0.1
+SWITCHED_TOLERANCES = 100.0
+#: ... and the f-evaluations, as a fraction: a stick-slip run's rejected steps follow those
+#: last bits too (cycloidal deck, CF 3: 14,709 evaluations in the scalar engine, 15,190
+#: compiled, 15,626 in the batch engine).
+NFEV_FRACTION = 0.05
 
 
 def summary(runs) -> list:
     return [{"ok": r.ok, "steps": r.stats["steps"], "nfev": r.stats["nfev"], "final": r.states[:, -1].tolist(),
-             "rtol": r.settings["rtol"], "atol": r.settings["atol"]} for r in runs]
+             "rtol": r.settings["rtol"], "atol": r.settings["atol"], "events": len(r.events),
+             "switched": bool(len(r.model.system.crossing_info))} for r in runs]
 
 
 def assert_alike(a: list, b: list) -> None:
     assert [r["ok"] for r in a] == [r["ok"] for r in b]
     for ra, rb in zip(a, b):
+        assert rb["events"] == ra["events"]
         assert abs(rb["steps"] - ra["steps"]) <= 0.02 * ra["steps"] + 1
-        assert abs(rb["nfev"] - ra["nfev"]) <= 0.02 * ra["nfev"] + 7
+        assert abs(rb["nfev"] - ra["nfev"]) <= NFEV_FRACTION * ra["nfev"] + 7
         ya, yb = np.array(ra["final"]), np.array(rb["final"])
-        assert np.all(np.abs(yb - ya) <= 0.1 * (ra["atol"] + ra["rtol"] * np.abs(ya)))
+        allowed = SWITCHED_TOLERANCES if ra["switched"] else SMOOTH_TOLERANCES
+        assert np.all(np.abs(yb - ya) <= allowed * (ra["atol"] + ra["rtol"] * np.abs(ya)))
 
 
-def test_the_compiled_engine_runs_most_shipped_smooth_decks():
-    assert len(FOLLOWED) >= 8 and "decks/examples/stiff/robertson.deck" in FOLLOWED
+def test_the_compiled_engine_runs_every_shipped_deck():
+    assert FOLLOWED == DECKS and len(DECKS) >= 20
     assert set(UNCOMPILED) <= set(FOLLOWED)
 
 

@@ -14,7 +14,8 @@ Each deck text holds an oscillator X = A SIN(W T + PHI) and a ramp XR = XR0 + VR
 The bands are as narrow as 1e-3 of the step the error control takes on the oscillator
 (measured once per tolerance), so most of them begin and end inside one step. Each PAR set
 is an independent instance (the runs of a deck never share a decision), batched in one
-simulate call, in the scalar or the batch engine, at three tolerances. Counts must be
+simulate call, in the compiled engine and in the scalar or the batch engine, at three
+tolerances. Counts must be
 exact; integrals within a bound proportional to the tolerance. The test is engine-agnostic:
 it drives only ``mimic.loads(...).simulate(engine=...)``.
 """
@@ -195,10 +196,12 @@ def _with_data(text: str, instances) -> str:
     return text + "\n".join(rows) + "\n"
 
 
+@pytest.mark.parametrize("engine_kind", ["python", "compiled"])
 @pytest.mark.parametrize("seed", range(N_TEXTS))
-def test_random_event_decks_count_every_crossing_and_integrate_every_window_as_the_closed_form(seed):
+def test_random_event_decks_count_every_crossing_and_integrate_every_window_as_the_closed_form(seed, engine_kind):
+    # Every instance in the compiled engine, and in one of the Python engines (batch or scalar).
     rtol = TOLERANCES[seed % len(TOLERANCES)]
-    engine = "batch" if (seed // len(TOLERANCES)) % 3 == 0 else "scalar"
+    engine = "compiled" if engine_kind == "compiled" else "batch" if (seed // len(TOLERANCES)) % 3 == 0 else "scalar"
     instances = _instances(seed, rtol)
     runs = mimic.loads(_with_data(deck_text(), instances), path=f"events-{seed}.deck").simulate(engine=engine)
     assert len(runs) == SETS
@@ -237,7 +240,7 @@ def test_the_property_decks_hold_windows_shorter_than_a_thousandth_of_the_step_a
 
 # ----------------------------------------------------------------------------- issue 21's cases
 
-ENGINES = ["scalar", "batch"]
+ENGINES = ["scalar", "batch", "compiled"]
 OSCILLATOR = "X = INT(V, 0.0)\nV = INT(-X, 1.0)\n"
 
 

@@ -8,7 +8,7 @@ import pytest
 
 import mimic
 
-ENGINES = ["scalar", "batch"]
+ENGINES = ["scalar", "batch", "compiled"]
 
 # (the variable X, the WHEN card, the count N at T = 1)
 CASES = [

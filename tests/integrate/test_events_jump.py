@@ -77,7 +77,7 @@ END
 """
 
 
-@pytest.mark.parametrize("engine", ["scalar", "batch"])
+@pytest.mark.parametrize("engine", ["scalar", "batch", "compiled"])
 def test_a_condition_on_time_ored_with_a_switch_fires_once_at_whichever_comes_first(engine):
     # X = T: the relation T .GE. 0.5 (scheduled) or X .GE. XR (located) first makes C jump to 1.
     model = _model(OR_TIME)
@@ -99,7 +99,7 @@ END
 """
 
 
-@pytest.mark.parametrize("engine", ["scalar", "batch"])
+@pytest.mark.parametrize("engine", ["scalar", "batch", "compiled"])
 def test_an_event_reading_a_step_resets_at_the_step_time(engine):
     model = _model(STEP_READ)
     ts = np.linspace(0.05, 0.95, 32 if engine == "batch" else 3)
@@ -129,7 +129,7 @@ END
 """
 
 
-@pytest.mark.parametrize("engine", ["scalar", "batch"])
+@pytest.mark.parametrize("engine", ["scalar", "batch", "compiled"])
 def test_a_reset_that_moves_another_events_condition_fires_that_event_at_the_same_instant(engine):
     model = _model(CHAIN)
     xk = np.linspace(0.1, 0.9, 32 if engine == "batch" else 3)
@@ -154,7 +154,7 @@ END
 """
 
 
-@pytest.mark.parametrize("engine", ["scalar", "batch"])
+@pytest.mark.parametrize("engine", ["scalar", "batch", "compiled"])
 def test_an_event_reading_a_delayed_switch_fires_at_the_delays_breaking_point(engine):
     model = _model(DELAYED)
     runs = integrate(model.system, [], t_end=1.0, dt_out=0.25, engine=engine, **TOL)
@@ -173,7 +173,7 @@ END
 """
 
 
-@pytest.mark.parametrize("engine", ["scalar", "batch"])
+@pytest.mark.parametrize("engine", ["scalar", "batch", "compiled"])
 def test_resets_that_trigger_each_other_without_end_stop_the_run_naming_the_event_and_time(engine):
     model = _model(ENDLESS)
     n = 32 if engine == "batch" else 1
@@ -185,7 +185,7 @@ def test_resets_that_trigger_each_other_without_end_stop_the_run_naming_the_even
         assert run.t[-1] <= 0.5 + 1e-9
 
 
-@pytest.mark.parametrize("engine", ["scalar", "batch"])
+@pytest.mark.parametrize("engine", ["scalar", "batch", "compiled"])
 def test_a_fin_on_a_state_that_a_jumped_event_resets_ends_the_run_at_the_jump(engine):
     model = _model(CHAIN.replace("FIN(T, 1.0)", "FIN(N, 0.5)\nFIN(T, 1.0)"))
     xk = np.linspace(0.1, 0.9, 32 if engine == "batch" else 2)
@@ -208,7 +208,7 @@ END
 """
 
 
-@pytest.mark.parametrize("engine", ["scalar", "batch"])
+@pytest.mark.parametrize("engine", ["scalar", "batch", "compiled"])
 def test_a_relation_on_zero_at_the_start_fires_as_it_leaves_zero_to_its_true_side(engine):
     # X = A*T**2/2 sits on 0 at T = 0 (X' = 0 there) and is positive at once for A > 0 only.
     model = _model(FROM_ZERO)

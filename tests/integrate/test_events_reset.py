@@ -36,7 +36,7 @@ def _ball_exact(e: float, n: int):
     return impacts, apexes, H0 * e ** (2 * np.arange(1, n))
 
 
-@pytest.mark.parametrize("engine", ["scalar", "batch"])
+@pytest.mark.parametrize("engine", ["scalar", "batch", "compiled"])
 def test_the_ball_bounces_at_the_closed_form_times_and_heights_and_stops_when_at_rest(engine):
     model = _load("bouncing_ball_events.deck")
     restitution = np.array([0.8, 0.6, 0.5, 0.7])
@@ -77,7 +77,7 @@ def _relay_times(n: int):
     return offs, offs + cool
 
 
-@pytest.mark.parametrize("engine", ["scalar", "batch"])
+@pytest.mark.parametrize("engine", ["scalar", "batch", "compiled"])
 def test_a_relay_with_hysteresis_switches_at_the_thresholds_and_holds_between(engine):
     model = _load("relay_hysteresis.deck")
     s = model.system
@@ -102,7 +102,7 @@ def test_a_relay_with_hysteresis_switches_at_the_thresholds_and_holds_between(en
         np.testing.assert_array_equal(r[inside], heating[inside])
 
 
-@pytest.mark.parametrize("engine", ["scalar", "batch"])
+@pytest.mark.parametrize("engine", ["scalar", "batch", "compiled"])
 def test_a_sampled_controller_holds_its_output_and_matches_the_exact_discretisation(engine):
     model = _load("sampled_controller.deck")
     a, b, kp, xr, ts = 2.0, 1.0, 3.0, 1.0, 0.1

@@ -17,7 +17,8 @@ def test_the_cubic_model_finds_the_minimum_of_a_parabola_exactly():
     du = lambda t: 2 * (t - 0.3)  # noqa: E731
     theta, value = rules.hermite_minimum(u(0.0), u(1.0), du(0.0), du(1.0), 1.0)
     assert theta == pytest.approx(0.3) and value == pytest.approx(-0.01)
-    assert rules.hermite_minimum(0.0, 1.0, 1.0, 1.0, 1.0) == (None, None)  # rising throughout
+    theta, value = rules.hermite_minimum(0.0, 1.0, 1.0, 1.0, 1.0)  # rising throughout: none
+    assert math.isnan(theta) and math.isnan(value)
 
 
 def test_a_dip_well_above_zero_is_not_suspect_and_one_near_zero_is():
@@ -64,7 +65,7 @@ def test_the_array_versions_agree_with_the_float_ones():
     sus = rules.suspect_batch(u0, u1, du0, du1, h)
     for i in range(400):
         th, v = rules.hermite_minimum(u0[i], u1[i], du0[i], du1[i], h[i])
-        if th is None:
+        if math.isnan(th):
             assert math.isnan(theta[i])
         else:
             assert theta[i] == pytest.approx(th) and value[i] == pytest.approx(v)
@@ -100,4 +101,4 @@ def test_a_reset_keeps_the_landed_side_unless_it_moved_the_relation(g_pre, g_pos
     ("GT", True, 0.5, 1, True), ("GT", False, 0.5, 1, False), ("LT", True, 0.5, 1, False),
 ])
 def test_the_first_time_rule_for_every_operator(op, at_start, g, going, fires):
-    assert rules.fires_at_first_time(op, at_start, g, going) == fires
+    assert rules.fires_at_first_time(rules.OP_CODES[op], at_start, g, going) == fires

@@ -31,8 +31,9 @@ warnings.filterwarnings("ignore", category=NumbaExperimentalFeatureWarning)
 
 KERNEL_DIR = Path(__file__).resolve().parent
 PACKAGE_DIR = KERNEL_DIR.parents[1]
-#: Besides the kernel, the sources its compiled code depends on (inlined into it).
-_SOURCES = sorted(KERNEL_DIR.glob("*.py"))
+#: Besides the kernel, the sources its compiled code depends on (inlined into it): the
+#: event rules (mimic/integrate/rules.py), which the kernel compiles as they are.
+_SOURCES = sorted(KERNEL_DIR.glob("*.py")) + [PACKAGE_DIR / "integrate" / "rules.py"]
 
 DISABLED = bool(config.DISABLE_JIT)
 

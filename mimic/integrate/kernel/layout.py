@@ -26,7 +26,7 @@ from collections import namedtuple
 T = 0  # the run's time (s)
 H = 1  # the next step (s)
 TIME_CHECKED = 2  # time-only crossings have no zero before this time
-PEND_T = 3  # a re-taken step lands here (just before the root of the crossings flagged in I_PEND)
+EVENT_T = 3  # the event the trial step holds: its time (the far end of its root's bracket)
 SCHED_T = 4  # the next zero of the time-only crossings flagged in I_SCHED
 T0 = 5
 T_END = 6
@@ -52,7 +52,9 @@ PREV_T = 25  # the implicit method's last accepted step: start and length
 PREV_H = 26
 LAST_T = 27  # the implicit method's last call: start, end
 LAST_T_NEW = 28
-NF = 29
+SCHED_LO = 29  # the near end of the scheduled zero's bracket: output times from there follow the zero
+EVENT_LO = 30  # the near end of the event's bracket: output times from there follow the event
+NF = 31
 
 # ----------------------------------------------------------------------------- ia: integer scalars
 STARTED = 0  # the initial point has been set up
@@ -64,7 +66,7 @@ METHOD = 5  # the method in use (DP5, RK4, RADAU)
 AUTO = 6  # 1: the run may switch between DOPRI5 and Radau IIA (method "auto")
 ITER = 7  # iterations so far
 MAX_STEPS = 8
-HAS_PEND = 9
+EVENT_FIRST = 9  # the crossing whose root is the event's (the earliest)
 HAS_SCHED = 10
 I_BREAK = 11  # the next breaking time
 AT_BREAK = 12  # the step just accepted ended on a delay's breaking point
@@ -74,7 +76,7 @@ N_EV = 15  # events logged
 STEPS = 16
 REJECTED = 17
 NFEV = 18
-EVENT_RETAKES = 19
+INTERIOR_EVALS = 19  # evaluations of the interior test (crossings looked at inside a step)
 ROOT_EVALS = 20
 TIME_SEARCH = 21
 ACCEPTED = 22  # the stiffness monitor: accepted steps since its last reset
@@ -111,7 +113,9 @@ E = 52  # WHEN events
 N_P = 53  # parameters
 N_STATE_JS = 54  # state crossings (not time-only)
 N_TIME_JS = 55  # time-only crossings
-NI = 56
+DG0_STATE = 56  # the crossings' slopes at the step start, F_DG0: DG0_NONE, DG0_ESTIMATED or DG0_EXACT
+RESET_MADE = 57  # the last event's WHEN resets moved the state (the next step is chosen afresh)
+NI = 58
 TABLE = NI  # the offsets table: for item k, ia[TABLE + 3k] offset, ia[TABLE + 3k + 1], ia[TABLE + 3k + 2] shape
 
 # ----------------------------------------------------------------------------- float items (fa)
@@ -132,17 +136,20 @@ F_GUARD = 42  # (M, CHATTER_EVENTS): the chattering guard's ring buffers
 F_OUT_Y = 43  # (N, K)
 F_OUT_LAM = 44  # (M, K)
 F_YOLD = 45  # (N): the state at the start of the step just accepted
-NF_ITEMS = 46
+F_DG0, F_DG1 = 46, 47  # (M): the crossings' time derivatives at the step start and end
+NF_ITEMS = 48
 
 # ----------------------------------------------------------------------------- int items (ia)
-I_M, I_PEND, I_SCHED, I_MT, I_JS, I_SM, I_FAULT_M, I_GUARD_N, I_GUARD_HEAD = range(9)  # vectors of M
+I_M, I_VERDICT, I_SCHED, I_MT, I_JS, I_SM, I_FAULT_M, I_GUARD_N, I_GUARD_HEAD = range(9)  # vectors of M
+# (I_VERDICT: the end test's verdict of each crossing in the trial step, mimic.integrate.rules)
 I_TIME_ONLY, I_CAN_SLIDE, I_TERMINAL, I_ACTION = range(9, 13)  # the deck's crossing flags (M)
 I_STATE_JS, I_TIME_JS = 13, 14  # the state / time-only crossings' indices
 I_EV_CROSSING, I_EV_DIRECTION, I_EV_AT_START = 15, 16, 17  # per WHEN event (E)
 I_PIV, I_PIVC = 18, 19  # (N): the implicit method's pivots
 I_EV_TARGETS = 20  # (E, N): 1 where the event resets the state
 I_OUT_M = 21  # (M, K)
-NI_ITEMS = 22
+I_EV_OP = 22  # (E): each WHEN event's relation (mimic.integrate.rules.OP_*)
+NI_ITEMS = 23
 
 C_LU = 0  # ca: the implicit method's complex factor (N, N)
 
@@ -154,6 +161,7 @@ NEED_NOTHING, NEED_SPACE, NEED_JACOBIAN = 0, 1, 2
 DP5, RK4, RADAU = 0, 1, 2
 METHOD_NAMES = ("dp5", "rk4", "radau")
 MODE_SLIDING = 2
+DG0_NONE, DG0_ESTIMATED, DG0_EXACT = 0, 1, 2
 CHATTER_EVENTS = 50  # this many events of one crossing within the chattering span is chattering
 
 # Failures (ia[FAIL]); the driver writes the message (mimic.integrate.engine.failure_message).
@@ -190,9 +198,9 @@ def plan(n_states: int, n_crossings: int, n_events: int, n_params: int, n_out: i
     Nn, Mm, Ee = n_states, n_crossings, n_events
     shapes_f = [(Nn, 1)] * 18 + [(Mm, 1)] * 11 + [(n_params, 1), (n_out, 1), (n_given, 1), (n_taus, 1)]
     shapes_f += [(8, Nn)] + [(3, Nn)] * 6 + [(Nn, Nn)] * 2 + [(Mm, CHATTER_EVENTS), (Nn, n_out), (Mm, n_out)]
-    shapes_f += [(Nn, 1)]
+    shapes_f += [(Nn, 1), (Mm, 1), (Mm, 1)]
     shapes_i = [(Mm, 1)] * 13 + [(n_state_js, 1), (n_time_js, 1)] + [(Ee, 1)] * 3 + [(Nn, 1)] * 2
-    shapes_i += [(Ee, Nn), (Mm, n_out)]
+    shapes_i += [(Ee, Nn), (Mm, n_out), (Ee, 1)]
     assert len(shapes_f) == NF_ITEMS and len(shapes_i) == NI_ITEMS
     table = []
     off = NF

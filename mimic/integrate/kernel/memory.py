@@ -18,6 +18,8 @@ after every accepted step (and at the first time).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from mimic.integrate.kernel.jit import kernel
@@ -121,36 +123,61 @@ def last_value(hist, hi, slot):
     return hist[(n - 1) * W + 1 + slot] if n > 0 else 0.0
 
 
+#: A delayed read ``tq`` within this many units in the last place of a record's time is
+#: read at the record (as ``mimic.compile.runtime.SNAP_ULPS``): a breaking point ``s + TAU``
+#: of an event at ``s``, rounded, reads the left or right limit of the jump at ``s``.
+SNAP_ULPS = 4.0
+
+
 @kernel
-def delayed(hist, hi, slot, tq, now, before, has_before):
-    """X at ``tq = T - TAU`` from the step polynomials of the history; ``before`` (X0) up
-    to the first record (the first recorded X when there is no X0; ``now`` before any
-    record). At a time where the history jumps the left limit, or the right one when
-    ``hi[RIGHT]``."""
+def _segment(hist, W, n, tq, right):
+    """The step ``(times[k-1], times[k]]`` (``[.., ..)`` for right limits) holding ``tq``,
+    clipped to the recorded steps (``n >= 2``)."""
+    start = _time(hist, W, n - 2)
+    if tq > start or (tq == start and right):  # the usual case: the last step
+        return n - 1
+    lo = 0
+    up = n
+    while lo < up:  # bisect: right (left limits) or left (right limits) on the times
+        mid = (lo + up) // 2
+        if (_time(hist, W, mid) <= tq) if right else (_time(hist, W, mid) < tq):
+            lo = mid + 1
+        else:
+            up = mid
+    return min(max(lo, 1), n - 1)
+
+
+@kernel
+def delayed(hist, hi, slot, tq, now, before, has_before, t):
+    """X at ``tq = T - TAU`` (``t`` the time T of the read) from the step polynomials of
+    the history; ``before`` (X0) up to the first record (the first recorded X when there is
+    no X0; ``now`` before any record). At a time where the history jumps the left limit,
+    or the right one when ``hi[RIGHT]``; a ``tq`` within :data:`SNAP_ULPS` of a record is
+    read at the record itself."""
     n = hi[COUNT]
     S = hi[SLOTS]
     W = 1 + (DEGREE + 2) * S
     right = hi[RIGHT] == 1
     if n == 0:
         return before if has_before else now
+    a = max(abs(t), abs(tq))
+    tol = SNAP_ULPS * (math.nextafter(a, math.inf) - a)
+    if n > 1:
+        k = _segment(hist, W, n, tq, right)
+        r0 = _time(hist, W, k - 1)
+        r1 = _time(hist, W, k)
+        if tq != r0 and abs(tq - r0) <= tol:
+            tq = r0
+        elif tq != r1 and abs(tq - r1) <= tol:
+            tq = r1
+    elif tq != hist[0] and abs(tq - hist[0]) <= tol:
+        tq = hist[0]
     t_first = hist[0]
     if tq < t_first or (tq == t_first and not right):
         return before if has_before else hist[1 + slot]
     if n == 1:
         return hist[1 + slot]
-    start = _time(hist, W, n - 2)
-    if tq > start or (tq == start and right):  # the usual case: the last step
-        k = n - 1
-    else:
-        lo = 0
-        up = n
-        while lo < up:  # bisect: right (left limits) or left (right limits) on the times
-            mid = (lo + up) // 2
-            if (_time(hist, W, mid) <= tq) if right else (_time(hist, W, mid) < tq):
-                lo = mid + 1
-            else:
-                up = mid
-        k = min(max(lo, 1), n - 1)
+    k = _segment(hist, W, n, tq, right)
     t0 = _time(hist, W, k - 1)
     t1 = _time(hist, W, k)
     theta = (tq - t0) / (t1 - t0)

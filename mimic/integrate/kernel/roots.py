@@ -178,11 +178,12 @@ def _vertex(t0, t1, t2, f0, f1, f2):
 
 
 @kernel
-def first_time_zero(fns, run, j, t0, t1, f0, f1, mode, xtol):
+def first_time_zero(fns, run, j, t0, t1, f0, f1, mode, xtol, split):
     """The first sign change of time-only crossing ``j`` in ``(t0, t1]`` away from the held
     ``mode`` (``f0``, ``f1`` its values at the ends): ``(found, ta, fa, tb, fb, n, whole)``,
     ``whole`` when the bracket is the whole step and g was resolved there as crossing once
-    (the caller then locates it exactly as from the step ends).
+    (the caller then locates it exactly as from the step ends). ``split``: the caller found
+    g unresolved on the whole step (``mimic.integrate.events.first_time_zeros``).
 
     A touch (g reaching zero and turning back, a double root) is not a crossing: the held
     mode agrees with ``g == 0``. The cells are searched depth first, left to right, on an
@@ -229,6 +230,8 @@ def first_time_zero(fns, run, j, t0, t1, f0, f1, mode, xtol):
         misfit = abs(fs[2] - q2)
         scale = max(max(abs(fs[0]), abs(fs[1])), max(abs(fs[2]), abs(fs[3])))
         resolved = misfit <= TIME_SEARCH_MODEL_RTOL * scale or b - a <= w_min or n >= TIME_SEARCH_BUDGET
+        if top and split and b - a > w_min:
+            resolved = False
         if not resolved and sp + 3 <= _STACK:
             for k in range(2, -1, -1):  # searched left to right: the leftmost on top
                 kinds[sp] = 0

@@ -31,25 +31,26 @@ its own (events are rare next to steps).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
-from mimic.integrate.kernel import field, roots
+from mimic.integrate import events as ev, rules
+from mimic.integrate.kernel import decide, field, roots  # noqa: F401 - decide: the rules compiled
 from mimic.integrate.kernel.access import fm, fv, im, iv
 from mimic.integrate.kernel.jit import kernel, kernel_inline
 from mimic.integrate.kernel.pointers import ptr
 from mimic.integrate.kernel.units import PROBE, RESETS, U_RESETS, unit
 from mimic.integrate.kernel.layout import (
+    DG0_ESTIMATED, DG0_EXACT, DG0_NONE, DG0_STATE, EVENT_FIRST, EVENT_LO, EVENT_T, F_DG0, F_DG1, F_DYT, F_GNEW,
+    F_GT, F_YT, F_FNEW, F_F0, I_VERDICT, INTERIOR_EVALS, ROOT_EVALS, RESET_MADE, I_EV_OP, SCHED_LO,
     E, N, F_AFTER_RESET, F_AFTER_SWITCH, F_AT_BREAK, F_CASCADE, F_CHATTER, F_DYT2, F_FAULT_LAM, F_FAULT_Y, F_FO, F_G0,
     F_GO, F_GT2, F_LAM, F_LOG_FULL, F_P, F_RAW, F_RESET_VALUE, F_Y, F_YE, F_YNEW, FAIL, FAIL_ARG, FAIL_ARG2,
-    FAILED, FAULT_T, HAS_PEND, I_ACTION, I_CAN_SLIDE, I_EV_AT_START, I_EV_CROSSING, I_EV_DIRECTION,
-    I_EV_TARGETS, I_FAULT_M, I_M, I_MT, I_PEND, I_SCHED, I_STATE_JS, HAS_SCHED, SCHED_T, TIME_CHECKED, TIME_SEARCH, I_TERMINAL, I_TIME_JS, I_TIME_ONLY, MODE_SLIDING, N_EV,
+    FAILED, FAULT_T, I_ACTION, I_CAN_SLIDE, I_EV_AT_START, I_EV_CROSSING, I_EV_DIRECTION,
+    I_EV_TARGETS, I_FAULT_M, I_M, I_MT, I_SCHED, I_STATE_JS, HAS_SCHED, SCHED_T, TIME_CHECKED, TIME_SEARCH, I_TERMINAL, I_TIME_JS, I_TIME_ONLY, MODE_SLIDING, N_EV,
     NFEV, SLIDING_FIELD, STATUS,
 )
 
-#: After a reset, the event's own crossing takes the side the new motion is on this many
-#: root tolerances after the event: the step landed a root tolerance short of the root, so
-#: the crossing's sign at the event itself is a rounding error.
-RESET_LOOKAHEAD_TOLS = 64.0
 #: A cascade of WHEN events at one instant that goes on for more than this many rounds per
 #: event of the deck never ends: each round fires at least one event, and a finite cascade
 #: fires each at most once in its direction.
@@ -155,174 +156,607 @@ def state_flags(run, exclude):
     return which
 
 
-# ----------------------------------------------------------------------------- fired test
+# ----------------------------------------------------------------------------- a step's crossings
+
+#: The verdict of a crossing held on its surface value (mode 0) that leaves it in the step
+#: (beside the end test's verdicts of mimic.integrate.rules: CLEAR, FIRED, LOOK_INSIDE).
+LEAVES_ZERO = 5
+#: What a trial step's crossings say (:func:`step_crossings`): nothing, crossings leaving
+#: their surface value at the step start, crossings across at the step start (their event
+#: is there), or an event inside the step (at ``fa[EVENT_T]``).
+NO_EVENT, ZERO, NOW, AT = 0, 1, 2, 3
 
 
 @kernel_inline
-def fired(run, g_new, out):
-    """The state crossings whose value at the step end disagrees with the held mode (a
-    sliding one: whose ``lam`` left [0, 1]), except those the step lands on (``I_PEND``):
-    their indices into ``out``; returns their count."""
-    n = 0
-    landing = run.ia[HAS_PEND] == 1
-    pend = iv(run, I_PEND)
+def end_test(run, t, t_new):
+    """The end test of every state crossing of the trial step ``(t, t_new]`` (rule 1 of
+    :mod:`mimic.integrate.rules`, :func:`~mimic.integrate.rules.at_step_end`): each one's
+    verdict into ``I_VERDICT``; returns how many are not clear. When all are, the next
+    step's start slopes are the parabola's estimates (when the screen had slopes)."""
+    ia = run.ia
     m = iv(run, I_M)
+    g0 = fv(run, F_G0)
+    g1 = fv(run, F_GNEW)
+    dg0 = fv(run, F_DG0)
     raw = fv(run, F_RAW)
+    verdict = iv(run, I_VERDICT)
     state_js = iv(run, I_STATE_JS)
+    h = t_new - t
+    screen = ia[DG0_STATE] != DG0_NONE
+    n = 0
     for q in range(state_js.shape[0]):
         j = state_js[q]
-        if landing and pend[j] == 1:
-            continue
         mj = m[j]
-        if mj == MODE_SLIDING:
+        v = rules.CLEAR
+        if mj == 1 or mj == -1:
+            v = rules.at_step_end(mj, g0[j], g1[j], screen, dg0[j] if screen else 0.0, h)
+        elif mj == MODE_SLIDING:
             if raw[j] < 0.0 or raw[j] > 1.0:
-                out[n] = j
-                n += 1
-        elif roots.disagrees(mj, g_new[j]):
-            out[n] = j
+                v = rules.FIRED
+        elif mj == 0 and g1[j] != 0.0:
+            v = LEAVES_ZERO
+        verdict[j] = v
+        if v != rules.CLEAR:
             n += 1
+    if n == 0:
+        if screen:  # every crossing cleared: the next step starts from the estimates
+            for j in range(m.shape[0]):
+                dg0[j] = rules.estimated_slope(g0[j], g1[j], dg0[j], h)
+            ia[DG0_STATE] = DG0_ESTIMATED
+        else:
+            ia[DG0_STATE] = DG0_NONE
     return n
 
 
-# ----------------------------------------------------------------------------- location
+@kernel
+def _search_dip(fns, run, j, s, t0, t1, u0, u1, du0, du1, w_min):
+    """:func:`mimic.integrate.rules.search_dip` of crossing ``j`` seen from its mode ``s``
+    on the trial step's dense output (the same loop over the same rules):
+    ``(found, ta, ua, tb, ub, n_evaluations)``."""
+    state = np.empty(10)
+    rules.dip_start(state, t0, t1, u0, u1, du0, du1)
+    eps = rules.derivative_step(t1, t1 - t0)
+    n = 0
+    for _ in range(rules.SEARCH_POINTS):
+        if rules.dip_point(state, w_min) == rules.DIP_NONE:
+            return False, 0.0, 0.0, 0.0, 0.0, n
+        tm = state[rules.DIP_TM]
+        um = s * roots.value(fns, run, roots.CROSSING, j, 0.0, tm)
+        n += 1
+        if um < 0.0:
+            return True, state[rules.DIP_A], state[rules.DIP_UA], tm, um, n
+        dm = (um - s * roots.value(fns, run, roots.CROSSING, j, 0.0, tm - eps)) / eps
+        n += 1
+        if rules.dip_narrow(state, um, dm) == rules.DIP_NONE:
+            return False, 0.0, 0.0, 0.0, 0.0, n
+    return False, 0.0, 0.0, 0.0, 0.0, n
 
 
 @kernel
-def locate(fns, run, js, n_js, t, t_new, just):
-    """The earliest root among the fired crossings ``js[:n_js]`` on the trial step's dense
-    output (``F_Y`` at ``t``, ``F_YNEW`` at ``t_new``, stages ``F_K``): ``(t_land,
-    n_together, n_evaluations)``, the crossings whose roots lie within the time tolerance
-    of the earliest one (they switch together: two switches on the same variable) written
-    back into ``js``. ``just``: the step starts at an event applied there."""
-    xtol = roots.root_tolerance(t_new, t_new - t)
-    times = np.empty(n_js)
-    n_total = 0
-    m = iv(run, I_M)
-    raw = fv(run, F_RAW)
+def _end_derivatives(fns, run, t, t_new, eps, dg0, dg1, start):
+    """The crossings' time derivatives at the step's ends by differences along the field
+    (``g`` at ``t_new - eps`` on ``y_new - eps f_new``, into ``dg1``; and, when ``start``,
+    at ``t + eps`` on ``y + eps f0``, into ``dg0``): the evaluations."""
     y = fv(run, F_Y)
-    ynew = fv(run, F_YNEW)
+    y1 = fv(run, F_YNEW)
+    f0 = fv(run, F_F0)
+    f1 = fv(run, F_FNEW)
     g0 = fv(run, F_G0)
+    g1 = fv(run, F_GNEW)
+    yt = fv(run, F_YT)
+    dy = fv(run, F_DYT)
+    g = fv(run, F_GT)
+    for i in range(y.shape[0]):
+        yt[i] = y1[i] - eps * f1[i]
+    field.evaluate(fns, run, t_new - eps, yt, dy, g)
+    for j in range(g.shape[0]):
+        dg1[j] = (g1[j] - g[j]) / eps
+    if not start:
+        return 1
+    for i in range(y.shape[0]):
+        yt[i] = y[i] + eps * f0[i]
+    field.evaluate(fns, run, t + eps, yt, dy, g)
+    for j in range(g.shape[0]):
+        dg0[j] = (g[j] - g0[j]) / eps
+    return 2
+
+
+@kernel
+def step_crossings(fns, run, t, t_new, just, js):
+    """The crossings of the trial step ``(t, t_new]`` that :func:`end_test` did not clear
+    (``mimic.integrate.switching.step_crossings_scalar``, by the rules of
+    :mod:`mimic.integrate.rules`): ``(kind, n_js)``, ``kind`` one of :data:`NO_EVENT`,
+    :data:`ZERO` (the departures ``js[:n_js]``), :data:`NOW` (crossings ``js[:n_js]``
+    across at the step start) or :data:`AT` (the earliest root of the step, crossing
+    ``ia[EVENT_FIRST]``, bracketed by ``[fa[EVENT_LO], fa[EVENT_T]]``: the event is at its
+    far end; ``js[:n_js]`` the candidates, crossings with a root within the time
+    tolerance of it, which switch with it if they are across there). The crossings'
+    derivatives at the step end are left in ``F_DG0`` for the next step when there is no
+    event (``ia[DG0_STATE]``). ``just``: the step starts at an event applied there."""
+    ia, fa = run.ia, run.fa
+    m = iv(run, I_M)
+    M = m.shape[0]
+    verdict = iv(run, I_VERDICT)
+    state_js = iv(run, I_STATE_JS)
+    g0 = fv(run, F_G0)
+    g1 = fv(run, F_GNEW)
+    dg0 = fv(run, F_DG0)
+    dg1 = fv(run, F_DG1)
+    raw = fv(run, F_RAW)
+    h = t_new - t
+    n_zero = 0
+    n_fired = 0
+    n_need = 0
+    fired = np.empty(state_js.shape[0], dtype=np.int64)
+    need = np.empty(state_js.shape[0], dtype=np.int64)
+    for q in range(state_js.shape[0]):
+        j = state_js[q]
+        v = verdict[j]
+        if v == LEAVES_ZERO:
+            js[n_zero] = j
+            n_zero += 1
+        elif v == rules.FIRED:
+            fired[n_fired] = j
+            n_fired += 1
+        elif v == rules.LOOK_INSIDE:
+            need[n_need] = j
+            n_need += 1
+    if n_zero > 0:
+        return ZERO, n_zero
+    screen = ia[DG0_STATE] != DG0_NONE
+    dg1_state = DG0_NONE
+    xtol = roots.root_tolerance(t_new, h)
+    eps = rules.derivative_step(t_new, h)
+    n_total = 0
+    n_inside = 0
+    n_now = 0
+    now = np.empty(state_js.shape[0], dtype=np.int64)
+    n_roots = 0
+    r_lo = np.empty(state_js.shape[0])
+    r_hi = np.empty(state_js.shape[0])
+    r_j = np.empty(state_js.shape[0], dtype=np.int64)
+    inside = False
+    if n_need > 0 and 8.0 * eps < h:  # (rules.resolvable)
+        n_inside += _end_derivatives(fns, run, t, t_new, eps, dg0, dg1, ia[DG0_STATE] != DG0_EXACT)
+        dg1_state = DG0_EXACT
+        inside = True
+    elif screen:
+        for j in range(M):
+            dg1[j] = rules.estimated_slope(g0[j], g1[j], dg0[j], h)
+        dg1_state = DG0_ESTIMATED
+    if inside:
+        w_min = ev.TIME_SEARCH_MIN_TOLS * xtol
+        for q in range(n_need):
+            j = need[q]
+            s = m[j]
+            u0 = s * g0[j]
+            u1 = s * g1[j]
+            du0 = s * dg0[j]
+            du1 = s * dg1[j]
+            v = rules.inside_verdict(u0, u1, du0, du1, h)
+            if v == rules.AT_START:  # on its boundary at the start and leaving it across: there
+                now[n_now] = j
+                n_now += 1
+                continue
+            if v == rules.CLEAR:
+                continue
+            found, ta, ua, tb, ub, k = _search_dip(fns, run, j, s, t, t_new, u0, u1, du0, du1, w_min)
+            n_inside += k
+            if not found:
+                continue
+            if ua == 0.0:  # from a boundary at the start: the side it is on just after
+                ta = ta + eps
+                ua = s * roots.value(fns, run, roots.CROSSING, j, 0.0, ta)
+                n_inside += 1
+                if not ua > 0.0:
+                    now[n_now] = j
+                    n_now += 1
+                    continue
+            lo, hi, k = roots.illinois(fns, run, roots.CROSSING, j, 0.0, ta, tb, s * ua, s * ub, xtol)
+            n_inside += k
+            r_lo[n_roots] = lo
+            r_hi[n_roots] = hi
+            r_j[n_roots] = j
+            n_roots += 1
+    y = fv(run, F_Y)
     dy = fv(run, F_DYT2)
     g = fv(run, F_GT2)
-    for q in range(n_js):
-        j = js[q]
+    for q in range(n_fired):
+        j = fired[q]
         mj = m[j]
-        ta_ = fa_ = tb_ = fb_ = 0.0
+        bound = 0.0
+        kind = roots.CROSSING
         if mj == MODE_SLIDING:
             raw_end = raw[j]
             bound = 0.0 if raw_end < 0.0 else 1.0
             kind = roots.SLIDING
             field.evaluate(fns, run, t, y, dy, g)
-            fa = raw[j] - bound
-            fb = raw_end - bound
+            fa_ = raw[j] - bound
+            fb_ = raw_end - bound
+            n_total += 1
         else:
-            bound = 0.0
-            kind = roots.CROSSING
-            fa = g0[j]
-            field.evaluate(fns, run, t_new, ynew, dy, g)
-            fb = g[j]
+            fa_ = g0[j]
+            fb_ = g1[j]
         t_left = t
         t_right = t_new
-        if just and mj != MODE_SLIDING and fa != 0.0 and (fa > 0) != (fb > 0):
-            # The step starts at an event applied there: g is ~0 by rounding at its start
-            # and a secant from that end lands on the noise beside it. Bracket from the
-            # samples (a grazing contact enters the new side and leaves it in the step).
-            found, ta_, fa_, tb_, fb_ = roots.excursion_bracket(fns, run, kind, j, bound, t, t_new, mj)
-            n_total += roots.EXCURSION_SAMPLES + 1
-            if found:
-                ta, _, n = roots.illinois(fns, run, kind, j, bound, ta_, tb_, fa_, fb_, xtol)
-                n_total += n
-                times[q] = ta
-                continue
-        if fa == 0.0 or (fa > 0) == (fb > 0):
-            # Both ends on the far side: the run went over to the held mode's side and came
-            # back within the step (a brief excursion after a switch), or it never did.
-            found = False
-            if mj != MODE_SLIDING:
-                found, ta_, fa_, tb_, fb_ = roots.excursion_bracket(fns, run, kind, j, bound, t, t_new, mj)
+        agrees_at_start = mj != MODE_SLIDING and fa_ != 0.0 and not roots.disagrees(mj, fa_)
+        on_zero = just and abs(fa_) <= ev.ON_ZERO_RATIO * abs(fb_)
+        if mj != MODE_SLIDING and (not agrees_at_start or on_zero):
+            # Across at the start too (rule 3 of mimic.integrate.rules): the crossing fires
+            # where it first leaves its side after having been on it inside the step, else
+            # at once. One left on its zero by an event applied at the step start is
+            # bracketed from samples as well (a secant from a start a rounding error off
+            # zero would land on the noise beside it).
+            found, ta_, fa2, tb_, fb2 = roots.excursion_bracket(fns, run, kind, j, bound, t, t_new, mj)
             n_total += roots.EXCURSION_SAMPLES + 1
             if not found:
-                times[q] = t  # reversed at once: the switch happens at the step start
-                continue
-            t_left, fa, t_right, fb = ta_, fa_, tb_, fb_
-        ta, _, n = roots.illinois(fns, run, kind, j, bound, t_left, t_right, fa, fb, xtol)
-        n_total += n
-        times[q] = ta
-    t_land = times[0]
-    for q in range(1, n_js):
-        if times[q] < t_land:
-            t_land = times[q]
-    n_together = 0
+                if not agrees_at_start:
+                    now[n_now] = j
+                    n_now += 1
+                    continue
+            else:
+                t_left, fa_, t_right, fb_ = ta_, fa2, tb_, fb2
+        lo, hi, k = roots.illinois(fns, run, kind, j, bound, t_left, t_right, fa_, fb_, xtol)
+        n_total += k
+        r_lo[n_roots] = lo
+        r_hi[n_roots] = hi
+        r_j[n_roots] = j
+        n_roots += 1
+    n_total += n_inside
+    ia[NFEV] += n_total
+    ia[ROOT_EVALS] += n_total - n_inside
+    ia[INTERIOR_EVALS] += n_inside
+    if n_now > 0:
+        for q in range(n_now):
+            js[q] = now[q]
+        return NOW, n_now
+    if n_roots == 0:
+        for j in range(M):
+            dg0[j] = dg1[j]
+        ia[DG0_STATE] = dg1_state
+        return NO_EVENT, 0
+    best = 0  # min over (lo, hi, j), as tuples compare
+    for q in range(1, n_roots):
+        if r_lo[q] < r_lo[best] or (r_lo[q] == r_lo[best] and (r_hi[q] < r_hi[best] or (
+                r_hi[q] == r_hi[best] and r_j[q] < r_j[best]))):
+            best = q
+    lo = r_lo[best]
+    n = 0
+    for q in range(n_roots):
+        if r_lo[q] <= lo + xtol:
+            js[n] = r_j[q]
+            n += 1
+    ia[EVENT_FIRST] = r_j[best]
+    fa[EVENT_LO] = lo
+    fa[EVENT_T] = rules.event_time(lo, r_hi[best])
+    return AT, n
+
+
+@kernel
+def across_at_event(run, js, n_js, g_e):
+    """The crossings that switch at the event (``mimic.integrate.switching.across_at_event``):
+    the earliest one, and the other candidates ``js[:n_js]`` whose value ``g_e`` there is
+    across or exactly zero (a sliding one: whose ``lam`` is out of [0, 1]); written back
+    into ``js``, their count returned."""
+    m = iv(run, I_M)
+    raw = fv(run, F_RAW)
+    first = run.ia[EVENT_FIRST]
+    n = 0
     for q in range(n_js):
-        if times[q] <= t_land + xtol:
-            js[n_together] = js[q]
-            n_together += 1
-    return t_land, n_together, n_total
+        j = js[q]
+        take = False
+        if j == first:
+            take = True
+        elif m[j] == MODE_SLIDING:
+            take = raw[j] < 0.0 or raw[j] > 1.0
+        else:
+            take = g_e[j] == 0.0 or roots.disagrees(m[j], g_e[j])
+        if take:
+            js[n] = j
+            n += 1
+    return n
 
 
 # ----------------------------------------------------------------------------- time-only crossings
 
 
+MEMO = 64  # the probe's evaluations remembered (as mimic.integrate.switching's, cleared past this)
+
+
+@kernel
+def _g_all(fns, run, memo_t, memo_g, memo_n, counts, tt):
+    """Every crossing at ``tt`` (the state a placeholder: time-only crossings depend on T
+    and constants only), remembered: the row of ``memo_g`` holding them. ``counts[0]``
+    counts the evaluations made."""
+    for k in range(memo_n[0]):
+        if memo_t[k] == tt:
+            return k
+    if memo_n[0] > MEMO:
+        memo_n[0] = 0
+    k = memo_n[0]
+    memo_n[0] = k + 1
+    memo_t[k] = tt
+    field.rhs(fns, run, tt, fv(run, F_Y), iv(run, I_M), fv(run, F_LAM), np.empty(run.ia[N]), memo_g[k])
+    counts[0] += 1
+    return k
+
+
+@kernel
+def _time_illinois(fns, run, memo_t, memo_g, memo_n, counts, j, ta, tb, fa, fb, xtol):
+    """:func:`roots.illinois` of time-only crossing ``j`` on the remembered evaluations."""
+    side = 0
+    n = 0
+    while tb - ta > xtol and n < roots.ROOT_MAX_ITER:
+        if fb != fa:
+            tc = tb - fb * (tb - ta) / (fb - fa)
+        else:
+            tc = 0.5 * (ta + tb)
+        lo = ta + 0.5 * xtol
+        hi = tb - 0.5 * xtol
+        if not tc >= lo:
+            tc = lo if tc < lo else 0.5 * (ta + tb)
+        elif tc > hi:
+            tc = hi
+        fc = memo_g[_g_all(fns, run, memo_t, memo_g, memo_n, counts, tc), j]
+        n += 1
+        if (fc > 0) == (fa > 0) and fc != 0.0:
+            ta = tc
+            fa = fc
+            if side == -1:
+                fb *= 0.5
+            side = -1
+        else:
+            tb = tc
+            fb = fc
+            if side == 1:
+                fa *= 0.5
+            side = 1
+    return ta, tb, n
+
+
 @kernel
 def probe_time_crossings(fns, run, t, t_new, sched):
-    """The next zero of the time-only crossings in ``(t, t_new]``: ``(found, t_zero, n,
-    n_search)``, the crossings there flagged in ``sched``; ``n`` evaluations for the probe
-    at ``t_new`` and the root finder, ``n_search`` for the search of the step's interior
-    (:func:`~roots.first_time_zero`: a non-monotone g may cross and come back within the
-    step). These crossings depend on T and constants only: the state is a placeholder."""
+    """The next zero of the time-only crossings in ``(t, t_new]``
+    (``mimic.integrate.switching.probe_time_crossings``): ``(found, t_zero, t_lo, n,
+    n_search)``, the crossings there flagged in ``sched``, ``t_lo`` the near end of its
+    bracket (the output times from there on follow the zero); ``n`` evaluations for the
+    probe at ``t_new`` and the root finder, ``n_search`` for the search of the step's
+    interior (:func:`~roots.first_time_zero`: a non-monotone g may cross and come back
+    within the step). The zero is the far end of its bracket, where g has its new sign."""
     m = iv(run, I_M)
     M = m.shape[0]
-    g_probe = np.empty(M)
-    field.rhs(fns, run, t_new, fv(run, F_Y), m, fv(run, F_LAM), np.empty(run.ia[N]), g_probe)
-    n = 1
-    n_search = 0
-    found = False
-    best = 0.0
-    for j in range(M):
-        sched[j] = 0
-    xtol = roots.root_tolerance(t_new, t_new - t)
+    memo_t = np.empty(MEMO + 2)
+    memo_g = np.empty((MEMO + 2, M))
+    memo_n = np.zeros(1, dtype=np.int64)
+    counts = np.zeros(1, dtype=np.int64)
     g0 = fv(run, F_G0)
     time_js = iv(run, I_TIME_JS)
-    for q in range(time_js.shape[0]):
+    J = time_js.shape[0]
+    k_probe = _g_all(fns, run, memo_t, memo_g, memo_n, counts, t_new)
+    n_probe = counts[0]
+    xtol = roots.root_tolerance(t_new, t_new - t)
+    for j in range(M):
+        sched[j] = 0
+    t_a = np.empty(J)
+    fa = np.empty(J)
+    fb = np.empty(J)
+    for q in range(J):
+        j = time_js[q]
+        t_a[q] = t
+        fa[q] = g0[j]
+        fb[q] = memo_g[k_probe, j]
+    # A step starting on a zero just landed on (g exactly 0 at the far end of its bracket,
+    # or on its old side if a rounding put it there): its new side begins right after it.
+    t_s = t + min(TIME_SEARCH_START_TOLS * xtol, 0.125 * (t_new - t))
+    for q in range(J):
+        mj = m[time_js[q]]
+        if mj != 0 and (fa[q] == 0.0 or roots.disagrees(mj, fa[q])):
+            k = _g_all(fns, run, memo_t, memo_g, memo_n, counts, t_s)
+            t_a[q] = t_s
+            fa[q] = memo_g[k, time_js[q]]
+    # brackets: (ta, tb, fa, fb, j)
+    b_ta = np.empty(J)
+    b_tb = np.empty(J)
+    b_fa = np.empty(J)
+    b_fb = np.empty(J)
+    b_j = np.empty(J, dtype=np.int64)
+    nb = 0
+    n_now = 0
+    search = np.zeros(J, dtype=np.int64)
+    for q in range(J):
         j = time_js[q]
         mj = m[j]
-        fa = g0[j]
-        fb = g_probe[j]
-        t_a = t
-        tz = t
-        if mj != 0 and roots.disagrees(mj, fa):
-            # A step starting on a zero just landed on reads the old side there (the root
-            # finder's bracket end); the new side begins right after it.
-            t_a = t + min(TIME_SEARCH_START_TOLS * xtol, 0.125 * (t_new - t))
-            fa = roots.value(fns, run, roots.TIME, j, 0.0, t_a)
-            n_search += 1
-        if mj == 0 or roots.disagrees(mj, fa) or (fa == 0.0 and roots.disagrees(mj, fb)):
-            if not roots.disagrees(mj, fb):
-                continue
-            if fa == 0.0 or (fa > 0) == (fb > 0):
-                tz = t  # across from the step start: switched there
-            else:
-                tz, _, k = roots.illinois(fns, run, roots.TIME, j, 0.0, t_a, t_new, fa, fb, xtol)
-                n += k
-        else:
-            ok, ta_, fa_, tb_, fb_, k, whole = roots.first_time_zero(fns, run, j, t_a, t_new, fa, fb, mj, xtol)
-            n_search += k
-            if not ok:
-                continue
-            if whole:  # crossed once: located from the step ends, as a monotone g always was
-                tz, _, k = roots.illinois(fns, run, roots.TIME, j, 0.0, t_a, t_new, fa, fb, xtol)
-            else:
-                tz, _, k = roots.illinois(fns, run, roots.TIME, j, 0.0, ta_, tb_, fa_, fb_, xtol)
-            n += k
-        if not found or tz < best - xtol:
-            for i in range(M):
-                sched[i] = 0
-            best = tz
+        special = mj == 0 or roots.disagrees(mj, fa[q]) or (fa[q] == 0.0 and roots.disagrees(mj, fb[q]))
+        if not special:
+            search[q] = 1
+            continue
+        if not roots.disagrees(mj, fb[q]):
+            continue
+        if fa[q] == 0.0 or (fa[q] > 0) == (fb[q] > 0):  # across from the step start
             sched[j] = 1
+            n_now += 1
+        else:
+            b_ta[nb], b_tb[nb], b_fa[nb], b_fb[nb], b_j[nb] = t_a[q], t_new, fa[q], fb[q], j
+            nb += 1
+    n_search = counts[0] - n_probe
+    k, nb = _first_time_zeros(fns, run, memo_t, memo_g, memo_n, counts, t_new, time_js, search, t_a, fa, fb, xtol,
+                              b_ta, b_tb, b_fa, b_fb, b_j, nb)
+    n_search += k
+    if n_now > 0:
+        return True, t, t, n_probe, n_search
+    if nb == 0:
+        return False, 0.0, 0.0, n_probe, n_search
+    # Locate the earliest: in the order of the secants' estimates of the roots; a bracket
+    # (holding one sign change) whose crossing is not yet across at the best zero so far
+    # cannot hold an earlier one.
+    n_root = counts[0]
+    est = np.empty(nb)
+    for q in range(nb):
+        if b_fb[q] != b_fa[q]:
+            est[q] = b_ta[q] - b_fa[q] * (b_tb[q] - b_ta[q]) / (b_fb[q] - b_fa[q])
+        else:
+            est[q] = b_ta[q]
+    order = _tuple_order(est, b_ta, b_tb, b_fa, b_fb, b_j, nb)
+    found = False
+    best = 0.0
+    best_lo = 0.0
+    for i in range(nb):
+        q = order[i]
+        ta, tb, j = b_ta[q], b_tb[q], b_j[q]
+        if found:
+            if ta > best + xtol:
+                continue
+            if ta < best < tb:
+                k = _g_all(fns, run, memo_t, memo_g, memo_n, counts, best)
+                if not roots.disagrees(m[j], memo_g[k, j]):
+                    continue
+        lo, hi, _ = _time_illinois(fns, run, memo_t, memo_g, memo_n, counts, j, ta, tb, b_fa[q], b_fb[q], xtol)
+        tz = rules.event_time(lo, hi)
+        for _ in range(4):  # exactly on zero there (a linear g, found exactly): the next float is across
+            k = _g_all(fns, run, memo_t, memo_g, memo_n, counts, tz)
+            if memo_g[k, j] != 0.0:
+                break
+            tz = math.nextafter(tz, math.inf)
+        if not found or tz < best - xtol:
+            for i2 in range(M):
+                sched[i2] = 0
+            sched[j] = 1
+            best = tz
+            best_lo = lo
             found = True
         elif abs(tz - best) <= xtol:
             sched[j] = 1
-    return found, best, n, n_search
+            best_lo = min(best_lo, lo)
+    return found, best, best_lo, n_probe + counts[0] - n_root, n_search
+
+
+@kernel
+def _tuple_order(est, ta, tb, fa, fb, j, n):
+    """The order of the brackets sorted as tuples ``(estimate, ta, tb, fa, fb, j)``."""
+    order = np.arange(n)
+    for a in range(1, n):  # insertion sort: a few brackets
+        q = order[a]
+        b = a - 1
+        while b >= 0 and _tuple_less(est, ta, tb, fa, fb, j, q, order[b]):
+            order[b + 1] = order[b]
+            b -= 1
+        order[b + 1] = q
+    return order
+
+
+@kernel
+def _tuple_less(est, ta, tb, fa, fb, j, p, q):
+    for v in (est, ta, tb, fa, fb):
+        if v[p] < v[q]:
+            return True
+        if v[p] > v[q]:
+            return False
+    return j[p] < j[q]
+
+
+@kernel
+def _first_time_zeros(fns, run, memo_t, memo_g, memo_n, counts, t1, time_js, search, t_as, fas, fbs, xtol,
+                      b_ta, b_tb, b_fa, b_fb, b_j, nb):
+    """``mimic.integrate.events.first_time_zeros``: the search of the step for the time-only
+    crossings flagged in ``search``, all crossings of one start together (two golden
+    samples and the slopes at both ends, four remembered evaluations), the starts in
+    increasing order; the brackets found appended to ``b_*`` after the first ``nb``.
+    Returns ``(n, nb)``: the evaluations of the interior, as counted there, and the
+    brackets now."""
+    m = iv(run, I_M)
+    J = time_js.shape[0]
+    n = 0
+    done = np.zeros(J, dtype=np.int64)
+    decided = np.zeros(J, dtype=np.int64)
+    resolved_q = np.zeros(J, dtype=np.int64)
+    F = np.empty(4)
+    ts = np.empty(4)
+    while True:
+        t_a = np.inf
+        for q in range(J):
+            if search[q] == 1 and done[q] == 0 and t_as[q] < t_a:
+                t_a = t_as[q]
+        if t_a == np.inf:
+            break
+        w = t1 - t_a
+        ts[0] = t_a
+        ts[1] = t_a + w * roots.TIME_SEARCH_F0
+        ts[2] = t_a + w * roots.TIME_SEARCH_F1
+        ts[3] = t1
+        g1 = memo_g[_g_all(fns, run, memo_t, memo_g, memo_n, counts, ts[1])].copy()
+        g2 = memo_g[_g_all(fns, run, memo_t, memo_g, memo_n, counts, ts[2])].copy()
+        eps = rules.derivative_step(t1, w)
+        g_a = memo_g[_g_all(fns, run, memo_t, memo_g, memo_n, counts, t_a + eps)].copy()
+        g_b = memo_g[_g_all(fns, run, memo_t, memo_g, memo_n, counts, t1 - eps)].copy()
+        n += 4
+        for q in range(J):  # the crossings decided on the first level, in order
+            if search[q] == 0 or done[q] == 1 or t_as[q] != t_a:
+                continue
+            j = time_js[q]
+            mode = m[j]
+            F[0], F[1], F[2], F[3] = fas[q], g1[j], g2[j], fbs[q]
+            d01 = (F[1] - F[0]) / (ts[1] - ts[0])
+            d13 = (F[3] - F[1]) / (ts[3] - ts[1])
+            c = (d13 - d01) / (ts[3] - ts[0])
+            q2 = F[0] + (ts[2] - ts[0]) * (d01 + c * (ts[2] - ts[1]))
+            misfit = abs(F[2] - q2)
+            scale = max(max(abs(F[0]), abs(F[1])), max(abs(F[2]), abs(F[3])))
+            d_a = (g_a[j] - F[0]) / eps
+            d_b = (F[3] - g_b[j]) / eps
+            mh = max(abs(rules.hermite_value(F[0], F[3], d_a, d_b, w, roots.TIME_SEARCH_F0) - F[1]),
+                     abs(rules.hermite_value(F[0], F[3], d_a, d_b, w, roots.TIME_SEARCH_F1) - F[2]))
+            resolved = misfit <= roots.TIME_SEARCH_MODEL_RTOL * scale and mh <= roots.TIME_SEARCH_MODEL_RTOL * scale
+            resolved = resolved or w <= roots.TIME_SEARCH_MIN_TOLS * xtol
+            # the parabola through samples 0, 2, 3: its vertex inside, near or across zero?
+            e02 = (F[2] - F[0]) / (ts[2] - ts[0])
+            e23 = (F[3] - F[2]) / (ts[3] - ts[2])
+            cc = (e23 - e02) / (ts[3] - ts[0])
+            bb = e02 - cc * (ts[0] + ts[2])
+            tv = -bb / (2.0 * cc) if cc != 0.0 else np.nan
+            qv = F[0] + (tv - ts[0]) * (e02 + cc * (tv - ts[2]))
+            first = 3
+            any_across = False
+            for k in range(1, 4):
+                if roots.disagrees(mode, F[k]):
+                    first = k
+                    any_across = True
+                    break
+            vertex = np.isfinite(tv) and tv > ts[0] and tv < ts[first] and (
+                roots.disagrees(mode, qv) or abs(qv) <= 2.0 * misfit)
+            resolved_q[q] = 1 if resolved else 0
+            if not (resolved and not vertex):
+                continue
+            decided[q] = 1
+            done[q] = 1
+            if not any_across:
+                continue
+            once = True
+            for k in range(first, 4):
+                if not roots.disagrees(mode, F[k]):
+                    once = False
+            if once:  # crossed once: located from the step ends, as a monotone g always was
+                b_ta[nb], b_tb[nb], b_fa[nb], b_fb[nb] = t_a, t1, fas[q], fbs[q]
+            else:
+                b_ta[nb], b_tb[nb], b_fa[nb], b_fb[nb] = ts[first - 1], ts[first], F[first - 1], F[first]
+            b_j[nb] = j
+            nb += 1
+        for q in range(J):  # unresolved, or a dip at the vertex: on its own
+            if search[q] == 0 or done[q] == 1 or t_as[q] != t_a:
+                continue
+            done[q] = 1
+            j = time_js[q]
+            ok, ta_, fa_, tb_, fb_, k, whole = roots.first_time_zero(fns, run, j, t_a, t1, fas[q], fbs[q], m[j],
+                                                                     xtol, resolved_q[q] == 0)
+            n += max(0, k - 2)  # its first two samples are the ones above
+            if not ok:
+                continue
+            if whole:
+                b_ta[nb], b_tb[nb], b_fa[nb], b_fb[nb] = t_a, t1, fas[q], fbs[q]
+            else:
+                b_ta[nb], b_tb[nb], b_fa[nb], b_fb[nb] = ta_, tb_, fa_, fb_
+            b_j[nb] = j
+            nb += 1
+    return n, nb
 
 
 @unit(PROBE)
@@ -330,12 +764,13 @@ def probe_unit(fns, run, t, t_new):
     """:func:`probe_time_crossings` from ``t`` to ``t_new`` as the step proposal reads it:
     the zero found (``ia[HAS_SCHED]``, ``fa[SCHED_T]``, ``I_SCHED``) or none, the time
     checked so far, the evaluations counted; returns whether one was found."""
-    found, tz, n_probe, n_search = probe_time_crossings(fns, run, t, t_new, iv(run, I_SCHED))
+    found, tz, t_lo, n_probe, n_search = probe_time_crossings(fns, run, t, t_new, iv(run, I_SCHED))
     run.ia[NFEV] += n_probe
     run.ia[TIME_SEARCH] += n_search
     if found:
         run.ia[HAS_SCHED] = 1
         run.fa[SCHED_T] = tz
+        run.fa[SCHED_LO] = t_lo
         run.fa[TIME_CHECKED] = tz
         return 1
     run.fa[TIME_CHECKED] = t_new
@@ -479,17 +914,11 @@ def _reset_round(fns, run, resets, n_resets, own, t, y, m_before, g_before, g_ne
     changed = np.zeros(M, dtype=np.int64)
     dy = np.empty(N)
     nf = roots.settle_jumps(fns, run, t, y, m_new, lam, which, g_before, changed, dy, g_new)
-    delta = RESET_LOOKAHEAD_TOLS * roots.root_tolerance(t, 0.0) + 1e-300
-    ya = np.empty(N)
-    for i in range(N):
-        ya[i] = y[i] + delta * dy[i]
-    g_ahead = np.empty(M)
-    field.rhs(fns, run, t + delta, ya, m_new, lam, np.empty(N), g_ahead)
-    run.ia[NFEV] += nf + 1
+    run.ia[NFEV] += nf
     for j in range(M):
-        if own[j] == 1:
-            side = roots.sign_mode(g_ahead[j])
-            if side != 0 and side != m_new[j]:
+        if own[j] == 1:  # the events' own crossings: rule 4 of mimic.integrate.rules
+            side = rules.side_after_reset(m_new[j], g_before[j], g_new[j])
+            if side != m_new[j]:
                 m_new[j] = side
                 changed[j] = 1
     finished = False
@@ -579,6 +1008,7 @@ def resets_unit(fns, run, resets, n_resets, own, t, y, m_before, g_before, right
     run.ia[NFEV] += 1
     if not ok:
         return fail(run, F_AFTER_RESET, t, last_first, 0, ye, m, fv(run, F_LAM))
+    run.ia[RESET_MADE] = 1  # the integration restarts from a new state (a first step afresh)
     return 0
 
 
@@ -645,38 +1075,46 @@ def depart_zero(fns, l0, run, js, n_js, g_new, t, y, g0):
 
 @kernel
 def fire_at_start(fns, l0, run, t, y):
-    """The events marked ``at_start`` (``WHEN(..., START)``, CSMP's PULSE) whose relation
-    holds at the first time ``t`` (strictly: its crossing's value on the firing side, not
-    zero) fire there, in deck order, as after a jump from zero; ``(fired, failed)``. Any
-    other WHEN fires on its relation *becoming* true only (Modelica's ``when``)."""
+    """The WHEN events that fire at the first time ``t`` (rule 5 of
+    :mod:`mimic.integrate.rules`, :func:`~mimic.integrate.rules.fires_at_first_time`): a
+    relation that becomes true there (false at ``t``, true just after: on its boundary and
+    leaving it to its true side, the settled mode saying where it goes), and one written
+    ``START`` that already holds there. They fire in deck order, their crossings set to
+    the side they go to (:func:`apply_resets`); ``(fired, failed)``. Any other WHEN fires
+    on its relation *becoming* true only (Modelica's ``when``)."""
     n_events = run.ia[E]
+    if n_events == 0:
+        return False, 0
     at_start = iv(run, I_EV_AT_START)
     ev_crossing = iv(run, I_EV_CROSSING)
+    ev_op = iv(run, I_EV_OP)
     action = iv(run, I_ACTION)
-    any_start = False
-    for k in range(n_events):
-        if at_start[k] == 1 and action[ev_crossing[k]] == k:
-            any_start = True
-    if not any_start:
-        return False, 0
     m = iv(run, I_M)
     M = m.shape[0]
     g = np.empty(M)
     field.rhs(fns, run, t, y, m, fv(run, F_LAM), np.empty(y.shape[0]), g)
     run.ia[NFEV] += 1
     resets = np.empty(n_events, dtype=np.int64)
-    none = np.zeros(M, dtype=np.int64)
-    n_all = jumped_resets(run, np.zeros(M), g, none, resets)
+    own = np.zeros(M, dtype=np.int64)
     n = 0
-    for q in range(n_all):
-        if at_start[resets[q]] == 1:
-            resets[n] = resets[q]
+    for k in range(n_events):  # in deck order
+        j = ev_crossing[k]
+        if action[j] != k:
+            continue
+        if rules.fires_at_first_time(ev_op[k], at_start[k] == 1, g[j], rules.going_side(g[j], m[j])):
+            resets[n] = k
             n += 1
+            own[j] = 1
     if n == 0:
         return False, 0
-    own = np.zeros(M, dtype=np.int64)
-    if to_firing_side(run, resets, n, g, t, own):
-        return True, 1
+    for q in range(n):  # on the side it is on, or goes to from its boundary
+        j = ev_crossing[resets[q]]
+        side = m[j]
+        if g[j] != 0.0:
+            side = 1 if g[j] > 0.0 else -1
+        if side != m[j]:
+            if flip(run, j, side, t):
+                return True, 1
     failed, _ = apply_resets(fns, l0, run, resets, n, own, t, y, m.copy(), g, 0)
     return True, failed
 
