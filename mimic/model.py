@@ -343,9 +343,8 @@ class Model:
         ``max_steps`` caps each run's steps (a run that needs more fails, its output kept).
         ``engine``: ``"auto"`` (the compiled engine, :mod:`mimic.integrate.engine`), or the
         Python engines it replaces, ``"batch"`` and ``"scalar"``, while they remain.
-        Every setting is checked once, in one record (:class:`mimic.integrate.settings.Settings`).
         ``until`` ends the runs at that time when it comes before the FIN time (a fit on the
-        first part of a record).
+        first part of a record). Every setting is checked once, in one record (:class:`mimic.integrate.settings.Settings`).
         ``strict``: a run with a warning (``Run.warnings``: a fixed step past its tolerance)
         fails instead, its output kept.
         """
