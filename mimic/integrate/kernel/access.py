@@ -6,7 +6,7 @@ Each accessor is a small compiled function of its own, which LLVM inlines into i
 callers (a :class:`~.layout.Run` is pointers and sizes: a call passes no array
 descriptors). Inlined by numba at the IR level instead (``inline="always"``), each of
 their ~260 call sites was typed and lowered again: the kernel's first compile took
-104 s of CPU, 90 s without (benchmarks/bench_compiled.py, ``compile``), at the same speed."""
+104 s of CPU, 83 s without (``bench_compiled.py --only cost --cold``), at the same speed."""
 
 from __future__ import annotations
 
