@@ -24,7 +24,7 @@ ratios, and read the load average printed first).
    cache, the deck's functions, the first run), against the Python engine's first run in a
    fresh process; one warm run of the polynomial deck, part by part (``Model.simulate``,
    the engine's driver, the kernel call), against the floor; with ``--cold``, the kernel's
-   first compile in a fresh cache folder (about 1.5 minutes of CPU), its CPU and wall time
+   first compile in a fresh cache folder (about 2 minutes of CPU), its CPU and wall time
    and where LLVM's part of it goes.
 
 The sweep's distributed figures and the Koster chart are ``bench_sweep.py``'s, the fit
@@ -81,12 +81,12 @@ def final_error(y, ref):
     return float(np.max(np.abs(np.asarray(y) - ref) / (ATOL + RTOL * np.abs(ref))))
 
 
-def bench_poly(repeat):
+def bench_poly(repeat, cfs=(0.0, 1.0)):
     import polynomial_numba as pn
 
     model = mimic.load(POLY)
     print("1. The polynomial deck, KMC 10000 (warm; final-state errors scaled by atol + rtol|y|)")
-    for cf in (0.0, 1.0):
+    for cf in cfs:
         ref = reference_final(10000.0, cf)
         # The compiled engine by name: engine="auto" runs this switched deck in the Python engine
         # until the kernel follows the event rules (docs/architecture.md, "The compiled engine").
@@ -361,7 +361,9 @@ def main(argv=None):
     ap.add_argument("--quick", action="store_true", help="fewer repeats")
     ap.add_argument("--only", nargs="*", choices=sorted(BENCHES), help="these targets only")
     ap.add_argument("--baseline", metavar="PYTHON", help="the python of a checkout before the compiled engine")
-    ap.add_argument("--cold", action="store_true", help="cost: also the kernel's first compile (~1.5 min of CPU)")
+    ap.add_argument("--cold", action="store_true", help="cost: also the kernel's first compile (~2 min of CPU)")
+    ap.add_argument("--cf", type=float, nargs="*", default=[0.0, 1.0],
+                    help="poly: these CF values (CF 1's by-hand solve_ivp, without events, takes minutes)")
     args = ap.parse_args(argv)
     repeat = 3 if args.quick else 9
     load = os.getloadavg() if hasattr(os, "getloadavg") else ("?",)
@@ -373,6 +375,8 @@ def main(argv=None):
             bench_first(repeat, args.baseline)
         elif name == "cost":
             bench_cost(repeat, args.cold)
+        elif name == "poly":
+            bench_poly(repeat, tuple(args.cf))
         else:
             BENCHES[name](repeat)
 

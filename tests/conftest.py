@@ -14,7 +14,7 @@ def pytest_configure(config):
     whatever that variable says, and skips those already up to date.
 
     Then, in the controller of an xdist run that finds this mimic version's compiled engine
-    not yet cached (a clean machine: about 1.5 minutes of CPU), one process of its own
+    not yet cached (a clean machine: about two minutes of CPU), one process of its own
     compiles it (:func:`mimic.integrate.engine.compile_engine`), holding the compile lock:
     the workers start at once, run the tests that do not need it, and a run that needs it
     waits for that one compile and loads its cache (never one compile per worker)."""

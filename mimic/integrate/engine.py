@@ -335,7 +335,7 @@ def _first_run(system, p, settings, progress, on_lock=None) -> list[RunResult]:
             jit._COMPILED.clear()
             if jit.compiled_before():  # another process compiled it while this one waited
                 return _run(system, p, settings, progress)
-        LOG.info("compiling (once) the engine for this mimic version: about 1.5 minutes of CPU; it is cached in %s",
+        LOG.info("compiling (once) the engine for this mimic version: about two minutes of CPU; it is cached in %s",
                  jit.cache_dir())
         began = time.perf_counter()
         results = _run(system, p, settings, progress)
