@@ -4,6 +4,7 @@ non-stiff ones keep DOPRI5 bit for bit, and a forced explicit method says the de
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 import mimic
 from mimic.integrate import integrate
@@ -34,13 +35,16 @@ def test_a_forced_explicit_method_on_a_stiff_deck_says_so_and_names_the_method_t
     assert "stiff" in res.message and "--method radau" in res.message
 
 
-def test_a_non_stiff_deck_keeps_dopri5_bit_for_bit():
+@pytest.mark.parametrize("engine, counts", [("compiled", (1902, 98, 13171)), ("scalar", (1904, 91, 13140))])
+def test_a_non_stiff_deck_keeps_dopri5_bit_for_bit(engine, counts):
+    # The stick-slip run's counts differ between the engines by the last bits of their
+    # right-hand sides (tests/integrate/test_engine_decks.py); each engine is exact to itself.
     poly = mimic.load(DECKS / "polynomial.deck")
-    auto = poly.simulate(KMC=10000.0, CF=1.0)[0]
-    dp5 = poly.simulate(KMC=10000.0, CF=1.0, method="dp5")[0]
+    auto = poly.simulate(KMC=10000.0, CF=1.0, engine=engine)[0]
+    dp5 = poly.simulate(KMC=10000.0, CF=1.0, method="dp5", engine=engine)[0]
     assert "method_switches" not in auto.stats
     assert np.array_equal(auto.states, dp5.states) and auto.events == dp5.events
-    assert (auto.stats["steps"], auto.stats["rejected"], auto.stats["nfev"]) == (1904, 91, 13140)
+    assert (auto.stats["steps"], auto.stats["rejected"], auto.stats["nfev"]) == counts
 
 
 def test_a_stiff_run_of_a_batch_is_integrated_alone_and_the_others_are_untouched():
