@@ -38,14 +38,14 @@ from mimic.integrate.kernel.jit import kernel, kernel_inline
 from mimic.integrate.kernel.pointers import offset, ptr
 from mimic.integrate.kernel.units import EVENTS, START, U_EVENTS, U_FIRST_BAD, U_PROBE, U_RADAU_STEP, U_START, unit
 from mimic.integrate.kernel.layout import (
-    ATOL, AT_BREAK, CHATTER_EVENTS, DG0_NONE, DG0_STATE, DONE, DP5, DTMAX, DTMIN, EVENT_LO, EVENT_T, F_DYT, F_ERR,
-    F_F0, F_FNEW, F_FO, F_G0, F_GNEW, F_GO, F_GT, F_GT2, F_DYT2, F_INITIAL, F_K, F_LAM, F_MAX_STEPS, F_NEWTON,
-    F_NONFINITE, F_OUT_LAM, F_OUT_T, F_OUT_Y, F_P, F_RAW, F_UNDERFLOW, F_Y, F_YOLD, F_YE, F_YNEW, F_YT, F_YT2, FAIL_X,
-    FIELD_NFEV, FIN_J, FINISHED, H, H_FIXED, H_MAX, H_MIN, HAS_JAC, HAS_SCHED, I_BREAK, I_JS, I_M, I_OUT_M, I_SCHED,
-    ITER, M, MAX_STEPS, METHOD, MONITOR, N, N_BREAKS, N_DELAY_BREAKS, N_EV, N_GIVEN, N_SWITCH, N_TAUS, N_TIME_JS,
-    N_STATE_JS, NEED, NEED_JACOBIAN, NEED_NOTHING, NEED_SPACE, NFEV, OUT_K, OUT_N, OVER, RADAU, REJECTED, RESET_MADE,
-    RK4, RTOL, RUNNING, SCHED_LO, SCHED_T, SLIDING_FIELD, SLIDING_TIME, STARTED, STATUS, STEPPER_FIELD, STEPPER_NFEV,
-    STEPS, T, T0, T_END, T_NEW, TIME_CHECKED, WAITING, YIELD,
+    ATOL, AT_BREAK, CHATTER_EVENTS, DG0_NONE, DG0_STATE, DONE, DP5, DTMAX, DTMIN, EVENT_LO, EVENT_T, FAILED, FAIL_X,
+    FIELD_NFEV, FINISHED, FIN_J, F_DYT, F_DYT2, F_ERR, F_F0, F_FNEW, F_FO, F_G0, F_GNEW, F_GO, F_GT, F_GT2, F_INITIAL,
+    F_K, F_LAM, F_MAX_STEPS, F_NEWTON, F_NONFINITE, F_OUT_LAM, F_OUT_T, F_OUT_Y, F_P, F_RAW, F_UNDERFLOW, F_Y, F_YE,
+    F_YNEW, F_YOLD, F_YT, F_YT2, H, HAS_JAC, HAS_SCHED, H_FIXED, H_MAX, H_MIN, ITER, I_BREAK, I_JS, I_M, I_OUT_M,
+    I_SCHED, M, MAX_STEPS, METHOD, MONITOR, NEED, NEED_JACOBIAN, NEED_NOTHING, NEED_SPACE, NFEV, N_BREAKS,
+    N_DELAY_BREAKS, N_EV, N_GIVEN, N_STATE_JS, N_SWITCH, N_TAUS, N_TIME_JS, OUT_K, OUT_N, OVER, RADAU, REJECTED,
+    RESET_MADE, RK4, RTOL, RUNNING, SCHED_LO, SCHED_T, SLIDING_FIELD, SLIDING_TIME, STARTED, STATUS, STEPPER_FIELD,
+    STEPPER_NFEV, STEPS, T, T0, TIME_CHECKED, T_END, T_NEW, WAITING, YIELD,
 )
 
 #: Room the event log must have before an iteration: a crossing flips at most
@@ -381,7 +381,8 @@ def _fired(fns, l0, run, js, t_new):
     n = sw.across_at_event(run, js, n_js, ge)
     _accept(fns, run, method, t_e - t, 0.0, True, t_e, ye, fe, ge, t_new, fv(run, F_YNEW), fa[EVENT_LO], True)
     over = _event(fns, l0, run, js, n)
-    _outputs_at(run, np.inf, fa[T], fv(run, F_Y))  # an output time at the event (in its root bracket) follows it
+    if ia[STATUS] != FAILED:  # an output time at the event (in its root bracket) follows it
+        _outputs_at(run, np.inf, fa[T], fv(run, F_Y))
     if over:
         return 1
     return _after_step(fns, l0, run, js)

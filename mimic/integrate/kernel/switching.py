@@ -37,18 +37,18 @@ import numpy as np
 
 from mimic.integrate import events as ev, rules
 from mimic.integrate.kernel import decide, field, roots  # noqa: F401 - decide: the rules compiled
-from mimic.integrate.kernel.access import fm, fv, im, iv
+from mimic.integrate.kernel.access import fv, im, iv
 from mimic.integrate.kernel.jit import kernel, kernel_inline
 from mimic.integrate.kernel.pointers import ptr
 from mimic.integrate.kernel.units import PROBE, RESETS, U_RESETS, unit
 from mimic.integrate.kernel.layout import (
-    DG0_ESTIMATED, DG0_EXACT, DG0_NONE, DG0_STATE, EVENT_FIRST, EVENT_LO, EVENT_T, F_DG0, F_DG1, F_DYT, F_GNEW,
-    F_GT, F_YT, F_FNEW, F_F0, I_VERDICT, INTERIOR_EVALS, ROOT_EVALS, RESET_MADE, I_EV_OP, SCHED_LO,
-    E, N, F_AFTER_RESET, F_AFTER_SWITCH, F_AT_BREAK, F_CASCADE, F_CHATTER, F_DYT2, F_FAULT_LAM, F_FAULT_Y, F_FO, F_G0,
-    F_GO, F_GT2, F_LAM, F_LOG_FULL, F_P, F_RAW, F_RESET_VALUE, F_Y, F_YE, F_YNEW, FAIL, FAIL_ARG, FAIL_ARG2,
-    FAILED, FAULT_T, I_ACTION, I_CAN_SLIDE, I_EV_AT_START, I_EV_CROSSING, I_EV_DIRECTION,
-    I_EV_TARGETS, I_FAULT_M, I_M, I_MT, I_SCHED, I_STATE_JS, HAS_SCHED, SCHED_T, TIME_CHECKED, TIME_SEARCH, I_TERMINAL, I_TIME_JS, I_TIME_ONLY, MODE_SLIDING, N_EV,
-    NFEV, SLIDING_FIELD, STATUS,
+    DG0_ESTIMATED, DG0_EXACT, DG0_NONE, DG0_STATE, E, EVENT_FIRST, EVENT_LO, EVENT_T, FAIL, FAILED, FAIL_ARG,
+    FAIL_ARG2, FAULT_T, F_AFTER_RESET, F_AFTER_SWITCH, F_AT_BREAK, F_CASCADE, F_CHATTER, F_DG0, F_DG1, F_DYT, F_DYT2,
+    F_F0, F_FAULT_LAM, F_FAULT_Y, F_FNEW, F_FO, F_G0, F_GNEW, F_GO, F_GT, F_GT2, F_LAM, F_LOG_FULL, F_P, F_RAW,
+    F_RESET_VALUE, F_Y, F_YE, F_YNEW, F_YT, HAS_SCHED, INTERIOR_EVALS, I_ACTION, I_CAN_SLIDE, I_EV_AT_START,
+    I_EV_CROSSING, I_EV_DIRECTION, I_EV_OP, I_EV_TARGETS, I_FAULT_M, I_M, I_MT, I_SCHED, I_STATE_JS, I_TERMINAL,
+    I_TIME_JS, I_TIME_ONLY, I_VERDICT, MODE_SLIDING, N, NFEV, N_EV, RESET_MADE, ROOT_EVALS, SCHED_LO, SCHED_T,
+    SLIDING_FIELD, STATUS, TIME_CHECKED, TIME_SEARCH,
 )
 
 #: A cascade of WHEN events at one instant that goes on for more than this many rounds per
