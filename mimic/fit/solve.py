@@ -134,19 +134,12 @@ class Problem:
         return np.append(fine, self.t[-1]), np.arange(0, k * (self.t.size - 1) + 1, k)
 
     def engine_for(self, alike: bool) -> str:
-        """The engine of a call: the model's own choice by run count (``"auto"``) for runs
-        alike, or on a deck without switches; otherwise each run alone (``"scalar"``).
-
-        The batch engine integrates its runs in lockstep iterations, each paying a fixed
-        cost while any run is still active. Runs that probe different effects of a switched
-        deck (a screen, a Jacobian's columns) take different steps and events (a probed
-        friction or backlash switches where a smooth probe does not), so the batch costs
-        every run the iterations of the most demanding (several times the cost of the same
-        runs one by one; see docs/architecture.md). Runs of one effect's trial values (a
-        scan) keep alike steps and share them."""
-        if alike or not self.switched:
-            return "auto"
-        return "scalar"
+        """The engine of a call: the compiled engine (``"auto"``), whatever the runs. Every run
+        takes its own steps there, so runs that probe different effects of a switched deck (a
+        screen, a Jacobian's columns: different steps and events) cost what each costs alone,
+        as runs alike do (the Python batch engine's lockstep iterations cost every run those
+        of the most demanding)."""
+        return "auto"
 
     @property
     def switched(self) -> bool:

@@ -16,7 +16,7 @@ def test_runs_at_a_looser_tolerance_stay_explicit_only_on_a_deck_that_needed_no_
     assert p.method_at(True) == "radau"
 
 
-def test_runs_of_different_effects_on_a_switched_deck_go_one_by_one_and_a_scan_is_batched():
+def test_every_call_takes_the_compiled_engine_where_each_run_takes_its_own_steps():
     from types import SimpleNamespace
 
     def problem(*time_only):
@@ -24,5 +24,5 @@ def test_runs_of_different_effects_on_a_switched_deck_go_one_by_one_and_a_scan_i
         return Problem(SimpleNamespace(system=system), np.zeros(3), {}, {}, np.ones(3, bool), {})
 
     switched, timed, smooth = problem(True, False), problem(True), problem()
-    assert switched.engine_for(alike=False) == "scalar" and switched.engine_for(alike=True) == "auto"
+    assert switched.engine_for(alike=False) == "auto" and switched.engine_for(alike=True) == "auto"
     assert timed.engine_for(alike=False) == "auto" and smooth.engine_for(alike=False) == "auto"
