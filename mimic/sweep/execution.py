@@ -29,10 +29,9 @@ from mimic.sweep import dataset
 from mimic.sweep.chunks import PROGRESS_TOPIC, ChunkDone, ChunkJob, Settings, model_for, run_chunk
 from mimic.sweep.progress import SweepProgress
 
-MIN_CHUNK = 32  # the batch engine's smallest batch (fewer runs go one by one on floats)
-MAX_CHUNK = 20_000  # runs: past this the batch's cost per step is amortised, and a lost worker loses little
-ONE_EACH_BELOW = 2000  # runs per worker under which every worker gets one chunk
-CHUNKS_PER_WORKER = 2  # at least, above that: a slow chunk does not idle the other workers
+MIN_CHUNK = 16  # runs: a chunk's fixed cost (a task, a Parquet part) stays small beside its runs
+MAX_CHUNK = 500  # runs: a chunk of the Koster chart's runs takes ~2 s, so progress moves every few seconds
+CHUNKS_PER_WORKER = 4  # at least: the last chunks do not leave a worker idle for long
 MEMORY_PER_CHUNK = 1e9  # bytes of run output a chunk may hold at once (a worker holds one chunk)
 RETRIES = 3
 
@@ -58,21 +57,18 @@ def output_bytes(settings: Settings, samples: int = 64) -> float:
 
 
 def choose_chunk(total: int, workers: int, bytes_per_run: float = 0.0) -> int:
-    """Runs per chunk (see docs/sweep.md, 'Chunks').
+    """Runs per chunk (see docs/sweep.md, 'Chunks'), sized for progress, not for the engine.
 
-    The batch engine integrates a chunk's runs together: part of its cost is per step
-    (the same for 32 runs or 20,000), so a run costs less the larger its chunk. A chunk is
-    therefore as large as the parallelism allows: one a worker for a sweep of at most
-    :data:`ONE_EACH_BELOW` runs a worker, else :data:`CHUNKS_PER_WORKER` a worker, within
-    :data:`MAX_CHUNK` runs and :data:`MEMORY_PER_CHUNK` bytes of output.
+    Every run takes its own steps in the compiled engine, so a run costs the same in a chunk
+    of 16 or of 20,000: a chunk is as small as its fixed cost allows, at least
+    :data:`CHUNKS_PER_WORKER` a worker, at most :data:`MAX_CHUNK` runs (progress moves every
+    few seconds) and :data:`MEMORY_PER_CHUNK` bytes of output.
     """
     workers = max(workers, 1)
-    if total <= ONE_EACH_BELOW * workers:
-        return max(1, math.ceil(total / workers))
     chunk = min(math.ceil(total / (CHUNKS_PER_WORKER * workers)), MAX_CHUNK)
     if bytes_per_run > 0:
         chunk = min(chunk, int(MEMORY_PER_CHUNK // bytes_per_run))
-    return int(max(MIN_CHUNK, min(chunk, total)))
+    return int(max(min(MIN_CHUNK, total), min(chunk, total), 1))
 
 
 def in_flight(workers: int) -> int:

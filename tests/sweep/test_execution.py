@@ -85,12 +85,11 @@ def test_the_command_line_runs_on_an_existing_scheduler(client, friction_deck, t
     assert dataset.read(out)[["K", "FF"]].values.tolist() == [[10, 0], [10, 0.5], [20, 0], [20, 0.5]]
 
 
-def test_a_small_sweep_gets_one_chunk_a_worker_and_a_large_one_two_chunks_a_worker_within_the_caps():
-    assert execution.choose_chunk(1000, 2) == 500
-    assert execution.choose_chunk(4000, 2) == 2000  # still one a worker
-    assert execution.choose_chunk(20_000, 1) == 10_000  # two a worker
-    assert execution.choose_chunk(20_000, 2) == 5000
-    assert execution.choose_chunk(1_000_000, 2) == execution.MAX_CHUNK
+def test_chunks_are_sized_for_progress_four_a_worker_within_the_caps():
+    assert execution.choose_chunk(1000, 2) == 125  # four a worker
+    assert execution.choose_chunk(20_000, 2) == execution.MAX_CHUNK  # progress every few seconds
+    assert execution.choose_chunk(40, 4) == execution.MIN_CHUNK  # a chunk's fixed cost stays small
+    assert execution.choose_chunk(5, 4) == 5
     assert execution.choose_chunk(1_000_000, 2, bytes_per_run=4e6) == 250  # 1 GB of output a chunk at most
     assert execution.choose_chunk(1_000_000, 2, bytes_per_run=1e9) == execution.MIN_CHUNK
 
