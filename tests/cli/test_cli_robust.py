@@ -231,7 +231,10 @@ def test_a_timeout_in_the_first_of_two_runs_writes_the_part_done_marked_stopped_
     # run not started must have outputs a deck with DLY can read).
     text = TWO_SLOW_RUNS.replace("OUT(T, X)", "D = DLY(X, 0.5)\nOUT(T, X, D)") if memory else TWO_SLOW_RUNS
     path = deck(tmp_path, text)
-    code, out, err = cli(capsys, "run", path, "--timeout", "0.5", "--quiet", "--out", tmp_path / "o")
+    # a step limit the runs cannot reach in 0.5 s: the compiled engine takes the default 1 M
+    # steps in about that time, and a run at its limit fails (exit 3) instead of stopping
+    code, out, err = cli(capsys, "run", path, "--timeout", "0.5", "--max-steps", "1000000000", "--quiet",
+                         "--out", tmp_path / "o")
     assert code == 124 and verify_set(tmp_path / "o", "d") == []
     rows = (tmp_path / "o" / "d.csv").read_text().splitlines()
     assert rows[0] == ("RUN,W,T,X,D,STATUS" if memory else "RUN,W,T,X,STATUS") and len(rows) >= 2
