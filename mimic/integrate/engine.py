@@ -350,7 +350,6 @@ def _first_run(system, p, settings, progress, on_lock=None) -> list[RunResult]:
 def _run(system, p, settings, progress) -> list[RunResult]:
     from mimic.integrate.kernel import batch as kb
 
-    wall0 = time.perf_counter()
     R = settings.n_runs
     P = np.empty((R, len(p)))
     for k, v in enumerate(p):
@@ -375,6 +374,10 @@ def _run(system, p, settings, progress) -> list[RunResult]:
         budget = ROUND_BUDGET
     stop = None
     pool = ThreadPoolExecutor(n_threads) if n_threads > 1 else None
+    # the kernel's entry is loaded (or compiled) once a process, before the clock starts: a
+    # run's wall is its integration's, not the engine's start-up (said by its own notice)
+    _entry(kb.advance_many, (fns, l0, l1, batch.runs, shares[0], budget, states[0]))
+    wall0 = time.perf_counter()
     try:
         while True:
             if any((st == L.WAITING).any() for st in states):
