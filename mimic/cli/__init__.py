@@ -47,6 +47,35 @@ def build_parser() -> argparse.ArgumentParser:
 FLOATING_POINT_WARNINGS = r"(overflow|invalid value|divide by zero|underflow) encountered"
 
 
+class _CompileNotices:
+    """The engine's notices (logger ``mimic.compile``: a deck or the engine being compiled,
+    once; a deck the Python engine runs) on stderr, as ``mimic COMMAND: compiling (once)
+    ...``; none under ``--quiet`` (the run's JSON still says which engine ran)."""
+
+    def __init__(self, command: str, quiet: bool = False):
+        import logging
+
+        self.logger = logging.getLogger("mimic.compile")
+        if quiet:
+            self.handler = logging.NullHandler()
+        else:
+            self.handler = logging.StreamHandler(sys.stderr)
+            self.handler.setFormatter(logging.Formatter(f"mimic {command}: %(message)s"))
+
+    def __enter__(self):
+        import logging
+
+        self.level = self.logger.level
+        self.logger.setLevel(logging.INFO)
+        self.logger.addHandler(self.handler)
+        return self
+
+    def __exit__(self, *exc):
+        self.logger.removeHandler(self.handler)
+        self.logger.setLevel(self.level)
+        return False
+
+
 def main(argv: list[str] | None = None) -> int:
     _closed_streams_to_devnull()
     with warnings.catch_warnings():
@@ -68,7 +97,7 @@ def _main(argv: list[str] | None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        with limits.raised(**dict(args.limit or ())):
+        with limits.raised(**dict(args.limit or ())), _CompileNotices(args.command, bool(getattr(args, "quiet", False))):
             return int(args.func(args) or 0)
     except DeckError as exc:
         print(exc.format(), file=sys.stderr)

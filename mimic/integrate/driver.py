@@ -25,7 +25,7 @@ DEFAULT_MAX_STEPS = 1_000_000
 # for one scalar call, and every batch iteration has the same fixed Python cost
 # (measured with benchmarks/bench_integrator.py: crossover near 20-40 runs).
 BATCH_MIN_RUNS = 32
-ENGINES = ("auto", "batch", "scalar")
+ENGINES = ("auto", "batch", "scalar", "compiled")
 
 
 @dataclass(frozen=True)
@@ -88,9 +88,9 @@ def _check_positive(name, value, allow_zero=False):
         raise UsageError(f"{name} must be {'non-negative' if allow_zero else 'positive'}, got {value!r}")
 
 
-def integrate(system: System, p, *, t0=0.0, t_end, dt_out, rtol=1e-6, atol=1e-9, method="auto", h=None,
+def integrate(system: System, p, *, t0=0.0, t_end=None, dt_out=None, rtol=1e-6, atol=1e-9, method="auto", h=None,
               dtmax=None, dtmin=None, times=None, max_steps=DEFAULT_MAX_STEPS, progress=None,
-              engine="auto", breaks=None, actions=None) -> list[RunResult]:
+              engine="auto", breaks=None, actions=None, settings=None) -> list[RunResult]:
     """Integrate ``system`` for every run in ``p``.
 
     ``p``: the parameter list (``system.param_names`` order), each a float or an
@@ -112,6 +112,32 @@ def integrate(system: System, p, *, t0=0.0, t_end, dt_out, rtol=1e-6, atol=1e-9,
     """
     if engine not in ENGINES:
         raise UsageError(f"unknown engine {engine!r}; choose one of {', '.join(ENGINES)}")
+    if settings is not None:  # one record (mimic.integrate.settings), checked already
+        from mimic.integrate import engine as compiled
+
+        if engine == "auto":  # the compiled engine where it follows every rule, else said and Python
+            reason = compiled.not_followed(system, settings.method)
+            if reason is None:
+                engine = "compiled"
+            else:
+                compiled.say_not_followed(system, reason)
+        if engine == "compiled":
+            results = compiled.run(system, p, settings, progress=progress)
+            for res in results:
+                res.stats["engine"] = "compiled"
+            return results
+        s = settings
+        results = integrate(system, p, t0=s.t0, t_end=s.t_end, dt_out=s.dt_out, rtol=s.rtol, atol=s.atol,
+                         method=s.method.name, h=s.step, dtmax=s.dtmax, dtmin=s.dtmin, times=s.times,
+                         max_steps=s.max_steps, progress=progress, engine=engine,
+                         breaks=s.breaks if any(s.breaks) else None)
+        for res in results:
+            res.stats["engine"] = "python"
+        return results
+    if engine == "compiled":
+        return _compiled(system, p, t0=t0, t_end=t_end, dt_out=dt_out, rtol=rtol, atol=atol, method=method, h=h,
+                         dtmax=dtmax, dtmin=dtmin, times=times, max_steps=max_steps, progress=progress, breaks=breaks,
+                         actions=actions)
     if method == "rk45":
         method = "dp5"
     if method not in METHOD_NAMES:
@@ -178,6 +204,26 @@ def integrate(system: System, p, *, t0=0.0, t_end, dt_out, rtol=1e-6, atol=1e-9,
         y0 = np.repeat(y0[:, None], R, axis=1)
     results = run_batch(system, y0, p_batch, settings)
     return _stiff_runs_alone(system, y0, p_batch, settings, results)
+
+
+def _compiled(system, p, *, t0, t_end, dt_out, rtol, atol, method, h, dtmax, dtmin, times, max_steps, progress,
+              breaks, actions) -> list[RunResult]:
+    """:func:`integrate` by the compiled engine (:mod:`mimic.integrate.engine`): one
+    :class:`~mimic.integrate.settings.Settings` record, checked once."""
+    from mimic.integrate import engine
+    from mimic.integrate.settings import Settings, method_named
+
+    if actions:
+        raise UsageError("the compiled engine takes a deck's WHEN events as its resets (System.reset); "
+                         "actions= (Python callables) are not compiled")
+    p = [v if np.ndim(v) == 0 else np.asarray(v, dtype=float) for v in p]
+    R = _n_runs(p, (t0, t_end, dt_out, rtol, atol, h, dtmax, dtmin))
+    if system.max_step:  # DLY: no step longer than the shortest delay
+        dtmax = np.minimum(np.inf if dtmax is None else np.asarray(dtmax, dtype=float), float(system.max_step))
+    settings = Settings.make(R, method=method, rtol=rtol, atol=atol, t0=t0, t_end=t_end, dt_out=dt_out, times=times,
+                             step=h if method_named(method).fixed_step else None, dtmax=dtmax, dtmin=dtmin,
+                             max_steps=max_steps, breaks=breaks)
+    return engine.run(system, p, settings, progress=progress)
 
 
 def _not_started(system: System, cfg: RunSettings, stopped: str) -> RunResult:

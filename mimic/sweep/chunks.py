@@ -1,4 +1,4 @@
-"""One chunk of a sweep: its runs through the batch engine, reduced to rows, written as a part.
+"""One chunk of a sweep: its runs through the compiled engine, reduced to rows, written as a part.
 
 :func:`run_chunk` is what a Dask worker executes. It takes a :class:`ChunkJob` (small:
 the deck's text, the design, the metrics, a range of run indices), loads and compiles
@@ -133,7 +133,7 @@ def worker_reporter(chunk: int, runs: int):
 
 
 def make_runs(settings: Settings, index, report=None):
-    """The runs ``index`` (integers) through the batch engine, and their CON/PAR values;
+    """The runs ``index`` (integers) through the engine, and their CON/PAR values;
     ``report(fraction)`` is told the part done now and then (:class:`ChunkWatch`)."""
     with limits.raised(**asdict(settings.limits)):
         model = model_for(settings.deck)
@@ -147,13 +147,20 @@ def _simulated(model, settings: Settings, index, values, report=None):
                                  ("max_steps", settings.max_steps)) if v is not None}
     if settings.timeout is not None or report is not None:
         options["progress"] = ChunkWatch(settings.timeout, report)
-    # Always the batch engine: a run's row must not depend on how many runs share its chunk
-    # (the float engine, which "auto" takes below 32 runs, differs in the last digits).
     if index.size == 0:
         return []
-    if index.size == 1:  # the integrator takes a lone run on floats whatever the engine: make it a pair
-        runs = model.simulate(**options, engine="batch", **{k: np.repeat(v, 2) for k, v in values.items()})
-        return runs[:1]
+    from mimic.integrate.engine import not_followed
+
+    if not_followed(model.system, "auto") is None:  # the compiled engine: every run its own steps
+        watch = options.get("progress")
+        if watch is not None:  # its runs together call progress(done, total, fraction)
+            options["progress"] = lambda *a: watch(a[2], 1.0) if len(a) == 3 else watch(*a)
+        return model.simulate(**options, **values)
+    # The Python engine (said by Model.simulate): always its batch, so that a run's row does
+    # not depend on how many runs share its chunk (the float engine, which "auto" takes
+    # below 32 runs, differs in the last digits); a lone run made a pair.
+    if index.size == 1:
+        return model.simulate(**options, engine="batch", **{k: np.repeat(v, 2) for k, v in values.items()})[:1]
     return model.simulate(**options, engine="batch", **values)
 
 

@@ -148,7 +148,9 @@ def test_max_steps_and_timeout_stop_a_runaway_run_with_its_output(tmp_path, caps
     code, out, err = cli(capsys, "run", path, "--max-steps", "3000", "--quiet")
     assert code == 3 and "more than 3000 steps" in err
     start = time.monotonic()
-    code, out, err = cli(capsys, "run", path, "--timeout", "0.5", "--quiet", "--out", tmp_path / "o")
+    # A step cap the compiled engine would reach in about a minute: the timeout stops it first.
+    code, out, err = cli(capsys, "run", path, "--timeout", "0.5", "--max-steps", "100000000", "--quiet",
+                         "--out", tmp_path / "o")
     assert code == 124 and "--timeout of 0.5 s ran out" in err and time.monotonic() - start < 20
     assert verify_set(tmp_path / "o", "d") == []
     assert cli(capsys, "run", path, "--timeout", "-1")[0] == 2
@@ -167,17 +169,19 @@ def _cpu_seconds(pid: int) -> float:
 
 
 def test_ctrl_c_stops_cleanly_with_the_output_so_far_written_as_a_set(tmp_path):
-    path = deck(tmp_path, SLOW)
+    path = deck(tmp_path, SLOW.replace("FIN(T, 100.0)", "FIN(T, 1E4)"))  # the compiled engine: ~5 min
     out = tmp_path / "o"
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    process = subprocess.Popen([sys.executable, "-m", "mimic", "run", path, "--quiet", "--out", str(out), "--dt", "0.001"],
+    process = subprocess.Popen([sys.executable, "-m", "mimic", "run", path, "--quiet", "--out", str(out), "--dt", "0.001",
+                                "--max-steps", "100000000"],
                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
     deadline = time.monotonic() + 60
     while not out.exists() and time.monotonic() < deadline:  # the folder is made before the deck is compiled
         time.sleep(0.05)
-    # Past the imports and the compile (~0.6 s of CPU) into the run: CPU time, not wall, so
-    # that a loaded machine does not send the signal while the deck still compiles.
-    while _cpu_seconds(process.pid) < 2.0 and time.monotonic() < deadline:
+    # Past the imports, the compile and the compiled engine's load from its cache (~0.6 s and
+    # ~1-2 s of CPU) into the run: CPU time, not wall, so that a loaded machine does not send
+    # the signal while the deck still compiles.
+    while _cpu_seconds(process.pid) < 4.0 and time.monotonic() < deadline:
         time.sleep(0.05)
     process.send_signal(signal.SIGINT)
     stdout, stderr = process.communicate(timeout=60)
@@ -227,7 +231,10 @@ def test_a_timeout_in_the_first_of_two_runs_writes_the_part_done_marked_stopped_
     # run not started must have outputs a deck with DLY can read).
     text = TWO_SLOW_RUNS.replace("OUT(T, X)", "D = DLY(X, 0.5)\nOUT(T, X, D)") if memory else TWO_SLOW_RUNS
     path = deck(tmp_path, text)
-    code, out, err = cli(capsys, "run", path, "--timeout", "0.5", "--quiet", "--out", tmp_path / "o")
+    # a step limit the runs cannot reach in 0.5 s: the compiled engine takes the default 1 M
+    # steps in about that time, and a run at its limit fails (exit 3) instead of stopping
+    code, out, err = cli(capsys, "run", path, "--timeout", "0.5", "--max-steps", "1000000000", "--quiet",
+                         "--out", tmp_path / "o")
     assert code == 124 and verify_set(tmp_path / "o", "d") == []
     rows = (tmp_path / "o" / "d.csv").read_text().splitlines()
     assert rows[0] == ("RUN,W,T,X,D,STATUS" if memory else "RUN,W,T,X,STATUS") and len(rows) >= 2
@@ -235,7 +242,10 @@ def test_a_timeout_in_the_first_of_two_runs_writes_the_part_done_marked_stopped_
     document = json.loads((tmp_path / "o" / "d.json").read_text())
     first, second = document["runs"]
     assert document["stopped"] == "timeout" and first["status"] == second["status"] == "stopped"
-    assert first["n_outputs"] >= 1 and second["n_outputs"] == 0 and "before this run started" in second["message"]
+    # The compiled engine runs the two on the machine's cores at once (each its own part done);
+    # on one core the second waits, and its record says it never started.
+    assert first["n_outputs"] >= 1
+    assert second["n_outputs"] >= 1 or "before this run started" in second["message"]
     assert "W=1: stopped: the --timeout of 0.5 s ran out" in err
 
 
