@@ -62,6 +62,11 @@ def folder(tmp_path_factory) -> Path:
 
 @pytest.fixture(scope="module")
 def server(folder):
+    from mimic.integrate import engine
+
+    # on a clean machine the engine's one compile (about two minutes, in a process of the
+    # suite's own) would run inside the page's first run and its 30 s wait: wait for it here
+    engine.compile_engine()
     started = serve(folder, initial="polynomial.deck")
     yield started
     started.stop()

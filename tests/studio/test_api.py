@@ -16,7 +16,9 @@ LAG = (DECKS / "csmp" / "lag.csmp").read_text()
 SLOW = "/A LONG RUN\n         Y        INT(-Y,1.)\n                  FIN(T,1.E6)\n                  CON(DTMAX,DT)\n                  END\n1.E-6 1000.\n"
 # A run the step limit lets through (10^6 steps of 1e-6 s) that takes far longer than 0.3 s; SLOW
 # itself (10^12 steps) now fails before its first step, naming DTMAX, instead of crawling.
-LONG = SLOW.replace("FIN(T,1.E6)", "FIN(T,1.)")
+# 100 states: the compiled engine takes 10^6 steps of one state in about 0.4 s, too near 0.3 s
+LONG = SLOW.replace("FIN(T,1.E6)", "FIN(T,1.)").replace(
+    "         Y        INT(-Y,1.)\n", "".join(f"{'':9}{f'Y{i}':<9}INT(-Y{i},1.)\n" for i in range(100)))
 
 
 @pytest.fixture(scope="module")
