@@ -415,9 +415,9 @@ def _comment(stmt: ir.Assign) -> str:
 
 
 def statement_lines(w: ExprWriter, stmt: ir.Assign, indent: str, target: str | None = None) -> list[str]:
-    checkpoint()  # --timeout while a deck of 10^4 statements compiles
     """The lines computing one algebraic statement (its held value when inactive), into
     its variable or into ``target`` (a generated local: a tear's computed value)."""
+    checkpoint()  # --timeout while a deck of 10^4 statements compiles
     w.pre = []
     target = target or variable(stmt.target)
     code = w.code(stmt.expr)
