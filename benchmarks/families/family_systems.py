@@ -118,6 +118,21 @@ def time_switch(at: float) -> Switch:
     return Switch(lambda t, x: t - at)
 
 
+def drive_hysteresis_switch(drive) -> Switch:
+    """A hysteresis element between a drive ``drive(t) -> (x, v)`` and the body it moves
+    (``x[0], x[1]``): it switches where their velocities cross (the rate by central
+    differences of the drive's velocity)."""
+    def rate(t, x, dx):
+        h = 1e-7
+        return (drive(t + h)[1] - drive(t - h)[1]) / (2 * h) - dx[1]
+    return Switch(lambda t, x: drive(t)[1] - x[1], rate)
+
+
+def drive_backlash_switches(drive, clearance: float) -> list[Switch]:
+    """The two contacts of a clearance between a drive ``drive(t) -> (x, v)`` and ``x[0]``."""
+    return [Switch(lambda t, x, s=s: drive(t)[0] - x[0] - s * clearance) for s in (1, -1)]
+
+
 def knock(t, fx) -> float:
     k = fx.get("knock")
     if not k:
@@ -272,13 +287,9 @@ class Shaker(System):
         if "coulomb" in fx:
             out.append(friction_switch(1))
         if "hysteresis" in fx:
-            def rate(t, x, dx):
-                h = 1e-7
-                return (self.base(t + h, p, fx)[1] - self.base(t - h, p, fx)[1]) / (2 * h) - dx[1]
-            out.append(Switch(lambda t, x: self.base(t, p, fx)[1] - x[1], rate))
+            out.append(drive_hysteresis_switch(lambda t: self.base(t, p, fx)))
         if "backlash" in fx:
-            c = fx["backlash"]["clearance"]
-            out += [Switch(lambda t, x, s=s: self.base(t, p, fx)[0] - x[0] - s * c) for s in (1, -1)]
+            out += drive_backlash_switches(lambda t: self.base(t, p, fx), fx["backlash"]["clearance"])
         return out + extra_switches(fx)
 
     def rhs(self, t, x, modes, p, fx):
@@ -371,16 +382,13 @@ class DriveTrain(System):
             out.append(friction_switch(1 if fx["coulomb"]["target"] == "2DX1" else 3))
         if "hysteresis" in fx:
             if fx["hysteresis"]["target"] == "F1":
-                def rate(t, x, dx):
-                    h = 1e-7
-                    return (self.motor(t + h, p, fx)[1] - self.motor(t - h, p, fx)[1]) / (2 * h) - dx[1]
-                out.append(Switch(lambda t, x: self.motor(t, p, fx)[1] - x[1], rate))
+                out.append(drive_hysteresis_switch(lambda t: self.motor(t, p, fx)))
             else:
                 out.append(Switch(lambda t, x: x[1] - x[3], lambda t, x, dx: dx[1] - dx[3]))
         if "backlash" in fx:
             c = fx["backlash"]["clearance"]
             if fx["backlash"]["target"] == "F1":
-                out += [Switch(lambda t, x, s=s: self.motor(t, p, fx)[0] - x[0] - s * c) for s in (1, -1)]
+                out += drive_backlash_switches(lambda t: self.motor(t, p, fx), c)
             else:
                 out += [Switch(lambda t, x, s=s: x[0] - x[2] - s * c) for s in (1, -1)]
         return out + extra_switches(fx)
@@ -812,13 +820,9 @@ class Valve(System):
         if "coulomb" in fx:
             out.append(friction_switch(1))
         if "hysteresis" in fx:
-            def rate(t, x, dx):
-                h = 1e-7
-                return (self.lift(t + h, p, fx)[1] - self.lift(t - h, p, fx)[1]) / (2 * h) - dx[1]
-            out.append(Switch(lambda t, x: self.lift(t, p, fx)[1] - x[1], rate))
+            out.append(drive_hysteresis_switch(lambda t: self.lift(t, p, fx)))
         if "backlash" in fx:
-            c = fx["backlash"]["clearance"]
-            out += [Switch(lambda t, x, s=s: self.lift(t, p, fx)[0] - x[0] - s * c) for s in (1, -1)]
+            out += drive_backlash_switches(lambda t: self.lift(t, p, fx), fx["backlash"]["clearance"])
         return out + extra_switches(fx)
 
     def rhs(self, t, x, modes, p, fx):
