@@ -174,26 +174,11 @@ def memory_function(plan: Plan, w: KernelWriter) -> str:
 def jacobian_function(plan: Plan, w: KernelWriter) -> str:
     """``jac(t, y, p, m, lam, hist, hi, J)``: ``J[i*N + j] = d(dy_i)/d(y_j)``, modes and lam
     held (the chain rule of :mod:`mimic.compile.jacobian`)."""
-    from mimic.compile.codegen import statement_lines
-    from mimic.compile.jacobian import Chain, Differentiator
-    from mimic.compile.loops import loop_jacobian_lines
+    from mimic.compile.loops import statements_chain
 
     n = len(plan.state_names)
-    d = Differentiator(w)
     indent = "    "
-    chain = Chain(plan, d, indent)
-    lcvs = [s.statement.lcv for s in plan.states if s.statement.lcv]
-    for stmt in plan.needed_for([s.derivative for s in plan.states], lcvs):
-        if stmt.target in plan.constants:
-            continue
-        if stmt.target in plan.loop_of:
-            loop = plan.loop_of[stmt.target]
-            if stmt.target == loop.statements[0]:
-                loop_jacobian_lines(chain, loop)
-            continue
-        chain.lines.append(f"{indent}# {_comment(stmt)}")
-        chain.lines += statement_lines(w, stmt, indent)
-        chain.statement(stmt)
+    chain = statements_chain(plan, w, indent)
     for i, state in enumerate(plan.states):
         chain.lines.append(f"{indent}# d({variable(state.name)[2:]})/dT = {deck_form(state.derivative)}")
         truth = w.lcv_truth(state.statement) if state.statement.lcv else None

@@ -212,3 +212,24 @@ def loop_jacobian_lines(chain: Chain, loop: ir.Loop) -> None:
                 chain.lines.append(f"{indent}{jacobian_entry(stmt.target, j)} = {total}")
                 full_columns.append(j)
         chain.nonzero[stmt.target] = tuple(full_columns)
+
+
+def statements_chain(plan, w: ExprWriter, indent: str) -> Chain:
+    """The chain rule through every statement the derivatives read (their values, then their
+    partials, each after its deck line), an implicit loop as one block: the body shared by the
+    Python engine's Jacobian (:mod:`mimic.compile.source`) and the compiled one's
+    (:mod:`mimic.compile.kernelgen`)."""
+    chain = Chain(plan, Differentiator(w), indent)
+    lcvs = [s.statement.lcv for s in plan.states if s.statement.lcv]
+    for stmt in plan.needed_for([s.derivative for s in plan.states], lcvs):
+        if stmt.target in plan.constants:
+            continue
+        if stmt.target in plan.loop_of:
+            loop = plan.loop_of[stmt.target]
+            if stmt.target == loop.statements[0]:
+                loop_jacobian_lines(chain, loop)
+            continue
+        chain.lines.append(f"{indent}# {_comment(stmt)}")
+        chain.lines += statement_lines(w, stmt, indent)
+        chain.statement(stmt)
+    return chain

@@ -15,8 +15,7 @@ from mimic import ir
 from mimic.compile import names
 from mimic.compile.codegen import (ExprWriter, _comment, _header, _mode_masks, _tuple, _unpack, deck_form, derivative_code,
                                    statement_lines)
-from mimic.compile.jacobian import Chain, Differentiator
-from mimic.compile.loops import loop_jacobian_lines, loop_lines
+from mimic.compile.loops import loop_lines, statements_chain
 from mimic.compile.names import variable
 from mimic.compile.plan import SPECIAL_KEYS, Plan
 
@@ -296,21 +295,8 @@ def jacobian_function(plan: Plan, batch: bool) -> str:
     derivatives (each after its deck line), then the nonzero entries of J."""
     n = len(plan.state_names)
     w = ExprWriter(plan, batch=batch, held=True)
-    d = Differentiator(w)
     indent = "        "
-    chain = Chain(plan, d, indent)
-    lcvs = [s.statement.lcv for s in plan.states if s.statement.lcv]
-    for stmt in plan.needed_for([s.derivative for s in plan.states], lcvs):
-        if stmt.target in plan.constants:
-            continue
-        if stmt.target in plan.loop_of:
-            loop = plan.loop_of[stmt.target]
-            if stmt.target == loop.statements[0]:
-                loop_jacobian_lines(chain, loop)
-            continue
-        chain.lines.append(f"{indent}# {_comment(stmt)}")
-        chain.lines += statement_lines(w, stmt, indent)
-        chain.statement(stmt)
+    chain = statements_chain(plan, w, indent)
     rows = []
     for i, state in enumerate(plan.states):
         chain.lines.append(f"{indent}# d({variable(state.name)[2:]})/dT = {_deck_text(state)}")
