@@ -111,6 +111,7 @@ class Run:
     label_names: tuple = ()  # the names in the label: PAR names, keyword names, anything that differs
     warnings: list = field(default_factory=list)
     _values: dict | None = field(default=None, repr=False)
+    _computed: tuple | None = field(default=None, repr=False)  # (every variable of the runs, this run's row)
 
     # ----------------------------------------------------------------- notebook
     def __repr__(self) -> str:
@@ -157,6 +158,11 @@ class Run:
 
     def values(self) -> dict[str, np.ndarray]:
         """Every variable at the output times (computed once, on first use)."""
+        if self._values is None and self._computed is not None:  # computed with the output check
+            values, i = self._computed
+            self._values = {name: v[i] for name, v in values.items()}
+            self._values["T"] = self.t.copy()
+            self._computed = None
         if self._values is None:
             system = self.model.system
             k = self.t.shape[0]
@@ -189,6 +195,7 @@ class Model:
     sorted: ir.SortedModel
     system: object
     listing: object = None  # a CSMP deck's output requests (mimic.parse.csmp.Listing), else None
+    _settings: dict = field(default_factory=dict, repr=False, compare=False)  # made records (_settings_for)
 
     # ----------------------------------------------------------------- deck views
     @property
@@ -348,7 +355,7 @@ class Model:
         ``strict``: a run with a warning (``Run.warnings``: a fixed step past its tolerance)
         fails instead, its output kept.
         """
-        from mimic.integrate.settings import DEFAULT_MAX_STEPS, Settings, method_named
+        from mimic.integrate.settings import DEFAULT_MAX_STEPS, method_named
 
         method = method_named(method)
         runs_params = self.run_parameters(**overrides)
@@ -373,7 +380,7 @@ class Model:
         if dt is None and times is None and (dt_deck <= 0).any():
             raise DeckError([Diagnostic("error", "bad-dt", f"DT must be positive (DT = {dt_deck.min():g})", path=self.path)])
         # The one record of the runs' settings: every value checked there, once.
-        settings = Settings.make(
+        settings = self._settings_for(
             n, method=method,
             rtol=rtol if rtol is not None else deck_values("RTOL", DEFAULT_RTOL),
             atol=atol if atol is not None else deck_values("ATOL", DEFAULT_ATOL),
@@ -381,7 +388,7 @@ class Model:
             step=h if method.fixed_step else None,
             dtmax=deck_values("DTMAX", math.inf), dtmin=deck_values("DTMIN", 0.0),
             max_steps=DEFAULT_MAX_STEPS if max_steps is None else max_steps,
-            labels=[_label(rp) for rp in runs_params])
+            labels=lambda: [_label(rp) for rp in runs_params])
         self._check_initial_values(runs_params, p)
         self._check_history(p, t_end, n, settings.max_steps)
         results = integrate(system, p, settings=settings, progress=progress, engine=engine)
@@ -418,6 +425,23 @@ class Model:
         self._stop_at_nonfinite(runs)
         return Runs(runs)
 
+    def _settings_for(self, n_runs: int, *, labels, **settings):
+        """The :class:`~mimic.integrate.settings.Settings` record of ``n_runs`` runs: made
+        and checked once for the same settings, then the same record again (a fit's or a
+        sweep's calls differ in parameter values only: neither the record nor the engine's
+        arrays made from it, :func:`mimic.integrate.engine.batch_for`, are made again).
+        ``labels()`` names the runs in a message of a setting that fails its check."""
+        from mimic.integrate.settings import Settings
+
+        key = (n_runs,) + tuple((name, _settings_key(value)) for name, value in sorted(settings.items()))
+        record = self._settings.get(key)
+        if record is None:
+            record = Settings.make(n_runs, labels=labels(), **settings)
+            while len(self._settings) >= SETTINGS_KEPT:
+                self._settings.pop(next(iter(self._settings)))
+            self._settings[key] = record
+        return record
+
     def _stop_at_nonfinite(self, runs: list[Run]) -> None:
         """Fail every run whose computed variables turn NaN or infinite at an output time.
 
@@ -437,16 +461,29 @@ class Model:
             k = group[0].t.shape[0]
             if k == 0:
                 continue
-            t = np.stack([r.t for r in group])
-            y = np.stack([r.states for r in group], axis=1)
-            m = np.stack([r.modes for r in group], axis=1)
-            lam = np.stack([r.lam for r in group], axis=1)
-            p = [_shared_or_array([r.params[n] for r in group]) for n in system.param_names]
+            if len(group) == 1:  # the run's own arrays as a group of one (no copies)
+                r = group[0]
+                t, y, m, lam = r.t[None], r.states[:, None], r.modes[:, None], r.lam[:, None]
+                p = [r.params[n] for n in system.param_names]
+            else:
+                t = np.stack([r.t for r in group])
+                y = np.stack([r.states for r in group], axis=1)
+                m = np.stack([r.modes for r in group], axis=1)
+                lam = np.stack([r.lam for r in group], axis=1)
+                p = [_shared_or_array([r.params[n] for r in group]) for n in system.param_names]
+            # A few runs keep the values for Run.values(); a sweep's are only tested (no copies).
+            keep = t.size * len(self.variable_names) <= SHARED_VALUES
             with np.errstate(all="ignore"):
-                values = system.outputs(t, y, p, m, lam, group[0].context if len(group) == 1 else None)
-            finite = np.ones(t.shape, dtype=bool)
-            for v in values.values():
-                finite &= np.isfinite(v)
+                values = system.outputs(t, y, p, m, lam, group[0].context if len(group) == 1 else None, copy=keep)
+            if keep and values:  # one test of them all
+                every = np.concatenate(list(values.values()))  # (variables x runs, times)
+                finite = np.isfinite(every).reshape(len(values), *t.shape).all(axis=0)
+                for i, run in enumerate(group):
+                    run._computed = (values, i)
+            else:
+                finite = np.ones(t.shape, dtype=bool)
+                for v in values.values():
+                    finite &= np.isfinite(v)
             for i in np.flatnonzero(~finite.all(axis=1)):
                 self._fail_at_output(group[i], int(np.argmin(finite[i])))
 
@@ -470,7 +507,7 @@ class Model:
         run.status = "failed"
         run.message = f"a computed variable is not finite (NaN or Inf) at the output time T={tk:.9g}{previous}: {cause}"
         run.t, run.states, run.modes, run.lam = run.t[:k], run.states[:, :k], run.modes[:, :k], run.lam[:, :k]
-        run._values = None
+        run._values = run._computed = None
 
     def _check_initial_values(self, runs_params, p) -> None:
         """Initial values made bad by overrides (the deck's own are checked by the sort): a
@@ -559,6 +596,23 @@ class Model:
         return (f"{message}: the state {state.name} changes fastest there "
                 f"(line {card.line}: {card.text.strip()}; d{state.name}/dT = "
                 f"{point.derivatives[self.sorted.states.index(state)]:.6g}, {shown})")
+
+
+#: Up to so many values (runs x output times x variables) the output check keeps for the
+#: runs' :meth:`Run.values` (a sweep's, past it, are computed again where they are read).
+SHARED_VALUES = 2_000_000
+#: Settings records a model keeps (:meth:`Model._settings_for`).
+SETTINGS_KEPT = 8
+
+
+def _settings_key(value):
+    """A setting as a dictionary key: a number, a method's name, an array's bytes."""
+    if value is None or isinstance(value, (int, float, str)):
+        return value
+    if isinstance(value, (list, tuple, np.ndarray)):
+        arr = np.asarray(value, dtype=float)
+        return (arr.shape, arr.tobytes())
+    return str(value)
 
 
 def _shared_or_array(values: list[float]):

@@ -177,11 +177,13 @@ class CompiledSystem:
         return smallest
 
     # ----------------------------------------------------------------- evaluation
-    def outputs(self, t, y, p, m, lam, ctx=None) -> dict[str, np.ndarray]:
+    def outputs(self, t, y, p, m, lam, ctx=None, *, copy: bool = True) -> dict[str, np.ndarray]:
         """Every variable (T, states, algebraics) at points of any trailing shape.
 
         ``y`` (N, *S), ``m``/``lam`` (M, *S), ``t`` broadcastable to S; a per-run (R,)
         parameter array is aligned with the first axis of S (runs first, e.g. S = (R, K)).
+        ``copy=False``: the values as computed, for a caller that only reads them (a value
+        may then be a view of ``y`` or of another value, or only broadcastable to S).
         """
         if ctx is None and any(slot.kind != "tear" for slot in self.plan.slots):  # a loop can start from 0
             raise UsageError(
@@ -195,7 +197,11 @@ class CompiledSystem:
         lam = self._per_crossing(lam, float, shape)
         p = [_left_aligned(v if isinstance(v, np.ndarray) else float(v), len(shape)) for v in p]
         raw = self._outputs(np.broadcast_to(t, shape), np.broadcast_to(y, (self.n_states,) + shape), p, m, lam, ctx)
-        return {name: np.array(np.broadcast_to(value, shape), dtype=float) for name, value in raw.items()}
+        if not copy:
+            return raw
+        # each value its own array of the points' shape (a state's row is a view of y: copied)
+        return {name: np.array(value if np.shape(value) == shape else np.broadcast_to(value, shape), dtype=float)
+                for name, value in raw.items()}
 
     def _per_crossing(self, values, dtype, shape):
         """Modes or lam as (M, *shape): an empty list is fine for a deck without crossings."""

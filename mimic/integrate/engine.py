@@ -14,6 +14,7 @@ failure (a code and numbers, :mod:`mimic.integrate.kernel.layout`) written in wo
 
 from __future__ import annotations
 
+import copy
 import logging
 import math
 import os
@@ -185,6 +186,18 @@ class Batch:
         B.hi[:, memory.SLOTS] = S
         B.hi[:, memory.CAPACITY] = B.hist.shape[1]
 
+    def fresh(self, P, y0) -> "Batch":
+        """A batch of the same runs, not yet started, with parameters ``P (R, n_p)`` and
+        initial states ``y0 (R, N)``: this one's arrays copied (the logs made afresh)."""
+        new = copy.copy(self)
+        B = self.runs
+        new.runs = L.Rows(fa=B.fa.copy(), ia=B.ia.copy(), ca=np.zeros(B.ca.shape, dtype=B.ca.dtype),
+                          ev=np.zeros(B.ev.shape), sw=np.zeros(B.sw.shape), bk=np.zeros(B.bk.shape),
+                          hist=np.zeros(B.hist.shape), hi=B.hi.copy())
+        new.fv(L.F_P)[:] = P
+        new.fv(L.F_Y)[:] = y0
+        return new
+
     # views of every run's item k: (R, n) or (R, a, b)
     def _item(self, arr, k):
         o, a, b = self.table[3 * k: 3 * k + 3]
@@ -229,6 +242,27 @@ class Batch:
                 & (ia[:, L.N_DELAY_BREAKS] + ia[:, L.N_GIVEN] + breaks.MAX_POINTS + 1 > B.bk.shape[2])).any():
             changes["bk"] = double(B.bk, axis=2)
         self.runs = B._replace(**changes)
+
+
+#: Batches kept per system as templates (:func:`batch_for`): a fit or a sweep alternates
+#: between a few settings records.
+TEMPLATES = 4
+
+
+def batch_for(system, P, y0, settings, delays) -> Batch:
+    """The arrays of a batch of runs: a fresh copy (:meth:`Batch.fresh`) of the template
+    made once for this settings record and these delays (a fit's or a sweep's calls reuse
+    one record, :meth:`mimic.Model.simulate`), else a new :class:`Batch`."""
+    memo = system.__dict__.setdefault("_batch_templates", {})
+    key = (id(settings), tuple(delays))
+    hit = memo.get(key)
+    if hit is not None and hit[0] is settings:  # the record is held here: its id is not reused
+        return hit[1].fresh(P, y0)
+    batch = Batch(system, P, y0, settings, delays)
+    while len(memo) >= TEMPLATES:
+        memo.pop(next(iter(memo)))
+    memo[key] = (settings, batch)
+    return batch.fresh(P, y0)
 
 
 # ----------------------------------------------------------------------------- what it runs
@@ -351,19 +385,21 @@ def _run(system, p, settings, progress) -> list[RunResult]:
     from mimic.integrate.kernel import batch as kb
 
     R = settings.n_runs
+    N = int(system.n_states)
     P = np.empty((R, len(p)))
     for k, v in enumerate(p):
         P[:, k] = v  # a float, or one value a run
-    p_runs = [[float(v) for v in P[r]] for r in range(R)]
-    y0 = np.array([np.asarray(system.initial_state(p_runs[r]), dtype=float).reshape(-1) for r in range(R)])
-    y0 = y0.reshape(R, int(system.n_states))
-    delays = [tuple(float(v) for v in system.delay_times(p_runs[r])) if system.has_memory else () for r in range(R)]
+    # every run's initial state in one evaluation: (N,) shared by the runs, or (N, R)
+    y0 = np.asarray(system.initial_state(p), dtype=float)
+    y0 = np.ascontiguousarray(np.broadcast_to(y0.reshape(N, -1).T, (R, N))) if N else np.zeros((R, 0))
+    delays = [tuple(float(v) for v in system.delay_times([float(v) for v in P[r]])) for r in range(R)] \
+        if system.has_memory else [()] * R
     from mimic.integrate.kernel import units
 
     kern = system.kernel
     fns, jac = _functions(kern, settings.method.implicit)
     l0, l1 = units.level0(), units.level1()
-    batch = Batch(system, P, y0, settings, delays)
+    batch = batch_for(system, P, y0, settings, delays)
     batch.runs.ia[:, L.HAS_JAC] = 1 if jac is not None else 0
     n_threads = threads_for(R)
     shares = [np.arange(k, R, n_threads, dtype=np.int64) for k in range(n_threads)]
@@ -403,7 +439,8 @@ def _run(system, p, settings, progress) -> list[RunResult]:
         if pool is not None:
             pool.shutdown(wait=True)
     wall = time.perf_counter() - wall0
-    return [_result(system, batch, r, p_runs[r], stop, wall / R) for r in range(R)]
+    views = _Views.of(batch)
+    return [_result(system, batch, views, r, P, stop, wall / R) for r in range(R)]
 
 
 def _entry(dispatcher, args):
@@ -422,6 +459,7 @@ def _entry(dispatcher, args):
 
 
 _ENTRIES: dict = {}
+
 
 
 def _serve(kern, fns, jac, batch, shares, states):
@@ -527,27 +565,51 @@ def failure_message(system, batch, r) -> str:
     return f"the run failed at T={t:.9g}"
 
 
-def _result(system, batch, r, p_run, stop, wall) -> RunResult:
+class _Views(NamedTuple):
+    """Every run's items that its result reads, as ``(R, ...)`` views of the batch (made
+    once for all the runs)."""
+
+    out_t: np.ndarray
+    out_y: np.ndarray
+    out_m: np.ndarray
+    out_lam: np.ndarray
+    y: np.ndarray
+    m: np.ndarray
+    lam: np.ndarray
+    fault_y: np.ndarray
+    fault_m: np.ndarray
+    fault_lam: np.ndarray
+
+    @classmethod
+    def of(cls, batch) -> "_Views":
+        return cls(batch.fv(L.F_OUT_T), batch.fm(L.F_OUT_Y), batch.im(L.I_OUT_M), batch.fm(L.F_OUT_LAM),
+                   batch.fv(L.F_Y), batch.iv(L.I_M), batch.fv(L.F_LAM), batch.fv(L.F_FAULT_Y),
+                   batch.iv(L.I_FAULT_M), batch.fv(L.F_FAULT_LAM))
+
+
+def _result(system, batch, views, r, P, stop, wall) -> RunResult:
+    """Run ``r`` of the batch as a :class:`RunResult`: its outputs are views of the batch's
+    arrays (no copies; a batch's arrays are its runs' own, made for each call)."""
     B = batch.runs
     iv, fs = B.ia[r], B.fa[r]
     status, message, fault = "ok", "", None
     keep = int(iv[L.OUT_K])
-    out_t = batch.fv(L.F_OUT_T)[r, :keep].copy()
-    out_y = batch.fm(L.F_OUT_Y)[r, :, :keep].copy()
-    out_m = batch.im(L.I_OUT_M)[r, :, :keep].copy()
-    out_lam = batch.fm(L.F_OUT_LAM)[r, :, :keep].copy()
-    y_now = batch.fv(L.F_Y)[r]
-    m_now = batch.iv(L.I_M)[r]
-    lam_now = batch.fv(L.F_LAM)[r]
+    out_t = views.out_t[r, :keep]
+    out_y = views.out_y[r, :, :keep]
+    out_m = views.out_m[r, :, :keep]
+    out_lam = views.out_lam[r, :, :keep]
+    y_now = views.y[r]
+    m_now = views.m[r]
+    lam_now = views.lam[r]
     if iv[L.STATUS] == L.FAILED:
         status = "failed"
         message = failure_message(system, batch, r)
-        fault = (float(fs[L.FAULT_T]), batch.fv(L.F_FAULT_Y)[r].tolist(), p_run, batch.iv(L.I_FAULT_M)[r].tolist(),
-                 batch.fv(L.F_FAULT_LAM)[r].tolist())
+        fault = (float(fs[L.FAULT_T]), views.fault_y[r].tolist(), P[r].tolist(), views.fault_m[r].tolist(),
+                 views.fault_lam[r].tolist())
     elif iv[L.STATUS] == L.RUNNING:
         status = "failed"
         message = f"{stop} (at T={fs[L.T]:.9g})" if stop is not None else f"stopped at T={fs[L.T]:.9g}"
-        fault = (float(fs[L.T]), y_now.tolist(), p_run, m_now.tolist(), lam_now.tolist())
+        fault = (float(fs[L.T]), y_now.tolist(), P[r].tolist(), m_now.tolist(), lam_now.tolist())
     elif iv[L.STATUS] == L.FINISHED:
         j = int(iv[L.FIN_J])
         message = f"FIN reached: {_describe(system.crossing_info[j], j)} at T={fs[L.T]:.9g}"
@@ -558,7 +620,7 @@ def _result(system, batch, r, p_run, stop, wall) -> RunResult:
             out_lam = np.column_stack([out_lam, lam_now])
     n_ev = int(iv[L.N_EV])
     ev = B.ev[r, :n_ev]
-    events = [(float(t), int(j), int(o), int(n)) for t, j, o, n in ev]
+    events = [(t, int(j), int(o), int(n)) for t, j, o, n in ev.tolist()]
     stats = dict(steps=int(iv[L.STEPS]), rejected=int(iv[L.REJECTED]), nfev=int(iv[L.NFEV]), events=n_ev,
                  sliding_time=float(fs[L.SLIDING_TIME]), h_min=float(fs[L.H_MIN]) if np.isfinite(fs[L.H_MIN]) else 0.0,
                  h_max=float(fs[L.H_MAX]), interior_evaluations=int(iv[L.INTERIOR_EVALS]),

@@ -2,11 +2,14 @@
 
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 import mimic
+
+POLY = Path(__file__).resolve().parents[2] / "decks" / "polynomial.deck"
 
 SQUARE_ROOT = """/ Z turns NaN after T = 1
                   CON(S)
@@ -54,3 +57,24 @@ def test_the_command_line_exits_3_and_names_the_statement(tmp_path):
                             text=True, timeout=120)
     assert result.returncode == 3, result.stdout + result.stderr
     assert "Z = SQR(1.0-T) produced nan" in result.stderr and "Traceback" not in result.stderr
+
+
+def test_the_values_the_output_check_computed_are_the_runs_values():
+    model = mimic.load(POLY)
+    checked = model.simulate(KMC=[5000.0, 20000.0])
+    for run in checked:
+        p = [run.params[n] for n in model.system.param_names]
+        fresh = model.system.outputs(run.t, run.states, p, run.modes, run.lam)
+        assert set(fresh) <= set(run.values())
+        for name, v in fresh.items():
+            assert np.array_equal(run[name], v, equal_nan=True), name
+
+
+def test_a_repeated_call_reuses_its_settings_record():
+    model = mimic.load(POLY)
+    model.simulate(KMC=5000.0)
+    made = dict(model._settings)
+    model.simulate(KMC=20000.0)  # other values, the same settings: the same record
+    assert model._settings == made
+    model.simulate(KMC=20000.0, rtol=1e-7)
+    assert len(model._settings) == len(made) + 1

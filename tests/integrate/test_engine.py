@@ -123,3 +123,12 @@ def test_the_compiled_engine_takes_the_steps_of_the_python_engine(old, new, p, k
     assert [e[1:] for e in b.events] == [e[1:] for e in a.events]
     np.testing.assert_allclose([e[0] for e in b.events], [e[0] for e in a.events], rtol=0, atol=1e-11)
     np.testing.assert_allclose(b.y, a.y, rtol=1e-8, atol=1e-10)  # LU factors differ from LAPACK in the last bits
+
+
+def test_a_batch_from_its_settings_template_runs_as_a_new_batch_would():
+    system, settings = ks.harmonic(), Settings.make(1, t_end=3.0, dt_out=0.5, rtol=1e-8, atol=1e-10, method="dp5")
+    first = engine.run(system, [2.0], settings)[0]  # makes the template of this record
+    again = engine.run(system, [3.0], settings)[0]  # from the template, other parameters
+    alone = engine.run(system, [3.0], Settings.make(1, t_end=3.0, dt_out=0.5, rtol=1e-8, atol=1e-10, method="dp5"))[0]
+    assert np.array_equal(again.y, alone.y) and again.stats["steps"] == alone.stats["steps"]
+    assert not np.array_equal(first.y, again.y)
