@@ -472,7 +472,7 @@ class Model:
                 lam = np.stack([r.lam for r in group], axis=1)
                 p = [_shared_or_array([r.params[n] for r in group]) for n in system.param_names]
             # A few runs keep the values for Run.values(); a sweep's are only tested (no copies).
-            keep = t.size * len(self.variable_names) <= SHARED_VALUES
+            keep = t.size * (1 + len(self.sorted.states) + len(self.sorted.order)) <= SHARED_VALUES
             with np.errstate(all="ignore"):
                 values = system.outputs(t, y, p, m, lam, group[0].context if len(group) == 1 else None, copy=keep)
             if keep and values:  # one test of them all
