@@ -175,7 +175,8 @@ def bench_poly(repeat, cfs=(0.0, 1.0)) -> list[Row]:
               f"{hand_repeat} run{'s' if hand_repeat > 1 else ''}); errors against {ref_name}")
         ok_error = e_mimic <= max(e_floor, 1.0)
         rows.append(Row(f"poly CF {cf:g}: Model.simulate / numba floor", f"{t_mimic * 1e3:.3f} / {t_floor * 1e3:.3f} ms CPU, "
-                        f"error {e_mimic:.2g} vs {e_floor:.2g}", t_mimic / t_floor, 3.0, t_mimic / t_floor <= 3.0 and ok_error))
+                        f"error {e_mimic:.2g} vs {e_floor:.2g}{'' if ok_error else ' (larger)'}", t_mimic / t_floor, 3.0,
+                        t_mimic / t_floor <= 3.0 and ok_error))
         note = "" if hand_rtol == RTOL else f" (by hand at rtol {hand_rtol:g})"
         rows.append(Row(f"poly CF {cf:g}: Model.simulate / solve_ivp RK45{note}",
                         f"{t_mimic * 1e3:.3f} / {t_ivp * 1e3:.1f} ms CPU, error {e_mimic:.2g} vs {e_ivp:.2g}",
@@ -249,9 +250,9 @@ def bench_sweep(repeat, n_runs=1000) -> list[Row]:
     from mimic.integrate.engine import threads_for
 
     model = mimic.load(POLY)
-    side = int(round(n_runs ** 0.5))
-    kmc = np.repeat(np.geomspace(2000.0, 50000.0, side), side)
-    kcd = np.tile(np.geomspace(1000.0, 4000.0, side), side)
+    n_kcd = 25 if n_runs % 25 == 0 else 1
+    kmc = np.repeat(np.geomspace(2000.0, 50000.0, n_runs // n_kcd), n_kcd)
+    kcd = np.tile(np.geomspace(1000.0, 4000.0, n_kcd), n_runs // n_kcd)
     R = kmc.size
     model.simulate(KMC=list(kmc[:4]), KCD=list(kcd[:4]), CF=0.05)  # warm
     walls, cpus = [], []
@@ -277,7 +278,7 @@ def bench_sweep(repeat, n_runs=1000) -> list[Row]:
           f"(the mean of {len(sample)} timed runs, spread over the grid, x {R})")
     print()
     return [Row(f"{R}-run sweep in process / {R} by-hand solve_ivp", f"{t_mimic:.2f} s wall (CPU/wall {busy:.2f}) / "
-                f"~{t_ivp:.0f} s ({len(sample)} timed x {R // len(sample)})", t_mimic / t_ivp, 0.004,
+                f"~{t_ivp:.0f} s ({len(sample)} timed, scaled to {R})", t_mimic / t_ivp, 0.004,
                 t_mimic / t_ivp <= 0.004)]
 
 

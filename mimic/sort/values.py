@@ -157,9 +157,20 @@ CHECKED_CALLS = ("LIM", "DZN", "GAUSS", "UNIF", "DLY")
 
 def _calls(model) -> list:
     """(statement, call) for every LIM, DZN, GAUSS, UNIF and DLY call of the deck's sorted
-    statements and states (walked once, then checked per PAR set)."""
-    return [(statement, node) for statement in (*model.order, *(state.statement for state in model.states))
-            for node in calls_in(statement.expr) if node.func in CHECKED_CALLS]
+    statements and states (walked once a model, then checked per PAR set and per
+    :meth:`mimic.Model.simulate` call)."""
+    hit = _CALLS.get(id(model))
+    if hit is not None and hit[0] is model:  # the model is held here: its id is not reused
+        return hit[1]
+    calls = [(statement, node) for statement in (*model.order, *(state.statement for state in model.states))
+             for node in calls_in(statement.expr) if node.func in CHECKED_CALLS]
+    while len(_CALLS) >= 64:
+        _CALLS.pop(next(iter(_CALLS)))
+    _CALLS[id(model)] = (model, calls)
+    return calls
+
+
+_CALLS: dict = {}  # id(model) -> (model, its calls)
 
 
 def _call_problems(model, calls, values, run, tfin, found) -> None:
