@@ -461,7 +461,6 @@ def _entry(dispatcher, args):
 _ENTRIES: dict = {}
 
 
-
 def _serve(kern, fns, jac, batch, shares, states):
     """What the waiting runs asked for: room in their logs, or the deck's Jacobian."""
     waiting = np.concatenate([s[st == L.WAITING] for s, st in zip(shares, states)])
