@@ -49,17 +49,25 @@ class FixedStepWatch:
             self.h_lambda = h_lambda() if callable(h_lambda) else h_lambda
 
     def warning(self, h_fixed: float, method_name: str = "rk4") -> str:
-        """The warning of a run whose error estimate went past its tolerance ('' if none);
-        ``h_fixed``: the step asked for (the last one may be shorter, ending at the end)."""
-        if not self.worst > 1.0:
-            return ""
-        step = "" if self.h == h_fixed else f", a step of {self.h:.3g} s"
-        message = (f"the fixed step of {h_fixed:.3g} s is too long: its error estimate reaches {self.worst:.3g} times "
-                   f"the tolerance (at T={self.t:.6g}{step})")
-        if self.h_lambda > RK4_STABILITY_LIMIT:
-            message += (f", and the step is unstable there (h*|lambda| ~ {self.h_lambda:.3g} from its stages; "
-                        f"{method_name.upper()} is stable below about {RK4_STABILITY_LIMIT})")
-        return message + "; take a shorter --step, or an adaptive method (--method auto)"
+        """:func:`fixed_step_warning` of what was watched."""
+        return fixed_step_warning(self.worst, self.t, self.h, self.h_lambda, h_fixed, method_name)
+
+
+def fixed_step_warning(worst: float, t: float, h: float, h_lambda: float, h_fixed: float,
+                       method_name: str = "rk4") -> str:
+    """The warning of a fixed-step run whose error estimate went past its tolerance ('' if
+    none): ``worst`` the largest error norm (1 = the tolerance), at the step ending at ``t``
+    of length ``h`` (s), whose ``h*|lambda|`` was ``h_lambda``; ``h_fixed`` the step asked
+    for (the last one may be shorter, ending at the end)."""
+    if not worst > 1.0:
+        return ""
+    step = "" if h == h_fixed else f", a step of {h:.3g} s"
+    message = (f"the fixed step of {h_fixed:.3g} s is too long: its error estimate reaches {worst:.3g} times "
+               f"the tolerance (at T={t:.6g}{step})")
+    if h_lambda > RK4_STABILITY_LIMIT:
+        message += (f", and the step is unstable there (h*|lambda| ~ {h_lambda:.3g} from its stages; "
+                    f"{method_name.upper()} is stable below about {RK4_STABILITY_LIMIT})")
+    return message + "; take a shorter --step, or an adaptive method (--method auto)"
 
 
 def step_stiffness(tab, K) -> float:

@@ -115,13 +115,7 @@ def integrate(system: System, p, *, t0=0.0, t_end=None, dt_out=None, rtol=1e-6, 
     if settings is not None:  # one record (mimic.integrate.settings), checked already
         from mimic.integrate import engine as compiled
 
-        if engine == "auto":  # the compiled engine where it follows every rule, else said and Python
-            reason = compiled.not_followed(system, settings.method)
-            if reason is None:
-                engine = "compiled"
-            else:
-                compiled.say_not_followed(system, reason)
-        if engine == "compiled":
+        if engine in ("auto", "compiled"):
             results = compiled.run(system, p, settings, progress=progress)
             for res in results:
                 res.stats["engine"] = "compiled"

@@ -120,11 +120,12 @@ class Batch:
         fa[:, L.RTOL] = settings.rtol
         fa[:, L.ATOL] = settings.atol
         dtmax = np.broadcast_to(np.asarray(settings.dtmax, dtype=float), (R,))
-        if system.max_step:  # DLY: no step longer than the shortest delay (as the Python engine)
+        if system.max_step:  # DLY: no step longer than the shortest delay
             dtmax = np.minimum(dtmax, float(system.max_step))
         fa[:, L.DTMAX] = dtmax
         fa[:, L.DTMIN] = settings.dtmin
         fa[:, L.H_FIXED] = settings.step if settings.step is not None else np.nan
+        self.step = settings.step  # a fixed-step method's step as asked (the warning names it)
         fa[:, L.H_MIN] = math.inf
         fa[:, L.CHATTER_SPAN] = CHATTER_SPAN * np.maximum(settings.t_end - settings.t0, 1e-300)
         fa[:, L.NEWTON_TOL] = [radau.newton_tolerance(float(r)) for r in settings.rtol]
@@ -229,39 +230,6 @@ class Batch:
                 & (ia[:, L.N_DELAY_BREAKS] + ia[:, L.N_GIVEN] + breaks.MAX_POINTS + 1 > B.bk.shape[2])).any():
             changes["bk"] = double(B.bk, axis=2)
         self.runs = B._replace(**changes)
-
-
-# ----------------------------------------------------------------------------- what it runs
-
-
-def not_followed(system, method) -> str | None:
-    """Why the compiled engine does not run ``system`` by ``method`` (a name or a
-    :class:`~mimic.integrate.settings.Method`), in words (None: it does). It follows every
-    event rule (:mod:`mimic.integrate.rules`, compiled as they are: switches, sliding, WHEN
-    events at the far end of their root's bracket, crossings inside a step, the first
-    time, delays' breaking points); RK4's watch of its error estimate is not compiled yet,
-    so a fixed-step run takes the Python engine, and the run says so
-    (:func:`mimic.integrate.integrate`)."""
-    from mimic.integrate.settings import method_named
-
-    method = method_named(method)
-    if method.fixed_step:
-        return f"method {method.name} (its error watch is not yet compiled)"
-    return None
-
-
-def say_not_followed(system, reason: str) -> None:
-    """Log (once per deck and reason, logger ``mimic.compile``: on stderr in the CLI) that a
-    run takes the Python engine, and why."""
-    said = system.__dict__.setdefault("_python_engine_said", set())
-    if reason in said:
-        return
-    said.add(reason)
-    title = getattr(getattr(system, "plan", None), "deck", None)
-    from mimic.text import terminal_text
-
-    title = terminal_text(getattr(title, "path", None) or "the deck")
-    LOG.warning("the Python engine runs %s: the compiled engine does not follow %s", title, reason)
 
 
 # ----------------------------------------------------------------------------- running
@@ -573,5 +541,11 @@ def _result(system, batch, r, p_run, stop, wall) -> RunResult:
     if system.has_memory:
         count = int(B.hi[r, 0])
         context = system.kernel.context(B.hist[r, :count].copy())
+    warnings = []
+    if iv[L.MONITOR] == 0:  # a fixed step: its error estimate was watched (kernel.rk.watch)
+        warning = control.fixed_step_warning(float(fs[L.WATCH_WORST]), float(fs[L.WATCH_T]), float(fs[L.WATCH_H]),
+                                             float(fs[L.WATCH_HLAMB]), float(batch.step[r]),
+                                             L.METHOD_NAMES[int(iv[L.METHOD])])
+        warnings = [warning] if warning else []
     return RunResult(t=out_t, y=out_y, m=out_m, lam=out_lam, stats=stats, events=events, status=status,
-                     message=message, fault=fault, context=context)
+                     message=message, fault=fault, context=context, warnings=warnings)

@@ -1,5 +1,10 @@
 """Runge-Kutta methods as data: a method *is* its Butcher tableau.
 
+Explicit methods (:class:`Tableau`: DOPRI5, RK4) and the implicit Radau IIA of order 5
+(:class:`RadauTableau`, with the transformation its Newton iteration works in); the
+compiled engine reads them as constant arrays (:mod:`mimic.integrate.kernel.rk`,
+:mod:`mimic.integrate.kernel.radau`).
+
 ``C`` (S,) stage times, ``A`` (S, S) stage coefficients, ``B`` (S,) solution weights,
 ``E`` (S+1,) error weights (difference of the embedded pair, including the
 first-same-as-last stage), ``P`` (S+1, 4) dense-output polynomial coefficients so that
@@ -12,6 +17,7 @@ pairs) and II.6 (dense output, the continuous extension of DOPRI5, Shampine 1986
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -26,7 +32,8 @@ class Tableau:
     exponent's denominator). ``P`` is ``None`` for a method without a continuous
     extension (its dense output is then cubic Hermite). ``fixed_step``: the method runs
     at a fixed step; its error estimate ``E`` (if any) is only watched, never controls
-    the step (:func:`mimic.integrate.control.fixed_step_warning`).
+    the step (:func:`mimic.integrate.kernel.rk.watch`, the warning of
+    :func:`mimic.integrate.control.fixed_step_warning`).
     """
 
     name: str
@@ -106,3 +113,56 @@ RK4 = Tableau(
     P=None,
     fixed_step=True,
 )
+
+
+@dataclass(frozen=True, eq=False)
+class RadauTableau:
+    """Radau IIA of order 5: three collocation stages at ``C = (4 - sqrt6)/10,
+    (4 + sqrt6)/10, 1``; L-stable, stiffly accurate (``y_new`` is the last stage), error
+    estimate of order 3. The stage equations ``Z = h (A x I) F(y + Z)`` are solved by
+    simplified Newton on ``W = (T^-1 x I) Z``, where ``T^-1 A^-1 T = [[gamma, 0, 0],
+    [0, alpha, beta], [0, -beta, alpha]]`` (Hairer & Wanner, *Solving ODEs II*, IV.8).
+    ``E``: the embedded estimate ``err = (gamma/h - J)^-1 (f(y0) + E.Z/h)`` (their
+    ``e_i = E_i / gamma``). ``P``: the collocation polynomial ``y0 + sum_k Q_k
+    theta^(k+1)`` through ``(C_i, Z_i)`` is ``Q = P @ Z`` (the dense output)."""
+
+    name: str
+    order: int
+    error_order: int
+    C: np.ndarray
+    A: np.ndarray
+    E: np.ndarray
+    T: np.ndarray
+    TI: np.ndarray
+    gamma: float
+    alpha: float
+    beta: float
+    P: np.ndarray
+
+
+def _radau_iia() -> RadauTableau:
+    """The Radau IIA tableau, its transformation computed from the Butcher matrix (checked
+    in ``tests/integrate/test_tableau.py``); the complex pair normalised so that ``T``'s
+    last row is ``(1, 1, 0)``, as in Hairer's RADAU5."""
+    s6 = math.sqrt(6.0)
+    C = np.array([(4.0 - s6) / 10.0, (4.0 + s6) / 10.0, 1.0])
+    A = np.array([
+        [(88.0 - 7.0 * s6) / 360.0, (296.0 - 169.0 * s6) / 1800.0, (-2.0 + 3.0 * s6) / 225.0],
+        [(296.0 + 169.0 * s6) / 1800.0, (88.0 + 7.0 * s6) / 360.0, (-2.0 - 3.0 * s6) / 225.0],
+        [(16.0 - s6) / 36.0, (16.0 + s6) / 36.0, 1.0 / 9.0],
+    ])
+    E = np.array([-13.0 - 7.0 * s6, -13.0 + 7.0 * s6, -1.0]) / 3.0
+    w, V = np.linalg.eig(np.linalg.inv(A))
+    k_real = int(np.argmin(np.abs(w.imag)))
+    k_cplx = int(np.argmax(w.imag))
+    u = V[:, k_real].real
+    v = V[:, k_cplx]
+    z = complex(v.real[2], v.imag[2])
+    v = v / z
+    T = np.column_stack([u / u[-1], v.real, v.imag])
+    P = np.linalg.inv(np.vander(C, 4, increasing=True)[:, 1:])
+    return RadauTableau(name="radau", order=5, error_order=3, C=C, A=A, E=E, T=T, TI=np.linalg.inv(T),
+                        gamma=float(w[k_real].real), alpha=float(w[k_cplx].real), beta=float(w[k_cplx].imag), P=P)
+
+
+RADAU_IIA = _radau_iia()

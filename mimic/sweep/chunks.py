@@ -149,19 +149,10 @@ def _simulated(model, settings: Settings, index, values, report=None):
         options["progress"] = ChunkWatch(settings.timeout, report)
     if index.size == 0:
         return []
-    from mimic.integrate.engine import not_followed
-
-    if not_followed(model.system, "auto") is None:  # the compiled engine: every run its own steps
-        watch = options.get("progress")
-        if watch is not None:  # its runs together call progress(done, total, fraction)
-            options["progress"] = lambda *a: watch(a[2], 1.0) if len(a) == 3 else watch(*a)
-        return model.simulate(**options, **values)
-    # The Python engine (said by Model.simulate): always its batch, so that a run's row does
-    # not depend on how many runs share its chunk (the float engine, which "auto" takes
-    # below 32 runs, differs in the last digits); a lone run made a pair.
-    if index.size == 1:
-        return model.simulate(**options, engine="batch", **{k: np.repeat(v, 2) for k, v in values.items()})[:1]
-    return model.simulate(**options, engine="batch", **values)
+    watch = options.get("progress")
+    if watch is not None:  # the runs together call progress(done, total, fraction)
+        options["progress"] = lambda *a: watch(a[2], 1.0) if len(a) == 3 else watch(*a)
+    return model.simulate(**options, **values)  # every run its own steps: its row is the same in any chunk
 
 
 def rows_of(settings: Settings, index, runs, values) -> dict[str, list]:

@@ -1,6 +1,7 @@
-"""Hand-written systems for the compiled engine: the closed-form models of ``systems.py``
-with their right-hand sides written to the kernel's fixed signature
-(:mod:`mimic.integrate.kernel.signatures`), compiled once and cached like a deck's."""
+"""Hand-written systems for the compiled engine, each a real model with a closed-form
+solution: their right-hand sides written to the kernel's fixed signature
+(:mod:`mimic.integrate.kernel.signatures`), compiled once and cached like a deck's, and the
+parts of the System protocol the engine reads (:class:`HandSystem`)."""
 
 from __future__ import annotations
 
@@ -11,7 +12,22 @@ import numpy as np
 
 from mimic.integrate.kernel.signatures import JAC, RESET, RHS, deck_function
 
-from systems import Bouncer as _Bouncer, Coulomb as _Coulomb, CrossingInfo, Harmonic as _Harmonic
+
+
+@dataclass(frozen=True)
+class CrossingInfo:
+    index: int
+    switch: int
+    func: str
+    text: str
+    line: int
+    time_only: bool = False
+    can_slide: bool = False
+    terminal: bool = False
+
+    @property
+    def card(self) -> str:
+        return self.text
 
 
 @dataclass(frozen=True)
@@ -90,7 +106,8 @@ def harmonic(with_jacobian=False):
     return HandSystem(2, Kernel(harmonic_rhs, jac=harmonic_jac if with_jacobian else None), (1.0, 0.0), ("W",))
 
 
-harmonic_exact = _Harmonic.exact
+def harmonic_exact(t, w):
+    return np.array([np.cos(w * t), -w * np.sin(w * t)])
 
 
 # ----------------------------------------------------------------------------- y' = -k y, FIN(Y, fin)
@@ -139,12 +156,23 @@ def coulomb_rhs(t, y, p, m, lam, hist, hi, dy, g):
 
 
 def coulomb():
-    """m x'' + k x = FSW(x', F, 0, -F). p = [m, k, F, x0]."""
-    return HandSystem(2, Kernel(coulomb_rhs), (lambda p: p[3], 0.0), ("M", "K", "F", "X0"),
-                      crossing_info=_Coulomb.crossing_info)
+    """m x'' + k x = FSW(x', F, 0, -F): a spring-mass with Coulomb friction, released at
+    rest from ``x0`` (p = [m, k, F, x0]): each half cycle (period ``pi sqrt(m/k)``) the
+    amplitude drops by ``2F/k``; the mass sticks at the first turning point with
+    ``|x| <= F/k`` (:func:`coulomb_turning_points`)."""
+    info = (CrossingInfo(0, 0, "FSW", "FR = FSW(V, F, 0., -F)", 12, can_slide=True),)
+    return HandSystem(2, Kernel(coulomb_rhs), (lambda p: p[3], 0.0), ("M", "K", "F", "X0"), crossing_info=info)
 
 
-coulomb_turning_points = _Coulomb.turning_points
+def coulomb_turning_points(m, k, f, x0):
+    """Times and positions of the turning points until it sticks, and the stop."""
+    half = math.pi * math.sqrt(m / k)
+    out, x, t = [], x0, 0.0
+    while abs(x) > f / k:
+        x = -(x - math.copysign(2 * f / k, x))
+        t += half
+        out.append((t, x))
+    return out
 
 
 # ----------------------------------------------------------------------------- a ball on a spring floor
@@ -166,12 +194,25 @@ def bouncer_rhs(t, y, p, m, lam, hist, hi, dy, g):
 
 
 def bouncer():
-    """p = [G, KC/M, H]; dropped from H at rest."""
-    return HandSystem(2, Kernel(bouncer_rhs), (lambda p: p[2], 0.0), ("G", "W2", "H"),
-                      crossing_info=_Bouncer.crossing_info)
+    """A ball on a spring floor: x'' = -G for x > 0, x'' = -G - (KC/M) x for x < 0,
+    dropped from H at rest (p = [G, KC/M, H]); elastic, so periodic
+    (:func:`bouncer_event_times`)."""
+    info = (CrossingInfo(0, 0, "FSW", "FC = FSW(X, -W2*X, 0., 0.)", 7),)
+    return HandSystem(2, Kernel(bouncer_rhs), (lambda p: p[2], 0.0), ("G", "W2", "H"), crossing_info=info)
 
 
-bouncer_event_times = _Bouncer.event_times
+def bouncer_event_times(g, w2, h, n):
+    """The first ``n`` contact starts and ends: contact at ``sqrt(2H/G)``, lasting
+    ``2 (pi + atan(v1 w / G)) / w`` with ``v1 = -sqrt(2 G H)``, ``w = sqrt(KC/M)``."""
+    w = math.sqrt(w2)
+    v1 = -math.sqrt(2 * g * h)
+    fall = math.sqrt(2 * h / g)
+    contact = 2 * (math.pi + math.atan(v1 * w / g)) / w
+    times, t = [], fall
+    for i in range(n):
+        times.append(t)
+        t += contact if i % 2 == 0 else 2 * fall
+    return times
 
 
 # ----------------------------------------------------------------------------- a bouncing ball with WHEN
@@ -240,10 +281,16 @@ def time_switch_rhs(t, y, p, m, lam, hist, hi, dy, g):
 
 
 def time_switch():
-    """y' = FSW(T - TS, cos T, 0, 2 cos T), p = [TS]."""
-    from systems import TimeSwitch
+    """y' = FSW(T - TS, cos T, 0, 2 cos T): a T-only switch at TS, p = [TS]
+    (:func:`time_switch_exact`)."""
+    info = (CrossingInfo(0, 0, "FSW", "U = FSW(T-TS, COS(T), 0., 2.*COS(T))", 5, time_only=True),)
+    return HandSystem(1, Kernel(time_switch_rhs), (0.0,), ("TS",), crossing_info=info)
 
-    return HandSystem(1, Kernel(time_switch_rhs), (0.0,), ("TS",), crossing_info=TimeSwitch.crossing_info)
+
+def time_switch_exact(t, ts):
+    """y = sin t before TS, sin TS + 2 (sin t - sin TS) after."""
+    t = np.asarray(t, dtype=float)
+    return np.where(t < ts, np.sin(t), np.sin(ts) + 2 * (np.sin(t) - np.sin(ts)))
 
 
 @deck_function(RHS)
@@ -265,10 +312,10 @@ def chatter_rhs(t, y, p, m, lam, hist, hi, dy, g):
 
 
 def chatter():
-    """x' = RSW(X .GT. 0, -1, 1): chatters around x = 0. p = [X0]."""
-    from systems import Chatter
-
-    return HandSystem(1, Kernel(chatter_rhs), (lambda p: p[0],), ("X0",), crossing_info=Chatter.crossing_info)
+    """x' = RSW(X .GT. 0, -1, 1): a relay on the state itself (not slidable) chatters
+    around x = 0. p = [X0]."""
+    info = (CrossingInfo(0, 0, "RSW", "XD = RSW(X.GT.0., -1., 1.)", 4),)
+    return HandSystem(1, Kernel(chatter_rhs), (lambda p: p[0],), ("X0",), crossing_info=info)
 
 
 @deck_function(RHS)
@@ -289,8 +336,17 @@ def excursion_rhs(t, y, p, m, lam, hist, hi, dy, g):
 
 
 def excursion():
-    """v' = C - B*T + FSW(V, F, 0, -F), p = [C, B, F, V0]."""
-    from systems import Excursion
+    """v' = C - B*T + FSW(V, F, 0, -F), v(0) = V0 < 0: a friction contact that the drive
+    pulls briefly across v = 0 and then sticks (p = [C, B, F, V0]; :func:`excursion_exact`)."""
+    info = (CrossingInfo(0, 0, "FSW", "FR = FSW(V, F, 0., -F)", 3, can_slide=True),)
+    return HandSystem(1, Kernel(excursion_rhs), (lambda p: p[3],), ("C", "B", "F", "V0"), crossing_info=info)
 
-    return HandSystem(1, Kernel(excursion_rhs), (lambda p: p[3],), ("C", "B", "F", "V0"),
-                      crossing_info=Excursion.crossing_info)
+
+def excursion_exact(t):
+    """With C = B = 2, F = 1, V0 = -1: v = -1 + 3t - t^2 up to t1 = (3 - sqrt 5)/2; then
+    v = (t - t1)(1 - t - t1) > 0 until t2 = 1 - t1; stuck (|C - B t| < F) until t3 = 1.5;
+    then v = -(t - 1.5)^2. The whole excursion fits in one polynomial-exact DP5 step."""
+    t = np.asarray(t, dtype=float)
+    t1 = (3 - math.sqrt(5)) / 2
+    return np.where(t < t1, -1 + 3 * t - t * t,
+                    np.where(t < 1 - t1, (t - t1) * (1 - t - t1), np.where(t < 1.5, 0.0, -(t - 1.5) ** 2)))

@@ -1,7 +1,9 @@
 """The compiled engine (mimic.integrate.engine, the kernel) on hand-written systems:
-closed forms, and step for step the same runs as the engine it replaces."""
+closed forms, and step for step the same runs as the Python engine it replaced (recorded)."""
 
+import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -10,7 +12,6 @@ from mimic.integrate import engine, integrate
 from mimic.integrate.settings import Settings
 
 import kernel_systems as ks
-import systems
 
 
 def run(system, p, **kw):
@@ -64,7 +65,7 @@ def test_a_bouncing_ball_with_a_when_reset_bounces_at_the_closed_form_times():
 def test_a_time_only_switch_is_landed_on():
     res = run(ks.time_switch(), [1.3], t_end=5.0, dt_out=0.5, rtol=1e-10, atol=1e-12)
     assert res.ok and [ev[0] for ev in res.events] == [pytest.approx(1.3, abs=1e-11)]
-    np.testing.assert_allclose(res.y[0], systems.TimeSwitch.exact(res.t, 1.3), atol=1e-9)
+    np.testing.assert_allclose(res.y[0], ks.time_switch_exact(res.t, 1.3), atol=1e-9)
 
 
 def test_a_derivative_that_blows_up_fails_the_run_naming_the_time():
@@ -91,35 +92,31 @@ def test_auto_moves_a_stiff_run_to_radau_and_stays_cheap():
     assert res.stats["steps"] < 200  # DOPRI5 alone: ~36000
 
 
+#: The Python engine's runs of these systems (its scalar path, recorded before it was removed):
+#: its counts, events and outputs, which the compiled engine reproduces step for step.
+PYTHON_ENGINE = json.loads(Path(__file__).with_name("hand_systems_python_engine.json").read_text())
 CASES = [
-    (systems.Harmonic(), ks.harmonic(), [2.0], dict(t_end=10.0, dt_out=1.0, rtol=1e-8, atol=1e-10, method="dp5")),
-    (systems.Harmonic(), ks.harmonic(), [2.0], dict(t_end=10.0, dt_out=1.0, method="rk4", h=0.01)),
-    (systems.Harmonic(), ks.harmonic(), [2.0], dict(t_end=10.0, dt_out=1.0, rtol=1e-8, atol=1e-10, method="radau")),
-    (systems.Decay(fin=0.1), ks.decay(fin=0.1), [1.0, 0.1], dict(t_end=10.0, dt_out=0.5)),
-    (systems.Coulomb(), ks.coulomb(), [1.0, 1.0, 0.1, 1.0], dict(t_end=20.0, dt_out=1.0)),
-    (systems.Bouncer(), ks.bouncer(), [9.81, 1e4, 1.0], dict(t_end=5.0, dt_out=0.1)),
-    (systems.TimeSwitch(), ks.time_switch(), [1.3], dict(t_end=5.0, dt_out=0.5)),
-    (systems.Blowup(), ks.blowup(), [0.5], dict(t_end=1.0, dt_out=0.1)),
-    (systems.Chatter(), ks.chatter(), [0.5], dict(t_end=2.0, dt_out=0.1)),
-    (systems.Excursion(), ks.excursion(), [2.0, 2.0, 1.0, -1.0], dict(t_end=2.0, dt_out=0.1)),
-    (systems.Prothero(), ks.prothero(with_jacobian=False), [-1e4], dict(t_end=10.0, dt_out=1.0)),
+    ("Harmonic-dp5", ks.harmonic(), [2.0], dict(t_end=10.0, dt_out=1.0, rtol=1e-8, atol=1e-10, method="dp5")),
+    ("Harmonic-rk4", ks.harmonic(), [2.0], dict(t_end=10.0, dt_out=1.0, method="rk4", step=0.01)),
+    ("Harmonic-radau", ks.harmonic(), [2.0], dict(t_end=10.0, dt_out=1.0, rtol=1e-8, atol=1e-10, method="radau")),
+    ("Decay-auto", ks.decay(fin=0.1), [1.0, 0.1], dict(t_end=10.0, dt_out=0.5)),
+    ("Coulomb-auto", ks.coulomb(), [1.0, 1.0, 0.1, 1.0], dict(t_end=20.0, dt_out=1.0)),
+    ("Bouncer-auto", ks.bouncer(), [9.81, 1e4, 1.0], dict(t_end=5.0, dt_out=0.1)),
+    ("TimeSwitch-auto", ks.time_switch(), [1.3], dict(t_end=5.0, dt_out=0.5)),
+    ("Blowup-auto", ks.blowup(), [0.5], dict(t_end=1.0, dt_out=0.1)),
+    ("Chatter-auto", ks.chatter(), [0.5], dict(t_end=2.0, dt_out=0.1)),
+    ("Excursion-auto", ks.excursion(), [2.0, 2.0, 1.0, -1.0], dict(t_end=2.0, dt_out=0.1)),
+    ("Prothero-auto", ks.prothero(with_jacobian=False), [-1e4], dict(t_end=10.0, dt_out=1.0)),
 ]
 
 
-def _case_id(case) -> str:
-    old, _, _, kw = getattr(case, "values", case)
-    return f"{type(old).__name__}-{kw.get('method', 'auto')}"
-
-
-@pytest.mark.parametrize("old, new, p, kw", CASES, ids=[_case_id(c) for c in CASES])
-def test_the_compiled_engine_takes_the_steps_of_the_python_engine(old, new, p, kw):
-    a = integrate(old, p, engine="scalar", **kw)[0]
-    kw = dict(kw)
-    h = kw.pop("h", None)
-    b = engine.run(new, p, Settings.make(1, step=h, **kw))[0]
-    keys = ("steps", "rejected", "nfev", "events", "root_evaluations", "time_search_evaluations")
-    assert {k: b.stats[k] for k in keys} == {k: a.stats[k] for k in keys}
-    assert (a.status, a.message) == (b.status, b.message)
-    assert [e[1:] for e in b.events] == [e[1:] for e in a.events]
-    np.testing.assert_allclose([e[0] for e in b.events], [e[0] for e in a.events], rtol=0, atol=1e-11)
-    np.testing.assert_allclose(b.y, a.y, rtol=1e-8, atol=1e-10)  # LU factors differ from LAPACK in the last bits
+@pytest.mark.parametrize("name, system, p, kw", CASES, ids=[c[0] for c in CASES])
+def test_the_compiled_engine_takes_the_steps_of_the_python_engine(name, system, p, kw):
+    a = PYTHON_ENGINE[name]
+    b = engine.run(system, p, Settings.make(1, **kw))[0]
+    assert {k: b.stats[k] for k in a["stats"]} == a["stats"]
+    assert (b.status, b.message) == (a["status"], a["message"])
+    assert [list(e[1:]) for e in b.events] == [e[1:] for e in a["events"]]
+    np.testing.assert_allclose([e[0] for e in b.events], [e[0] for e in a["events"]], rtol=0, atol=1e-11)
+    np.testing.assert_array_equal(b.t, a["t"])
+    np.testing.assert_allclose(b.y, a["y"], rtol=1e-8, atol=1e-10)  # LU factors differ from LAPACK in the last bits

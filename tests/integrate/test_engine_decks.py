@@ -1,6 +1,8 @@
 """The compiled engine on every shipped deck (switches, sliding, WHEN events, delays, time-only
-crossings, stiff decks): the steps, f-evaluations and final states of the Python engine, and
-the same kernel run as plain Python (``NUMBA_DISABLE_JIT=1``) takes the same steps."""
+crossings, stiff decks): the steps, f-evaluations and final states the Python engine it
+replaced took (recorded in ``decks_python_engine.json`` by that engine, scalar path, before it
+was removed), and the same kernel run as plain Python (``NUMBA_DISABLE_JIT=1``) takes the
+same steps."""
 
 from __future__ import annotations
 
@@ -14,12 +16,12 @@ import numpy as np
 import pytest
 
 import mimic
-from mimic.integrate.engine import not_followed
 
 ROOT = Path(__file__).resolve().parents[2]
 DECKS = sorted(str(p.relative_to(ROOT)) for p in [*ROOT.glob("decks/*.deck"), *ROOT.glob("decks/examples/*.deck"),
                                                   *ROOT.glob("decks/examples/stiff/*.deck")])
-FOLLOWED = [d for d in DECKS if not_followed(mimic.load(ROOT / d).system, "auto") is None]
+#: Every shipped deck's runs as the Python engine took them (:func:`summary`).
+PYTHON_ENGINE = Path(__file__).with_name("decks_python_engine.json")
 #: Decks run again with the kernel as plain Python (slow: a few seconds each): smooth, stiff,
 #: and switched ones (a WHEN with resets, a sliding friction, a time-only square wave).
 UNCOMPILED = ["decks/examples/kepler.deck", "decks/examples/added_mass.deck", "decks/examples/stiff/robertson.deck",
@@ -27,7 +29,7 @@ UNCOMPILED = ["decks/examples/kepler.deck", "decks/examples/added_mass.deck", "d
               "decks/examples/coulomb_friction.deck", "decks/examples/rc_square_wave.deck"]
 
 
-#: How far the compiled engine's final states may lie from the Python engine's, in
+#: How far the compiled engine's final states may lie from the Python engine's record, in
 #: tolerances (atol + rtol |y|): a smooth deck's numbers agree but for rounding; a switched
 #: deck's stick-slip runs (the thesis decks at CF 1 and above) amplify the last bits in which
 #: the compiled right-hand side and the Python one differ to tens of tolerances, as much as
@@ -58,17 +60,21 @@ def assert_alike(a: list, b: list) -> None:
         assert np.all(np.abs(yb - ya) <= allowed * (ra["atol"] + ra["rtol"] * np.abs(ya)))
 
 
-def test_the_compiled_engine_runs_every_shipped_deck():
-    assert FOLLOWED == DECKS and len(DECKS) >= 20
-    assert set(UNCOMPILED) <= set(FOLLOWED)
+RECORDED = sorted(json.loads(PYTHON_ENGINE.read_text()))
 
 
-@pytest.mark.parametrize("deck", FOLLOWED)
+def test_the_python_engines_record_covers_the_shipped_decks():
+    # (a deck added since comes with its own tests against closed forms or solve_ivp)
+    assert set(RECORDED) <= set(DECKS) and len(RECORDED) >= 20
+    assert set(UNCOMPILED) <= set(RECORDED)
+
+
+@pytest.mark.parametrize("deck", RECORDED)
 def test_a_shipped_deck_takes_the_python_engines_steps_in_the_compiled_engine(deck):
-    model = mimic.load(ROOT / deck)
-    compiled = model.simulate()
+    recorded = json.loads(PYTHON_ENGINE.read_text())[deck]
+    compiled = mimic.load(ROOT / deck).simulate()
     assert all(r.stats["engine"] == "compiled" for r in compiled)
-    assert_alike(summary(model.simulate(engine="scalar")), summary(compiled))
+    assert_alike(recorded, summary(compiled))
 
 
 def test_the_kernel_run_as_plain_python_takes_the_compiled_kernels_steps():

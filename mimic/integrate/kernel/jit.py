@@ -32,8 +32,9 @@ warnings.filterwarnings("ignore", category=NumbaExperimentalFeatureWarning)
 KERNEL_DIR = Path(__file__).resolve().parent
 PACKAGE_DIR = KERNEL_DIR.parents[1]
 #: Besides the kernel, the sources its compiled code depends on (inlined into it): the
-#: event rules (mimic/integrate/rules.py), which the kernel compiles as they are.
-_SOURCES = sorted(KERNEL_DIR.glob("*.py")) + [PACKAGE_DIR / "integrate" / "rules.py"]
+#: event rules (mimic/integrate/rules.py), which the kernel compiles as they are, and the
+#: tableaux (mimic/integrate/tableau.py), whose arrays it holds as constants.
+_SOURCES = sorted(KERNEL_DIR.glob("*.py")) + [PACKAGE_DIR / "integrate" / n for n in ("rules.py", "tableau.py")]
 
 DISABLED = bool(config.DISABLE_JIT)
 

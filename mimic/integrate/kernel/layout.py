@@ -54,7 +54,13 @@ LAST_T = 27  # the implicit method's last call: start, end
 LAST_T_NEW = 28
 SCHED_LO = 29  # the near end of the scheduled zero's bracket: output times from there follow the zero
 EVENT_LO = 30  # the near end of the event's bracket: output times from there follow the event
-NF = 31
+# A fixed step's error estimate, watched (never acting on the step): its largest norm (1:
+# the tolerance), the end and length of that step and its h*|lambda| (the driver's warning)
+WATCH_WORST = 31
+WATCH_T = 32
+WATCH_H = 33
+WATCH_HLAMB = 34
+NF = 35
 
 # ----------------------------------------------------------------------------- ia: integer scalars
 STARTED = 0  # the initial point has been set up

@@ -5,7 +5,8 @@ Per iteration (:func:`_iteration`):
 1. **propose** the step end: ``t + h``, clipped to the end time, a breaking time or a
    scheduled time-only zero;
 2. **trial step** with the modes held (the method's step);
-3. **error test** (the controller): reject and shrink, or go on;
+3. **error test** (the controller): reject and shrink, or go on; a fixed step's error
+   estimate is only watched (:func:`~mimic.integrate.kernel.rk.watch`: the run's warning);
 4. **crossings** (:mod:`~mimic.integrate.kernel.switching`, by the rules of
    :mod:`mimic.integrate.rules`, compiled as they are): a crossing that disagrees with its
    mode at the step end, or dips across inside the step, is located on the step's dense
@@ -529,6 +530,8 @@ def _iteration(fns, l0, l1, run):
                 fa[FAIL_X] = fa[H]
                 return sw.fail(run, F_UNDERFLOW, t, 0, 0, y, iv(run, I_M), fv(run, F_LAM))
             return 0
+    elif method == RK4:  # a fixed step: its error estimate is watched, never acted on
+        rk.watch(run, h_step, y, ynew)
     # ---- crossings in the step (rules 1-3 of mimic.integrate.rules)
     if ia[N_STATE_JS] > 0:
         if sw.end_test(run, t, t_new) > 0:

@@ -39,16 +39,16 @@ from mimic.integrate.kernel.layout import (
     I_M, I_PIV, I_PIVC, J_FRESH, J_REFRESH, J_VALID, LAST_OK, LAST_T, LAST_T_NEW, LU_H, N, NEWTON_TOL, NJEV,
     PREV_H, PREV_T, RTOL, STEPPER_FIELD, STEPPER_NFEV,
 )
-from mimic.integrate.radau import ALPHA, BETA, GAMMA, C as _C, E as _E, P as _P, T as _T, TI as _TI
+from mimic.integrate.tableau import RADAU_IIA as _R
 
-C = np.ascontiguousarray(_C)
-E = np.ascontiguousarray(_E)
-P = np.ascontiguousarray(_P)
-TR = np.ascontiguousarray(_T)  # the transformation T of the module doc
-TI = np.ascontiguousarray(_TI)
-MU_REAL = GAMMA
-MU_ALPHA = ALPHA
-MU_BETA = BETA
+C = np.ascontiguousarray(_R.C)
+E = np.ascontiguousarray(_R.E)
+P = np.ascontiguousarray(_R.P)
+TR = np.ascontiguousarray(_R.T)  # the transformation T of the module doc
+TI = np.ascontiguousarray(_R.TI)
+MU_REAL = _R.gamma
+MU_ALPHA = _R.alpha
+MU_BETA = _R.beta
 
 NEWTON_MAXITER = 6
 REFRESH_RATE = 1e-3  # a Newton contraction slower than this (after >2 iterations): new Jacobian

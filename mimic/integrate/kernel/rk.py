@@ -1,31 +1,38 @@
-"""Explicit Runge-Kutta, compiled: the step, the dense output and the stiffness estimate.
+"""Explicit Runge-Kutta, compiled: the step, the dense output, the stiffness estimate and
+the fixed step's error watch.
 
 The tableaux are :mod:`mimic.integrate.tableau`'s (data); the kernel reads them as
 constant arrays. One step evaluates the field at every stage and once more at the new
 point (Dormand-Prince's first-same-as-last stage): ``K[S]`` is the derivative there, the
 first stage of the next step, and the crossing values there come with it. Stage sums
-skip the zero coefficients and add the terms in the tableau's order.
+skip the zero coefficients and add the terms in the tableau's order. Both tableaux carry
+an error estimate ``E . K``: Dormand-Prince's controls the step, RK4's (its embedded
+third-order solution, free with the evaluation at the new point) is only watched
+(:func:`watch`).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from mimic.integrate.kernel import field
+from mimic.integrate.kernel import control, field
 from mimic.integrate.kernel.access import fm, fp_at, fv
 from mimic.integrate.kernel.pointers import ptr
 from mimic.integrate.kernel.jit import kernel, kernel_inline
 from mimic.integrate.kernel.layout import (
-    DP5, F_DYT2, F_ERR, F_F0, F_FNEW, F_GNEW, F_GT, F_GT2, F_K, F_Y, F_YNEW, F_YT, F_YT2, RK4, T, T_NEW,
+    ATOL, DP5, F_DYT2, F_ERR, F_F0, F_FNEW, F_GNEW, F_GT, F_GT2, F_K, F_Y, F_YNEW, F_YT, F_YT2, RK4, RTOL, T, T_NEW,
+    WATCH_H, WATCH_HLAMB, WATCH_T, WATCH_WORST,
 )
 from mimic.integrate.kernel.units import FIRST_BAD, unit
 from mimic.integrate.tableau import DOPRI5 as _DP, RK4 as _RK
 
 DP_C, DP_A, DP_B, DP_E, DP_P = (np.ascontiguousarray(v, dtype=np.float64) for v in (_DP.C, _DP.A, _DP.B, _DP.E, _DP.P))
-RK_C, RK_A, RK_B = (np.ascontiguousarray(v, dtype=np.float64) for v in (_RK.C, _RK.A, _RK.B))
+RK_C, RK_A, RK_B, RK_E = (np.ascontiguousarray(v, dtype=np.float64) for v in (_RK.C, _RK.A, _RK.B, _RK.E))
 DP_STAGES = len(DP_C)
 RK_STAGES = len(RK_C)
-DP_A6 = np.ascontiguousarray(_DP.A[5, :5], dtype=np.float64)  # stage 6's row (the stiffness test)
+# The last stage's row (the stiffness estimate: that stage and the new point are both at t + h)
+DP_A6 = np.ascontiguousarray(_DP.A[DP_STAGES - 1, :DP_STAGES - 1], dtype=np.float64)
+RK_A4 = np.ascontiguousarray(_RK.A[RK_STAGES - 1, :RK_STAGES - 1], dtype=np.float64)
 
 
 @kernel_inline
@@ -98,20 +105,20 @@ def step(fns, run, method):
     nfev += field.evaluate_p(fns, run, t_new, ptr(ynew), fp_at(run, F_K, S * n), ptr(fv(run, F_GNEW)))
     for i in range(n):
         fnew[i] = K[S, i]
-    if method == DP5:
-        err = fv(run, F_ERR)
-        for i in range(n):
-            acc = 0.0
-            first = True
-            for j in range(S + 1):
-                e = DP_E[j]
-                if e != 0.0:
-                    if first:
-                        acc = e * K[j, i]
-                        first = False
-                    else:
-                        acc += e * K[j, i]
-            err[i] = h * acc
+    E = DP_E if method == DP5 else RK_E
+    err = fv(run, F_ERR)
+    for i in range(n):
+        acc = 0.0
+        first = True
+        for j in range(S + 1):
+            e = E[j]
+            if e != 0.0:
+                if first:
+                    acc = e * K[j, i]
+                    first = False
+                else:
+                    acc += e * K[j, i]
+        err[i] = h * acc
     return nfev
 
 
@@ -183,18 +190,44 @@ def dense(method, t0, t1, y0, y1, K, t, out):
 
 
 @kernel
-def dopri5_hlamb(h, y_old, y_new, f_new, K):
-    """``h*|f(y_new) - f(y6)| / |y_new - y6|`` of one accepted DOPRI5 step (Hairer-Norsett-
-    Wanner I, II.15: stages 6 and 7 are both at ``t + h``)."""
+def last_stage_hlamb(h, y_old, y_new, f_new, K, a_last):
+    """``h*|f(y_new) - f(Y_S)| / |y_new - Y_S|`` of one explicit step whose last stage
+    ``Y_S`` (row ``a_last`` of the tableau) is at ``t + h`` as the new point is: the step's
+    ``h*|lambda|`` for the dominant eigenvalue (Hairer-Norsett-Wanner I, II.15; Hairer-
+    Wanner II, IV.2)."""
+    S = a_last.shape[0]
     num = 0.0
     den = 0.0
     for i in range(y_old.shape[0]):
-        y6 = y_old[i] + h * (DP_A6[0] * K[0, i] + DP_A6[1] * K[1, i] + DP_A6[2] * K[2, i] + DP_A6[3] * K[3, i]
-                             + DP_A6[4] * K[4, i])
-        d = f_new[i] - K[5, i]
+        acc = 0.0
+        for j in range(S):
+            acc += a_last[j] * K[j, i]
+        ys = y_old[i] + h * acc
+        d = f_new[i] - K[S, i]
         num += d * d
-        e = y_new[i] - y6
+        e = y_new[i] - ys
         den += e * e
     if den <= 0.0 or not np.isfinite(num):
         return 0.0
     return h * np.sqrt(num / den)
+
+
+@kernel
+def dopri5_hlamb(h, y_old, y_new, f_new, K):
+    """:func:`last_stage_hlamb` of one accepted DOPRI5 step (stages 6 and 7 are both at
+    ``t + h``)."""
+    return last_stage_hlamb(h, y_old, y_new, f_new, K, DP_A6)
+
+
+@kernel
+def watch(run, h, y, y_new):
+    """RK4's error estimate of the trial step to ``T_NEW`` (``F_ERR``), watched: the
+    largest norm so far (1: the tolerance), where, and the step's ``h*|lambda|`` there
+    (``WATCH_*``, the driver's warning). It never changes the step."""
+    fa = run.fa
+    en = control.error_norm(fv(run, F_ERR), y, y_new, fa[RTOL], fa[ATOL])
+    if en > fa[WATCH_WORST]:
+        fa[WATCH_WORST] = en
+        fa[WATCH_T] = fa[T_NEW]
+        fa[WATCH_H] = h
+        fa[WATCH_HLAMB] = last_stage_hlamb(h, y, y_new, fv(run, F_FNEW), fm(run, F_K), RK_A4)

@@ -34,6 +34,9 @@ EXCURSION_SAMPLES = 7  # interior points of a step searched for a brief excursio
 # before the root) enters the new mode's side right there.
 EXCURSION_START = 1e-6
 EXCURSION_START_TOLS = 64.0
+#: After an event at the step start, a crossing whose value there is within this fraction
+#: of its value at the step end sits on its zero (the event's own): bracketed from samples.
+ON_ZERO_RATIO = 1e-6
 # Searching a time-only crossing's step for its first zero: each cell sampled at two
 # interior points at the golden fractions (never commensurate with a period); the quadratic
 # through three samples predicting the fourth tells whether g is resolved on the cell.

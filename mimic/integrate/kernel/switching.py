@@ -35,7 +35,7 @@ import math
 
 import numpy as np
 
-from mimic.integrate import events as ev, rules
+from mimic.integrate import rules
 from mimic.integrate.kernel import decide, field, roots  # noqa: F401 - decide: the rules compiled
 from mimic.integrate.kernel.access import fv, im, iv
 from mimic.integrate.kernel.jit import kernel, kernel_inline
@@ -325,7 +325,7 @@ def step_crossings(fns, run, t, t_new, just, js):
             dg1[j] = rules.estimated_slope(g0[j], g1[j], dg0[j], h)
         dg1_state = DG0_ESTIMATED
     if inside:
-        w_min = ev.TIME_SEARCH_MIN_TOLS * xtol
+        w_min = roots.TIME_SEARCH_MIN_TOLS * xtol
         for q in range(n_need):
             j = need[q]
             s = m[j]
@@ -380,7 +380,7 @@ def step_crossings(fns, run, t, t_new, just, js):
         t_left = t
         t_right = t_new
         agrees_at_start = mj != MODE_SLIDING and fa_ != 0.0 and not roots.disagrees(mj, fa_)
-        on_zero = just and abs(fa_) <= ev.ON_ZERO_RATIO * abs(fb_)
+        on_zero = just and abs(fa_) <= roots.ON_ZERO_RATIO * abs(fb_)
         if mj != MODE_SLIDING and (not agrees_at_start or on_zero):
             # Across at the start too (rule 3 of mimic.integrate.rules): the crossing fires
             # where it first leaves its side after having been on it inside the step, else
