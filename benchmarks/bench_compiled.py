@@ -21,8 +21,7 @@ ratios, and read the load average printed first).
 
 5. ``cost``: where the compiled engine's own costs go (issue 23's cost side): a warm
    process's load, phase by phase (numba's import, numba's target set-up, the kernel's
-   cache, the deck's functions, the first run), against the Python engine's first run in a
-   fresh process; one warm run of the polynomial deck, part by part (``Model.simulate``,
+   cache, the deck's functions, the first run) in fresh processes; one warm run of the polynomial deck, part by part (``Model.simulate``,
    the engine's driver, the kernel call), against the floor; with ``--cold``, the kernel's
    first compile in a fresh cache folder (about 2 minutes of CPU), its CPU and wall time
    and where LLVM's part of it goes.
@@ -88,13 +87,9 @@ def bench_poly(repeat, cfs=(0.0, 1.0)):
     print("1. The polynomial deck, KMC 10000 (warm; final-state errors scaled by atol + rtol|y|)")
     for cf in cfs:
         ref = reference_final(10000.0, cf)
-        # The compiled engine by name: engine="auto" runs this switched deck in the Python engine
-        # until the kernel follows the event rules (docs/architecture.md, "The compiled engine").
         model.simulate(KMC=10000.0, CF=cf, rtol=RTOL, atol=ATOL, engine="compiled")  # warm: compiled and loaded
         t_mimic, runs = median(lambda: model.simulate(KMC=10000.0, CF=cf, rtol=RTOL, atol=ATOL, engine="compiled"),
                                repeat)
-        t_python, _ = median(lambda: model.simulate(KMC=10000.0, CF=cf, rtol=RTOL, atol=ATOL, engine="scalar"),
-                             max(2, repeat // 5))
         run = runs[0]
         e_mimic = final_error([run[name][-1] for name in STATES], ref)  # the by-hand order of the states
         f = make_rhs(10000.0, CF=cf)
@@ -108,8 +103,6 @@ def bench_poly(repeat, cfs=(0.0, 1.0)):
         print(f"   CF={cf:g}: mimic {t_mimic * 1e3:7.3f} ms ({s['steps']} steps, {s['nfev']} f-evals, error {e_mimic:.2g}); "
               f"solve_ivp RK45 {t_ivp * 1e3:7.1f} ms ({sol.nfev} f-evals, error {e_ivp:.2g}); "
               f"numba floor {t_floor * 1e3:6.3f} ms ({out[3]} f-evals, error {e_floor:.2g})")
-        print(f"      Python engine (what engine='auto' runs today) {t_python * 1e3:7.1f} ms: compiled / Python "
-              f"{t_mimic / t_python:.4f}x")
         print(f"      mimic / solve_ivp  {verdict(t_mimic / t_ivp, 0.02)}")
         print(f"      mimic / floor      {verdict(t_mimic / t_floor, 3.0)}"
               f"{'' if e_mimic <= max(e_floor, 1.0) else '  (error larger than the floor: NOT met)'}")
@@ -138,7 +131,6 @@ def bench_first(repeat, baseline=None):
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
         deck = _fresh_deck(folder)
-        # In the compiled engine by name (mimic run takes the Python engine for this switched deck).
         code = ("import logging, sys, mimic; logging.basicConfig(level=logging.INFO, format='%(message)s')\n"
                 "mimic.load(sys.argv[1]).simulate(engine='compiled')\n")
         t = time.perf_counter()
@@ -281,18 +273,12 @@ def bench_cost(repeat, cold=False):
     print("5. The compiled engine's own costs")
     n = max(3, repeat // 3)
     phases = [_fresh_process(_WARM_PHASES, POLY, "compiled") for _ in range(n)]
-    python = [_fresh_process(_WARM_PHASES, POLY, "scalar") for _ in range(n)]
     print(f"   a warm process, the polynomial deck's first run (fresh processes, medians of {n}; seconds from start):")
     before = 0.0
     for k, (name, _) in enumerate(phases[0]):
         at = statistics.median(p[k][1] for p in phases)
         print(f"      {name:<30} {at - before:6.3f} s  (at {at:6.3f} s)")
         before = at
-    t_new = statistics.median(p[-1][1] for p in phases)
-    t_old = statistics.median(p[-1][1] for p in python)
-    t_deck = statistics.median(p[0][1] for p in python)
-    print(f"   the same in the Python engine: {t_old:.3f} s ({t_old - t_deck:.3f} s after the deck's load)")
-    print(f"      compiled / Python, whole process {verdict(t_new / t_old, 1.0)}")
 
     model = mimic.load(POLY)
     kw = dict(KMC=10000.0, CF=0.0, rtol=RTOL, atol=ATOL, engine="compiled")

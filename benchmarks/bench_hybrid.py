@@ -54,8 +54,8 @@ def delay_convergence():
 def nonfinite_check_cost(n_runs: int):
     print(f"NaN/Inf check of every variable at the output times: polynomial deck")
     model = mimic.load(ROOT / "decks" / "polynomial.deck")
-    for label, kw in (("4 PAR runs (scalar engine)", {}),
-                      (f"{n_runs}-run KMC sweep (batch engine)", dict(KMC=list(np.geomspace(2000, 50000, n_runs)), CF=0.05))):
+    for label, kw in (("4 PAR runs", {}),
+                      (f"{n_runs}-run KMC sweep", dict(KMC=list(np.geomspace(2000, 50000, n_runs)), CF=0.05))):
         model.simulate(**kw)
         total, runs = median_time(lambda: model.simulate(**kw))
         check, _ = median_time(lambda: model._stop_at_nonfinite(runs), repeat=5)
@@ -83,7 +83,7 @@ def bouncing_ball():
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--runs", type=int, default=64, help="runs of the batch sweep (default 64)")
+    parser.add_argument("--runs", type=int, default=64, help="runs of the sweep (default 64)")
     args = parser.parse_args()
     delay_convergence()
     nonfinite_check_cost(args.runs)

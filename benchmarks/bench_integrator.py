@@ -26,21 +26,21 @@ from mimic.integrate import integrate  # noqa: E402
 
 
 def hand_systems(batch: bool):
-    from systems import Coulomb, Harmonic
+    import kernel_systems as ks
 
-    w, run = best_of(3, lambda: integrate(Harmonic(), [1.0], t_end=20 * math.pi, dt_out=0.1)[0])
-    err = np.abs(run.y - Harmonic.exact(run.t, 1.0)).max()
+    w, run = best_of(3, lambda: integrate(ks.harmonic(), [1.0], t_end=20 * math.pi, dt_out=0.1)[0])
+    err = np.abs(run.y - ks.harmonic_exact(run.t, 1.0)).max()
     print(f"harmonic, 10 periods, rtol 1e-6: {w * 1e3:.1f} ms, {run.stats['steps']} steps, "
           f"{run.stats['nfev']} evaluations, max error {err:.2e}")
     p = [1.0, 1.0, 0.1, 1.0]
-    w, run = best_of(3, lambda: integrate(Coulomb(), p, t_end=20.0, dt_out=0.1)[0])
+    w, run = best_of(3, lambda: integrate(ks.coulomb(), p, t_end=20.0, dt_out=0.1)[0])
     print(f"Coulomb friction oscillator (sticks at t = 5 pi): {w * 1e3:.1f} ms, {run.stats['steps']} steps, "
           f"{run.stats['events']} events, sliding {run.stats['sliding_time']:.4f} s, x_stop {run.y[0, -1]:.2e}")
     if not batch:
         return
     R = 1000
     ps = [1.0, 1.0, np.linspace(0.05, 0.2, R), 1.0]
-    w, runs = best_of(1, lambda: integrate(Coulomb(), ps, t_end=20.0, dt_out=0.1))
+    w, runs = best_of(1, lambda: integrate(ks.coulomb(), ps, t_end=20.0, dt_out=0.1))
     print(f"Coulomb batch of {R} (F 0.05-0.2): {w:.2f} s, {sum(r.stats['events'] for r in runs)} events, "
           f"all ok: {all(r.ok for r in runs)}")
 
@@ -146,9 +146,9 @@ def polynomial(n_runs: int, batch: bool):
           f"ratio {w0 / wn:.2f}")
     if batch:
         pb = params(deck, system, KMC=np.geomspace(2000.0, 50000.0, n_runs), CF=0.05)
-        from mimic.integrate import driver
+        from mimic.integrate.engine import threads_for
 
-        def cpu_now():  # this process and its forked batch parts (reaped ones)
+        def cpu_now():  # this process (the batch's threads)
             t = os.times()
             return t.user + t.system + t.children_user + t.children_system
 
@@ -156,9 +156,9 @@ def polynomial(n_runs: int, batch: bool):
         wb, runs = best_of(1, lambda: integrate(system, pb, rtol=1e-6, atol=1e-9, **kw))
         cpu = cpu_now() - c0
         steps = [r.stats["steps"] for r in runs]
-        n_proc = driver._processes(n_runs, None)
+        n_threads = threads_for(n_runs)
         print(f"polynomial batch of {n_runs} runs (KMC 2000-50000 log, CF=0.05): {wb:.2f} s wall, {cpu:.2f} s CPU "
-              f"in {n_proc} process{'es' if n_proc > 1 else ''} (target <= 5 s wall), "
+              f"on {n_threads} thread{'s' if n_threads > 1 else ''} (target <= 5 s wall), "
               f"steps {min(steps)}-{max(steps)}, {sum(r.stats['events'] for r in runs)} events, "
               f"{sum(r.stats['sliding_time'] > 0 for r in runs)} runs stuck at some time, "
               f"all ok: {all(r.ok for r in runs)}")

@@ -341,8 +341,8 @@ class Model:
         DTMAX; never DT); ``dt`` overrides the output interval;
         ``times`` asks for output exactly at those times instead of every DT.
         ``max_steps`` caps each run's steps (a run that needs more fails, its output kept).
-        ``engine``: ``"auto"`` (the compiled engine, :mod:`mimic.integrate.engine`), or the
-        Python engines it replaces, ``"batch"`` and ``"scalar"``, while they remain.
+        ``engine``: ``"auto"`` or ``"compiled"``, the compiled engine (:mod:`mimic.integrate.engine`),
+        the only one (a name of the removed Python engines is a usage error).
         ``until`` ends the runs at that time when it comes before the FIN time (a fit on the
         first part of a record). Every setting is checked once, in one record (:class:`mimic.integrate.settings.Settings`).
         ``strict``: a run with a warning (``Run.warnings``: a fixed step past its tolerance)

@@ -150,9 +150,9 @@ def normalise(text: str) -> str:
 
 
 #: The engine's notices on stderr (logger ``mimic.compile``): a deck compiled on its first run
-#: (whether it prints depends on the machine's cache) and a deck the Python engine runs.
-#: They are not a command's output: a document need not show them.
-ENGINE_NOTICE = re.compile(r"^(mimic \w+: )?(compiling \(once\)|compiled the engine|the Python engine runs) ")
+#: (whether it prints depends on the machine's cache). They are not a command's output: a
+#: document need not show them.
+ENGINE_NOTICE = re.compile(r"^(mimic \w+: )?(compiling \(once\)|compiled the engine) ")
 
 
 def matches(expected, actual) -> bool:

@@ -49,8 +49,7 @@ FLOATING_POINT_WARNINGS = r"(overflow|invalid value|divide by zero|underflow) en
 
 class _CompileNotices:
     """The engine's notices (logger ``mimic.compile``: a deck or the engine being compiled,
-    once; a deck the Python engine runs) on stderr, as ``mimic COMMAND: compiling (once)
-    ...``; none under ``--quiet`` (the run's JSON still says which engine ran)."""
+    once) on stderr, as ``mimic COMMAND: compiling (once) ...``; none under ``--quiet``."""
 
     def __init__(self, command: str, quiet: bool = False):
         import logging

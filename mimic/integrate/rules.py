@@ -1,16 +1,16 @@
-"""The event rules, written once: small pure functions that every engine follows.
+"""The event rules, written once: small pure functions the engine follows.
 
-Every engine of :mod:`mimic.integrate` decides events by these functions; the engines only
-gather the numbers (one run on floats, many runs on arrays) and act on the answers. The
-float versions are plain functions of floats and ints (no None, no strings, no
-callables: "none" is NaN, a relation is an ``OP_*`` code), so that the compiled engine
-compiles these very functions with numba (:mod:`mimic.integrate.kernel.decide`) and the
-Python engine calls them as they are: one rule, in one place. Where the batch engine
-needs one, an array version ``*_batch`` is held to the float one by
-``tests/integrate/test_rules.py``.
+The engine (:mod:`mimic.integrate.kernel`) decides events by these functions; it only
+gathers the numbers and acts on the answers. They are plain functions of floats and ints
+(no None, no strings, no callables: "none" is NaN, a relation is an ``OP_*`` code), so that
+the kernel compiles these very functions with numba (:mod:`mimic.integrate.kernel.decide`),
+and under ``NUMBA_DISABLE_JIT=1`` calls them as they are: one rule, in one place, tested on
+its own in ``tests/integrate/test_rules.py``. :func:`search_dip` is the rule of a dip's
+search written as one function; the kernel runs it as the steps :func:`dip_start`,
+:func:`dip_point`, :func:`dip_narrow` (the same arithmetic, no callable).
 
 Terms. During a step every crossing ``g_j`` holds a **mode** ``m_j``: -1 or +1 (the side
-it is on), 0 (exactly on the surface) or 2 (sliding, :mod:`mimic.integrate.sliding`).
+it is on), 0 (exactly on the surface) or 2 (sliding: Filippov's convex combination of the two sides).
 For a crossing held at -1 or +1, ``u = m * g`` is its value *seen from its mode*:
 ``u >= 0`` agrees with the mode, ``u < 0`` is across. ``du`` is the time derivative of
 ``u`` along the solution.
@@ -119,35 +119,6 @@ def hermite_minimum(u0: float, u1: float, du0: float, du1: float, h: float):
     return theta, value
 
 
-def hermite_minimum_batch(u0, u1, du0, du1, h):
-    """:func:`hermite_minimum` over arrays: ``(theta, value)``, NaN where there is no
-    minimum inside."""
-    u0, u1, du0, du1, h = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in (u0, u1, du0, du1, h)))
-    a, b = h * du0, h * du1
-    A = 6.0 * (u0 - u1) + 3.0 * (a + b)
-    B = -6.0 * (u0 - u1) - 4.0 * a - 2.0 * b
-    C = a
-    with np.errstate(all="ignore"):
-        linear = np.abs(A) <= 1e-12 * (np.abs(B) + np.abs(C))
-        th_lin = np.where(linear & (B > 0.0), -C / np.where(B != 0.0, B, 1.0), np.nan)
-        disc = B * B - 4.0 * A * C
-        root = np.sqrt(np.maximum(disc, 0.0))
-        q = -0.5 * (B + np.where(B >= 0.0, root, -root))
-        r1 = np.where(q != 0.0, q / np.where(linear, 1.0, A), 0.0)
-        r2 = np.where(q != 0.0, C / np.where(q != 0.0, q, 1.0), np.nan)
-        pick1 = 2.0 * A * r1 + B > 0.0
-        pick2 = 2.0 * A * r2 + B > 0.0
-        th_q = np.where(pick1, r1, np.where(pick2, r2, np.nan))
-        th_q = np.where(disc >= 0.0, th_q, np.nan)
-        theta = np.where(linear, th_lin, th_q)
-        inside = (theta > 0.0) & (theta < 1.0)
-        theta = np.where(inside, theta, np.nan)
-        t2 = theta * theta
-        t3 = t2 * theta
-        value = u0 * (2 * t3 - 3 * t2 + 1) + u1 * (3 * t2 - 2 * t3) + a * (t3 - 2 * t2 + theta) + b * (t3 - t2)
-    return theta, value
-
-
 #: A crossing whose slopes at the step's ends cannot take it this fraction of the way to
 #: zero within the step is not suspect (:func:`far_from_zero`).
 FAR_FRACTION = 0.25
@@ -228,27 +199,12 @@ def suspect(u0: float, u1: float, du0: float, du1: float, h: float) -> bool:
     return low == low and low < TANGENT_MARGIN * (u0 if u0 < u1 else u1)
 
 
-def suspect_batch(u0, u1, du0, du1, h):
-    """:func:`suspect` over arrays."""
-    _, value = hermite_minimum_batch(u0, u1, du0, du1, h)
-    with np.errstate(all="ignore"):
-        model = value < SUSPECT_RATIO * (np.minimum(u0, u1) - value)
-        bracketing = (du0 < 0.0) & (du1 > 0.0)
-        x = (u1 - u0 - du1 * h) / np.where(bracketing, du0 - du1, -1.0)
-        low = u0 + du0 * x
-    return model | (bracketing & (low < TANGENT_MARGIN * np.minimum(u0, u1)))
-
-
 def derivative_step(t: float, h: float) -> float:
     """The time step (s) of the difference that gives a crossing's derivative at ``t`` in a
     step of length ``h``: :data:`DERIVATIVE_STEP` of the step, at least
     :data:`DERIVATIVE_MIN_ULPS` units in the last place of ``t``."""
     a = abs(t) + abs(h)
     return max(DERIVATIVE_STEP * abs(h), DERIVATIVE_MIN_ULPS * (math.nextafter(a, math.inf) - a))  # (ulp(a))
-
-
-def derivative_step_batch(t, h):
-    return np.maximum(DERIVATIVE_STEP * np.abs(h), DERIVATIVE_MIN_ULPS * np.spacing(np.abs(t) + np.abs(h)))
 
 
 def resolvable(t0: float, t1: float) -> bool:
@@ -374,61 +330,6 @@ def hermite_value(u0: float, u1: float, du0: float, du1: float, h: float, theta:
     t2 = theta * theta
     t3 = t2 * theta
     return u0 * (2 * t3 - 3 * t2 + 1) + u1 * (3 * t2 - 2 * t3) + a * (t3 - 2 * t2 + theta) + b * (t3 - t2)
-
-
-def search_dip_batch(u_at, t0, t1, u0, u1, du0, du1, w_min):
-    """:func:`search_dip` over arrays of (run, crossing) pairs: ``u_at(t (P,)) -> u (P,)``
-    evaluates each pair at its own time. Returns ``(found (P,), ta, ua, tb, ub, n_points)``
-    (``n_points`` evaluations of ``u_at``, each over all pairs)."""
-    a, ua, da = (np.array(v, dtype=float) for v in (t0, u0, du0))
-    b, ub, db = (np.array(v, dtype=float) for v in (t1, u1, du1))
-    w_min = np.broadcast_to(np.asarray(w_min, dtype=float), a.shape)
-    eps = derivative_step_batch(b, b - a)
-    P = a.shape[0]
-    found = np.zeros(P, dtype=bool)
-    live = np.ones(P, dtype=bool)
-    trusted = np.ones(P, dtype=bool)
-    ta, fa, tb, fb = np.zeros(P), np.zeros(P), np.zeros(P), np.zeros(P)
-    n = 0
-    for _ in range(SEARCH_POINTS):
-        w = b - a
-        live &= w > w_min
-        theta, _ = hermite_minimum_batch(ua, ub, da, db, w)
-        with np.errstate(all="ignore"):
-            bracketing = (da < 0.0) & (db > 0.0)
-            x = (ub - ua - db * w) / np.where(bracketing, da - db, -1.0)
-            theta_t, low = x / np.where(w > 0, w, 1.0), ua + da * x
-        tangent = ~trusted | np.isnan(theta)
-        live &= ~(tangent & ~bracketing & np.isnan(theta))
-        live &= ~(tangent & bracketing & (low >= TANGENT_MARGIN * np.minimum(ua, ub)))
-        theta = np.where(tangent & bracketing, theta_t, theta)
-        if not live.any():
-            break
-        theta = np.clip(np.where(live & ~np.isnan(theta), theta, 0.5), SEARCH_THETA_MIN, 1.0 - SEARCH_THETA_MIN)
-        predicted = hermite_value(ua, ub, da, db, w, theta)
-        tm = a + theta * w
-        um = np.asarray(u_at(tm), dtype=float)
-        n += 1
-        hit = live & (um < 0.0)
-        if hit.any():
-            found |= hit
-            ta, fa = np.where(hit, a, ta), np.where(hit, ua, fa)
-            tb, fb = np.where(hit, tm, tb), np.where(hit, um, fb)
-            live &= ~hit
-            if not live.any():
-                break
-        with np.errstate(all="ignore"):
-            dm = (um - np.asarray(u_at(tm - eps), dtype=float)) / eps
-        n += 1
-        misfit = np.abs(um - predicted)
-        good = misfit <= SEARCH_TRUST * um
-        live &= ~(trusted & good & (np.abs(dm) * w <= um))
-        trusted = good
-        right = live & (dm < 0.0)
-        left = live & ~right
-        a, ua, da = np.where(right, tm, a), np.where(right, um, ua), np.where(right, dm, da)
-        b, ub, db = np.where(left, tm, b), np.where(left, um, ub), np.where(left, dm, db)
-    return found, ta, fa, tb, fb, n
 
 
 # ----------------------------------------------------------------------------- event time and sides

@@ -497,7 +497,7 @@ def _floats(values) -> list:
 def sliding_intervals(run) -> list[list[float]]:
     """[[t0, t1], ...] where a switch slid (Filippov): from its events (mode 2 in, mode 2 out),
     else from the modes at the output times."""
-    from mimic.integrate.sliding import MODE_SLIDING
+    from mimic.integrate.kernel.layout import MODE_SLIDING
 
     end = float(run.t[-1]) if len(run.t) else 0.0
     open_at: dict[int, float] = {}

@@ -40,13 +40,12 @@ def test_kepler_solved_at_every_evaluation_scalar_and_batch():
     assert np.max(np.abs(out["EA"] - reference)) < 1e-12
 
 
-@pytest.mark.parametrize("engine", ["scalar", "batch"])
-def test_the_kepler_deck_runs_with_errors_below_1e_8_against_brentq(engine):
+def test_the_kepler_deck_runs_with_errors_below_1e_8_against_brentq():
     model = mimic.load(KEPLER)
     system = model.system
     eccs = np.array([0.2, 0.6, 0.95])
     p = [1.0, eccs]
-    results = integrate(system, p, t_end=2 * math.pi, dt_out=0.05, rtol=1e-9, atol=1e-12, engine=engine)
+    results = integrate(system, p, t_end=2 * math.pi, dt_out=0.05, rtol=1e-9, atol=1e-12)
     for ecc, res in zip(eccs, results):
         assert res.status == "ok", res.message
         out = system.outputs(res.t, res.y, [1.0, float(ecc)], res.m, res.lam, res.context)

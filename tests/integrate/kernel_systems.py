@@ -350,3 +350,18 @@ def excursion_exact(t):
     t1 = (3 - math.sqrt(5)) / 2
     return np.where(t < t1, -1 + 3 * t - t * t,
                     np.where(t < 1 - t1, (t - t1) * (1 - t - t1), np.where(t < 1.5, 0.0, -(t - 1.5) ** 2)))
+
+
+# ----------------------------------------------------------------------------- a kink in time
+
+
+@deck_function(RHS)
+def kink_rhs(t, y, p, m, lam, hist, hi, dy, g):
+    dy[0] = t - p[0] if t > p[0] else 0.0
+    return 0
+
+
+def kink():
+    """y' = max(0, T - TK), y(0) = 0: a kink of the field in time and no crossing;
+    y(t) = max(0, t - TK)**2 / 2. p = [TK]."""
+    return HandSystem(1, Kernel(kink_rhs), (0.0,), ("TK",))

@@ -87,16 +87,16 @@ def test_the_delayed_value_is_the_left_limit_at_the_jump_and_x_after_it():
     assert run["XD"][2] == pytest.approx(exact([0.25])[0], abs=1e-9)
 
 
-def test_the_batch_engine_gives_the_delay_the_same_accuracy():
+def test_a_batch_of_tolerances_gives_each_run_the_delays_accuracy():
     model = mimic.loads(DDE.format(x0=2.0), path="dde.deck")
     exact = method_of_steps(-2.0, 0.5, 2.0, 1.0, 3.0)
     rtol = np.array([1e-6, 1e-8, 1e-10])
-    batch = integrate(model.system, [], t_end=np.full(3, 3.0), dt_out=0.03, rtol=rtol, atol=1e-14, engine="batch")
-    scalar = integrate(model.system, [], t_end=np.full(3, 3.0), dt_out=0.03, rtol=rtol, atol=1e-14, engine="scalar")
-    for b, s, tol in zip(batch, scalar, rtol):
-        assert b.ok and b.stats["steps"] == s.stats["steps"]
+    batch = integrate(model.system, [], t_end=np.full(3, 3.0), dt_out=0.03, rtol=rtol, atol=1e-14)
+    for b, tol in zip(batch, rtol):
+        alone = integrate(model.system, [], t_end=3.0, dt_out=0.03, rtol=tol, atol=1e-14)[0]
+        assert b.ok and b.stats["steps"] == alone.stats["steps"]
         assert np.abs(b.y[0] - exact(b.t)).max() < 20 * tol
-        np.testing.assert_allclose(b.y, s.y, rtol=1e-9, atol=1e-12)
+        np.testing.assert_array_equal(b.y, alone.y)
 
 
 PENDULUM = """/ a pendulum{title}
@@ -161,9 +161,8 @@ def _reset_delay_exact(tau: float, t: float) -> float:
     return x(t)
 
 
-@pytest.mark.parametrize("engine", ["scalar", "batch", "compiled"])
 @pytest.mark.parametrize("tau, t_end", [(1.0, 1.8), (0.7, 1.4), (0.55, 1.3)])
-def test_a_reset_makes_breaking_points_one_delay_later_and_the_steps_land_on_them(tau, t_end, engine):
+def test_a_reset_makes_breaking_points_one_delay_later_and_the_steps_land_on_them(tau, t_end):
     # Issue 21: X = INT(-D, 1.0), D = DLY(X, 1.0, 1.0), WHEN(X .LT. 0.5) X = 2.0: X(1.8) = 0.57.
     # The reset at T = 0.5 makes D jump at 0.5 + TAU; that time, rounded, must read the jump's
     # left limit for the step ending there and its right limit for the step after it.
@@ -171,16 +170,15 @@ def test_a_reset_makes_breaking_points_one_delay_later_and_the_steps_land_on_the
             f"OUT(X, D)\nEND\n")
     exact = _reset_delay_exact(tau, t_end)
     for rtol in (1e-6, 1e-9):
-        run = mimic.loads(deck).simulate(rtol=rtol, engine=engine)[0]
+        run = mimic.loads(deck).simulate(rtol=rtol)[0]
         assert run.ok
         assert abs(run["X"][-1] - exact) < 20 * rtol * abs(exact)
         assert len([e for e in run.events if e[3] == -1]) == 1
 
 
-@pytest.mark.parametrize("engine", ["scalar", "batch", "compiled"])
-def test_a_delay_far_below_the_run_fails_at_once_saying_so_instead_of_crawling(engine):
+def test_a_delay_far_below_the_run_fails_at_once_saying_so_instead_of_crawling():
     # DLY(Y, 1E-12) bounds every step to 1e-12 s: 1e12 steps to T = 1, far past the limit.
-    run = mimic.loads("Y = INT(-Y, 1.0)\nZ = DLY(Y, 1.0E-12)\nFIN(T, 1.0)\nOUT(Y, Z)\nEND\n").simulate(engine=engine)[0]
+    run = mimic.loads("Y = INT(-Y, 1.0)\nZ = DLY(Y, 1.0E-12)\nFIN(T, 1.0)\nOUT(Y, Z)\nEND\n").simulate()[0]
     assert not run.ok
     assert run.message.startswith("the smallest DLY delay, 1e-12 s, bounds every step")
     assert "1e+12 steps" in run.message and "--max-steps" in run.message

@@ -1,5 +1,5 @@
 """Property test of the event rules (issue 21): random decks, through the whole pipeline
-(deck text, parse, sort, compile, either engine), whose every count and integral is known
+(deck text, parse, sort, compile, the compiled engine), whose every count and integral is known
 in closed form.
 
 Each deck text holds an oscillator X = A SIN(W T + PHI) and a ramp XR = XR0 + VR T, with
@@ -14,10 +14,8 @@ Each deck text holds an oscillator X = A SIN(W T + PHI) and a ramp XR = XR0 + VR
 The bands are as narrow as 1e-3 of the step the error control takes on the oscillator
 (measured once per tolerance), so most of them begin and end inside one step. Each PAR set
 is an independent instance (the runs of a deck never share a decision), batched in one
-simulate call, in the compiled engine and in the scalar or the batch engine, at three
-tolerances. Counts must be
-exact; integrals within a bound proportional to the tolerance. The test is engine-agnostic:
-it drives only ``mimic.loads(...).simulate(engine=...)``.
+simulate call, at three tolerances (512 instances). Counts must be exact; integrals within a
+bound proportional to the tolerance. The test drives only ``mimic.loads(...).simulate()``.
 """
 
 from __future__ import annotations
@@ -196,14 +194,11 @@ def _with_data(text: str, instances) -> str:
     return text + "\n".join(rows) + "\n"
 
 
-@pytest.mark.parametrize("engine_kind", ["python", "compiled"])
 @pytest.mark.parametrize("seed", range(N_TEXTS))
-def test_random_event_decks_count_every_crossing_and_integrate_every_window_as_the_closed_form(seed, engine_kind):
-    # Every instance in the compiled engine, and in one of the Python engines (batch or scalar).
+def test_random_event_decks_count_every_crossing_and_integrate_every_window_as_the_closed_form(seed):
     rtol = TOLERANCES[seed % len(TOLERANCES)]
-    engine = "compiled" if engine_kind == "compiled" else "batch" if (seed // len(TOLERANCES)) % 3 == 0 else "scalar"
     instances = _instances(seed, rtol)
-    runs = mimic.loads(_with_data(deck_text(), instances), path=f"events-{seed}.deck").simulate(engine=engine)
+    runs = mimic.loads(_with_data(deck_text(), instances), path=f"events-{seed}.deck").simulate()
     assert len(runs) == SETS
     for run, (values, expect, h) in zip(runs, instances):
         assert run.ok, run.message
@@ -240,24 +235,21 @@ def test_the_property_decks_hold_windows_shorter_than_a_thousandth_of_the_step_a
 
 # ----------------------------------------------------------------------------- issue 21's cases
 
-ENGINES = ["scalar", "batch", "compiled"]
 OSCILLATOR = "X = INT(V, 0.0)\nV = INT(-X, 1.0)\n"
 
 
-@pytest.mark.parametrize("engine", ENGINES)
-def test_a_when_counter_counts_each_rising_crossing_once(engine):
+def test_a_when_counter_counts_each_rising_crossing_once():
     # X = SIN(T) rises through 0.5 four times on [0, 20]: C = 4 (it was 8).
     run = mimic.loads(OSCILLATOR + "C = INT(0.0, 0.0)\nWHEN(X .GT. 0.5) C = C + 1.0\nFIN(T, 20.0)\nEND\n") \
-        .simulate(engine=engine)[0]
+        .simulate()[0]
     assert run.ok and run["C"][-1] == 4
     assert len(run.events) == 7  # four rising, three falling: each crossing once in run.events
 
 
-@pytest.mark.parametrize("engine", ENGINES)
-def test_a_kick_at_a_crossing_is_applied_once(engine):
+def test_a_kick_at_a_crossing_is_applied_once():
     deck = "X = INT(V, 0.0)\nV = INT(-X, 1.0)\nK = INT(0.0, 0.0)\nWHEN(X .GT. 0.5) V = V + 0.1, K = K + 1.0\n" \
            "FIN(T, 3.0)\nEND\n"
-    run = mimic.loads(deck).simulate(engine=engine, times=[3.0])[0]
+    run = mimic.loads(deck).simulate(times=[3.0])[0]
     assert run["K"][-1] == 1
     # The closed form: sin t until t1 = pi/6, then amplitude and phase from (0.5, cos t1 + 0.1).
     t1 = math.pi / 6
@@ -266,23 +258,21 @@ def test_a_kick_at_a_crossing_is_applied_once(engine):
     assert run["X"][-1] == pytest.approx(x3, abs=1e-5)
 
 
-@pytest.mark.parametrize("engine", ENGINES)
 @pytest.mark.parametrize("x", ["X = T", "X = INT(1.0, 0.0)"])
-def test_a_window_inside_one_step_is_integrated(x, engine):
+def test_a_window_inside_one_step_is_integrated(x):
     # S = FSW((X-0.5)*(X-0.6), 0, 0, 1) is 0 on (0.5, 0.6): Y(1) = 0.9 (was 1.0, 0 events).
     run = mimic.loads(f"{x}\nS = FSW((X-0.5)*(X-0.6), 0.0, 0.0, 1.0)\nY = INT(S, 0.0)\nFIN(T, 1.0)\nEND\n") \
-        .simulate(engine=engine)[0]
+        .simulate()[0]
     assert run.ok and run["Y"][-1] == pytest.approx(0.9, abs=1e-9)
     assert len(run.events) == 2
 
 
-@pytest.mark.parametrize("engine", ENGINES)
-def test_three_short_peaks_are_counted_and_integrated(engine):
+def test_three_short_peaks_are_counted_and_integrated():
     # X = SIN(T) above 0.999 for 0.0894 s, three times on [0, 20]: a WHEN counts 3 (was 2)
     # and the integral of FSW(X - 0.999, 0, 0, 1) is 3 * 2 acos(0.999) = 0.268 (was 0).
     deck = OSCILLATOR + ("C = INT(0.0, 0.0)\nWHEN(X .GT. 0.999) C = C + 1.0\n"
                          "Y = INT(FSW(X-0.999, 0.0, 0.0, 1.0), 0.0)\nFIN(T, 20.0)\nEND\n")
     for rtol in (1e-6, 1e-9):
-        run = mimic.loads(deck).simulate(engine=engine, rtol=rtol)[0]
+        run = mimic.loads(deck).simulate(rtol=rtol)[0]
         assert run["C"][-1] == 3
         assert run["Y"][-1] == pytest.approx(6 * math.acos(0.999), abs=2e3 * rtol)

@@ -1,5 +1,5 @@
 """A WHEN event whose condition jumps across zero -- it reads a switch's output, a STEP,
-another event's reset or a delayed value -- fires at the jump, in both engines, against
+another event's reset or a delayed value -- fires at the jump, against
 closed forms; a cascade that never ends stops the run."""
 
 from __future__ import annotations
@@ -22,11 +22,11 @@ def _final(model, runs, name: str) -> np.ndarray:
     return np.array([run.y[i, -1] for run in runs])
 
 
-def _both_engines(model, values, t_end: float):
+def _batch_and_alone(model, values, t_end: float):
     """The batch of all ``values`` of the deck's one parameter, and each run alone."""
     s = model.system
-    batch = integrate(s, [values], t_end=t_end, dt_out=t_end / 4, engine="batch", **TOL)
-    alone = [integrate(s, [v], t_end=t_end, dt_out=t_end / 4, engine="scalar", **TOL)[0] for v in values]
+    batch = integrate(s, [values], t_end=t_end, dt_out=t_end / 4, **TOL)
+    alone = [integrate(s, [v], t_end=t_end, dt_out=t_end / 4, **TOL)[0] for v in values]
     return batch, alone
 
 
@@ -56,12 +56,12 @@ def test_a_relay_output_switching_across_the_condition_fires_the_event_at_each_r
 def test_the_batch_fires_the_jumped_event_in_every_run_as_each_run_alone():
     model = _model(RELAY)
     xt = np.linspace(-0.9, 0.9, 32)
-    batch, alone = _both_engines(model, xt, 8.0)
+    batch, alone = _batch_and_alone(model, xt, 8.0)
     assert all(r.ok for r in batch + alone)
     # Rises through XT at ASIN(XT) + 2 pi k > 0 (a negative XT starts above: its first rise is at k = 1).
     np.testing.assert_array_equal(_final(model, batch, "N"), np.where(xt > 0, 2.0, 1.0))
     np.testing.assert_allclose(_final(model, batch, "Z"), 2 * np.pi + np.arcsin(xt), atol=1e-8)
-    np.testing.assert_allclose(_final(model, batch, "Z"), _final(model, alone, "Z"), atol=1e-9)
+    np.testing.assert_array_equal(_final(model, batch, "Z"), _final(model, alone, "Z"))  # each run its own steps
 
 
 OR_TIME = """
@@ -77,12 +77,11 @@ END
 """
 
 
-@pytest.mark.parametrize("engine", ["scalar", "batch", "compiled"])
-def test_a_condition_on_time_ored_with_a_switch_fires_once_at_whichever_comes_first(engine):
+def test_a_condition_on_time_ored_with_a_switch_fires_once_at_whichever_comes_first():
     # X = T: the relation T .GE. 0.5 (scheduled) or X .GE. XR (located) first makes C jump to 1.
     model = _model(OR_TIME)
-    xr = np.linspace(0.05, 0.95, 32 if engine == "batch" else 4)
-    runs = integrate(model.system, [xr], t_end=1.0, dt_out=0.25, engine=engine, **TOL)
+    xr = np.linspace(0.05, 0.95, 32)
+    runs = integrate(model.system, [xr], t_end=1.0, dt_out=0.25, **TOL)
     assert all(r.ok for r in runs)
     np.testing.assert_array_equal(_final(model, runs, "N"), 1.0)
     np.testing.assert_allclose(_final(model, runs, "Z"), np.minimum(xr, 0.5), atol=1e-9)
@@ -99,11 +98,10 @@ END
 """
 
 
-@pytest.mark.parametrize("engine", ["scalar", "batch", "compiled"])
-def test_an_event_reading_a_step_resets_at_the_step_time(engine):
+def test_an_event_reading_a_step_resets_at_the_step_time():
     model = _model(STEP_READ)
-    ts = np.linspace(0.05, 0.95, 32 if engine == "batch" else 3)
-    runs = integrate(model.system, [ts], t_end=1.0, dt_out=0.25, engine=engine, **TOL)
+    ts = np.linspace(0.05, 0.95, 32)
+    runs = integrate(model.system, [ts], t_end=1.0, dt_out=0.25, **TOL)
     np.testing.assert_allclose(_final(model, runs, "Y"), 1.0 - ts, atol=1e-9)
 
 
@@ -129,11 +127,10 @@ END
 """
 
 
-@pytest.mark.parametrize("engine", ["scalar", "batch", "compiled"])
-def test_a_reset_that_moves_another_events_condition_fires_that_event_at_the_same_instant(engine):
+def test_a_reset_that_moves_another_events_condition_fires_that_event_at_the_same_instant():
     model = _model(CHAIN)
-    xk = np.linspace(0.1, 0.9, 32 if engine == "batch" else 3)
-    runs = integrate(model.system, [xk], t_end=1.0, dt_out=0.25, engine=engine, **TOL)
+    xk = np.linspace(0.1, 0.9, 32)
+    runs = integrate(model.system, [xk], t_end=1.0, dt_out=0.25, **TOL)
     np.testing.assert_array_equal(_final(model, runs, "N"), 1.0)
     np.testing.assert_allclose(_final(model, runs, "Z"), xk, atol=1e-9)
     when = [i.index for i in model.system.crossing_info if i.function == "WHEN"]
@@ -154,10 +151,9 @@ END
 """
 
 
-@pytest.mark.parametrize("engine", ["scalar", "batch", "compiled"])
-def test_an_event_reading_a_delayed_switch_fires_at_the_delays_breaking_point(engine):
+def test_an_event_reading_a_delayed_switch_fires_at_the_delays_breaking_point():
     model = _model(DELAYED)
-    runs = integrate(model.system, [], t_end=1.0, dt_out=0.25, engine=engine, **TOL)
+    runs = integrate(model.system, [], t_end=1.0, dt_out=0.25, **TOL)
     assert runs[0].ok
     assert _final(model, runs, "Z")[0] == pytest.approx(0.55, abs=1e-9)
 
@@ -173,11 +169,10 @@ END
 """
 
 
-@pytest.mark.parametrize("engine", ["scalar", "batch", "compiled"])
-def test_resets_that_trigger_each_other_without_end_stop_the_run_naming_the_event_and_time(engine):
+def test_resets_that_trigger_each_other_without_end_stop_the_run_naming_the_event_and_time():
     model = _model(ENDLESS)
-    n = 32 if engine == "batch" else 1
-    runs = integrate(model.system, [], t_end=np.ones(n), dt_out=0.25, engine=engine, **TOL)
+    n = 32
+    runs = integrate(model.system, [], t_end=np.ones(n), dt_out=0.25, **TOL)
     for run in runs:
         assert not run.ok
         assert run.message.startswith("Zeno behaviour: the event line 5: WHEN(K .GT. 0.5) K = 0.0 fired")
@@ -185,11 +180,10 @@ def test_resets_that_trigger_each_other_without_end_stop_the_run_naming_the_even
         assert run.t[-1] <= 0.5 + 1e-9
 
 
-@pytest.mark.parametrize("engine", ["scalar", "batch", "compiled"])
-def test_a_fin_on_a_state_that_a_jumped_event_resets_ends_the_run_at_the_jump(engine):
+def test_a_fin_on_a_state_that_a_jumped_event_resets_ends_the_run_at_the_jump():
     model = _model(CHAIN.replace("FIN(T, 1.0)", "FIN(N, 0.5)\nFIN(T, 1.0)"))
-    xk = np.linspace(0.1, 0.9, 32 if engine == "batch" else 2)
-    runs = integrate(model.system, [xk], t_end=1.0, dt_out=0.25, engine=engine, **TOL)
+    xk = np.linspace(0.1, 0.9, 32)
+    runs = integrate(model.system, [xk], t_end=1.0, dt_out=0.25, **TOL)
     for run, x in zip(runs, xk):
         assert run.ok and run.message.startswith("FIN reached: line 9: FIN(N, 0.5)")
         assert run.t[-1] == pytest.approx(x, abs=1e-9)
@@ -208,10 +202,9 @@ END
 """
 
 
-@pytest.mark.parametrize("engine", ["scalar", "batch", "compiled"])
-def test_a_relation_on_zero_at_the_start_fires_as_it_leaves_zero_to_its_true_side(engine):
+def test_a_relation_on_zero_at_the_start_fires_as_it_leaves_zero_to_its_true_side():
     # X = A*T**2/2 sits on 0 at T = 0 (X' = 0 there) and is positive at once for A > 0 only.
     model = _model(FROM_ZERO)
-    a = np.linspace(-1.0, 1.0, 32 if engine == "batch" else 2)
-    runs = integrate(model.system, [a], t_end=1.0, dt_out=0.25, engine=engine, **TOL)
+    a = np.linspace(-1.0, 1.0, 32)
+    runs = integrate(model.system, [a], t_end=1.0, dt_out=0.25, **TOL)
     np.testing.assert_array_equal(_final(model, runs, "N"), np.where(a > 0, 1.0, 0.0))

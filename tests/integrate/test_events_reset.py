@@ -1,4 +1,4 @@
-"""WHEN events with state resets, both engines, against closed forms: a bouncing ball with
+"""WHEN events with state resets, against closed forms: a bouncing ball with
 restitution (impact times, apex heights, Zeno), a relay with hysteresis, a sampled controller."""
 
 from __future__ import annotations
@@ -36,11 +36,10 @@ def _ball_exact(e: float, n: int):
     return impacts, apexes, H0 * e ** (2 * np.arange(1, n))
 
 
-@pytest.mark.parametrize("engine", ["scalar", "batch", "compiled"])
-def test_the_ball_bounces_at_the_closed_form_times_and_heights_and_stops_when_at_rest(engine):
+def test_the_ball_bounces_at_the_closed_form_times_and_heights_and_stops_when_at_rest():
     model = _load("bouncing_ball_events.deck")
     restitution = np.array([0.8, 0.6, 0.5, 0.7])
-    runs = integrate(model.system, [G, restitution, H0, 0.01], t_end=10.0, dt_out=0.1, engine=engine)
+    runs = integrate(model.system, [G, restitution, H0, 0.01], t_end=10.0, dt_out=0.1)
     for e, run in zip(restitution, runs):
         assert run.ok and "FIN(VR, VMIN)" in run.message
         impacts = _impacts(model, run)
@@ -59,7 +58,7 @@ def test_zeno_accumulation_stops_the_run_with_a_message_naming_the_event():
     model = _load("bouncing_ball_events.deck", ("                  FIN(VR, VMIN)\n", ""))
     e = 0.8
     t_rest = np.sqrt(2 * H0 / G) + 2 * np.sqrt(2 * G * H0) / G * e / (1 - e)
-    for run in model.simulate(E=[e, e]):  # two runs: the scalar engine twice, each alone
+    for run in model.simulate(E=[e, e]):  # two runs, each its own steps
         assert not run.ok
         assert run.message.startswith("Zeno behaviour: the crossing of the event line 14: WHEN(X .LT. 0.0)")
         assert "accumulate" in run.message and "FIN" in run.message
@@ -77,13 +76,12 @@ def _relay_times(n: int):
     return offs, offs + cool
 
 
-@pytest.mark.parametrize("engine", ["scalar", "batch", "compiled"])
-def test_a_relay_with_hysteresis_switches_at_the_thresholds_and_holds_between(engine):
+def test_a_relay_with_hysteresis_switches_at_the_thresholds_and_holds_between():
     model = _load("relay_hysteresis.deck")
     s = model.system
-    p = [v if n != "Q" else np.full(2 if engine == "scalar" else 32, v) for n, v in
+    p = [v if n != "Q" else np.full(32, v) for n, v in
          zip(s.param_names, [0.0, 1.0, 30.0, 18.0, 22.0])]
-    runs = integrate(s, p, t_end=3.0, dt_out=0.01, rtol=1e-10, atol=1e-12, engine=engine)
+    runs = integrate(s, p, t_end=3.0, dt_out=0.01, rtol=1e-10, atol=1e-12)
     offs, ons = _relay_times(4)
     off_j, on_j = (i.index for i in s.crossing_info if i.function == "WHEN")
     for run in runs[:2]:
@@ -102,8 +100,7 @@ def test_a_relay_with_hysteresis_switches_at_the_thresholds_and_holds_between(en
         np.testing.assert_array_equal(r[inside], heating[inside])
 
 
-@pytest.mark.parametrize("engine", ["scalar", "batch", "compiled"])
-def test_a_sampled_controller_holds_its_output_and_matches_the_exact_discretisation(engine):
+def test_a_sampled_controller_holds_its_output_and_matches_the_exact_discretisation():
     model = _load("sampled_controller.deck")
     a, b, kp, xr, ts = 2.0, 1.0, 3.0, 1.0, 0.1
     phi, gam = np.exp(-a * ts), b * (1 - np.exp(-a * ts)) / a
@@ -113,9 +110,9 @@ def test_a_sampled_controller_holds_its_output_and_matches_the_exact_discretisat
         xs.append(x)
         us.append(kp * (xr - x))
     s = model.system
-    n_runs = 2 if engine == "scalar" else 32
+    n_runs = 32
     runs = integrate(s, [a, b, np.full(n_runs, kp), xr, ts], t_end=2.0, dt_out=0.05, times=None, rtol=1e-9,
-                     atol=1e-12, engine=engine)
+                     atol=1e-12)
     for run in runs[:2]:
         assert run.ok
         samples = run.t[::2]  # DT = TS/2: every other output is a sampling instant

@@ -36,10 +36,9 @@ def test_a_deck_without_states_runs_and_keeps_its_time_events():
     np.testing.assert_allclose([e[0] for e in run.events], [0.35, 0.6], atol=1e-9)
 
 
-@pytest.mark.parametrize("engine", ["batch", "scalar"])
-def test_a_deck_without_states_in_a_batch(engine):
+def test_a_deck_without_states_in_a_batch():
     system = mimic.loads(NO_STATES).system
-    runs = integrate(system, [np.array([2.0, 3.0, 4.0])], t_end=1.0, dt_out=0.05, engine=engine)
+    runs = integrate(system, [np.array([2.0, 3.0, 4.0])], t_end=1.0, dt_out=0.05)
     for run in runs:
         assert run.ok, run.message
         assert run.y.shape == (0, 21)
@@ -51,8 +50,7 @@ def _coulomb_closed_form(x0, k, f, n_half):
     return (-1) ** n_half * (x0 - n_half * 2 * f / k)
 
 
-@pytest.mark.parametrize("engine", ["scalar", "batch"])
-def test_coulomb_friction_deck_velocity_reversals_are_events_not_chattering(engine):
+def test_coulomb_friction_deck_velocity_reversals_are_events_not_chattering():
     # At every velocity reversal |1DX| dips under VEPS for ~50 us while the FSW crossing
     # 1DX switches inside that dip: three events, not chattering.
     model = mimic.load(ROOT / "decks" / "examples" / "coulomb_friction.deck")
@@ -61,7 +59,7 @@ def test_coulomb_friction_deck_velocity_reversals_are_events_not_chattering(engi
     base = dict(M=1.0, K=100.0, MU=0.5, G=9.81, X0=0.5, VEPS=1e-3)
     veps = np.array([1e-3, 2e-3, 5e-4])
     p = [veps if n == "VEPS" else base[n] for n in names]
-    runs = integrate(system, p, t_end=3.0, dt_out=0.03, engine=engine)
+    runs = integrate(system, p, t_end=3.0, dt_out=0.03)
     ix, iv, iw = (system.state_names.index(n) for n in ("X", "1DX", "WF"))
     f = base["MU"] * base["M"] * base["G"]
     omega = np.sqrt(base["K"] / base["M"])
@@ -90,38 +88,28 @@ def test_coulomb_friction_deck_velocity_reversals_are_events_not_chattering(engi
 
 def test_polynomial_deck_batch_runs_equal_runs_alone():
     # Four cam-drive stiffnesses: 35, 25, 13 and 7 switch events, at different times in
-    # different runs. Each run of the batch keeps its own steps and events.
+    # different runs. Each run of the batch keeps its own steps and events: its very numbers.
     model = mimic.load(ROOT / "decks" / "polynomial.deck")
     system = model.system
     base = model.run_parameters()[0]
     kmcs = np.array([2000.0, 3700.0, 9000.0, 50000.0])
     p = [kmcs if n == "KMC" else (0.05 if n == "CF" else base[n]) for n in system.param_names]
-    batch = integrate(system, p, t_end=0.4, dt_out=1e-3, engine="batch")
+    batch = integrate(system, p, t_end=0.4, dt_out=1e-3)
     n_events = []
     for r, kmc in enumerate(kmcs):
         p_r = [float(kmc) if n == "KMC" else (0.05 if n == "CF" else base[n]) for n in system.param_names]
-        alone = integrate(system, p_r, t_end=0.4, dt_out=1e-3, engine="scalar")[0]
+        alone = integrate(system, p_r, t_end=0.4, dt_out=1e-3)[0]
         b = batch[r]
         assert alone.ok and b.ok
-        assert [e[1:] for e in b.events] == [e[1:] for e in alone.events]
-        np.testing.assert_allclose([e[0] for e in b.events], [e[0] for e in alone.events], rtol=0, atol=1e-9)
-        assert abs(b.stats["steps"] - alone.stats["steps"]) <= 2
-        # numpy and float arithmetic round differently; the runs agree to their tolerance
-        assert np.abs(b.y - alone.y).max() <= 1e-5 * np.abs(alone.y).max()
+        assert b.events == alone.events and b.stats["steps"] == alone.stats["steps"]
+        np.testing.assert_array_equal(b.y, alone.y)
         n_events.append(len(alone.events))
     assert len(set(n_events)) == len(n_events)
     assert len({round(b.events[-1][0], 9) for b in batch}) == len(batch)
 
 
-@pytest.mark.parametrize(
-    "deck, kmc, engine, t_end",
-    [
-        ("polynomial.deck", 2277.0, "scalar", 0.02),
-        ("polynomial.deck", 2277.0, "batch", 0.02),
-        ("surface_error.deck", 2338.0, "scalar", 0.15),
-    ],
-)
-def test_grazing_reversal_after_a_landed_event_is_not_chattering(deck, kmc, engine, t_end):
+@pytest.mark.parametrize("deck, kmc, t_end", [("polynomial.deck", 2277.0, 0.02), ("surface_error.deck", 2338.0, 0.15)])
+def test_grazing_reversal_after_a_landed_event_is_not_chattering(deck, kmc, t_end):
     # Regression: a step that starts on an event landed on (a root tolerance short of the
     # root) enters the new side at once; 1DXD (or DCF-XD) dips across zero for well under
     # the spacing of the excursion samples and comes back. Taking that for a reversal at
@@ -131,22 +119,20 @@ def test_grazing_reversal_after_a_landed_event_is_not_chattering(deck, kmc, engi
     system = model.system
     params = model.run_parameters(KMC=kmc, CF=1.0)[0]
     p = [params[n] for n in system.param_names]
-    if engine == "batch":
-        p[system.param_names.index("KMC")] = np.array([kmc, kmc])
+    p[system.param_names.index("KMC")] = np.array([kmc, kmc])  # two runs of one batch
     specials = system.specials([params[n] for n in system.param_names])
     runs = integrate(system, p, t_end=t_end, dt_out=specials["DT"] or 1e-3,
-                     rtol=specials["RTOL"] or 1e-6, atol=specials["ATOL"] or 1e-9, engine=engine)
+                     rtol=specials["RTOL"] or 1e-6, atol=specials["ATOL"] or 1e-9)
     for run in runs:
         assert run.ok, run.message
         assert run.stats["events"] < 100
-    if engine == "batch":
-        np.testing.assert_array_equal(runs[0].y, runs[1].y)
+    np.testing.assert_array_equal(runs[0].y, runs[1].y)
 
 
 def test_a_runs_numbers_do_not_depend_on_the_other_runs_of_its_batch():
-    # Every array operation of the batch engine works column by column (no BLAS, whose
-    # kernels round an unaligned tail differently), so a run gives the same bits at any
-    # place in any batch: 37 runs together, and five of them in another order.
+    # Every run takes its own steps in its own arrays, whatever thread runs it, so a run
+    # gives the same bits at any place in any batch: 37 runs together, and five of them in
+    # another order.
     model = mimic.load(ROOT / "decks" / "polynomial.deck")
     system = model.system
     base = model.run_parameters()[0]
@@ -154,7 +140,7 @@ def test_a_runs_numbers_do_not_depend_on_the_other_runs_of_its_batch():
 
     def run(values):
         p = [np.asarray(values) if n == "KMC" else (0.05 if n == "CF" else base[n]) for n in system.param_names]
-        return integrate(system, p, t_end=0.1, dt_out=1e-3, engine="batch")
+        return integrate(system, p, t_end=0.1, dt_out=1e-3)
 
     whole = run(kmcs)
     picked = [36, 3, 17, 0, 22]
@@ -182,8 +168,7 @@ SPLIT_FRICTION = """/COULOMB FRICTION SPLIT OVER TWO FSWS ON ONE VELOCITY
 """
 
 
-@pytest.mark.parametrize("engine", ["scalar", "batch"])
-def test_fsws_sharing_one_crossing_stick_together_as_their_sum(engine):
+def test_fsws_sharing_one_crossing_stick_together_as_their_sum():
     """Friction F1 + F2 = 0.1 on one velocity, written as two FSWs: one crossing, and the
     Den Hartog decay of one FSW of 0.1 (x0 = 1, F/K = 0.1: turns at -0.8, 0.6, -0.4,
     0.2, sticks at 0.0 after the fifth half period, t = 5*pi), for each run of a batch."""
@@ -192,7 +177,7 @@ def test_fsws_sharing_one_crossing_stick_together_as_their_sum(engine):
     p = [np.array([0.06, 0.085]) if n == "F1" else {"M": 1.0, "K": 1.0, "X0": 1.0, "F2": 0.04}[n]
          for n in system.param_names]
     turn_times = [np.pi * k for k in range(1, 5)]
-    runs = integrate(system, p, t_end=20.0, dt_out=1.0, times=turn_times + [20.0], engine=engine)
+    runs = integrate(system, p, t_end=20.0, dt_out=1.0, times=turn_times + [20.0])
     ix, iv = (system.state_names.index(n) for n in ("X", "1DX"))
     # Run 1: F1 + F2 = 0.1 (sticks at 0.0 after 5 half cycles); run 2: 0.125 (at 0.0 after 4).
     for run, f in zip(runs, (0.1, 0.125)):

@@ -1,18 +1,19 @@
-"""Radau IIA order 5 (mimic.integrate.radau): the method's data, closed forms, work budgets,
-events and sliding under the implicit method."""
-
-import math
+"""Radau IIA order 5 (the tableau's data, mimic.integrate.tableau.RADAU_IIA, and the compiled
+method, mimic.integrate.kernel.radau): closed forms, work budgets, events and sliding under
+the implicit method."""
 
 import numpy as np
 import pytest
 
-from mimic.integrate import integrate, radau as rd
-from tests.integrate.systems import Base, Bouncer, Coulomb
+import mimic
+from mimic.integrate import RADAU_IIA as rd, integrate
+
+import kernel_systems as ks
 
 
 def test_the_transformation_block_diagonalises_the_inverse_butcher_matrix():
     lam = rd.TI @ np.linalg.inv(rd.A) @ rd.T
-    expected = np.array([[rd.GAMMA, 0, 0], [0, rd.ALPHA, rd.BETA], [0, -rd.BETA, rd.ALPHA]])
+    expected = np.array([[rd.gamma, 0, 0], [0, rd.alpha, rd.beta], [0, -rd.beta, rd.alpha]])
     np.testing.assert_allclose(lam, expected, atol=1e-12)
     np.testing.assert_allclose(rd.A.sum(axis=1), rd.C, atol=1e-15)  # row sums are the nodes
     b = rd.A[2]  # stiffly accurate: the weights are the last row
@@ -22,28 +23,7 @@ def test_the_transformation_block_diagonalises_the_inverse_butcher_matrix():
     np.testing.assert_allclose(V @ rd.P, np.eye(3), atol=1e-12)
 
 
-class ProtheroRobinson(Base):
-    """y' = L (y - cos t) - sin t, y(0) = 1: y = cos t for any L (stiff for L << 0)."""
-
-    n_states, state_names, param_names = 1, ("Y",), ("L",)
-
-    def initial_state(self, p):
-        return np.ones_like(np.asarray(p[0], dtype=float))[None]
-
-    def rhs_scalar(self, t, y, p, m, lam, ctx):
-        return (p[0] * (y[0] - math.cos(t)) - math.sin(t),), ()
-
-    def rhs_batch(self, t, y, p, m, lam, ctx):
-        return p[0] * (y - np.cos(t)) - np.sin(t), np.zeros((0, y.shape[1]))
-
-
-class ProtheroRobinsonWithJacobian(ProtheroRobinson):
-    @staticmethod
-    def jac_scalar(t, y, p, m, lam, ctx):
-        return np.array([[p[0]]])
-
-
-@pytest.mark.parametrize("system", [ProtheroRobinson(), ProtheroRobinsonWithJacobian()],
+@pytest.mark.parametrize("system", [ks.prothero(with_jacobian=False), ks.prothero(with_jacobian=True)],
                          ids=["finite-difference Jacobian", "system Jacobian"])
 def test_prothero_robinson_is_solved_to_the_tolerance_within_a_work_budget(system):
     # The output times are breaking times, landed on by step ends: the stages' values there
@@ -58,36 +38,31 @@ def test_prothero_robinson_is_solved_to_the_tolerance_within_a_work_budget(syste
     assert res.stats["nfev"] < 600 and res.stats["steps"] < 80  # an explicit method: ~1e7 steps
 
 
-class LinearStiff(Base):
-    """y' = M y with M = V diag(-1, -100, -1e4) V^-1: y = V exp(D t) V^-1 y0."""
+#: y' = M y with M = V diag(-1, -100, -1e4) V^-1: y = V exp(D t) V^-1 y0.
+V = np.array([[1.0, 1.0, 0.0], [0.0, 1.0, 1.0], [1.0, 0.0, 2.0]])
+D = np.array([-1.0, -100.0, -1e4])
+M = V @ np.diag(D) @ np.linalg.inv(V)
+Y0 = np.array([1.0, 2.0, 3.0])
 
-    n_states, state_names = 3, ("A", "B", "C")
-    V = np.array([[1.0, 1.0, 0.0], [0.0, 1.0, 1.0], [1.0, 0.0, 2.0]])
-    D = np.array([-1.0, -100.0, -1e4])
-    M = V @ np.diag(D) @ np.linalg.inv(V)
 
-    def initial_state(self, p):
-        return np.array([1.0, 2.0, 3.0])
+def linear_stiff_exact(t):
+    c = np.linalg.solve(V, Y0)
+    return V @ (c[:, None] * np.exp(D[:, None] * np.asarray(t)[None, :]))
 
-    def rhs_scalar(self, t, y, p, m, lam, ctx):
-        return tuple((self.M @ np.asarray(y)).tolist()), ()
 
-    def rhs_batch(self, t, y, p, m, lam, ctx):
-        return self.M @ y, np.zeros((0, y.shape[1]))
-
-    def exact(self, t):
-        c = np.linalg.solve(self.V, self.initial_state(None))
-        return self.V @ (c[:, None] * np.exp(self.D[:, None] * np.asarray(t)[None, :]))
+def linear_stiff_deck() -> str:
+    lines = [f"{n} = INT({' + '.join(f'({M[i, j]:.17E})*{m}' for j, m in enumerate('ABC'))}, {Y0[i]:.1f})"
+             for i, n in enumerate("ABC")]
+    return "\n".join(lines) + "\nFIN(T, 5.0)\nEND\n"
 
 
 @pytest.mark.parametrize("rtol", [1e-4, 1e-7])
 def test_a_linear_stiff_system_matches_its_closed_form(rtol):
-    system = LinearStiff()
     atol = rtol * 1e-3
-    res = integrate(system, [], t_end=5.0, dt_out=0.05, rtol=rtol, atol=atol, method="radau")[0]
+    res = mimic.loads(linear_stiff_deck()).simulate(dt=0.05, rtol=rtol, atol=atol, method="radau")[0]
     assert res.ok, res.message
-    ex = system.exact(res.t)
-    err = np.abs(res.y - ex) / (atol + rtol * np.abs(ex))
+    ex = linear_stiff_exact(res.t)
+    err = np.abs(np.array([res["A"], res["B"], res["C"]]) - ex) / (atol + rtol * np.abs(ex))
     assert err.max() < 10.0
     assert res.stats["nfev"] < (600 if rtol > 1e-5 else 3000)
 
@@ -96,8 +71,6 @@ def test_van_der_pol_mu_1000_through_its_first_jump_against_a_tight_reference():
     from pathlib import Path
 
     from scipy.integrate import solve_ivp
-
-    import mimic
 
     model = mimic.load(Path(__file__).resolve().parents[2] / "decks" / "examples" / "stiff" / "vanderpol.deck")
     run = model.simulate(method="radau", times=np.linspace(0.0, 900.0, 91))[0]
@@ -113,19 +86,18 @@ def test_van_der_pol_mu_1000_through_its_first_jump_against_a_tight_reference():
 
 def test_switches_are_located_exactly_under_radau():
     # The bouncing ball on a spring floor: the event times of its closed form.
-    system = Bouncer()
     g, w2, h = 9.81, 1e4, 1.0
-    res = integrate(system, [g, w2, h], t_end=1.5, dt_out=0.01, rtol=1e-8, atol=1e-10, method="radau")[0]
+    res = integrate(ks.bouncer(), [g, w2, h], t_end=1.5, dt_out=0.01, rtol=1e-8, atol=1e-10, method="radau")[0]
     assert res.ok, res.message
-    expected = Bouncer.event_times(g, w2, h, 3)
+    expected = ks.bouncer_event_times(g, w2, h, 3)
     np.testing.assert_allclose([e[0] for e in res.events[:3]], expected, rtol=1e-6)
 
 
 def test_coulomb_friction_sticks_where_den_hartog_says_under_radau():
     m, k, f, x0 = 1.0, 100.0, 5.0, 0.5
-    res = integrate(Coulomb(), [m, k, f, x0], t_end=3.0, dt_out=0.01, rtol=1e-8, atol=1e-10, method="radau")[0]
+    res = integrate(ks.coulomb(), [m, k, f, x0], t_end=3.0, dt_out=0.01, rtol=1e-8, atol=1e-10, method="radau")[0]
     assert res.ok, res.message
-    turns = Coulomb.turning_points(m, k, f, x0)
+    turns = ks.coulomb_turning_points(m, k, f, x0)
     assert res.m[0, -1] == 2  # sliding (stuck) at the end
     np.testing.assert_allclose(res.y[0, -1], turns[-1][1], atol=1e-6)
     slide_start = next(e[0] for e in res.events if e[3] == 2)
@@ -133,7 +105,7 @@ def test_coulomb_friction_sticks_where_den_hartog_says_under_radau():
 
 
 def test_radau_runs_of_a_set_equal_the_same_runs_done_alone():
-    system = ProtheroRobinson()
+    system = ks.prothero(with_jacobian=False)
     lams = np.array([-1e3, -1e5, -1e6])
     together = integrate(system, [lams], t_end=2.0, dt_out=0.5, method="radau")
     for L, res in zip(lams, together):

@@ -1,5 +1,5 @@
-"""The event rules (mimic/integrate/rules.py) on their own: closed forms, and the array
-versions held to the float ones."""
+"""The event rules (mimic/integrate/rules.py) on their own, against closed forms (the
+functions the kernel compiles, called here as plain Python)."""
 
 from __future__ import annotations
 
@@ -57,29 +57,17 @@ def test_a_touch_is_not_a_crossing():
     assert bracket is None
 
 
-def test_the_array_versions_agree_with_the_float_ones():
+def test_a_dip_search_brackets_the_first_root_of_windows_of_every_place_and_width():
+    # u = (t - a)(t - b) on (0, 1), across on the window (a, b) of width 1e-5 .. 1e-1
     rng = np.random.default_rng(7)
-    u0, u1 = rng.uniform(0.0, 1.0, 400), rng.uniform(0.0, 1.0, 400)
-    du0, du1, h = rng.normal(0.0, 3.0, 400), rng.normal(0.0, 3.0, 400), rng.uniform(0.1, 2.0, 400)
-    theta, value = rules.hermite_minimum_batch(u0, u1, du0, du1, h)
-    sus = rules.suspect_batch(u0, u1, du0, du1, h)
-    for i in range(400):
-        th, v = rules.hermite_minimum(u0[i], u1[i], du0[i], du1[i], h[i])
-        if math.isnan(th):
-            assert math.isnan(theta[i])
-        else:
-            assert theta[i] == pytest.approx(th) and value[i] == pytest.approx(v)
-        assert sus[i] == rules.suspect(u0[i], u1[i], du0[i], du1[i], h[i])
-    # the searches, over windows of random places and widths
     a = rng.uniform(0.1, 0.9, 50)
     b = a + 10.0 ** rng.uniform(-5.0, -1.0, 50)
-    found, ta, fa, tb, fb, _ = rules.search_dip_batch(lambda t: (t - a) * (t - b), np.zeros(50), np.ones(50),
-                                                      a * b, (1 - a) * (1 - b), -(a + b), 2 - a - b, 64e-12)
     for i in range(50):
         u = lambda t, i=i: (t - a[i]) * (t - b[i])  # noqa: E731
-        bracket, _ = rules.search_dip(u, 0.0, 1.0, u(0.0), u(1.0), -(a[i] + b[i]), 2 - a[i] - b[i], 64e-12)
-        assert found[i] == (bracket is not None) and found[i]
-        assert ta[i] <= a[i] <= tb[i]
+        bracket, n = rules.search_dip(u, 0.0, 1.0, u(0.0), u(1.0), -(a[i] + b[i]), 2 - a[i] - b[i], 64e-12)
+        assert bracket is not None and n <= 2 * rules.SEARCH_POINTS
+        ta, ua, tb, ub = bracket
+        assert ta <= a[i] <= tb and ua >= 0.0 > ub
 
 
 def test_an_event_is_at_the_far_end_of_its_bracket():

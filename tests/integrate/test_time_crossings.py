@@ -6,7 +6,6 @@ import numpy as np
 import pytest
 
 import mimic
-from mimic.integrate import events as ev
 
 DECK = """                  PAR(W)
           Y     = INT(FSW(SIN(W*T)-0.5,0.,0.,1.),0.)
@@ -29,6 +28,8 @@ def time_above_half(w, t_end):
 
 
 def test_sine_switch_integral_matches_its_closed_form_in_one_run():
+    # sin(6 T) - 0.5 crosses six times in the run's one step (DTMAX 10): each zero is found
+    # in order, the first of several inside a step first.
     run = mimic.loads(DECK).simulate()[0]
     assert run.ok
     assert float(np.asarray(run["Y"])[-1]) == pytest.approx(time_above_half(6.0, 3.0), abs=1e-9)
@@ -42,29 +43,6 @@ def test_sine_switch_integral_matches_its_closed_form_for_32_frequencies():
     for run, w in zip(runs, ws):
         assert run.ok
         assert float(np.asarray(run["Y"])[-1]) == pytest.approx(time_above_half(w, 3.0), abs=1e-9)
-
-
-def test_several_zeros_inside_one_step_give_the_first():
-    # sin(20 t) - 0.5 crosses 19 times in (0, 3]: the search returns the first rise.
-    func = lambda t: math.sin(20.0 * t) - 0.5  # noqa: E731
-    bracket, n, whole = ev.first_time_zero(func, 0.0, 3.0, func(0.0), func(3.0), -1, 1e-12)
-    ta, _, tb, _ = bracket
-    assert ta <= math.pi / 6 / 20.0 <= tb and not whole
-    assert n < 400
-
-
-def test_a_touching_zero_is_not_a_crossing_and_a_shallow_dip_is():
-    touch = lambda t: (t - 1.3) ** 2  # noqa: E731 -- a double root at 1.3: the mode holds
-    assert ev.first_time_zero(touch, 0.0, 3.0, touch(0.0), touch(3.0), 1, 1e-12)[0] is None
-    dip = lambda t: (t - 1.3) ** 2 - 1e-6  # noqa: E731 -- two roots 2e-3 apart
-    ta, _, tb, _ = ev.first_time_zero(dip, 0.0, 3.0, dip(0.0), dip(3.0), 1, 1e-12)[0]
-    assert ta <= 1.3 - 1e-3 <= tb
-
-
-def test_a_monotone_crossing_is_found_from_the_step_ends():
-    lin = lambda t: t - 0.4  # noqa: E731
-    bracket, n, whole = ev.first_time_zero(lin, 0.0, 1.0, -0.4, 0.6, -1, 1e-12)
-    assert whole and n == 2
 
 
 TOUCH_DECK = """                  PAR(W,C)
@@ -112,5 +90,5 @@ def test_a_step_longer_than_several_periods_finds_every_window():
     # Four periods of sin(30.19 T) in one step, the golden samples lying on a parabola: the
     # slopes at the step ends show the step unresolved, and it is split.
     w = 30.193548387096776
-    run = mimic.loads(DECK).simulate(W=[w], engine="scalar")[0]
+    run = mimic.loads(DECK).simulate(W=[w])[0]
     assert float(np.asarray(run["Y"])[-1]) == pytest.approx(time_above_half(w, 3.0), abs=1e-9)

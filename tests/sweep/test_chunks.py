@@ -15,7 +15,7 @@ def test_a_chunks_rows_hold_the_runs_values_metrics_and_statistics(friction_deck
     settings, _ = plan(friction_deck, ["K=lin:10:50:3", "FF=0.5,0"], ["pp=pp:X:0.5:1", "zero=cross:X:0"])
     rows = chunk_rows(settings, np.arange(6))
     model = mimic.load(friction_deck)
-    runs = model.simulate(K=rows["K"], FF=rows["FF"], engine="batch")
+    runs = model.simulate(K=rows["K"], FF=rows["FF"])
     assert rows["K"] == [10.0, 10.0, 30.0, 30.0, 50.0, 50.0] and rows["FF"] == [0.5, 0.0] * 3
     for i, run in enumerate(runs):
         x = run["X"]

@@ -1,11 +1,12 @@
-"""The event rules of :mod:`mimic.integrate.rules`, compiled: the very functions the Python
-engine calls, made callable from the kernel.
+"""The event rules of :mod:`mimic.integrate.rules`, compiled: the very functions of that
+module, made callable from the kernel.
 
 numba's ``register_jitable`` registers each function of the rules as its own compiled
 version wherever compiled code calls it (``rules.at_step_end(...)`` in the kernel), and
-leaves the function itself as it is for the Python engine: the rules are written once, in
-:mod:`mimic.integrate.rules`, and both engines decide by them. Importing this module is
-what registers them; every kernel module that calls a rule imports it first.
+leaves the function itself as it is (the kernel under ``NUMBA_DISABLE_JIT=1`` and the
+rules' own tests call it so): the rules are written once, in :mod:`mimic.integrate.rules`.
+Importing this module is what registers them; every kernel module that calls a rule
+imports it first.
 """
 
 from __future__ import annotations

@@ -261,7 +261,7 @@ def _take(fns, run, failed, finished, js, n_js):
     """The run goes on from an event's outcome (the field made, the state after its
     resets in ``F_YE``, the field's first evaluation there in ``F_FO``, ``F_GO``): a
     first step no longer than a start from the new state would take when resets made
-    one (``mimic.integrate.switching.restart_step``: a bouncing ball leaving the floor at
+    one (a bouncing ball leaving the floor at
     a tenth of its last speed flies a hundredth as long), the breaking points the event
     makes; returns 1 when the run is over (failed, or at a FIN crossing)."""
     ia, fa = run.ia, run.fa

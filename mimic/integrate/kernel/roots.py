@@ -186,7 +186,7 @@ def first_time_zero(fns, run, j, t0, t1, f0, f1, mode, xtol, split):
     ``mode`` (``f0``, ``f1`` its values at the ends): ``(found, ta, fa, tb, fb, n, whole)``,
     ``whole`` when the bracket is the whole step and g was resolved there as crossing once
     (the caller then locates it exactly as from the step ends). ``split``: the caller found
-    g unresolved on the whole step (``mimic.integrate.events.first_time_zeros``).
+    g unresolved on the whole step (``switching._first_time_zeros``).
 
     A touch (g reaching zero and turning back, a double root) is not a crossing: the held
     mode agrees with ``g == 0``. The cells are searched depth first, left to right, on an

@@ -264,8 +264,7 @@ def _end_derivatives(fns, run, t, t_new, eps, dg0, dg1, start):
 @kernel
 def step_crossings(fns, run, t, t_new, just, js):
     """The crossings of the trial step ``(t, t_new]`` that :func:`end_test` did not clear
-    (``mimic.integrate.switching.step_crossings_scalar``, by the rules of
-    :mod:`mimic.integrate.rules`): ``(kind, n_js)``, ``kind`` one of :data:`NO_EVENT`,
+    (by the rules of :mod:`mimic.integrate.rules`): ``(kind, n_js)``, ``kind`` one of :data:`NO_EVENT`,
     :data:`ZERO` (the departures ``js[:n_js]``), :data:`NOW` (crossings ``js[:n_js]``
     across at the step start) or :data:`AT` (the earliest root of the step, crossing
     ``ia[EVENT_FIRST]``, bracketed by ``[fa[EVENT_LO], fa[EVENT_T]]``: the event is at its
@@ -434,8 +433,7 @@ def step_crossings(fns, run, t, t_new, just, js):
 
 @kernel
 def across_at_event(run, js, n_js, g_e):
-    """The crossings that switch at the event (``mimic.integrate.switching.across_at_event``):
-    the earliest one, and the other candidates ``js[:n_js]`` whose value ``g_e`` there is
+    """The crossings that switch at the event: the earliest one, and the other candidates ``js[:n_js]`` whose value ``g_e`` there is
     across or exactly zero (a sliding one: whose ``lam`` is out of [0, 1]); written back
     into ``js``, their count returned."""
     m = iv(run, I_M)
@@ -460,7 +458,7 @@ def across_at_event(run, js, n_js, g_e):
 # ----------------------------------------------------------------------------- time-only crossings
 
 
-MEMO = 64  # the probe's evaluations remembered (as mimic.integrate.switching's, cleared past this)
+MEMO = 64  # the probe's evaluations remembered (cleared past this)
 
 
 @kernel
@@ -516,9 +514,8 @@ def _time_illinois(fns, run, memo_t, memo_g, memo_n, counts, j, ta, tb, fa, fb, 
 
 @kernel
 def probe_time_crossings(fns, run, t, t_new, sched):
-    """The next zero of the time-only crossings in ``(t, t_new]``
-    (``mimic.integrate.switching.probe_time_crossings``): ``(found, t_zero, t_lo, n,
-    n_search)``, the crossings there flagged in ``sched``, ``t_lo`` the near end of its
+    """The next zero of the time-only crossings in ``(t, t_new]``: ``(found, t_zero, t_lo,
+    n, n_search)``, the crossings there flagged in ``sched``, ``t_lo`` the near end of its
     bracket (the output times from there on follow the zero); ``n`` evaluations for the
     probe at ``t_new`` and the root finder, ``n_search`` for the search of the step's
     interior (:func:`~roots.first_time_zero`: a non-monotone g may cross and come back
@@ -657,7 +654,7 @@ def _tuple_less(est, ta, tb, fa, fb, j, p, q):
 @kernel
 def _first_time_zeros(fns, run, memo_t, memo_g, memo_n, counts, t1, time_js, search, t_as, fas, fbs, xtol,
                       b_ta, b_tb, b_fa, b_fb, b_j, nb):
-    """``mimic.integrate.events.first_time_zeros``: the search of the step for the time-only
+    """The search of the step for the time-only
     crossings flagged in ``search``, all crossings of one start together (two golden
     samples and the slopes at both ends, four remembered evaluations), the starts in
     increasing order; the brackets found appended to ``b_*`` after the first ``nb``.
