@@ -77,6 +77,28 @@ def test_a_shipped_deck_takes_the_python_engines_steps_in_the_compiled_engine(de
     assert_alike(recorded, summary(compiled))
 
 
+#: Every shipped deck at RK4's fixed step (TFIN / 2000) as the Python engine ran it: its
+#: steps, evaluations, events, final states, message and warnings.
+PYTHON_ENGINE_RK4 = Path(__file__).with_name("decks_python_engine_rk4.json")
+RECORDED_RK4 = sorted(json.loads(PYTHON_ENGINE_RK4.read_text()))
+
+
+@pytest.mark.parametrize("deck", RECORDED_RK4)
+def test_a_shipped_deck_at_rk4s_fixed_step_takes_the_python_engines_steps_and_warns_alike(deck):
+    # A fixed step leaves the engines nothing to choose: the same steps, evaluations and
+    # events (switch location, WHEN resets, DLY breaking points), the same warning text
+    # from the error watch, and the final states to rounding.
+    recorded = json.loads(PYTHON_ENGINE_RK4.read_text())[deck]
+    runs = mimic.load(ROOT / deck).simulate(method="rk4", h=recorded["h"])
+    assert len(runs) == len(recorded["runs"])
+    for run, want in zip(runs, recorded["runs"]):
+        assert run.stats["engine"] == "compiled"
+        got = {"ok": run.ok, "steps": run.stats["steps"], "nfev": run.stats["nfev"], "events": len(run.events),
+               "message": run.message, "warnings": list(run.warnings), "t_end": float(run.t[-1])}
+        assert got == {k: want[k] for k in got}
+        np.testing.assert_allclose(run.states[:, -1], want["final"], rtol=1e-12, atol=1e-300)
+
+
 def test_the_kernel_run_as_plain_python_takes_the_compiled_kernels_steps():
     code = ("import json, sys, mimic\n"
             "from tests.integrate.test_engine_decks import summary\n"

@@ -190,11 +190,12 @@ def dense(method, t0, t1, y0, y1, K, t, out):
 
 
 @kernel
-def last_stage_hlamb(h, y_old, y_new, f_new, K, a_last):
+def last_stage_hlamb(h, y_old, y_new, f_new, K, a_last, finite):
     """``h*|f(y_new) - f(Y_S)| / |y_new - Y_S|`` of one explicit step whose last stage
     ``Y_S`` (row ``a_last`` of the tableau) is at ``t + h`` as the new point is: the step's
     ``h*|lambda|`` for the dominant eigenvalue (Hairer-Norsett-Wanner I, II.15; Hairer-
-    Wanner II, IV.2)."""
+    Wanner II, IV.2). ``finite``: 0 where it is not finite (the stiffness test), else as
+    computed (a fixed step's warning: an overflowing step is unstable)."""
     S = a_last.shape[0]
     num = 0.0
     den = 0.0
@@ -207,7 +208,7 @@ def last_stage_hlamb(h, y_old, y_new, f_new, K, a_last):
         num += d * d
         e = y_new[i] - ys
         den += e * e
-    if den <= 0.0 or not np.isfinite(num):
+    if den <= 0.0 or (finite and not np.isfinite(num)):
         return 0.0
     return h * np.sqrt(num / den)
 
@@ -216,7 +217,7 @@ def last_stage_hlamb(h, y_old, y_new, f_new, K, a_last):
 def dopri5_hlamb(h, y_old, y_new, f_new, K):
     """:func:`last_stage_hlamb` of one accepted DOPRI5 step (stages 6 and 7 are both at
     ``t + h``)."""
-    return last_stage_hlamb(h, y_old, y_new, f_new, K, DP_A6)
+    return last_stage_hlamb(h, y_old, y_new, f_new, K, DP_A6, True)
 
 
 @kernel
@@ -230,4 +231,4 @@ def watch(run, h, y, y_new):
         fa[WATCH_WORST] = en
         fa[WATCH_T] = fa[T_NEW]
         fa[WATCH_H] = h
-        fa[WATCH_HLAMB] = last_stage_hlamb(h, y, y_new, fv(run, F_FNEW), fm(run, F_K), RK_A4)
+        fa[WATCH_HLAMB] = last_stage_hlamb(h, y, y_new, fv(run, F_FNEW), fm(run, F_K), RK_A4, False)
