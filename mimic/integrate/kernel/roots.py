@@ -34,6 +34,9 @@ EXCURSION_SAMPLES = 7  # interior points of a step searched for a brief excursio
 # before the root) enters the new mode's side right there.
 EXCURSION_START = 1e-6
 EXCURSION_START_TOLS = 64.0
+#: After an event at the step start, a crossing whose value there is within this fraction
+#: of its value at the step end sits on its zero (the event's own): bracketed from samples.
+ON_ZERO_RATIO = 1e-6
 # Searching a time-only crossing's step for its first zero: each cell sampled at two
 # interior points at the golden fractions (never commensurate with a period); the quadratic
 # through three samples predicting the fourth tells whether g is resolved on the cell.
@@ -183,7 +186,7 @@ def first_time_zero(fns, run, j, t0, t1, f0, f1, mode, xtol, split):
     ``mode`` (``f0``, ``f1`` its values at the ends): ``(found, ta, fa, tb, fb, n, whole)``,
     ``whole`` when the bracket is the whole step and g was resolved there as crossing once
     (the caller then locates it exactly as from the step ends). ``split``: the caller found
-    g unresolved on the whole step (``mimic.integrate.events.first_time_zeros``).
+    g unresolved on the whole step (``switching._first_time_zeros``).
 
     A touch (g reaching zero and turning back, a double root) is not a crossing: the held
     mode agrees with ``g == 0``. The cells are searched depth first, left to right, on an

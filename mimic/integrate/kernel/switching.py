@@ -35,7 +35,7 @@ import math
 
 import numpy as np
 
-from mimic.integrate import events as ev, rules
+from mimic.integrate import rules
 from mimic.integrate.kernel import decide, field, roots  # noqa: F401 - decide: the rules compiled
 from mimic.integrate.kernel.access import fv, im, iv
 from mimic.integrate.kernel.jit import kernel, kernel_inline
@@ -264,8 +264,7 @@ def _end_derivatives(fns, run, t, t_new, eps, dg0, dg1, start):
 @kernel
 def step_crossings(fns, run, t, t_new, just, js):
     """The crossings of the trial step ``(t, t_new]`` that :func:`end_test` did not clear
-    (``mimic.integrate.switching.step_crossings_scalar``, by the rules of
-    :mod:`mimic.integrate.rules`): ``(kind, n_js)``, ``kind`` one of :data:`NO_EVENT`,
+    (by the rules of :mod:`mimic.integrate.rules`): ``(kind, n_js)``, ``kind`` one of :data:`NO_EVENT`,
     :data:`ZERO` (the departures ``js[:n_js]``), :data:`NOW` (crossings ``js[:n_js]``
     across at the step start) or :data:`AT` (the earliest root of the step, crossing
     ``ia[EVENT_FIRST]``, bracketed by ``[fa[EVENT_LO], fa[EVENT_T]]``: the event is at its
@@ -325,7 +324,7 @@ def step_crossings(fns, run, t, t_new, just, js):
             dg1[j] = rules.estimated_slope(g0[j], g1[j], dg0[j], h)
         dg1_state = DG0_ESTIMATED
     if inside:
-        w_min = ev.TIME_SEARCH_MIN_TOLS * xtol
+        w_min = roots.TIME_SEARCH_MIN_TOLS * xtol
         for q in range(n_need):
             j = need[q]
             s = m[j]
@@ -380,7 +379,7 @@ def step_crossings(fns, run, t, t_new, just, js):
         t_left = t
         t_right = t_new
         agrees_at_start = mj != MODE_SLIDING and fa_ != 0.0 and not roots.disagrees(mj, fa_)
-        on_zero = just and abs(fa_) <= ev.ON_ZERO_RATIO * abs(fb_)
+        on_zero = just and abs(fa_) <= roots.ON_ZERO_RATIO * abs(fb_)
         if mj != MODE_SLIDING and (not agrees_at_start or on_zero):
             # Across at the start too (rule 3 of mimic.integrate.rules): the crossing fires
             # where it first leaves its side after having been on it inside the step, else
@@ -434,8 +433,7 @@ def step_crossings(fns, run, t, t_new, just, js):
 
 @kernel
 def across_at_event(run, js, n_js, g_e):
-    """The crossings that switch at the event (``mimic.integrate.switching.across_at_event``):
-    the earliest one, and the other candidates ``js[:n_js]`` whose value ``g_e`` there is
+    """The crossings that switch at the event: the earliest one, and the other candidates ``js[:n_js]`` whose value ``g_e`` there is
     across or exactly zero (a sliding one: whose ``lam`` is out of [0, 1]); written back
     into ``js``, their count returned."""
     m = iv(run, I_M)
@@ -460,7 +458,7 @@ def across_at_event(run, js, n_js, g_e):
 # ----------------------------------------------------------------------------- time-only crossings
 
 
-MEMO = 64  # the probe's evaluations remembered (as mimic.integrate.switching's, cleared past this)
+MEMO = 64  # the probe's evaluations remembered (cleared past this)
 
 
 @kernel
@@ -516,9 +514,8 @@ def _time_illinois(fns, run, memo_t, memo_g, memo_n, counts, j, ta, tb, fa, fb, 
 
 @kernel
 def probe_time_crossings(fns, run, t, t_new, sched):
-    """The next zero of the time-only crossings in ``(t, t_new]``
-    (``mimic.integrate.switching.probe_time_crossings``): ``(found, t_zero, t_lo, n,
-    n_search)``, the crossings there flagged in ``sched``, ``t_lo`` the near end of its
+    """The next zero of the time-only crossings in ``(t, t_new]``: ``(found, t_zero, t_lo,
+    n, n_search)``, the crossings there flagged in ``sched``, ``t_lo`` the near end of its
     bracket (the output times from there on follow the zero); ``n`` evaluations for the
     probe at ``t_new`` and the root finder, ``n_search`` for the search of the step's
     interior (:func:`~roots.first_time_zero`: a non-monotone g may cross and come back
@@ -657,7 +654,7 @@ def _tuple_less(est, ta, tb, fa, fb, j, p, q):
 @kernel
 def _first_time_zeros(fns, run, memo_t, memo_g, memo_n, counts, t1, time_js, search, t_as, fas, fbs, xtol,
                       b_ta, b_tb, b_fa, b_fb, b_j, nb):
-    """``mimic.integrate.events.first_time_zeros``: the search of the step for the time-only
+    """The search of the step for the time-only
     crossings flagged in ``search``, all crossings of one start together (two golden
     samples and the slopes at both ends, four remembered evaluations), the starts in
     increasing order; the brackets found appended to ``b_*`` after the first ``nb``.
