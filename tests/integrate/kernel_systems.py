@@ -75,7 +75,10 @@ class HandSystem:
         return len(self.crossing_info)
 
     def initial_state(self, p):
-        return np.array([v(p) if callable(v) else v for v in self.initial], dtype=float)
+        """(N,) for scalar parameters, (N, R) when one is an (R,) array (the protocol's shapes)."""
+        values = [np.asarray(v(p) if callable(v) else v, dtype=float) for v in self.initial]
+        runs = max([v.size for v in values] + [1])
+        return np.array([np.broadcast_to(v, (runs,)) for v in values]) if runs > 1 else np.array(values, dtype=float)
 
     def delay_times(self, p):
         return ()
