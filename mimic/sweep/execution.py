@@ -172,10 +172,37 @@ def worker_environ(n_workers: int, cores: int | None = None) -> dict:
 
     environ = dict(dask.config.get("distributed.nanny.pre-spawn-environ", {}))
     environ.pop("MALLOC_TRIM_THRESHOLD_", None)
-    threads = max(1, (cores or os.cpu_count() or 1) // max(n_workers, 1))
-    environ.update({name: threads for name in BLAS_THREAD_VARIABLES})
-    environ["MIMIC_THREADS"] = threads  # the compiled engine's threads: the worker's share of the cores
+    environ.update({name: core_share(n_workers, cores) for name in BLAS_THREAD_VARIABLES})
     return environ
+
+
+def worker_threads(n_workers: int, cores: int | None = None) -> dict:
+    """The compiled engine's threads in a sweep worker (``MIMIC_THREADS``): its share of the
+    cores, as the BLAS threads of :func:`worker_environ`. Given as the nanny's ``env``, set
+    in the worker process only: the engine reads it at every batch, and a nanny writes its
+    pre-spawn environment into its own process again at every worker restart."""
+    return {"MIMIC_THREADS": core_share(n_workers, cores)}
+
+
+def core_share(n_workers: int, cores: int | None = None) -> int:
+    """One worker's share of the machine's ``cores`` (all of them by default): at least 1."""
+    return max(1, (cores or os.cpu_count() or 1) // max(n_workers, 1))
+
+
+@contextlib.contextmanager
+def _environ_kept(names):
+    """Keep this process's values of ``names``: a nanny writes its workers' pre-spawn
+    environment into its own process's ``os.environ`` (distributed's Nanny), which the
+    caller's later subprocesses would inherit (a worker restarted later writes it again)."""
+    before = {name: os.environ.get(name) for name in names}
+    try:
+        yield
+    finally:
+        for name, value in before.items():
+            if value is None:
+                os.environ.pop(name, None)
+            else:
+                os.environ[name] = value
 
 
 def local_cluster(n_workers: int, silence_logs: int = logging.CRITICAL):
@@ -186,10 +213,11 @@ def local_cluster(n_workers: int, silence_logs: int = logging.CRITICAL):
     import dask  # an optional dependency (the cluster extra)
     from distributed import LocalCluster  # an optional dependency (the cluster extra)
 
-    with dask.config.set({"distributed.nanny.pre-spawn-environ": worker_environ(n_workers),
-                          "distributed.worker.profile.enabled": False}):
+    environ = worker_environ(n_workers)
+    with dask.config.set({"distributed.nanny.pre-spawn-environ": environ,
+                          "distributed.worker.profile.enabled": False}), _environ_kept(environ):
         return LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True, dashboard_address=":0",
-                            silence_logs=silence_logs)
+                            silence_logs=silence_logs, env=worker_threads(n_workers))
 
 
 def _import_engine() -> None:

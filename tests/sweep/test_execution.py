@@ -113,8 +113,9 @@ def test_a_chunk_that_keeps_failing_stops_the_sweep_with_its_error_after_the_ret
         execution.execute(settings, tmp_path / "r.parquet", manifest, client=client, retries=1)
 
 
-def _malloc_trim_threshold():
-    return os.environ.get("MALLOC_TRIM_THRESHOLD_")
+def _environ_value(name):
+    # A module function, run in the worker: os.environ.get itself would pickle this process's os.environ.
+    return os.environ.get(name)
 
 
 def test_a_sweep_clusters_workers_keep_glibcs_malloc_thresholds_and_their_share_of_blas_threads(client):
@@ -126,9 +127,12 @@ def test_a_sweep_clusters_workers_keep_glibcs_malloc_thresholds_and_their_share_
     assert "MALLOC_TRIM_THRESHOLD_" not in environ
     assert {environ[name] for name in execution.BLAS_THREAD_VARIABLES} == {4}
     assert execution.worker_environ(3, cores=2)["OMP_NUM_THREADS"] == 1
-    assert set(client.run(_malloc_trim_threshold).values()) == {None}
+    assert set(client.run(_environ_value, "MALLOC_TRIM_THRESHOLD_").values()) == {None}
     expected = str(max(1, (os.cpu_count() or 1) // 2))
-    assert set(client.run(os.environ.get, "OMP_NUM_THREADS").values()) == {expected}
+    for name in ("OMP_NUM_THREADS", "MIMIC_THREADS"):
+        assert set(client.run(_environ_value, name).values()) == {expected}
+    # The workers' share only: this process's runs keep every core, even after a worker's restart.
+    assert "MIMIC_THREADS" not in os.environ
 
 
 def test_a_plain_script_without_the_main_guard_sweeps_on_local_workers(tmp_path):
