@@ -130,7 +130,11 @@ def instance(cls: str, index: int, seed: int, cheap: bool = False) -> Instance:
     the class's systems of :data:`CHEAP` only, at most :data:`CHEAP_SAMPLES` samples."""
     makers = CLASSES[cls]
     if cheap:
-        makers = [m for m in makers if m.system in CHEAP] or makers
+        # a class without a quick system (the cam decks' squeeze film, drive motor) keeps its
+        # systems and their record lengths: capped at CHEAP_SAMPLES, no draw of theirs is
+        # identifiable (all 40 rejected, a minute of by-hand truths an instance)
+        quick = [m for m in makers if m.system in CHEAP]
+        makers, cheap = quick or makers, bool(quick)
     rng = np.random.default_rng([seed, zlib.crc32(cls.encode()), index])
     last = None
     for attempt in range(ATTEMPTS):
@@ -174,7 +178,7 @@ def instance(cls: str, index: int, seed: int, cheap: bool = False) -> Instance:
         if cls != "null" and (math.sqrt(chi2) < MIN_CHI or best < MIN_RMS):
             continue
         try:
-            if cls != "null" and not _identifiable(system, p, draw, t + delay, truth, channels, sigma):
+            if cls != "null" and not _identifiable(system, p, draw, t + delay, truth, channels, sigma, delay):
                 continue
         except (TruthError, ValueError, FloatingPointError, OverflowError, ZeroDivisionError) as exc:
             last = exc  # a moved parameter's truth failed: another draw
@@ -185,10 +189,11 @@ def instance(cls: str, index: int, seed: int, cheap: bool = False) -> Instance:
     raise RuntimeError(f"{cls} #{index}: no identifiable instance in {ATTEMPTS} draws (last: {last})")
 
 
-def _identifiable(system, p, draw, times, truth, channels, sigma) -> bool:
+def _identifiable(system, p, draw, times, truth, channels, sigma, delay: float = 0.0) -> bool:
     """Whether the expected parameters are determinable from such a record: the Cramer-Rao
     bound of each (its relative standard error, the nuisance parameters fitted too) at most
-    a third of its tolerance. Columns are the truth's change per relative step of each."""
+    a third of its tolerance. Columns are the truth's change per relative step of each; the
+    measurement chain's (a gain's distance from 1, an offset, the trigger ``delay``) too."""
     import copy
 
     columns, checked = [], []
@@ -215,6 +220,21 @@ def _identifiable(system, p, draw, times, truth, channels, sigma) -> bool:
                 fx2["terms"][i]["coefficient"] *= 1.001
                 columns.append(column(fx2, 1e-3))
                 checked.append(TERM_TOL)
+    # the measurement chain's parameters, checked alike (a sensor gain beside a hysteresis
+    # that changes the swing's size is determined only as far as the two differ)
+    for kind, per in draw.chain.items():
+        if kind not in ("gain", "offset"):
+            continue
+        for c, value in per.items():
+            size = value - 1.0 if kind == "gain" else value
+            shape = truth[c] if kind == "gain" else np.ones_like(truth[c])
+            columns.append(np.concatenate([size * shape / sigma[d] if d == c else np.zeros_like(truth[d]) for d in channels]))
+            checked.append(PARAM_TOL)
+    if delay:
+        step = 1e-3 * delay
+        moved = system.run(p, draw.fx, times - step)  # a backward difference: the record ends at FIN
+        columns.append(np.concatenate([(truth[c] - moved[c]) / (1e-3 * sigma[c]) for c in channels]))
+        checked.append(PARAM_TOL)
     if not columns:
         return True
     J = np.column_stack(columns)

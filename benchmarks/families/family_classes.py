@@ -162,7 +162,7 @@ def chain_kind(kind):
         if kind == "sensor_offset":
             b = signed(rng, 0.005, 0.05) * scale
             return Draw({}, [Expect("sensor_offset", c, {"offset": b})], chain={"offset": {c: b}})
-        g = 1.0 + signed(rng, 0.01, 0.06)
+        g = 1.0 + signed(rng, 0.01, 0.15)  # a calibration 1-15 % off (a datasheet's sensitivity tolerance)
         return Draw({}, [Expect("sensor_gain", c, {"gain": g})], chain={"gain": {c: g}})
     return make
 
@@ -353,6 +353,10 @@ def burst_of(scale, w):
     return make
 
 
+def season(rng, s, p, plain):
+    return Draw({"season": {"size": u(rng, 0.15, 0.4), "period": u(rng, 0.8, 1.8), "phase": u(rng, -math.pi, math.pi)}})
+
+
 def clipping(rng, s, p, plain):
     c = s.measured[0]
     return Draw({}, chain={"clip": {c: u(rng, 0.6, 0.85)}})
@@ -470,7 +474,9 @@ def _others():
             Maker("cam", knock_of(lambda p: 2.0, lambda p: 0.002)),
             Maker("pendulum", knock_of(lambda p: 0.5 * p["G"] / p["L"], lambda p: 0.02 * p["TFIN"])),
             Maker("pendulum", clipping),
-            Maker("lotka", knock_of(lambda p: 2.0, lambda p: 0.1)),
+            # not a knock: the decks' prey grows linearly in X given Y, so a knock -k(t)*X
+            # scales X by a constant after it (a sensor gain but for the samples before)
+            Maker("lotka", season),
         ],
     }
 

@@ -937,7 +937,11 @@ class Lotka(System):
 
     def rhs(self, t, x, modes, p, fx):
         X, Y = x
-        dX = p["ALPHA"] * X - (p["BETA"] * X * Y if self.keep else 0.0) - knock(t, fx) * X
+        # a season modulates the prey's growth (out of library: no kind or term of the deck's
+        # states is periodic in time)
+        sn = fx.get("season")
+        alpha = p["ALPHA"] * (1.0 + (sn["size"] * math.sin(TWO_PI * t / sn["period"] + sn["phase"]) if sn else 0.0))
+        dX = alpha * X - (p["BETA"] * X * Y if self.keep else 0.0) - knock(t, fx) * X
         dY = -p["DELTA"] * Y
         env = {"X": X, "Y": Y, "T": t}
         for term in fx.get("terms", ()):

@@ -1003,6 +1003,11 @@ class Measurement(Kind):
     smooth = True
     neutral = 0.0  # the parameter's 'absent' value
     shifts_time = False  # reads the model between the record's samples (a trigger delay)
+    #: Where in the chain it acts, in the order a reading is made: the trigger's delay picks
+    #: the model's time (0), the sensor's gain scales what it reads (1), its offset adds to
+    #: the reading (2): a record read ``g*x + b`` reports the offset ``b`` in the reading's
+    #: units, not ``b/g`` (which the registry's order had given: 16 % off for a gain of 0.86).
+    stage = 0
 
     def chain_places(self, channels: list[str]) -> Iterable[tuple[str, str | None, dict]]:
         for c in channels:
@@ -1079,6 +1084,7 @@ class SensorOffset(Measurement):
 
     name = "sensor_offset"
     code = "SOF"
+    stage = 2
     roles = ("B",)
     public_names = ("offset",)
 
@@ -1095,6 +1101,7 @@ class SensorGain(Measurement):
 
     name = "sensor_gain"
     code = "SGN"
+    stage = 1
     roles = ("G",)
     public_names = ("gain",)
     neutral = 1.0

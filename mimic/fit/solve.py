@@ -131,7 +131,7 @@ class Problem:
                 out.append(None)
                 continue
             values = {c: np.array(run[c], dtype=float) for c in list(self.channels) + list(extra)}
-            for n, e in chain.items():  # the sensor reads the model's channels through the chain
+            for n, e in sorted(chain.items(), key=lambda ne: ne[1].spec.stage):  # the sensor reads the model through the chain
                 e.spec.measure(e, float(ps.get(n, e.spec.neutral)), times, values)
             if times.size != self.t.size:
                 values = {c: v[::DELAY_REFINE] for c, v in values.items()}
