@@ -475,7 +475,10 @@ def fit(model, record: Record, overrides: dict[str, float] | None = None, option
         if state.options.terms and rnd.leaves_more(choose(rnd.significant())):
             from mimic.fit.terms import group_candidate
 
+            from mimic.fit.terms import exchanges
+
             _consider(rnd, group_candidate(state, rnd))
+            _consider(rnd, exchanges(state, rnd))
         best = _steady_choice(state, rnd)
         if best is not None:
             best.accepted = True
@@ -572,7 +575,12 @@ def _refit_named(state: FitState, rnd: Round) -> None:
         if cand.screen < max(SCREEN_MIN, RIVAL_SHARE * leader):
             cand.note = "explains too little of the residual to refit"
             continue
-        if at_noise and (cand.screen < CLOSE_RIVAL * leader or rnd.rss0 * (1.0 - cand.screen) > RIVAL_REACH * AT_NOISE * rnd.n_points):
+        # a close measurement-chain rival is refitted whatever its screen leaves: its screen is
+        # exact in its own parameter but holds the accepted effects where they are, and an
+        # accepted effect may have taken part of its share (a hysteresis's loss factor a
+        # sensor gain's) that their joint refit gives back
+        reach = rnd.rss0 * (1.0 - cand.screen) > RIVAL_REACH * AT_NOISE * rnd.n_points and not e.spec.measurement
+        if at_noise and (cand.screen < CLOSE_RIVAL * leader or reach):
             cand.note = "not refitted: a stronger candidate already leaves only noise"
             continue
         if not state.room(len(e.param_names)):
@@ -993,8 +1001,7 @@ def confirm_group(state: FitState, rnd: Round, problem: Problem, group: list[tup
         effects = [e for e, _ in live]
         names = state.fitted_names(effects)
         bounds = state.bounds(effects)
-        own = {e.param_names[0]: (max(1e-3 * abs(start[e.param_names[0]]), 1e-12) if relative else (scales or {}).get(e.param_names[0], 1e-6))
-               for e in effects}
+        own = {e.param_names[0]: _group_step(e, start, relative, scales or {}) for e in effects}
         steps = {**state.scales, **own}
         base = {**state.values, **on, **absent}
         problem.progress = lambda m, k=len(live): state.say(stage, f"{k} members: {m}")
@@ -1029,6 +1036,16 @@ def confirm_group(state: FitState, rnd: Round, problem: Problem, group: list[tup
     judge(cand, state, rnd)
     cand.screen = cand.score
     return cand
+
+
+def _group_step(e: Effect, start: dict, relative: bool, scales: dict) -> float:
+    """The finite-difference step of a group member's parameter: its own scale where
+    ``scales`` holds one (a measurement-chain member's, from its screen), else 1e-3 of its
+    start (``relative``: terms) or 1e-6."""
+    n = e.param_names[0]
+    if n in scales:
+        return scales[n]
+    return max(1e-3 * abs(start[n]), 1e-12) if relative else 1e-6
 
 
 def staged_fit(problem: Problem, names, start, bounds, steps, base, max_iterations, horizons=(1.0,), say=None) -> Solution:

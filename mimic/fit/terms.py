@@ -718,3 +718,115 @@ def _named_wins(rnd, out) -> bool:
     rivals = [c for c in out if c.significant]
     n = max([best.n_eff] + [c.n_eff for c in rivals])
     return all(best.criterion(n) < c.criterion(n) for c in rivals)
+
+
+# --------------------------------------------------------------------------- the exchange step
+
+#: The exchange step (:func:`exchanges`): a member of the round's best term group is refitted
+#: with another term on its derivative, or a measurement-chain effect, in its place where
+#: that one's change of the outputs explains at least this share of the member's (the square
+#: of their columns' cosine at the group's solution) ...
+SWAP_SIMILAR = 0.25
+SWAP_REFITS = 3  # ... the most alike pairs refitted in a pass
+SWAP_PASSES = 2  # ... passes, while a swap beats the group
+
+
+def exchanges(state, rnd) -> list:
+    """The round's best term group with one member exchanged, judged on the same footing
+    (the same parameters, the same margin): a term the proposal's regression or screen
+    preferred to a near-alike one (``1DTH**3`` for a drag ``1DTH*ABS(1DTH)``, ``V`` for the
+    sign of a dry friction beside a cubic stiffness, ``A*A*A`` for ``A*B`` where A and B stay
+    alike), or a physical term that takes a measurement chain's part (a constant torque
+    ``COS(TH)`` on a pendulum shifts its swing's centre as a probe offset does; the offset,
+    screened against a residual a drag dominates, explains 2 % of it and is never refitted).
+
+    Each member's change of the outputs is compared with every other library term's on its
+    derivative and every measurement-chain effect's, all from one batched run at the group's
+    solution; the :data:`SWAP_REFITS` most alike pairs (at least :data:`SWAP_SIMILAR`) are
+    refitted with the rest of the group (the member's part as the start of its replacement)
+    and judged; a pass that finds a better group starts another from it (at most
+    :data:`SWAP_PASSES`). The candidates join the round's: the criterion decides."""
+    from mimic.fit.kinds import proposed_kind
+    from mimic.fit.loop import choose, confirm_group
+
+    kind = proposed_kind()
+    groups = [c for c in rnd.significant() if c.group and c.problem is not None and any(m.spec is kind for m in c.members)]
+    best = choose(groups)
+    if best is None:
+        return []
+    screened = {c.effect.slot: c for c in rnd.tried if not c.group and c.effect.spec.measurement and c.scales}
+    chain = [e for e in state.effects if e.spec.measurement and e not in state.accepted and e.slot in screened]
+    lib = library(state.struct, list(state.struct.state_names))
+    out: list = []
+    seen = {_group_key(c.members) for c in rnd.tried if c.fitted}
+    for number in range(SWAP_PASSES):
+        terms = [m for m in best.members if m.spec is kind]
+        have = {(m.target, m.info.get("text")) for m in terms}
+        alts = [Term(t, e, render(e)) for t in sorted({m.target for m in terms}) for e in lib if (t, render(e)) not in have]
+        fresh = [e for e, _ in _term_effects([(a, 0.0) for a in alts], _taken(best.problem.model))]
+        tp = _trial(state, terms + fresh)
+        if tp is None:
+            break
+        # the group's values on the trial deck (not those of members dropped in its refit,
+        # left in its own deck at absent)
+        placed = set(state.values) | {n for m in best.members for n in m.param_names}
+        at = {**{n: v for n, v in best.solution.values.items() if n in placed}, **{e.param_names[0]: 0.0 for e in fresh}}
+        free = [e for e in chain if e not in best.members]
+        first = tp.simulate([at], extra=list(dict.fromkeys(list(state.struct.state_names) + [e.target for e in fresh])))[0]
+        if first is None:
+            break
+        env = {"T": tp.t, **{v: first[v] for v in state.struct.state_names}}
+        values = evaluate_terms([e.info["term"] for e in fresh], env) if fresh else np.zeros((tp.t.size, 0))
+        steps = {m.param_names[0]: max(1e-3 * abs(at[m.param_names[0]]), 1e-12) for m in terms}
+        for j, e in enumerate(fresh):
+            col, size = signal_rms(values[:, j]), signal_rms(first[e.target])
+            if col > 0 and size > 0 and np.all(np.isfinite(values[:, j])):
+                steps[e.param_names[0]] = SENSITIVITY_PROBE * size / col
+        steps.update({e.param_names[0]: screened[e.slot].scales[e.param_names[0]] for e in free})
+        moved = list(steps)
+        outs = tp.simulate([at] + [{**at, n: at.get(n, 0.0) + steps[n]} for n in moved])
+        if outs[0] is None:
+            break
+        r0 = tp.weighted(outs[0])
+        cols = {n: (tp.weighted(o) - r0) / steps[n] for n, o in zip(moved, outs[1:]) if o is not None}
+        by_name = {e.param_names[0]: e for e in fresh + free}
+        pairs = []
+        for m in terms:
+            a = cols.get(m.param_names[0])
+            if a is None or not a @ a > 0:
+                continue
+            for n, e in by_name.items():
+                b = cols.get(n)
+                if b is None or not b @ b > 0:
+                    continue
+                alike = float((a @ b) ** 2 / ((a @ a) * (b @ b)))
+                if alike >= SWAP_SIMILAR:
+                    pairs.append((alike, m, e, at[m.param_names[0]] * float(a @ b) / float(b @ b)))
+        pairs.sort(key=lambda p: -p[0])
+        made = []
+        for alike, m, e, c in pairs:
+            if len(made) >= SWAP_REFITS:
+                break
+            rest = [x for x in best.members if x is not m]
+            key = _group_key(rest + [e])
+            if key in seen:
+                continue
+            seen.add(key)
+            start = c + (e.spec.neutral if e.spec.measurement else 0.0)
+            group = [(x, at[x.param_names[0]]) for x in rest] + [(e, start)]
+            stage = f"round {rnd.number}: {e.info.get('text') or e.label()} in place of {m.info.get('text')}"
+            state.say(stage, f"{alike:.0%} alike", len(made) + 1, SWAP_REFITS)
+            scales = {x.param_names[0]: screened[x.slot].scales[x.param_names[0]] for x in [e] + rest if x.spec.measurement and x.slot in screened}
+            cand = confirm_group(state, rnd, tp, group, stage, scales=scales)
+            cand.margin = best.margin
+            made.append(cand)
+        out += made
+        better = choose([c for c in made if c.significant] + [best])
+        if better is best:
+            break
+        best = better
+    return out
+
+
+def _group_key(members) -> tuple:
+    return tuple(sorted((m.kind, m.target, m.info.get("text") or "") for m in members))
