@@ -696,12 +696,58 @@ class Backlash(Single):
     def watch(self, effect):
         return tuple(effect.info["positions"])
 
+    #: Clearances of the screen's finite trials, shares of the coupling's stretch (RMS): a
+    #: dead zone's linear probe sees only its small-size end (a clearance of a tenth of the
+    #: stretch on a shaker screened 0.17 of the residual from zero, and was never refitted).
+    FINITE = (0.05, 0.1, 0.2, 0.35)
+
     def scales(self, effect, scene):
         p1, p2 = effect.info["positions"]
         target = scene.context.get(effect.target)
         size = float(np.ptp(target)) if target is not None and np.ptp(target) > 0 else 1.0
         d = scene.signals[p1] - scene.signals[p2] if p1 in scene.signals and p2 in scene.signals else None
         return {effect.param_names[0]: 0.01 * (signals.rms(d) if d is not None and signals.rms(d) > 0 else size)}
+
+    def probes(self, effect, values, scales, trials):
+        """The linear probe, and the finite clearances of :data:`FINITE` (one batch)."""
+        base = {**values, **effect.absent()}
+        (c,) = effect.param_names
+        sizes = [share * 100.0 * scales[c] for share in self.FINITE]  # the probe is 1 % of the stretch
+        return [{**base, c: scales[c]}] + [{**base, c: h} for h in sizes], [None] + sizes
+
+    def screen(self, problem, r0, effect, outs, scales, plan):
+        """The better of the linear screen and the true cost's drop at a finite clearance."""
+        (c,) = effect.param_names
+        gain, start = super().screen(problem, r0, effect, outs[:1], scales, plan[:1])
+        total = float(r0 @ r0) or 1e-300
+        for o, size in zip(outs[1:], plan[1:]):
+            if o is not None:
+                rest = problem.weighted(o)
+                drop = 1.0 - float(rest @ rest) / total
+                if drop > gain:
+                    gain, start = drop, {c: size}
+        return gain, start
+
+    def refine(self, problem, r0, effect, values, scales, start, scene, say):
+        """Scan the clearance on a ratio-2**(1/4) grid around the start (true cost, one batch):
+        a dead zone's cost is not convex in its clearance (a shaker's refit from a finite
+        trial stopped at 0.037 for 0.027, leaving 150 times the noise)."""
+        (c,) = effect.param_names
+        if not start or not start.get(c, 0.0) > 0:
+            return None, start, scales
+        say(f"scanning the clearance of {effect.label()}")
+        base = {**values, **effect.absent()}
+        sizes = [start[c] * 2 ** (j / 4) for j in range(-8, 5)]
+        outs = problem.simulate([{**base, c: h} for h in sizes])
+        total = float(r0 @ r0) or 1e-300
+        best = (None, start)
+        for o, h in zip(outs, sizes):
+            if o is not None:
+                rest = problem.weighted(o)
+                drop = 1.0 - float(rest @ rest) / total
+                if best[0] is None or drop > best[0]:
+                    best = (drop, {c: h})
+        return best[0], best[1], scales
 
 
 class Hysteresis(Single):

@@ -54,7 +54,7 @@ RIVAL_SHARE = 0.2  # ... and at least this share of what the best-screened candi
 #: refit leaves only noise: two effects can both leave a weak residual at the noise, and
 #: only their refits tell them apart (the criterion then decides).
 CLOSE_RIVAL = 0.8
-EXTRA_RIVALS = 2  # refitted beyond Options.n_full: close rivals, or any while no refit leaves only noise
+EXTRA_RIVALS = 3  # physical candidates refitted beyond Options.n_full: close rivals, or any while no refit leaves only noise
 #: ... but a close rival is refitted after a refit that leaves only noise only where its own
 #: screen leaves at most this many times the noise: a rival that leaves a *weak* residual
 #: (a backlash at 86 % of a drive variation's screen, leaving 3 times the noise). A screen
@@ -568,7 +568,11 @@ def _refit_named(state: FitState, rnd: Round) -> None:
     # beyond n_full, up to EXTRA_RIVALS more: a close rival always, any other while no refit
     # leaves only noise (a large backlash screened linearly from zero clearance at 79 % of a
     # drive variation that, refitted, left the record unexplained had not been refitted)
-    chosen = ranked[: n_full + EXTRA_RIVALS]
+    # the measurement chain's few candidates (one to three a channel) are not counted: they
+    # must not crowd a physical effect out of the refits (a delay and a gain screened 0.98 on
+    # a shaker's record had left its backlash, screened 0.75 at a finite clearance, seventh)
+    physical = {id(c) for c in [c for c in ranked if not c.effect.spec.measurement][: n_full + EXTRA_RIVALS]}
+    chosen = [c for c in ranked if id(c) in physical or c.effect.spec.measurement]
     for i, cand in enumerate(chosen):
         e = cand.effect
         stage = f"round {rnd.number}: refitting {e.label()}"
@@ -600,9 +604,15 @@ def _refit_named(state: FitState, rnd: Round) -> None:
         on = {**state.on(), **e.present()}
         names = state.fitted_names([e])
         problem.progress = lambda m: state.say(stage, m, i + 1, len(chosen))
-        cand.solution = least_squares(problem, names, {**state.values, **on, **cand.start}, state.bounds([e]),
-                                      {**state.scales, **cand.scales}, base={**state.values, **on},
-                                      max_iterations=state.options.max_iterations)
+        # a switch's refit on a horizon lengthened in stages where the deck is far from the
+        # record: a dead zone's or a friction's cost over a long record far from the deck is
+        # rugged (a shaker's backlash refitted from its scan stopped 3 % off, leaving 1000
+        # times the noise), a short horizon's is smooth around the same values
+        from mimic.fit.terms import HORIZONS, STAGED_SAMPLES, _far
+
+        horizons = HORIZONS if not e.spec.smooth and int(state.fit_mask.sum()) >= STAGED_SAMPLES and _far(state, rnd) else (1.0,)
+        cand.solution = staged_fit(problem, names, {**state.values, **on, **cand.start}, state.bounds([e]),
+                                   {**state.scales, **cand.scales}, {**state.values, **on}, state.options.max_iterations, horizons)
         problem.progress = None
         cand.fitted = True
         if cand.solution.outputs is None:
