@@ -121,7 +121,9 @@ N_STATE_JS = 54  # state crossings (not time-only)
 N_TIME_JS = 55  # time-only crossings
 DG0_STATE = 56  # the crossings' slopes at the step start, F_DG0: DG0_NONE, DG0_ESTIMATED or DG0_EXACT
 RESET_MADE = 57  # the last event's WHEN resets moved the state (the next step is chosen afresh)
-NI = 58
+MEMO_N = 58  # the time-only crossings' remembered evaluations held (F_MEMO_T, F_MEMO_G)
+MEMO_EVALS = 59  # ... and made, since the search of the step began (kernel.roots.remembered)
+NI = 60
 TABLE = NI  # the offsets table: for item k, ia[TABLE + 3k] offset, ia[TABLE + 3k + 1], ia[TABLE + 3k + 2] shape
 
 # ----------------------------------------------------------------------------- float items (fa)
@@ -143,7 +145,11 @@ F_OUT_Y = 43  # (N, K)
 F_OUT_LAM = 44  # (M, K)
 F_YOLD = 45  # (N): the state at the start of the step just accepted
 F_DG0, F_DG1 = 46, 47  # (M): the crossings' time derivatives at the step start and end
-NF_ITEMS = 48
+# The search of a step for the time-only crossings' zeros remembers every evaluation
+# (MEMO + 2 of them, forgotten past that), each of all the crossings: times and rows
+# (none without time-only crossings).
+F_MEMO_T, F_MEMO_G = 48, 49  # (MEMO + 2), (MEMO + 2, M)
+NF_ITEMS = 50
 
 # ----------------------------------------------------------------------------- int items (ia)
 I_M, I_VERDICT, I_SCHED, I_MT, I_JS, I_SM, I_FAULT_M, I_GUARD_N, I_GUARD_HEAD = range(9)  # vectors of M
@@ -169,6 +175,7 @@ METHOD_NAMES = ("dp5", "rk4", "radau")
 MODE_SLIDING = 2
 DG0_NONE, DG0_ESTIMATED, DG0_EXACT = 0, 1, 2
 CHATTER_EVENTS = 50  # this many events of one crossing within the chattering span is chattering
+MEMO = 64  # the time-only crossings' search remembers this many evaluations (then forgets them)
 
 # Failures (ia[FAIL]); the driver writes the message (mimic.integrate.engine.failure_message).
 F_NONE = 0
@@ -205,6 +212,8 @@ def plan(n_states: int, n_crossings: int, n_events: int, n_params: int, n_out: i
     shapes_f = [(Nn, 1)] * 18 + [(Mm, 1)] * 11 + [(n_params, 1), (n_out, 1), (n_given, 1), (n_taus, 1)]
     shapes_f += [(8, Nn)] + [(3, Nn)] * 6 + [(Nn, Nn)] * 2 + [(Mm, CHATTER_EVENTS), (Nn, n_out), (Mm, n_out)]
     shapes_f += [(Nn, 1), (Mm, 1), (Mm, 1)]
+    n_memo = MEMO + 2 if n_time_js else 0
+    shapes_f += [(n_memo, 1), (n_memo, Mm)]
     shapes_i = [(Mm, 1)] * 13 + [(n_state_js, 1), (n_time_js, 1)] + [(Ee, 1)] * 3 + [(Nn, 1)] * 2
     shapes_i += [(Ee, Nn), (Mm, n_out), (Ee, 1)]
     assert len(shapes_f) == NF_ITEMS and len(shapes_i) == NI_ITEMS

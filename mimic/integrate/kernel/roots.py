@@ -6,10 +6,12 @@ After a trial step the sign of each ``g_j`` at the step end is compared with the
 mode; a disagreement is an event, located on the dense output with the Illinois variant
 of regula falsi (Dowell & Jarratt 1971: superlinear, never leaves its bracket).
 
-A root function is one of three kinds (:func:`value`): a crossing on the trial step's
+A root function is one of four kinds (:func:`value`): a crossing on the trial step's
 dense output (``CROSSING``), a sliding crossing's ``lam`` minus the bound it leaves by
-(``SLIDING``), or a time-only crossing at the run's state (``TIME``: it depends on T and
-constants only).
+(``SLIDING``), or a time-only crossing at the run's state (it depends on T and constants
+only), evaluated afresh (``TIME``) or from the evaluations the search of the step
+remembers (``REMEMBERED``, :func:`remembered`). One root finder (:func:`illinois`) and
+one search of a time-only crossing's step (:func:`first_time_zero`) serve them all.
 """
 
 from __future__ import annotations
@@ -22,8 +24,9 @@ from mimic.integrate.kernel import dense as dn, field
 from mimic.integrate.kernel.access import fm, fv, iv
 from mimic.integrate.kernel.jit import kernel
 from mimic.integrate.kernel.layout import (
-    CHATTER_EVENTS, CHATTER_SPAN, F_DYT, F_DYT2, F_GT, F_GT2, F_GUARD, F_K, F_LAM, F_RAW, F_Y, F_YNEW, F_YT2,
-    I_CAN_SLIDE, I_GUARD_HEAD, I_GUARD_N, I_M, I_TIME_ONLY, METHOD, MODE_SLIDING, T, T_NEW,
+    CHATTER_EVENTS, CHATTER_SPAN, F_DYT, F_DYT2, F_GT, F_GT2, F_GUARD, F_K, F_LAM, F_MEMO_G, F_MEMO_T, F_RAW, F_Y,
+    F_YNEW, F_YT2, I_CAN_SLIDE, I_GUARD_HEAD, I_GUARD_N, I_M, I_TIME_ONLY, MEMO, MEMO_EVALS, MEMO_N, METHOD,
+    MODE_SLIDING, T, T_NEW,
 )
 
 ROOT_RTOL = 1e-12  # event times are located to this fraction of max(|t|, h)
@@ -47,7 +50,7 @@ TIME_SEARCH_MIN_TOLS = 64.0  # cells narrower than this many root tolerances are
 TIME_SEARCH_BUDGET = 600  # evaluations per search, at most
 _STACK = 256  # cells the search may hold pending (depth-first: a few per level)
 
-CROSSING, SLIDING, TIME = 0, 1, 2
+CROSSING, SLIDING, TIME, REMEMBERED = 0, 1, 2, 3
 
 
 @kernel
@@ -74,8 +77,38 @@ def root_tolerance(t, h):
 
 
 @kernel
+def forget(run):
+    """Start remembering afresh (:func:`remembered`): nothing held, no evaluations made."""
+    run.ia[MEMO_N] = 0
+    run.ia[MEMO_EVALS] = 0
+
+
+@kernel
+def remembered(fns, run, tt):
+    """Every crossing at ``tt`` (the state a placeholder: time-only crossings depend on T
+    and constants only), remembered: the row of ``F_MEMO_G`` holding them. A time met
+    before (since :func:`forget`) is not evaluated again; past ``MEMO`` evaluations the
+    memory starts afresh. ``ia[MEMO_EVALS]`` counts the evaluations made."""
+    ia = run.ia
+    memo_t = fv(run, F_MEMO_T)
+    for k in range(ia[MEMO_N]):
+        if memo_t[k] == tt:
+            return k
+    if ia[MEMO_N] > MEMO:
+        ia[MEMO_N] = 0
+    k = ia[MEMO_N]
+    ia[MEMO_N] = k + 1
+    memo_t[k] = tt
+    field.rhs(fns, run, tt, fv(run, F_Y), iv(run, I_M), fv(run, F_LAM), fv(run, F_DYT2), fm(run, F_MEMO_G)[k])
+    ia[MEMO_EVALS] += 1
+    return k
+
+
+@kernel
 def value(fns, run, kind, j, bound, tt):
     """The root function of ``kind`` for crossing ``j`` at ``tt`` (see the module doc)."""
+    if kind == REMEMBERED:
+        return fm(run, F_MEMO_G)[remembered(fns, run, tt), j]
     gt2 = fv(run, F_GT2)
     if kind == TIME:
         field.rhs(fns, run, tt, fv(run, F_Y), iv(run, I_M), fv(run, F_LAM), fv(run, F_DYT2), gt2)
@@ -181,12 +214,38 @@ def _vertex(t0, t1, t2, f0, f1, f2):
 
 
 @kernel
-def first_time_zero(fns, run, j, t0, t1, f0, f1, mode, xtol, split):
+def model_misfit(ts, fs):
+    """How far the quadratic through a cell's ends and first interior sample (``ts``,
+    ``fs``: the ends and the two golden samples, in order) misses the second sample, and
+    the cell's largest ``|g|``: ``(misfit, scale)``."""
+    d01 = (fs[1] - fs[0]) / (ts[1] - ts[0])
+    d13 = (fs[3] - fs[1]) / (ts[3] - ts[1])
+    c = (d13 - d01) / (ts[3] - ts[0])
+    q2 = fs[0] + (ts[2] - ts[0]) * (d01 + c * (ts[2] - ts[1]))
+    return abs(fs[2] - q2), max(max(abs(fs[0]), abs(fs[1])), max(abs(fs[2]), abs(fs[3])))
+
+
+@kernel
+def _push(kinds, fr, sp, kind, a, b, fa, fb, last):
+    """Push the frame ``(kind, a, b, fa, fb, last)`` of :func:`first_time_zero`'s stack at
+    ``sp``: the new ``sp``."""
+    kinds[sp] = kind
+    fr[sp, 0] = a
+    fr[sp, 1] = b
+    fr[sp, 2] = fa
+    fr[sp, 3] = fb
+    fr[sp, 4] = last
+    return sp + 1
+
+
+@kernel
+def first_time_zero(fns, run, j, t0, t1, f0, f1, g0, g1, mode, xtol, split):
     """The first sign change of time-only crossing ``j`` in ``(t0, t1]`` away from the held
-    ``mode`` (``f0``, ``f1`` its values at the ends): ``(found, ta, fa, tb, fb, n, whole)``,
-    ``whole`` when the bracket is the whole step and g was resolved there as crossing once
-    (the caller then locates it exactly as from the step ends). ``split``: the caller found
-    g unresolved on the whole step (``switching._first_time_zeros``).
+    ``mode`` (``f0``, ``f1`` its values at the ends, ``g0``, ``g1`` at the step's two golden
+    points, as the caller sampled them): ``(found, ta, fa, tb, fb, n, whole)``, ``whole``
+    when the bracket is the whole step and g was resolved there as crossing once (the
+    caller then locates it exactly as from the step ends). ``split``: the caller found g
+    unresolved on the whole step (``switching.first_time_zeros``).
 
     A touch (g reaching zero and turning back, a double root) is not a crossing: the held
     mode agrees with ``g == 0``. The cells are searched depth first, left to right, on an
@@ -198,9 +257,7 @@ def first_time_zero(fns, run, j, t0, t1, f0, f1, mode, xtol, split):
     # frames: kind (0 cell, 1 continuation with a bracket, 2 continuation without), a, b, fa, fb, top/whole
     kinds = np.empty(_STACK, dtype=np.int64)
     fr = np.empty((_STACK, 5))
-    kinds[0] = 0
-    fr[0, 0], fr[0, 1], fr[0, 2], fr[0, 3], fr[0, 4] = t0, t1, f0, f1, 1.0
-    sp = 1
+    sp = _push(kinds, fr, 0, 0, t0, t1, f0, f1, 1.0)
     ts = np.empty(4)
     fs = np.empty(4)
     while sp > 0:
@@ -216,8 +273,12 @@ def first_time_zero(fns, run, j, t0, t1, f0, f1, mode, xtol, split):
         ts[2] = a + (b - a) * TIME_SEARCH_F1
         ts[3] = b
         fs[0] = fa
-        fs[1] = value(fns, run, TIME, j, 0.0, ts[1])
-        fs[2] = value(fns, run, TIME, j, 0.0, ts[2])
+        if top:  # the whole step: the caller's samples
+            fs[1] = g0
+            fs[2] = g1
+        else:
+            fs[1] = value(fns, run, TIME, j, 0.0, ts[1])
+            fs[2] = value(fns, run, TIME, j, 0.0, ts[2])
         fs[3] = fb
         n += 2
         first = -1
@@ -225,21 +286,13 @@ def first_time_zero(fns, run, j, t0, t1, f0, f1, mode, xtol, split):
             if disagrees(mode, fs[k]):
                 first = k
                 break
-        # The quadratic through the ends and the first interior sample, against the second.
-        d01 = (fs[1] - fs[0]) / (ts[1] - ts[0])
-        d13 = (fs[3] - fs[1]) / (ts[3] - ts[1])
-        c = (d13 - d01) / (ts[3] - ts[0])
-        q2 = fs[0] + (ts[2] - ts[0]) * (d01 + c * (ts[2] - ts[1]))
-        misfit = abs(fs[2] - q2)
-        scale = max(max(abs(fs[0]), abs(fs[1])), max(abs(fs[2]), abs(fs[3])))
+        misfit, scale = model_misfit(ts, fs)
         resolved = misfit <= TIME_SEARCH_MODEL_RTOL * scale or b - a <= w_min or n >= TIME_SEARCH_BUDGET
         if top and split and b - a > w_min:
             resolved = False
         if not resolved and sp + 3 <= _STACK:
             for k in range(2, -1, -1):  # searched left to right: the leftmost on top
-                kinds[sp] = 0
-                fr[sp, 0], fr[sp, 1], fr[sp, 2], fr[sp, 3], fr[sp, 4] = ts[k], ts[k + 1], fs[k], fs[k + 1], 0.0
-                sp += 1
+                sp = _push(kinds, fr, sp, 0, ts[k], ts[k + 1], fs[k], fs[k + 1], 0.0)
             continue
         # Resolved: the continuation (this cell's own samples' bracket), then the cells
         # around a dip across between two samples, which shows as the parabola's vertex.
@@ -262,22 +315,16 @@ def first_time_zero(fns, run, j, t0, t1, f0, f1, mode, xtol, split):
             for i in range(4):
                 if ts[i] < tv:
                     k = i
-            fv = value(fns, run, TIME, j, 0.0, tv)
+            gv = value(fns, run, TIME, j, 0.0, tv)
             n += 1
-            if disagrees(mode, fv):
-                return True, ts[k], fs[k], tv, fv, n, False
+            if disagrees(mode, gv):
+                return True, ts[k], fs[k], tv, gv, n, False
             # Not across at the vertex: a touch, or a dip narrower than the model shows.
-            kinds[sp] = cont_kind
-            fr[sp, 0], fr[sp, 1], fr[sp, 2], fr[sp, 3], fr[sp, 4] = ca, cb, cfa, cfb, whole
-            sp += 1
+            sp = _push(kinds, fr, sp, cont_kind, ca, cb, cfa, cfb, whole)
             if ts[k + 1] - tv > w_min and sp < _STACK:
-                kinds[sp] = 0
-                fr[sp, 0], fr[sp, 1], fr[sp, 2], fr[sp, 3], fr[sp, 4] = tv, ts[k + 1], fv, fs[k + 1], 0.0
-                sp += 1
+                sp = _push(kinds, fr, sp, 0, tv, ts[k + 1], gv, fs[k + 1], 0.0)
             if tv - ts[k] > w_min and sp < _STACK:
-                kinds[sp] = 0
-                fr[sp, 0], fr[sp, 1], fr[sp, 2], fr[sp, 3], fr[sp, 4] = ts[k], tv, fs[k], fv, 0.0
-                sp += 1
+                sp = _push(kinds, fr, sp, 0, ts[k], tv, fs[k], gv, 0.0)
             continue
         if cont_kind == 1:
             return True, ca, cfa, cb, cfb, n, whole > 0.0

@@ -37,18 +37,18 @@ import numpy as np
 
 from mimic.integrate import rules
 from mimic.integrate.kernel import decide, field, roots  # noqa: F401 - decide: the rules compiled
-from mimic.integrate.kernel.access import fv, im, iv
+from mimic.integrate.kernel.access import fm, fv, im, iv
 from mimic.integrate.kernel.jit import kernel, kernel_inline
 from mimic.integrate.kernel.pointers import ptr
 from mimic.integrate.kernel.units import PROBE, RESETS, U_RESETS, unit
 from mimic.integrate.kernel.layout import (
     DG0_ESTIMATED, DG0_EXACT, DG0_NONE, DG0_STATE, E, EVENT_FIRST, EVENT_LO, EVENT_T, FAIL, FAILED, FAIL_ARG,
     FAIL_ARG2, FAULT_T, F_AFTER_RESET, F_AFTER_SWITCH, F_AT_BREAK, F_CASCADE, F_CHATTER, F_DG0, F_DG1, F_DYT, F_DYT2,
-    F_F0, F_FAULT_LAM, F_FAULT_Y, F_FNEW, F_FO, F_G0, F_GNEW, F_GO, F_GT, F_GT2, F_LAM, F_LOG_FULL, F_P, F_RAW,
-    F_RESET_VALUE, F_Y, F_YE, F_YNEW, F_YT, HAS_SCHED, INTERIOR_EVALS, I_ACTION, I_CAN_SLIDE, I_EV_AT_START,
+    F_F0, F_FAULT_LAM, F_FAULT_Y, F_FNEW, F_FO, F_G0, F_GNEW, F_GO, F_GT, F_GT2, F_LAM, F_LOG_FULL, F_MEMO_G, F_P,
+    F_RAW, F_RESET_VALUE, F_Y, F_YE, F_YNEW, F_YT, HAS_SCHED, INTERIOR_EVALS, I_ACTION, I_CAN_SLIDE, I_EV_AT_START,
     I_EV_CROSSING, I_EV_DIRECTION, I_EV_OP, I_EV_TARGETS, I_FAULT_M, I_M, I_MT, I_SCHED, I_STATE_JS, I_TERMINAL,
-    I_TIME_JS, I_TIME_ONLY, I_VERDICT, MODE_SLIDING, N, NFEV, N_EV, RESET_MADE, ROOT_EVALS, SCHED_LO, SCHED_T,
-    SLIDING_FIELD, STATUS, TIME_CHECKED, TIME_SEARCH,
+    I_TIME_JS, I_TIME_ONLY, I_VERDICT, MEMO_EVALS, MODE_SLIDING, N, NFEV, N_EV, RESET_MADE, ROOT_EVALS, SCHED_LO,
+    SCHED_T, SLIDING_FIELD, STATUS, TIME_CHECKED, TIME_SEARCH,
 )
 
 #: A cascade of WHEN events at one instant that goes on for more than this many rounds per
@@ -458,60 +458,6 @@ def across_at_event(run, js, n_js, g_e):
 # ----------------------------------------------------------------------------- time-only crossings
 
 
-MEMO = 64  # the probe's evaluations remembered (cleared past this)
-
-
-@kernel
-def _g_all(fns, run, memo_t, memo_g, memo_n, counts, tt):
-    """Every crossing at ``tt`` (the state a placeholder: time-only crossings depend on T
-    and constants only), remembered: the row of ``memo_g`` holding them. ``counts[0]``
-    counts the evaluations made."""
-    for k in range(memo_n[0]):
-        if memo_t[k] == tt:
-            return k
-    if memo_n[0] > MEMO:
-        memo_n[0] = 0
-    k = memo_n[0]
-    memo_n[0] = k + 1
-    memo_t[k] = tt
-    field.rhs(fns, run, tt, fv(run, F_Y), iv(run, I_M), fv(run, F_LAM), np.empty(run.ia[N]), memo_g[k])
-    counts[0] += 1
-    return k
-
-
-@kernel
-def _time_illinois(fns, run, memo_t, memo_g, memo_n, counts, j, ta, tb, fa, fb, xtol):
-    """:func:`roots.illinois` of time-only crossing ``j`` on the remembered evaluations."""
-    side = 0
-    n = 0
-    while tb - ta > xtol and n < roots.ROOT_MAX_ITER:
-        if fb != fa:
-            tc = tb - fb * (tb - ta) / (fb - fa)
-        else:
-            tc = 0.5 * (ta + tb)
-        lo = ta + 0.5 * xtol
-        hi = tb - 0.5 * xtol
-        if not tc >= lo:
-            tc = lo if tc < lo else 0.5 * (ta + tb)
-        elif tc > hi:
-            tc = hi
-        fc = memo_g[_g_all(fns, run, memo_t, memo_g, memo_n, counts, tc), j]
-        n += 1
-        if (fc > 0) == (fa > 0) and fc != 0.0:
-            ta = tc
-            fa = fc
-            if side == -1:
-                fb *= 0.5
-            side = -1
-        else:
-            tb = tc
-            fb = fc
-            if side == 1:
-                fa *= 0.5
-            side = 1
-    return ta, tb, n
-
-
 @kernel
 def probe_time_crossings(fns, run, t, t_new, sched):
     """The next zero of the time-only crossings in ``(t, t_new]``: ``(found, t_zero, t_lo,
@@ -520,17 +466,16 @@ def probe_time_crossings(fns, run, t, t_new, sched):
     probe at ``t_new`` and the root finder, ``n_search`` for the search of the step's
     interior (:func:`~roots.first_time_zero`: a non-monotone g may cross and come back
     within the step). The zero is the far end of its bracket, where g has its new sign."""
+    ia = run.ia
     m = iv(run, I_M)
     M = m.shape[0]
-    memo_t = np.empty(MEMO + 2)
-    memo_g = np.empty((MEMO + 2, M))
-    memo_n = np.zeros(1, dtype=np.int64)
-    counts = np.zeros(1, dtype=np.int64)
+    memo_g = fm(run, F_MEMO_G)
+    roots.forget(run)
     g0 = fv(run, F_G0)
     time_js = iv(run, I_TIME_JS)
     J = time_js.shape[0]
-    k_probe = _g_all(fns, run, memo_t, memo_g, memo_n, counts, t_new)
-    n_probe = counts[0]
+    k_probe = roots.remembered(fns, run, t_new)
+    n_probe = ia[MEMO_EVALS]
     xtol = roots.root_tolerance(t_new, t_new - t)
     for j in range(M):
         sched[j] = 0
@@ -548,7 +493,7 @@ def probe_time_crossings(fns, run, t, t_new, sched):
     for q in range(J):
         mj = m[time_js[q]]
         if mj != 0 and (fa[q] == 0.0 or roots.disagrees(mj, fa[q])):
-            k = _g_all(fns, run, memo_t, memo_g, memo_n, counts, t_s)
+            k = roots.remembered(fns, run, t_s)
             t_a[q] = t_s
             fa[q] = memo_g[k, time_js[q]]
     # brackets: (ta, tb, fa, fb, j)
@@ -575,9 +520,8 @@ def probe_time_crossings(fns, run, t, t_new, sched):
         else:
             b_ta[nb], b_tb[nb], b_fa[nb], b_fb[nb], b_j[nb] = t_a[q], t_new, fa[q], fb[q], j
             nb += 1
-    n_search = counts[0] - n_probe
-    k, nb = _first_time_zeros(fns, run, memo_t, memo_g, memo_n, counts, t_new, time_js, search, t_a, fa, fb, xtol,
-                              b_ta, b_tb, b_fa, b_fb, b_j, nb)
+    n_search = ia[MEMO_EVALS] - n_probe
+    k, nb = first_time_zeros(fns, run, t_new, time_js, search, t_a, fa, fb, xtol, b_ta, b_tb, b_fa, b_fb, b_j, nb)
     n_search += k
     if n_now > 0:
         return True, t, t, n_probe, n_search
@@ -586,7 +530,7 @@ def probe_time_crossings(fns, run, t, t_new, sched):
     # Locate the earliest: in the order of the secants' estimates of the roots; a bracket
     # (holding one sign change) whose crossing is not yet across at the best zero so far
     # cannot hold an earlier one.
-    n_root = counts[0]
+    n_root = ia[MEMO_EVALS]
     est = np.empty(nb)
     for q in range(nb):
         if b_fb[q] != b_fa[q]:
@@ -604,13 +548,13 @@ def probe_time_crossings(fns, run, t, t_new, sched):
             if ta > best + xtol:
                 continue
             if ta < best < tb:
-                k = _g_all(fns, run, memo_t, memo_g, memo_n, counts, best)
+                k = roots.remembered(fns, run, best)
                 if not roots.disagrees(m[j], memo_g[k, j]):
                     continue
-        lo, hi, _ = _time_illinois(fns, run, memo_t, memo_g, memo_n, counts, j, ta, tb, b_fa[q], b_fb[q], xtol)
+        lo, hi, _ = roots.illinois(fns, run, roots.REMEMBERED, j, 0.0, ta, tb, b_fa[q], b_fb[q], xtol)
         tz = rules.event_time(lo, hi)
         for _ in range(4):  # exactly on zero there (a linear g, found exactly): the next float is across
-            k = _g_all(fns, run, memo_t, memo_g, memo_n, counts, tz)
+            k = roots.remembered(fns, run, tz)
             if memo_g[k, j] != 0.0:
                 break
             tz = math.nextafter(tz, math.inf)
@@ -624,7 +568,7 @@ def probe_time_crossings(fns, run, t, t_new, sched):
         elif abs(tz - best) <= xtol:
             sched[j] = 1
             best_lo = min(best_lo, lo)
-    return found, best, best_lo, n_probe + counts[0] - n_root, n_search
+    return found, best, best_lo, n_probe + ia[MEMO_EVALS] - n_root, n_search
 
 
 @kernel
@@ -652,20 +596,20 @@ def _tuple_less(est, ta, tb, fa, fb, j, p, q):
 
 
 @kernel
-def _first_time_zeros(fns, run, memo_t, memo_g, memo_n, counts, t1, time_js, search, t_as, fas, fbs, xtol,
-                      b_ta, b_tb, b_fa, b_fb, b_j, nb):
-    """The search of the step for the time-only
-    crossings flagged in ``search``, all crossings of one start together (two golden
-    samples and the slopes at both ends, four remembered evaluations), the starts in
-    increasing order; the brackets found appended to ``b_*`` after the first ``nb``.
+def first_time_zeros(fns, run, t1, time_js, search, t_as, fas, fbs, xtol, b_ta, b_tb, b_fa, b_fb, b_j, nb):
+    """The search of the step for the zeros of the time-only crossings flagged in
+    ``search``: :func:`~roots.first_time_zero` of each, all crossings of one start sampled
+    together (two golden samples and the slopes at both ends, four remembered evaluations),
+    the starts in increasing order. Whether a crossing's g is trusted on the whole step (the
+    quadratic and the cubic Hermite through the ends' slopes both predict the samples) is
+    decided here; the brackets found are appended to ``b_*`` after the first ``nb``.
     Returns ``(n, nb)``: the evaluations of the interior, as counted there, and the
     brackets now."""
     m = iv(run, I_M)
+    memo_g = fm(run, F_MEMO_G)
     J = time_js.shape[0]
     n = 0
     done = np.zeros(J, dtype=np.int64)
-    decided = np.zeros(J, dtype=np.int64)
-    resolved_q = np.zeros(J, dtype=np.int64)
     F = np.empty(4)
     ts = np.empty(4)
     while True:
@@ -680,74 +624,31 @@ def _first_time_zeros(fns, run, memo_t, memo_g, memo_n, counts, t1, time_js, sea
         ts[1] = t_a + w * roots.TIME_SEARCH_F0
         ts[2] = t_a + w * roots.TIME_SEARCH_F1
         ts[3] = t1
-        g1 = memo_g[_g_all(fns, run, memo_t, memo_g, memo_n, counts, ts[1])].copy()
-        g2 = memo_g[_g_all(fns, run, memo_t, memo_g, memo_n, counts, ts[2])].copy()
+        g1 = memo_g[roots.remembered(fns, run, ts[1])].copy()
+        g2 = memo_g[roots.remembered(fns, run, ts[2])].copy()
         eps = rules.derivative_step(t1, w)
-        g_a = memo_g[_g_all(fns, run, memo_t, memo_g, memo_n, counts, t_a + eps)].copy()
-        g_b = memo_g[_g_all(fns, run, memo_t, memo_g, memo_n, counts, t1 - eps)].copy()
+        g_a = memo_g[roots.remembered(fns, run, t_a + eps)].copy()
+        g_b = memo_g[roots.remembered(fns, run, t1 - eps)].copy()
         n += 4
-        for q in range(J):  # the crossings decided on the first level, in order
+        for q in range(J):
             if search[q] == 0 or done[q] == 1 or t_as[q] != t_a:
                 continue
+            done[q] = 1
             j = time_js[q]
-            mode = m[j]
             F[0], F[1], F[2], F[3] = fas[q], g1[j], g2[j], fbs[q]
-            d01 = (F[1] - F[0]) / (ts[1] - ts[0])
-            d13 = (F[3] - F[1]) / (ts[3] - ts[1])
-            c = (d13 - d01) / (ts[3] - ts[0])
-            q2 = F[0] + (ts[2] - ts[0]) * (d01 + c * (ts[2] - ts[1]))
-            misfit = abs(F[2] - q2)
-            scale = max(max(abs(F[0]), abs(F[1])), max(abs(F[2]), abs(F[3])))
+            misfit, scale = roots.model_misfit(ts, F)
             d_a = (g_a[j] - F[0]) / eps
             d_b = (F[3] - g_b[j]) / eps
             mh = max(abs(rules.hermite_value(F[0], F[3], d_a, d_b, w, roots.TIME_SEARCH_F0) - F[1]),
                      abs(rules.hermite_value(F[0], F[3], d_a, d_b, w, roots.TIME_SEARCH_F1) - F[2]))
-            resolved = misfit <= roots.TIME_SEARCH_MODEL_RTOL * scale and mh <= roots.TIME_SEARCH_MODEL_RTOL * scale
-            resolved = resolved or w <= roots.TIME_SEARCH_MIN_TOLS * xtol
-            # the parabola through samples 0, 2, 3: its vertex inside, near or across zero?
-            e02 = (F[2] - F[0]) / (ts[2] - ts[0])
-            e23 = (F[3] - F[2]) / (ts[3] - ts[2])
-            cc = (e23 - e02) / (ts[3] - ts[0])
-            bb = e02 - cc * (ts[0] + ts[2])
-            tv = -bb / (2.0 * cc) if cc != 0.0 else np.nan
-            qv = F[0] + (tv - ts[0]) * (e02 + cc * (tv - ts[2]))
-            first = 3
-            any_across = False
-            for k in range(1, 4):
-                if roots.disagrees(mode, F[k]):
-                    first = k
-                    any_across = True
-                    break
-            vertex = np.isfinite(tv) and tv > ts[0] and tv < ts[first] and (
-                roots.disagrees(mode, qv) or abs(qv) <= 2.0 * misfit)
-            resolved_q[q] = 1 if resolved else 0
-            if not (resolved and not vertex):
-                continue
-            decided[q] = 1
-            done[q] = 1
-            if not any_across:
-                continue
-            once = True
-            for k in range(first, 4):
-                if not roots.disagrees(mode, F[k]):
-                    once = False
-            if once:  # crossed once: located from the step ends, as a monotone g always was
-                b_ta[nb], b_tb[nb], b_fa[nb], b_fb[nb] = t_a, t1, fas[q], fbs[q]
-            else:
-                b_ta[nb], b_tb[nb], b_fa[nb], b_fb[nb] = ts[first - 1], ts[first], F[first - 1], F[first]
-            b_j[nb] = j
-            nb += 1
-        for q in range(J):  # unresolved, or a dip at the vertex: on its own
-            if search[q] == 0 or done[q] == 1 or t_as[q] != t_a:
-                continue
-            done[q] = 1
-            j = time_js[q]
-            ok, ta_, fa_, tb_, fb_, k, whole = roots.first_time_zero(fns, run, j, t_a, t1, fas[q], fbs[q], m[j],
-                                                                     xtol, resolved_q[q] == 0)
+            trusted = misfit <= roots.TIME_SEARCH_MODEL_RTOL * scale and mh <= roots.TIME_SEARCH_MODEL_RTOL * scale
+            trusted = trusted or w <= roots.TIME_SEARCH_MIN_TOLS * xtol
+            ok, ta_, fa_, tb_, fb_, k, whole = roots.first_time_zero(fns, run, j, t_a, t1, fas[q], fbs[q], F[1], F[2],
+                                                                     m[j], xtol, not trusted)
             n += max(0, k - 2)  # its first two samples are the ones above
             if not ok:
                 continue
-            if whole:
+            if whole:  # crossed once: located from the step ends, as a monotone g always was
                 b_ta[nb], b_tb[nb], b_fa[nb], b_fb[nb] = t_a, t1, fas[q], fbs[q]
             else:
                 b_ta[nb], b_tb[nb], b_fa[nb], b_fb[nb] = ta_, tb_, fa_, fb_
