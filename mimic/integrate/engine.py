@@ -587,7 +587,8 @@ def _result(system, batch, views, r, P, stop, wall) -> RunResult:
             out_lam = np.column_stack([out_lam, lam_now])
     n_ev = int(iv[L.N_EV])
     ev = B.ev[r, :n_ev]
-    events = [(t, int(j), int(o), int(n)) for t, j, o, n in ev.tolist()]
+    codes = ev[:, 1:].astype(np.int64).tolist()  # crossing, old mode, new mode: exact small integers
+    events = [(t, j, o, n) for t, (j, o, n) in zip(ev[:, 0].tolist(), codes)]
     stats = dict(steps=int(iv[L.STEPS]), rejected=int(iv[L.REJECTED]), nfev=int(iv[L.NFEV]), events=n_ev,
                  sliding_time=float(fs[L.SLIDING_TIME]), h_min=float(fs[L.H_MIN]) if np.isfinite(fs[L.H_MIN]) else 0.0,
                  h_max=float(fs[L.H_MAX]), interior_evaluations=int(iv[L.INTERIOR_EVALS]),
