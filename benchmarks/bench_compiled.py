@@ -177,12 +177,36 @@ def bench_poly(repeat, cfs=(0.0, 1.0)) -> list[Row]:
         rows.append(Row(f"poly CF {cf:g}: Model.simulate / numba floor", f"{t_mimic * 1e3:.3f} / {t_floor * 1e3:.3f} ms CPU, "
                         f"error {e_mimic:.2g} vs {e_floor:.2g}{'' if ok_error else ' (larger)'}", t_mimic / t_floor, 3.0,
                         t_mimic / t_floor <= 3.0 and ok_error))
+        if not ok_error:  # the target's "at equal or smaller error": mimic's tolerance tightened until it is
+            rows += _at_floor_error(model, cf, ref, e_floor, t_floor, repeat)
         note = "" if hand_rtol == RTOL else f" (by hand at rtol {hand_rtol:g})"
         rows.append(Row(f"poly CF {cf:g}: Model.simulate / solve_ivp RK45{note}",
                         f"{t_mimic * 1e3:.3f} / {t_ivp * 1e3:.1f} ms CPU, error {e_mimic:.2g} vs {e_ivp:.2g}",
                         t_mimic / t_ivp, 0.02, t_mimic / t_ivp <= 0.02 and e_mimic <= max(e_ivp, 1.0)))
     print()
     return rows
+
+
+def _at_floor_error(model, cf, ref, e_floor, t_floor, repeat) -> list[Row]:
+    """mimic at tolerances 10, 100, ... times tighter than the floor's until its final error
+    (scaled by the floor's atol + rtol|y|) is no larger than the floor's: the row of the
+    first that is (a work-precision comparison at equal error)."""
+    for tighter in TIGHTER:
+        kw = dict(KMC=10000.0, CF=cf, rtol=RTOL / tighter, atol=ATOL / tighter)
+        run = model.simulate(**kw)[0]
+        error = final_error([run[name][-1] for name in STATES], ref)
+        if error <= max(e_floor, 1.0):
+            t = cpu_medians({"mimic": lambda: model.simulate(**kw)}, 20 * repeat)["mimic"]
+            print(f"   CF={cf:g} at equal error: mimic at rtol {RTOL / tighter:g} {t * 1e3:7.3f} ms "
+                  f"({run.stats['steps']} steps, {run.stats['nfev']} f-evals, error {error:.2g} <= the floor's {e_floor:.2g})")
+            return [Row(f"poly CF {cf:g} at the floor's error: Model.simulate (rtol {RTOL / tighter:g}) / floor",
+                        f"{t * 1e3:.3f} / {t_floor * 1e3:.3f} ms CPU, error {error:.2g} vs {e_floor:.2g}", t / t_floor, 3.0,
+                        t / t_floor <= 3.0)]
+    print(f"   CF={cf:g}: mimic's error stays above the floor's {e_floor:.2g} down to rtol {RTOL / TIGHTER[-1]:g}")
+    return []
+
+
+TIGHTER = (10.0, 100.0, 1000.0)  # the tolerance factors _at_floor_error tries
 
 
 # ----------------------------------------------------------------------------- 2. first run, mimic run

@@ -61,20 +61,26 @@ def _stages(fns, run, t, h, y, K, C, A, n_stages):
 
 
 @kernel
+def _stage_sum(W, K, n_stages, i):
+    """``sum_j W[j] K[j, i]`` over the nonzero weights, in order (the first term not added to 0)."""
+    acc = 0.0
+    first = True
+    for j in range(n_stages):
+        w = W[j]
+        if w != 0.0:
+            if first:
+                acc = w * K[j, i]
+                first = False
+            else:
+                acc += w * K[j, i]
+    return acc
+
+
+@kernel
 def _combine(y, h, B, K, n_stages, out):
     """``out = y + h * sum_j B[j] K[j]`` over the nonzero weights, in order."""
     for i in range(y.shape[0]):
-        acc = 0.0
-        first = True
-        for j in range(n_stages):
-            b = B[j]
-            if b != 0.0:
-                if first:
-                    acc = b * K[j, i]
-                    first = False
-                else:
-                    acc += b * K[j, i]
-        out[i] = y[i] + h * acc
+        out[i] = y[i] + h * _stage_sum(B, K, n_stages, i)
 
 
 @kernel_inline
@@ -108,17 +114,7 @@ def step(fns, run, method):
     E = DP_E if method == DP5 else RK_E
     err = fv(run, F_ERR)
     for i in range(n):
-        acc = 0.0
-        first = True
-        for j in range(S + 1):
-            e = E[j]
-            if e != 0.0:
-                if first:
-                    acc = e * K[j, i]
-                    first = False
-                else:
-                    acc += e * K[j, i]
-        err[i] = h * acc
+        err[i] = h * _stage_sum(E, K, S + 1, i)
     return nfev
 
 
