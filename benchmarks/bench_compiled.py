@@ -23,6 +23,8 @@ shared: quote the ratios beside the load). The sections:
    switch's chattering and at rtol 1e-6 it takes over five minutes, so it runs once at
    :data:`CF1_HAND_RTOL` (coarser, so faster than at mimic's tolerance: the ratio against
    it is an upper bound of the ratio at equal tolerance); its error is printed beside.
+   Where mimic's error is above the floor's (CF 1), mimic runs again at tolerances 10,
+   100, 1000 times tighter until it is not, and that run gives the "at equal error" row.
 2. ``first``: the first run of a deck not seen before (a fresh process: import, parse,
    the deck's compile), and ``mimic run decks/polynomial.deck --out DIR`` end to end
    with a warm cache, fresh processes in turn with ``--baseline PYTHON`` (an interpreter
