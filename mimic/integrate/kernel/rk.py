@@ -44,18 +44,9 @@ def _stages(fns, run, t, h, y, K, C, A, n_stages):
     gtp = ptr(fv(run, F_GT))
     nfev = 0
     for s in range(1, n_stages):
+        row = A[s]
         for i in range(n):
-            acc = 0.0
-            first = True
-            for j in range(s):
-                a = A[s, j]
-                if a != 0.0:
-                    if first:
-                        acc = a * K[j, i]
-                        first = False
-                    else:
-                        acc += a * K[j, i]
-            yt[i] = y[i] + h * acc
+            yt[i] = y[i] + h * _stage_sum(row, K, s, i)
         nfev += field.evaluate_p(fns, run, t + C[s] * h, ytp, fp_at(run, F_K, s * n), gtp)
     return nfev
 
