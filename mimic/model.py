@@ -33,7 +33,7 @@ from mimic.irwalk import expr_text, statement_reads
 from mimic.parse import bulk, parse_source
 from mimic.report.plots import AS_WRITTEN, as_written, axis_label, equal_scales
 from mimic.sort import sort_deck
-from mimic.sort.values import run_call_problems
+from mimic.sort.values import parameter_calls, run_call_problems
 
 #: Defaults where neither the deck, the API nor the command line says otherwise.
 DEFAULT_RTOL = 1e-6
@@ -196,6 +196,7 @@ class Model:
     system: object
     listing: object = None  # a CSMP deck's output requests (mimic.parse.csmp.Listing), else None
     _settings: dict = field(default_factory=dict, repr=False, compare=False)  # made records (_settings_for)
+    _parameter_calls: list | None = field(default=None, repr=False, compare=False)  # sort.values.parameter_calls
 
     # ----------------------------------------------------------------- deck views
     @property
@@ -514,7 +515,10 @@ class Model:
         clear error naming the state's statement and the run, never a failure deep in the
         engine."""
         # LIM/DZN bounds and noise seeds an override may have made bad (the deck's own: the sort)
-        problems = run_call_problems(self.sorted, runs_params, lambda k: f" (run {k + 1}: {_label(runs_params[k])})")
+        if self._parameter_calls is None:  # walked once a model
+            self._parameter_calls = parameter_calls(self.sorted)
+        problems = run_call_problems(self.sorted, self._parameter_calls, runs_params,
+                                     lambda k: f" (run {k + 1}: {_label(runs_params[k])})")
         if problems:
             raise DeckError(problems)
         if self.system.n_states:

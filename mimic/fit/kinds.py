@@ -719,14 +719,8 @@ class Backlash(Single):
         """The better of the linear screen and the true cost's drop at a finite clearance."""
         (c,) = effect.param_names
         gain, start = super().screen(problem, r0, effect, outs[:1], scales, plan[:1])
-        total = float(r0 @ r0) or 1e-300
-        for o, size in zip(outs[1:], plan[1:]):
-            if o is not None:
-                rest = problem.weighted(o)
-                drop = 1.0 - float(rest @ rest) / total
-                if drop > gain:
-                    gain, start = drop, {c: size}
-        return gain, start
+        drop, size = _best_drop(problem, r0, outs[1:], plan[1:])
+        return (drop, {c: size}) if drop is not None and drop > gain else (gain, start)
 
     def refine(self, problem, r0, effect, values, scales, start, scene, say):
         """Scan the clearance on a ratio-2**(1/4) grid around the start (true cost, one batch):
@@ -738,16 +732,22 @@ class Backlash(Single):
         say(f"scanning the clearance of {effect.label()}")
         base = {**values, **effect.absent()}
         sizes = [start[c] * 2 ** (j / 4) for j in range(-8, 5)]
-        outs = problem.simulate([{**base, c: h} for h in sizes])
-        total = float(r0 @ r0) or 1e-300
-        best = (None, start)
-        for o, h in zip(outs, sizes):
-            if o is not None:
-                rest = problem.weighted(o)
-                drop = 1.0 - float(rest @ rest) / total
-                if best[0] is None or drop > best[0]:
-                    best = (drop, {c: h})
-        return best[0], best[1], scales
+        drop, size = _best_drop(problem, r0, problem.simulate([{**base, c: h} for h in sizes]), sizes)
+        return drop, (start if drop is None else {c: size}), scales
+
+
+def _best_drop(problem, r0, outs, sizes):
+    """The largest drop of the weighted cost from ``r0`` among the runs ``outs`` (None: a
+    failed run) and its size: ``(None, None)`` if every run failed."""
+    total = float(r0 @ r0) or 1e-300
+    best = (None, None)
+    for o, size in zip(outs, sizes):
+        if o is not None:
+            rest = problem.weighted(o)
+            drop = 1.0 - float(rest @ rest) / total
+            if best[0] is None or drop > best[0]:
+                best = (drop, size)
+    return best
 
 
 class Hysteresis(Single):

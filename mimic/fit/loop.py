@@ -473,9 +473,7 @@ def fit(model, record: Record, overrides: dict[str, float] | None = None, option
         if rnd.leaves_more(best):
             _consider(rnd, _chain_group(state, rnd))
         if state.options.terms and rnd.leaves_more(choose(rnd.significant())):
-            from mimic.fit.terms import group_candidate
-
-            from mimic.fit.terms import exchanges
+            from mimic.fit.terms import exchanges, group_candidate
 
             _consider(rnd, group_candidate(state, rnd))
             _consider(rnd, exchanges(state, rnd))
@@ -608,9 +606,7 @@ def _refit_named(state: FitState, rnd: Round) -> None:
         # record: a dead zone's or a friction's cost over a long record far from the deck is
         # rugged (a shaker's backlash refitted from its scan stopped 3 % off, leaving 1000
         # times the noise), a short horizon's is smooth around the same values
-        from mimic.fit.terms import HORIZONS, STAGED_SAMPLES, _far
-
-        horizons = HORIZONS if not e.spec.smooth and int(state.fit_mask.sum()) >= STAGED_SAMPLES and _far(state, rnd) else (1.0,)
+        horizons = staged_horizons(state, rnd) if not e.spec.smooth else (1.0,)
         cand.solution = staged_fit(problem, names, {**state.values, **on, **cand.start}, state.bounds([e]),
                                    {**state.scales, **cand.scales}, {**state.values, **on}, state.options.max_iterations, horizons)
         problem.progress = None
@@ -1056,6 +1052,36 @@ def _group_step(e: Effect, start: dict, relative: bool, scales: dict) -> float:
     if n in scales:
         return scales[n]
     return max(1e-3 * abs(start[n]), 1e-12) if relative else 1e-6
+
+
+#: Records with at least this many fit samples are refitted on a horizon lengthened in
+#: stages (the first quarter, the first half, the whole record) ...
+STAGED_SAMPLES = 60
+HORIZONS = (0.25, 0.5, 1.0)
+#: ... where the deck's run is off by more than this share of the record's standard
+#: deviation on some channel (:func:`_far`).
+FAR_SHARE = 0.2
+
+
+def staged_horizons(state, rnd) -> tuple:
+    """The horizons of :func:`staged_fit` for a refit in round ``rnd``: :data:`HORIZONS`
+    on a long record the deck is far from, else the whole record at once."""
+    return HORIZONS if int(state.fit_mask.sum()) >= STAGED_SAMPLES and _far(state, rnd) else (1.0,)
+
+
+def _far(state, rnd) -> bool:
+    """Whether the deck's run is far from the record: the round's residual RMS above
+    :data:`FAR_SHARE` of the record's own standard deviation on some channel (a phase that
+    drifts within the record, where the whole record's cost has a narrow basin and the
+    refit's horizon is lengthened in stages). Near the record (a cam deck's residual 3 % of
+    its follower's travel) the linearisation holds over the whole record: one refit, a
+    third of the staged work."""
+    for c, r in rnd.residual.items():
+        data = state.problem.data[c]
+        present = np.isfinite(data) & np.isfinite(r)
+        if present.sum() > 1 and signals.rms(r[present]) > FAR_SHARE * float(np.std(data[present])):
+            return True
+    return False
 
 
 def staged_fit(problem: Problem, names, start, bounds, steps, base, max_iterations, horizons=(1.0,), say=None) -> Solution:

@@ -101,30 +101,16 @@ class Problem:
         grids = [(self.t, None), self._fine_times()] if fine else [(self.t, None)]
         runs: list = [None] * len(distinct)
         for rows, (times, _) in zip(groups, grids):
-            if not rows:
-                continue
-            got = self._run_rows(times, {k: [v[j] for j in rows] if isinstance(v, list) else v for k, v in kwargs.items()}, settings)
-            if got is None:
+            if rows and not self._run_rows(times, rows, kwargs, settings, runs):
                 return [None] * len(param_sets)
-            if len(got) == 1 and len(rows) > 1:
-                got = list(got) * len(rows)  # a deck whose parameters are all fixed runs once
-            for j, run in zip(rows, got):
-                runs[j] = (run, times)
         if self.delay_grid() is None and any(e.spec.shifts_time for e in chain.values()):
             # the first call (the plain deck's run) decides whether the record's own grid is
             # fine enough for a delay's spline; a first call that reads a delay already runs
             # those rows again on the finer grid
             self._decide_delay_grid([run for run, _ in runs])
             again = [j for j in range(len(distinct)) if delayed[j]] if self.fine_delay else []
-            if again:
-                times = self._fine_times()[0]
-                got = self._run_rows(times, {k: [v[j] for j in again] if isinstance(v, list) else v for k, v in kwargs.items()}, settings)
-                if got is None:
-                    return [None] * len(param_sets)
-                if len(got) == 1 and len(again) > 1:
-                    got = list(got) * len(again)
-                for j, run in zip(again, got):
-                    runs[j] = (run, times)
+            if again and not self._run_rows(self._fine_times()[0], again, kwargs, settings, runs):
+                return [None] * len(param_sets)
         out: list[dict[str, np.ndarray] | None] = []
         for (run, times), ps in zip((runs[j] for j in which), param_sets):
             if not run.ok or run.t.shape != times.shape:
@@ -141,18 +127,25 @@ class Problem:
             out.append(values)
         return out
 
-    def _run_rows(self, times: np.ndarray, kwargs: dict, settings: dict):
-        """One ``Model.simulate`` call of the given rows' values at ``times`` (None if it fails)."""
+    def _run_rows(self, times: np.ndarray, rows: list[int], kwargs: dict, settings: dict, runs: list) -> bool:
+        """One ``Model.simulate`` call of the distinct value sets ``rows`` (their values in
+        ``kwargs``, one list entry per distinct set) at ``times``: ``runs[j] = (run, times)``
+        for each row ``j``. False if the call fails."""
+        picked = {k: [v[j] for j in rows] if isinstance(v, list) else v for k, v in kwargs.items()}
         try:
             with np.errstate(all="ignore"):  # a trial value may blow the deck up: that run fails, no warning
-                runs = self.model.simulate(times=times, max_steps=self.max_steps, until=self.until, **settings, **kwargs)
+                got = self.model.simulate(times=times, max_steps=self.max_steps, until=self.until, **settings, **picked)
         except MimicError:
-            return None
-        if self.max_steps is None and all(run.ok for run in runs):
-            self.steps = max(int(run.stats.get("steps", 0)) for run in runs)
+            return False
+        if self.max_steps is None and all(run.ok for run in got):
+            self.steps = max(int(run.stats.get("steps", 0)) for run in got)
             self.max_steps = max(STEP_FLOOR, STEP_FACTOR * self.steps)
-            self.explicit = not any(run.stats.get("method_switches") for run in runs)
-        return list(runs)
+            self.explicit = not any(run.stats.get("method_switches") for run in got)
+        if len(got) == 1 and len(rows) > 1:
+            got = list(got) * len(rows)  # a deck whose parameters are all fixed runs once
+        for j, run in zip(rows, got):
+            runs[j] = (run, times)
+        return True
 
     def delay_grid(self) -> bool | None:
         """Whether the runs a trigger delay reads report the finer grid (:meth:`_fine_times`):

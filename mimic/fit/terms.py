@@ -383,13 +383,6 @@ PURSUIT_REFITS = 4  # directions of a pursuit step refitted (the best of the lin
 #: on two derivatives with opposite signs and one coefficient).
 FLUX_TARGETS = 4
 SPARSE_REFIT = 6
-#: Records with at least this many fit samples are refitted on a horizon lengthened in
-#: stages (the first quarter, the first half, the whole record).
-STAGED_SAMPLES = 60
-HORIZONS = (0.25, 0.5, 1.0)
-#: ... where the deck's run is off by more than this share of the record's standard
-#: deviation on some channel (:func:`_far`).
-FAR_SHARE = 0.2
 
 
 def _term_effects(found: list[tuple[Term, float]], taken: set[str]) -> list[tuple[object, float]]:
@@ -650,14 +643,14 @@ def group_candidate(state, rnd) -> list:
     for a long record, so that a deck whose phase drifts from the record is not trapped),
     members under :data:`mimic.fit.loop.STRENGTH_MIN` standard errors dropped, and judged
     as one candidate that must beat a named effect by :data:`mimic.fit.loop.TERM_MARGIN`."""
-    from mimic.fit.loop import POINTS_PER_PARAMETER, TERM_MARGIN, confirm_group
+    from mimic.fit.loop import POINTS_PER_PARAMETER, TERM_MARGIN, confirm_group, staged_horizons
 
     fixed = sum(len(e.param_names) for e in state.accepted) + len(state.vary)
     limit = min(MAX_TERMS, state.n_points // POINTS_PER_PARAMETER - fixed)
     if limit < 1:
         return []
     state.say(f"round {rnd.number}: looking for missing terms")
-    horizons = HORIZONS if int(state.fit_mask.sum()) >= STAGED_SAMPLES and _far(state, rnd) else (1.0,)
+    horizons = staged_horizons(state, rnd)
     out: list = []
     seen: list = []
 
@@ -684,21 +677,6 @@ def group_candidate(state, rnd) -> list:
         return out
     sensitivity_proposals(state, rnd, limit, lambda: not any(c.significant and rnd.at_noise(c.solution.rss) for c in out), confirm)
     return out
-
-
-def _far(state, rnd) -> bool:
-    """Whether the deck's run is far from the record: the round's residual RMS above
-    :data:`FAR_SHARE` of the record's own standard deviation on some channel (a phase that
-    drifts within the record, where the whole record's cost has a narrow basin and the
-    refit's horizon is lengthened in stages). Near the record (a cam deck's residual 3 % of
-    its follower's travel) the linearisation holds over the whole record: one refit, a
-    third of the staged work."""
-    for c, r in rnd.residual.items():
-        data = state.problem.data[c]
-        present = np.isfinite(data) & np.isfinite(r)
-        if present.sum() > 1 and signal_rms(r[present]) > FAR_SHARE * float(np.std(data[present])):
-            return True
-    return False
 
 
 def _named_wins(rnd, out) -> bool:

@@ -157,20 +157,16 @@ CHECKED_CALLS = ("LIM", "DZN", "GAUSS", "UNIF", "DLY")
 
 def _calls(model) -> list:
     """(statement, call) for every LIM, DZN, GAUSS, UNIF and DLY call of the deck's sorted
-    statements and states (walked once a model, then checked per PAR set and per
-    :meth:`mimic.Model.simulate` call)."""
-    hit = _CALLS.get(id(model))
-    if hit is not None and hit[0] is model:  # the model is held here: its id is not reused
-        return hit[1]
-    calls = [(statement, node) for statement in (*model.order, *(state.statement for state in model.states))
-             for node in calls_in(statement.expr) if node.func in CHECKED_CALLS]
-    while len(_CALLS) >= 64:
-        _CALLS.pop(next(iter(_CALLS)))
-    _CALLS[id(model)] = (model, calls)
-    return calls
+    statements and states (walked once, then checked per PAR set)."""
+    return [(statement, node) for statement in (*model.order, *(state.statement for state in model.states))
+            for node in calls_in(statement.expr) if node.func in CHECKED_CALLS]
 
 
-_CALLS: dict = {}  # id(model) -> (model, its calls)
+def parameter_calls(model: ir.SortedModel) -> list:
+    """The (statement, call) pairs :func:`run_call_problems` checks: the LIM/DZN calls whose
+    bounds and the GAUSS/UNIF calls whose seed read a CON or PAR name (a model's callers
+    walk it once and keep the list)."""
+    return [(s, c) for s, c in _calls(model) if c.func != "DLY" and _checked_names(c)]
 
 
 def _call_problems(model, calls, values, run, tfin, found) -> None:
@@ -209,12 +205,13 @@ def _call_problems(model, calls, values, run, tfin, found) -> None:
             continue
 
 
-def run_call_problems(model: ir.SortedModel, runs: list[dict[str, float]], label_of=lambda k: "") -> list[Diagnostic]:
+def run_call_problems(model: ir.SortedModel, calls: list, runs: list[dict[str, float]],
+                      label_of=lambda k: "") -> list[Diagnostic]:
     """The LIM/DZN bounds and GAUSS/UNIF seeds of the runs' CON/PAR values (overrides
     applied; ``label_of(k)`` names run k in a message), for :meth:`mimic.Model.simulate`: only the calls whose bounds or seed read a
     CON or PAR name, each run evaluated once per distinct value of the names read (a
-    sweep chunk of 20,000 runs costs as many small evaluations, not as many start values)."""
-    calls = [(s, c) for s, c in _calls(model) if c.func != "DLY" and _checked_names(c)]
+    sweep chunk of 20,000 runs costs as many small evaluations, not as many start values).
+    ``calls``: :func:`parameter_calls` of the model."""
     if not calls:
         return []
     read = sorted({n for _, c in calls for n in _checked_names(c)})

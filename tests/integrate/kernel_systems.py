@@ -10,24 +10,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from mimic.compile.plan import CrossingInfo
 from mimic.integrate.kernel.signatures import JAC, RESET, RHS, deck_function
-
-
-
-@dataclass(frozen=True)
-class CrossingInfo:
-    index: int
-    switch: int
-    func: str
-    text: str
-    line: int
-    time_only: bool = False
-    can_slide: bool = False
-    terminal: bool = False
-
-    @property
-    def card(self) -> str:
-        return self.text
 
 
 @dataclass(frozen=True)
@@ -133,7 +117,7 @@ def decay(fin=None):
     """y(0) = 1: y = exp(-k t). p = [k, fin]; with ``fin`` a terminal crossing ``y - fin``."""
     if fin is None:
         return HandSystem(1, Kernel(decay_rhs), (1.0,), ("K", "FIN"))
-    info = (CrossingInfo(0, 0, "FIN", f"FIN(Y,{fin})", 9, terminal=True),)
+    info = (CrossingInfo(0, 0, "FIN", f"FIN(Y,{fin})", 9, time_only=False, can_slide=False, terminal=True),)
     return HandSystem(1, Kernel(decay_fin_rhs), (1.0,), ("K", "FIN"), crossing_info=info)
 
 
@@ -163,7 +147,7 @@ def coulomb():
     rest from ``x0`` (p = [m, k, F, x0]): each half cycle (period ``pi sqrt(m/k)``) the
     amplitude drops by ``2F/k``; the mass sticks at the first turning point with
     ``|x| <= F/k`` (:func:`coulomb_turning_points`)."""
-    info = (CrossingInfo(0, 0, "FSW", "FR = FSW(V, F, 0., -F)", 12, can_slide=True),)
+    info = (CrossingInfo(0, 0, "FSW", "FR = FSW(V, F, 0., -F)", 12, time_only=False, can_slide=True, terminal=False),)
     return HandSystem(2, Kernel(coulomb_rhs), (lambda p: p[3], 0.0), ("M", "K", "F", "X0"), crossing_info=info)
 
 
@@ -200,7 +184,7 @@ def bouncer():
     """A ball on a spring floor: x'' = -G for x > 0, x'' = -G - (KC/M) x for x < 0,
     dropped from H at rest (p = [G, KC/M, H]); elastic, so periodic
     (:func:`bouncer_event_times`)."""
-    info = (CrossingInfo(0, 0, "FSW", "FC = FSW(X, -W2*X, 0., 0.)", 7),)
+    info = (CrossingInfo(0, 0, "FSW", "FC = FSW(X, -W2*X, 0., 0.)", 7, time_only=False, can_slide=False, terminal=False),)
     return HandSystem(2, Kernel(bouncer_rhs), (lambda p: p[2], 0.0), ("G", "W2", "H"), crossing_info=info)
 
 
@@ -238,7 +222,7 @@ def ball_reset(k, t, y, p, m, lam, hist, hi, out):
 
 def ball():
     """X'' = -G, WHEN(X .LT. 0) V = -E*V. p = [G, E]; from X = 1 at rest."""
-    info = (CrossingInfo(0, 0, "WHEN", "WHEN(X .LT. 0.) V = -E*V", 5),)
+    info = (CrossingInfo(0, 0, "WHEN", "WHEN(X .LT. 0.) V = -E*V", 5, time_only=False, can_slide=False, terminal=False),)
     events = (Event(0, 0, -1, (1,), "WHEN(X .LT. 0.) V = -E*V", 5),)
     return HandSystem(2, Kernel(ball_rhs, reset=ball_reset), (1.0, 0.0), ("G", "E"), crossing_info=info,
                       event_info=events)
@@ -286,7 +270,7 @@ def time_switch_rhs(t, y, p, m, lam, hist, hi, dy, g):
 def time_switch():
     """y' = FSW(T - TS, cos T, 0, 2 cos T): a T-only switch at TS, p = [TS]
     (:func:`time_switch_exact`)."""
-    info = (CrossingInfo(0, 0, "FSW", "U = FSW(T-TS, COS(T), 0., 2.*COS(T))", 5, time_only=True),)
+    info = (CrossingInfo(0, 0, "FSW", "U = FSW(T-TS, COS(T), 0., 2.*COS(T))", 5, time_only=True, can_slide=False, terminal=False),)
     return HandSystem(1, Kernel(time_switch_rhs), (0.0,), ("TS",), crossing_info=info)
 
 
@@ -317,7 +301,7 @@ def chatter_rhs(t, y, p, m, lam, hist, hi, dy, g):
 def chatter():
     """x' = RSW(X .GT. 0, -1, 1): a relay on the state itself (not slidable) chatters
     around x = 0. p = [X0]."""
-    info = (CrossingInfo(0, 0, "RSW", "XD = RSW(X.GT.0., -1., 1.)", 4),)
+    info = (CrossingInfo(0, 0, "RSW", "XD = RSW(X.GT.0., -1., 1.)", 4, time_only=False, can_slide=False, terminal=False),)
     return HandSystem(1, Kernel(chatter_rhs), (lambda p: p[0],), ("X0",), crossing_info=info)
 
 
@@ -341,7 +325,7 @@ def excursion_rhs(t, y, p, m, lam, hist, hi, dy, g):
 def excursion():
     """v' = C - B*T + FSW(V, F, 0, -F), v(0) = V0 < 0: a friction contact that the drive
     pulls briefly across v = 0 and then sticks (p = [C, B, F, V0]; :func:`excursion_exact`)."""
-    info = (CrossingInfo(0, 0, "FSW", "FR = FSW(V, F, 0., -F)", 3, can_slide=True),)
+    info = (CrossingInfo(0, 0, "FSW", "FR = FSW(V, F, 0., -F)", 3, time_only=False, can_slide=True, terminal=False),)
     return HandSystem(1, Kernel(excursion_rhs), (lambda p: p[3],), ("C", "B", "F", "V0"), crossing_info=info)
 
 
