@@ -471,7 +471,10 @@ def fit(model, record: Record, overrides: dict[str, float] | None = None, option
         _refit_named(state, rnd)
         best = choose(rnd.significant())
         if rnd.leaves_more(best):
+            from mimic.fit.pairs import chain_pairs
+
             _consider(rnd, _chain_group(state, rnd))
+            _consider(rnd, chain_pairs(state, rnd))
         if state.options.terms and rnd.leaves_more(choose(rnd.significant())):
             from mimic.fit.terms import exchanges, group_candidate
 
@@ -703,12 +706,15 @@ def _named_terms(state: FitState, added: list[Effect]) -> list[Effect]:
         for kind, text in NAMED_TERMS:
             named = next((n for n in state.effects if n.kind == kind and n.target == e.target and not n.info.get("declared")
                           and e.info.get("text") == text.format(v=n.info.get("velocity"))), None)
-            if named is None or named in state.accepted:
+            if named is None:
                 continue
             old = state.struct.expressions[named.target]
             inside = isinstance(old, ir.Binary) and old.op == "/" and named.info.get("mass")  # as BodyForce places it
             mass = float(state.known.get(named.info["mass"], 1.0)) if inside else 1.0
-            size = -state.values[e.param_names[0]] * mass
+            # a term beside its kind accepted in an earlier round is a part of that kind's
+            # size (a friction's force split between the named kind and a sign term: 0.179
+            # and 0.033*M for 0.141)
+            size = -state.values[e.param_names[0]] * mass + (state.values[named.param_names[0]] if named in state.accepted else 0.0)
             if size > 0:
                 swapped.append((e, named, size))
             break
@@ -716,9 +722,13 @@ def _named_terms(state: FitState, added: list[Effect]) -> list[Effect]:
         return added
     values = dict(state.values)
     accepted = list(state.accepted)
+    earlier = [n for _, n, _ in swapped if n in accepted]
     for e, named, size in swapped:
         values.update({**e.absent(), named.param_names[0]: size})
-        accepted[accepted.index(e)] = named
+        if named in accepted:
+            accepted.remove(e)
+        else:
+            accepted[accepted.index(e)] = named
     names = [n for a in accepted for n in a.param_names] + list(state.vary)
     bounds = {n: bd for a in accepted for n, bd in zip(a.param_names, a.bounds)}
     before = state.problem.simulate([state.values])[0]
@@ -726,9 +736,10 @@ def _named_terms(state: FitState, added: list[Effect]) -> list[Effect]:
     if before is None or sol.outputs is None or sol.rss > state.problem.rss(before) * (1.0 + 1e-3) + 1.0:
         return added
     state.accepted, state.values, state.cov, state.cov_names = accepted, dict(sol.values), sol.cov, list(sol.names)
-    out = [e for e in added if all(e is not t for t, _, _ in swapped)] + [n for _, n, _ in swapped]
+    out = [e for e in added if all(e is not t for t, _, _ in swapped)] + [n for _, n, _ in swapped if n not in earlier]
     for e, named, _ in swapped:
-        state.evidence.append(f"{e.label()} ({e.info['text']}) is a {named.label()}: named so and refitted")
+        joined = " (a part of its size, found beside it)" if named in earlier else ""
+        state.evidence.append(f"{e.label()} ({e.info['text']}) is a {named.label()}{joined}: named so and refitted")
         for row in state.rows:
             if row["accepted"] and row["kind"] == e.kind and row["target"] == e.target and row.get("term") == e.info.get("text"):
                 row["note"] = f"accepted as {named.label()} (the same function of {named.info['velocity']})"

@@ -1,0 +1,95 @@
+"""A physical effect and a measurement-chain effect refitted together (issue 22, item 4).
+
+The loop adds one candidate a round (:mod:`mimic.fit.loop`). Where a record holds a
+physical effect *and* a sensor's error, neither explains the residual alone: a shaker's
+hysteresis with a sensor gain 4-15 % off screens 0.71-0.78 of the residual, the gain 0-0.78;
+a pair of terms (a stiffness ``X`` and a drag ``V*ABS(V)``) explains 0.97 in one round and
+wins it, or a viscous damping (0.990 against the hysteresis's 0.987) wins, and a delay with
+the gain then repairs the phase the wrong damping left.
+
+:func:`chain_pairs` refits each of the round's strongest significant physical candidates
+with each chain effect whose linear response at that candidate's solution (both refitted
+linearly at once) removes most of what the candidate leaves above the noise. A pair is
+judged by the loop's one rule (:func:`mimic.fit.loop.judge`) and, since its chain member
+must not stand in for physics, only where the chain member removes at least
+:data:`mimic.fit.loop.CHAIN_SHARE` of the residual the physical one leaves above the noise
+(the residual then has the chain's shape), unless the pair leaves only noise.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from mimic.fit.kinds import linear_gain
+
+#: Physical candidates of a round paired with the chain: the strongest significant ones
+#: by the information criterion.
+PAIR_PHYSICAL = 6
+#: A chain effect is refitted with a physical candidate where their joint linear step at the
+#: candidate's solution removes at least this share of what it leaves above the noise (the
+#: refit then decides by :data:`mimic.fit.loop.CHAIN_SHARE`; the linear step underestimates
+#: a gain traded against a loss factor).
+PAIR_SCREEN = 0.5
+
+
+def chain_pairs(state, rnd) -> list:
+    """The round's strongest physical candidates, each refitted with a measurement-chain
+    effect whose shape the residual it leaves has; the significant pairs (candidates of
+    two members) join the round."""
+    from mimic.fit.loop import CHAIN_SHARE, Candidate, choose, judge, staged_fit
+
+    problem = state.problem
+    physical = [c for c in rnd.significant() if not c.group and not c.effect.spec.measurement and c.problem is None]
+    chain = [c for c in rnd.tried if not c.group and c.effect.spec.measurement and c.scales]
+    if not physical or not chain:
+        return []
+    n = max(c.n_eff for c in physical)
+    physical.sort(key=lambda c: c.criterion(n))
+    out = []
+    for lead in physical[:PAIR_PHYSICAL]:
+        e = lead.effect
+        sol = lead.solution
+        rss_lead = sol.rss
+        excess = rss_lead - rnd.n_points
+        if rnd.at_noise(rss_lead) or excess <= 0 or not state.room(len(e.param_names) + 1):
+            continue
+        steps = {**state.scales, **lead.scales}
+        own = [(p, steps.get(p, 1e-3 * max(abs(sol.values[p]), 1e-9))) for p in e.param_names]
+        moves = [(c, c.effect.param_names[0], c.scales[c.effect.param_names[0]]) for c in chain]
+        sets = [sol.values] + [{**sol.values, p: sol.values[p] + h} for p, h in own]
+        sets += [{**sol.values, p: sol.values.get(p, c.effect.spec.neutral) + h} for c, p, h in moves]
+        outs = problem.simulate(sets)
+        if outs[0] is None:
+            continue
+        r0 = problem.weighted(outs[0])
+        cols = [(problem.weighted(o) - r0) / h for o, (_, h) in zip(outs[1 : 1 + len(own)], own) if o is not None]
+        if len(cols) < len(own):
+            continue
+        for (c, p, h), o in zip(moves, outs[1 + len(own) :]):
+            if o is None:
+                continue
+            col = (problem.weighted(o) - r0) / h
+            share, step = linear_gain(r0, cols + [col], [False] * (len(cols) + 1))
+            if share * float(r0 @ r0) < PAIR_SCREEN * excess:
+                continue
+            members = [e, c.effect]
+            start = {**sol.values, p: sol.values.get(p, c.effect.spec.neutral) + float(step[-1])}
+            names = state.fitted_names(members)
+            base = {**state.values, **state.on(), **e.present()}
+            state.say(f"round {rnd.number}: refitting {e.label()} with {c.effect.label()}")
+            pair = Candidate(e, members, scales={**lead.scales, **c.scales}, start=start)
+            pair.solution = staged_fit(problem, names, start, state.bounds(members), {**steps, **c.scales}, base,
+                                       state.options.max_iterations)
+            if pair.solution.outputs is None:
+                continue
+            pair.fitted = True
+            judge(pair, state, rnd)
+            rss = pair.solution.rss
+            if pair.significant and not rnd.at_noise(rss) and rss_lead - rss < CHAIN_SHARE * excess:
+                pair.note = (f"beside {e.label()} the residual does not have the shape of {c.effect.label()}: it removes "
+                             f"{max(rss_lead - rss, 0.0) / excess:.0%} of what {e.label()} leaves above the noise "
+                             f"(a measurement-chain effect must remove {CHAIN_SHARE:.0%})")
+            if pair.significant:
+                out.append(pair)
+    best = choose(out)
+    return [best] if best is not None else []
