@@ -69,6 +69,14 @@ SCAN_BATCH = 2 * SCAN_POINTS
 #: Share of the residual a sinusoid started from the spectrum must explain for the global
 #: scan of its K to be skipped (see :meth:`Sinusoid.refine`).
 DOMINANT = 0.9
+#: Local maxima of the global scan (after its best) from which a sinusoid is refitted on
+#: the true cost, its horizon lengthened in stages, where the linearised best still leaves
+#: much of the residual (see :meth:`Sinusoid.refine`).
+NONLINEAR_STARTS = 3
+#: ... ranked by a few Levenberg-Marquardt iterations from every local maximum of the scan,
+#: all starts advanced together (one batched call an iteration).
+RANK_ITERATIONS = 3
+RANK_STARTS = 40  # ... at most this many, the linearised best and the strongest-screened maxima
 #: Integration tolerance of the scan's runs: they only rank trial values (the local
 #: refinement and the refit run at the fit's own tolerance).
 SCAN_RTOL = 1e-5
@@ -393,10 +401,12 @@ class Sinusoid(Kind):
         say(f"scanning {len(grid)} trial values of the {self.rate_name} of {effect.label()}")
         best: tuple[float, dict] = (0.0, {})
         per = max(1, SCAN_BATCH // 2)
+        gains: list[float] = []
         for at in range(0, len(grid), per):
             chunk = grid[at : at + per]
             sets, plan = self.probes(effect, values, scales, chunk)
-            found, _ = self.scan_gains(problem, r0, effect, problem.simulate(sets, rtol=SCAN_RTOL, alike=True), scales, plan)
+            found, some = self.scan_gains(problem, r0, effect, problem.simulate(sets, rtol=SCAN_RTOL, alike=True), scales, plan)
+            gains += some
             if found[0] > best[0]:
                 best = found
         k_best = best[1].get(kname)
@@ -404,7 +414,67 @@ class Sinusoid(Kind):
             g = self.refine_local(problem, r0, effect, values, scales, k_best, length)
             if g[0] > out[0]:
                 out = g
+        if out[0] < DOMINANT and not signals.leaves_noise(float(r0 @ r0) * (1.0 - out[0]), r0.size):
+            staged = self.nonlinear_starts(problem, r0, effect, values, scales, out, grid, gains, length, say)
+            if staged[1]:
+                # the refit's start: the true cost's best (the linearised gain over-estimates
+                # what a large sinusoid explains; the larger of the two ranks it)
+                return max(staged[0], out[0]), staged[1], scales
         return out[0], (out[1] or start), scales
+
+    def nonlinear_starts(self, problem, r0, effect, values, scales, out, grid, gains, length, say) -> tuple[float, dict]:
+        """The linearised best ``out`` and the scan's next local maxima refitted on the true
+        cost (amplitudes and K, the horizon lengthened in stages), until one leaves only the
+        noise: the best of them (its share of the residual, its values), ``(0, {})`` if none ran.
+
+        The scan screens each K by the response to a small amplitude; a large one can move
+        the mechanism off the path the probe linearises about (a cam surface error of 4 % of
+        the lift on a compliant cam shaft, the follower's force 45 times its preload, kicks
+        the shaft's angle: at the true K the small-amplitude response explains 0.17 of the
+        residual, a K nearly four times too high 0.58), while the true K refitted from its
+        own local maximum of the scan leaves only the noise."""
+        from mimic.fit.loop import HORIZONS, staged_fit
+
+        kname = effect.param_names[2]
+        cell = math.pi / (3.0 * length)
+        starts: list[dict] = [out[1]] if out[1] else []
+        taken = [st[kname] for st in starts]
+        peaks = sorted((i for i in range(len(gains)) if gains[i] > 0 and (i == 0 or gains[i] >= gains[i - 1])
+                        and (i == len(gains) - 1 or gains[i] >= gains[i + 1])), key=lambda i: -gains[i])
+        for i in peaks:
+            if len(starts) >= RANK_STARTS:
+                break
+            if all(abs(grid[i] - k) > 2 * cell for k in taken):
+                taken.append(grid[i])
+                starts.append({kname: grid[i]})
+        total = float(r0 @ r0) or 1e-300
+        base = {**values, **effect.absent()}
+        names = list(effect.param_names)
+        bounds = dict(zip(names, self.bounds(effect)))
+        if len(starts) > NONLINEAR_STARTS:
+            say(f"ranking {len(starts)} local maxima of the scan of {effect.label()} by {RANK_ITERATIONS} iterations each")
+            sets, plan = self.probes(effect, values, scales, [st[kname] for st in starts[1:]])
+            outs = problem.simulate(sets, rtol=SCAN_RTOL, alike=True)
+            lin = [self.scan_gains(problem, r0, effect, outs[2 * j : 2 * j + 2], scales, [k])[0][1] for j, k in enumerate(plan)]
+            ranked = _batched_levenberg_marquardt(problem, names, base, scales, starts[:1] + [st for st in lin if st], RANK_ITERATIONS)
+            starts = ranked[:NONLINEAR_STARTS]
+        best = (0.0, {})
+        for j, st in enumerate(starts):
+            say(f"refitting {effect.label()} from its {self.rate_name} {st[kname]:.4g} on a horizon lengthened in stages "
+                f"({j + 1} of {len(starts)})")
+            if len(st) == 1:
+                st = self.refine_local(problem, r0, effect, values, scales, st[kname], length)[1]
+                if not st:
+                    continue
+            sol = staged_fit(problem, names, {**base, **st}, bounds, scales, base, 12, HORIZONS)
+            if sol.outputs is None:
+                continue
+            gain = max(0.0, 1.0 - sol.rss / total)
+            if gain > best[0]:
+                best = (gain, {n: sol.values[n] for n in names})
+            if signals.leaves_noise(sol.rss, r0.size):
+                break
+        return best
 
     def refine_local(self, problem, r0, effect, values, scales, k0: float, length: float) -> tuple[float, dict]:
         """Scan K on a grid that keeps the phase error over the record below pi/3 around
@@ -440,6 +510,51 @@ class Sinusoid(Kind):
             if len(out) >= limit:
                 break
         return out
+
+
+def _batched_levenberg_marquardt(problem, names, base, steps, starts: list[dict], iterations: int) -> list[dict]:
+    """``starts`` (values of ``names``) each advanced by ``iterations`` damped Gauss-Newton
+    steps, every start's residual and forward-difference Jacobian in one batched call an
+    iteration (at the scan's tolerance); the starts' best points, least cost first."""
+    x = np.array([[st[n] for n in names] for st in starts], dtype=float)
+    h = np.array([steps[n] for n in names], dtype=float)
+    best_x, best_cost = x.copy(), np.full(len(starts), np.inf)
+    damping = np.full(len(starts), 1e-2)
+    kept: list = [None] * len(starts)  # the residual and Jacobian at each start's best point
+    for _ in range(iterations + 1):
+        sets = []
+        for row in x:
+            point = {**base, **dict(zip(names, map(float, row)))}
+            sets += [point] + [{**point, n: point[n] + h[j]} for j, n in enumerate(names)]
+        outs = problem.simulate(sets, rtol=SCAN_RTOL, alike=True)
+        width = len(names) + 1
+        for p in range(len(starts)):
+            o = outs[p * width : (p + 1) * width]
+            if o[0] is None or any(c is None for c in o[1:]):
+                damping[p] *= 10.0
+                if kept[p] is None:
+                    continue
+            else:
+                r = problem.weighted(o[0])
+                cost = float(r @ r)
+                if cost < best_cost[p]:
+                    best_cost[p], best_x[p] = cost, x[p]
+                    J = np.column_stack([(problem.weighted(c) - r) / h[j] for j, c in enumerate(o[1:])])
+                    kept[p] = (r, J)
+                    damping[p] /= 3.0
+                else:
+                    damping[p] *= 10.0
+            if kept[p] is None or not np.all(np.isfinite(kept[p][1])):
+                continue
+            r, J = kept[p]
+            A = J.T @ J
+            try:
+                step = np.linalg.solve(A + damping[p] * np.diag(np.diag(A) + 1e-300), -J.T @ r)
+            except np.linalg.LinAlgError:
+                continue
+            x[p] = best_x[p] + step
+    order = np.argsort(best_cost)
+    return [dict(zip(names, map(float, best_x[p]))) for p in order if np.isfinite(best_cost[p])]
 
 
 class SurfaceError(Sinusoid):

@@ -572,9 +572,18 @@ def _refit_named(state: FitState, rnd: Round) -> None:
     # the measurement chain's few candidates (one to three a channel) are not counted: they
     # must not crowd a physical effect out of the refits (a delay and a gain screened 0.98 on
     # a shaker's record had left its backlash, screened 0.75 at a finite clearance, seventh)
-    physical = {id(c) for c in [c for c in ranked if not c.effect.spec.measurement][: n_full + EXTRA_RIVALS]}
-    chosen = [c for c in ranked if id(c) in physical or c.effect.spec.measurement]
+    physical = [c for c in ranked if not c.effect.spec.measurement]
+    first = {id(c) for c in physical[: n_full + EXTRA_RIVALS]}
+    chosen = [c for c in ranked if id(c) in first or c.effect.spec.measurement]
+    # while none of them is significant, EXTRA_RIVALS more: a sinusoid screened at its
+    # spectral peaks only scans its wavenumber in its refit (a cam's surface error whose
+    # response at a compliant shaft's resonance hides its own peak screened 0.12, ninth,
+    # and explained all but the noise from its scan's best)
+    more = physical[n_full + EXTRA_RIVALS : n_full + 2 * EXTRA_RIVALS]
     for i, cand in enumerate(chosen):
+        if i == len(chosen) - 1 and more and not any(c.significant for c in chosen):
+            chosen += more
+            more = []
         e = cand.effect
         stage = f"round {rnd.number}: refitting {e.label()}"
         if cand.screen < max(SCREEN_MIN, RIVAL_SHARE * leader):
