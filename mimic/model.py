@@ -448,8 +448,10 @@ class Model:
 
         The engine checks the states, derivatives and crossings at every stage; the other
         statements (printed or not) are checked here, at the output times, from the
-        outputs the dense output gave: one numpy evaluation of every variable over all
-        runs at once (~0.4 % of a polynomial-deck sweep). A run with such a value fails
+        outputs the dense output gave: by the deck's compiled ``outputs`` function
+        (:meth:`~mimic.compile.system.CompiledSystem.output_check`), or for a deck with
+        memory by one numpy evaluation of every variable over all runs at once, with the
+        runs' context. A run with such a value fails
         at the first output time that holds one, keeps its output before it, and names
         the statement where the value arose from finite inputs.
         """
@@ -474,6 +476,14 @@ class Model:
                 p = [_shared_or_array([r.params[n] for r in group]) for n in system.param_names]
             # A few runs keep the values for Run.values(); a sweep's are only tested (no copies).
             keep = t.size * (1 + len(self.sorted.states) + len(self.sorted.order)) <= SHARED_VALUES
+            if system.kernel.outputs is not None:  # compiled (a deck without memory)
+                first, values = system.output_check(t, y, p, m, lam, keep)
+                if keep:
+                    for i, run in enumerate(group):
+                        run._computed = (values, i)
+                for i in np.flatnonzero(first < k):
+                    self._fail_at_output(group[i], int(first[i]))
+                continue
             with np.errstate(all="ignore"):
                 values = system.outputs(t, y, p, m, lam, group[0].context if len(group) == 1 else None, copy=keep)
             if keep and values:  # one test of them all

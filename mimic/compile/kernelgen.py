@@ -3,7 +3,8 @@ signatures (:mod:`mimic.integrate.kernel.signatures`).
 
 One generated module per deck holds ``rhs`` (derivatives and crossing values under held
 modes), ``reset`` (the states after WHEN event ``k``), ``memory`` (the memory slots' values
-at a point) and its CFN tables as constant arrays; the Jacobian ``jac`` is a module of its
+at a point) or, for a deck without memory, ``outputs`` (every variable at a point: the
+output check, :mod:`mimic.integrate.kernel.table`) and its CFN tables as constant arrays; the Jacobian ``jac`` is a module of its
 own, generated and compiled when a run first needs it (the implicit method). The code is
 the scalar flavour of :class:`~mimic.compile.codegen.ExprWriter` (the same walker, the same
 rules) with the kernel's helpers (:mod:`mimic.compile.kernelrt`): raw pointers indexed as
@@ -171,6 +172,21 @@ def memory_function(plan: Plan, w: KernelWriter) -> str:
     return "\n".join(lines)
 
 
+def outputs_function(plan: Plan, w: KernelWriter) -> str:
+    """``outputs(t, y, p, m, lam, hist, hi, out)``: every variable after T at a point, in
+    ``System.variable_names`` order (a deck without memory: the output check)."""
+    body = _statements(w, plan.order)
+    w.pre = []
+    codes = [variable(n) for n in plan.state_names]
+    codes += [w.code(s.expr) if s.target in plan.constants else variable(s.target) for s in plan.order]
+    lines = ["@deck_function(OUTPUTS)", "def outputs(t, y, p, m, lam, hist, hi, out):",
+             '    """Every variable after T at one point into out (states, then statements in sorted order)."""']
+    lines += _header(plan) + body + ["    " + line for line in w.pre]
+    lines += [f"    out[{k}] = {c}" for k, c in enumerate(codes)]
+    lines.append("    return 0")
+    return "\n".join(lines)
+
+
 def jacobian_function(plan: Plan, w: KernelWriter) -> str:
     """``jac(t, y, p, m, lam, hist, hi, J)``: ``J[i*N + j] = d(dy_i)/d(y_j)``, modes and lam
     held (the chain rule of :mod:`mimic.compile.jacobian`)."""
@@ -201,7 +217,7 @@ import numpy as np
 from mimic.compile.kernelrt import delayed as _delayed, held as _held, noise as _noise, sgn as _sgn
 from mimic.compile.kernelrt import solve as _solve, table_slope as _table_slope, table_value as _table_value
 from mimic.integrate.kernel.jit import kernel as _kernel
-from mimic.integrate.kernel.signatures import JAC, MEMORY, RESET, RHS, deck_function
+from mimic.integrate.kernel.signatures import JAC, MEMORY, OUTPUTS, RESET, RHS, deck_function
 
 
 @_kernel
@@ -235,15 +251,15 @@ def _tables(plan: Plan, used) -> list[str]:
 
 
 def module_source(plan: Plan) -> str:
-    """The deck's module: rhs, reset and memory (the Jacobian is :func:`jacobian_source`)."""
+    """The deck's module: rhs, reset, and memory or (a deck without memory) outputs; the
+    Jacobian is :func:`jacobian_source`."""
     w = KernelWriter(plan)
     parts = [rhs_function(plan, w)]
     if plan.events:
         parts.append(reset_function(plan, KernelWriter(plan)))
-    if plan.slots:
-        mw = KernelWriter(plan)
-        parts.append(memory_function(plan, mw))
-        w.tables_used |= mw.tables_used
+    more = KernelWriter(plan)
+    parts.append(memory_function(plan, more) if plan.slots else outputs_function(plan, more))
+    w.tables_used |= more.tables_used
     return _module(plan, parts, w.tables_used)
 
 
@@ -306,7 +322,8 @@ def load(source: str, kind: str, title: str = "the deck"):
 
 class KernelFunctions:
     """A deck's compiled functions as the engine takes them (``System.kernel``): ``rhs``,
-    ``reset``, ``memory`` (None without WHEN events or memory), ``n_slots``,
+    ``reset``, ``memory`` (None without WHEN events or memory), ``outputs`` (None with
+    memory: the output check is then numpy's, with the run's context), ``n_slots``,
     :meth:`jacobian` (compiled on first use) and :meth:`context` (the history of a run as
     the memory the deck's ``outputs`` reads). ``compile_seconds``: what compiling cost in
     this process (0.0 when cached)."""
@@ -320,6 +337,7 @@ class KernelFunctions:
         self.rhs = module.rhs
         self.reset = getattr(module, "reset", None) if plan.events else None
         self.memory = getattr(module, "memory", None) if plan.slots else None
+        self.outputs = None if plan.slots else module.outputs
         self.n_slots = len(plan.slots)
         self.compile_seconds = seconds
         self._jac = None

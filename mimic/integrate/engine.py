@@ -341,6 +341,9 @@ def _first_run(system, p, settings, progress, on_lock=None) -> list[RunResult]:
                  jit.cache_dir())
         began = time.perf_counter()
         results = _run(system, p, settings, progress)
+        from mimic.integrate.kernel import table
+
+        table.warm()
         jit.mark_compiled(time.perf_counter() - began)
         LOG.info("compiled the engine in %.1f s", time.perf_counter() - began)
         return results

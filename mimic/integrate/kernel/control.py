@@ -14,7 +14,7 @@ import math
 
 import numpy as np
 
-from mimic.integrate.kernel.jit import kernel
+from mimic.integrate.kernel.jit import kernel, kernel_inline
 
 SAFETY = 0.9  # fraction of the optimal step actually taken
 MIN_FACTOR = 0.2  # a rejected step shrinks by at most 5x at once
@@ -26,9 +26,9 @@ NEWTON_SHRINK = 0.5  # a step whose implicit stage equations did not converge is
 TINY_STEP = 1e-300  # s, the smallest first step: a derivative near 1e300 still gets a positive one
 
 
-@kernel
+@kernel_inline
 def error_norm(err, y, y_new, rtol, atol):
-    """RMS of the scaled local error of one run."""
+    """RMS of the scaled local error of one run (compiled into its callers: once a step)."""
     n = err.shape[0]
     if n == 0:  # a deck without states: nothing to be wrong about
         return 0.0

@@ -51,9 +51,11 @@ def _stages(fns, run, t, h, y, K, C, A, n_stages):
     return nfev
 
 
-@kernel
+@kernel_inline
 def _stage_sum(W, K, n_stages, i):
-    """``sum_j W[j] K[j, i]`` over the nonzero weights, in order (the first term not added to 0)."""
+    """``sum_j W[j] K[j, i]`` over the nonzero weights, in order (the first term not added to 0).
+    Compiled into its callers: called per state and stage (~50 times a step), its calls took
+    ~45 % of the kernel's time on the polynomial deck."""
     acc = 0.0
     first = True
     for j in range(n_stages):
@@ -67,7 +69,7 @@ def _stage_sum(W, K, n_stages, i):
     return acc
 
 
-@kernel
+@kernel_inline
 def _combine(y, h, B, K, n_stages, out):
     """``out = y + h * sum_j B[j] K[j]`` over the nonzero weights, in order."""
     for i in range(y.shape[0]):

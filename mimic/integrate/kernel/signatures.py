@@ -14,7 +14,10 @@ matrix ``J`` is row by row, ``J[i * N + j]``.
   ``out (N,)``, every value from the point just before the event;
 * ``memory(t, y, p, m, lam, hist, hi, out)``: the memory slots' values at a point into
   ``out (S,)`` (delayed arguments, held statements, tear variables);
-* ``jac(t, y, p, m, lam, hist, hi, J)``: ``J[i, j] = d(dy_i)/d(y_j)`` into ``J (N, N)``.
+* ``jac(t, y, p, m, lam, hist, hi, J)``: ``J[i, j] = d(dy_i)/d(y_j)`` into ``J (N, N)``;
+* ``outputs(t, y, p, m, lam, hist, hi, out)``: every variable after T (the states, then
+  the statements in sorted order) into ``out`` (a deck without memory: the output check,
+  :mod:`.table`).
 
 Each returns 0 (a nonzero value is reserved for a fault the function found itself; the
 engine reads the values' finiteness).
@@ -35,6 +38,7 @@ RHS = _i8(_f8, _vec, _vec, _ivec, _vec, _vec, _ivec, _vec, _vec)
 RESET = _i8(_i8, _f8, _vec, _vec, _ivec, _vec, _vec, _ivec, _vec)
 MEMORY = _i8(_f8, _vec, _vec, _ivec, _vec, _vec, _ivec, _vec)
 JAC = _i8(_f8, _vec, _vec, _ivec, _vec, _vec, _ivec, _vec)
+OUTPUTS = _i8(_f8, _vec, _vec, _ivec, _vec, _vec, _ivec, _vec)
 
 
 def deck_function(signature):
