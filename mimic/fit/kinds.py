@@ -73,6 +73,9 @@ DOMINANT = 0.9
 #: the true cost, its horizon lengthened in stages, where the linearised best still leaves
 #: much of the residual (see :meth:`Sinusoid.refine`).
 NONLINEAR_STARTS = 3
+#: ... where the linearised best's true change of the outputs is off its linear prediction
+#: by more than this share of the prediction's power (the probe's linear range is exceeded).
+BEYOND_LINEAR = 0.1
 #: ... ranked by a few Levenberg-Marquardt iterations from every local maximum of the scan,
 #: all starts advanced together (one batched call an iteration).
 RANK_ITERATIONS = 3
@@ -414,13 +417,31 @@ class Sinusoid(Kind):
             g = self.refine_local(problem, r0, effect, values, scales, k_best, length)
             if g[0] > out[0]:
                 out = g
-        if out[0] < DOMINANT and not signals.leaves_noise(float(r0 @ r0) * (1.0 - out[0]), r0.size):
+        if (out[0] < DOMINANT and not signals.leaves_noise(float(r0 @ r0) * (1.0 - out[0]), r0.size)
+                and self.beyond_linear(problem, r0, effect, values, scales, out[1])):
             staged = self.nonlinear_starts(problem, r0, effect, values, scales, out, grid, gains, length, say)
             if staged[1]:
                 # the refit's start: the true cost's best (the linearised gain over-estimates
                 # what a large sinusoid explains; the larger of the two ranks it)
                 return max(staged[0], out[0]), staged[1], scales
         return out[0], (out[1] or start), scales
+
+    def beyond_linear(self, problem, r0, effect, values, scales, at: dict) -> bool:
+        """Whether the sinusoid ``at`` (amplitudes and K, the scan's linearised best) changes
+        the outputs by more than :data:`BEYOND_LINEAR` of its linear prediction's size away
+        from that prediction: the scan's small-amplitude screen then misranks K."""
+        if not at:
+            return False
+        a, b, kname = effect.param_names
+        sets, plan = self.probes(effect, values, scales, [at[kname]])
+        outs = problem.simulate(sets + [{**values, **at}])
+        if any(o is None for o in outs):
+            return True
+        cols = [(problem.weighted(o) - r0) / scales[n] for o, n in zip(outs[:2], (a, b))]
+        predicted = cols[0] * at[a] + cols[1] * at[b]
+        actual = problem.weighted(outs[2]) - r0
+        size = float(predicted @ predicted)
+        return size > 0 and float((actual - predicted) @ (actual - predicted)) > BEYOND_LINEAR * size
 
     def nonlinear_starts(self, problem, r0, effect, values, scales, out, grid, gains, length, say) -> tuple[float, dict]:
         """The linearised best ``out`` and the scan's next local maxima refitted on the true

@@ -11,9 +11,10 @@ the gain then repairs the phase the wrong damping left.
 with each chain effect whose linear response at that candidate's solution (both refitted
 linearly at once) removes most of what the candidate leaves above the noise. A pair is
 judged by the loop's one rule (:func:`mimic.fit.loop.judge`) and, since its chain member
-must not stand in for physics, only where the chain member removes at least
-:data:`mimic.fit.loop.CHAIN_SHARE` of the residual the physical one leaves above the noise
-(the residual then has the chain's shape), unless the pair leaves only noise.
+must not stand in for physics, kept only where the pair leaves only the noise: the residual
+the physical effect leaves then has the chain effect's shape, all of it (a delay that took
+80 % of what a cam's surface error left, the part of a dry friction found in the next round,
+had been accepted beside it and dropped again).
 """
 
 from __future__ import annotations
@@ -36,7 +37,7 @@ def chain_pairs(state, rnd) -> list:
     """The round's strongest physical candidates, each refitted with a measurement-chain
     effect whose shape the residual it leaves has; the significant pairs (candidates of
     two members) join the round."""
-    from mimic.fit.loop import CHAIN_SHARE, Candidate, choose, judge, staged_fit
+    from mimic.fit.loop import Candidate, choose, judge, staged_fit
 
     problem = state.problem
     physical = [c for c in rnd.significant() if not c.group and not c.effect.spec.measurement and c.problem is None]
@@ -85,10 +86,10 @@ def chain_pairs(state, rnd) -> list:
             pair.fitted = True
             judge(pair, state, rnd)
             rss = pair.solution.rss
-            if pair.significant and not rnd.at_noise(rss) and rss_lead - rss < CHAIN_SHARE * excess:
-                pair.note = (f"beside {e.label()} the residual does not have the shape of {c.effect.label()}: it removes "
-                             f"{max(rss_lead - rss, 0.0) / excess:.0%} of what {e.label()} leaves above the noise "
-                             f"(a measurement-chain effect must remove {CHAIN_SHARE:.0%})")
+            if pair.significant and not rnd.at_noise(rss):
+                pair.note = (f"{e.label()} with {c.effect.label()} leaves more than the noise (it removes "
+                             f"{max(rss_lead - rss, 0.0) / excess:.0%} of what {e.label()} leaves above it): a measurement-chain "
+                             f"effect is accepted beside a physical one only where together they leave only the noise")
             if pair.significant:
                 out.append(pair)
     best = choose(out)
