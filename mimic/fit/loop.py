@@ -478,8 +478,11 @@ def fit(model, record: Record, overrides: dict[str, float] | None = None, option
         if state.options.terms and rnd.leaves_more(choose(rnd.significant())):
             from mimic.fit.terms import exchanges, group_candidate
 
+            from mimic.fit.pairs import named_swaps
+
             _consider(rnd, group_candidate(state, rnd))
             _consider(rnd, exchanges(state, rnd))
+            _consider(rnd, named_swaps(state, rnd))
         best = _steady_choice(state, rnd)
         if best is not None:
             best.accepted = True

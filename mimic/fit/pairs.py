@@ -19,8 +19,11 @@ had been accepted beside it and dropped again).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
+from mimic import ir
 from mimic.fit.kinds import linear_gain
 
 #: Physical candidates of a round paired with the chain: the strongest significant ones
@@ -31,6 +34,9 @@ PAIR_PHYSICAL = 6
 #: refit then decides by :data:`mimic.fit.loop.CHAIN_SHARE`; the linear step underestimates
 #: a gain traded against a loss factor).
 PAIR_SCREEN = 0.5
+#: The round's best term groups (by the criterion) whose velocity terms :func:`named_swaps`
+#: exchanges for the body's dry friction.
+SWAP_GROUPS = 4
 
 
 def chain_pairs(state, rnd) -> list:
@@ -94,3 +100,63 @@ def chain_pairs(state, rnd) -> list:
                 out.append(pair)
     best = choose(out)
     return [best] if best is not None else []
+
+
+def named_swaps(state, rnd) -> list:
+    """The round's :data:`SWAP_GROUPS` best term groups, each with a velocity term on a body's
+    acceleration (``V``, ``V*ABS(V)``, ``V*V*V``) exchanged for that body's dry friction (the
+    named kind, started at the force that dissipates as much a cycle at the run's swing, and at
+    its own refit of the round), refitted with the group's other terms and judged with the
+    group's margin.
+
+    A cubic stiffness and a dry friction on an oscillator come back as ``X*X*X`` with ``V``
+    (then read as a viscous damping) or ``V*ABS(V)``: the exchange step
+    (:func:`mimic.fit.terms.exchanges`) refits the most alike swaps, and the friction's sign is
+    less alike to ``V`` than ``V*ABS(V)`` and ``V*V*V`` are; the friction, screened on its own
+    against a residual the stiffness dominates, explains only a part of it."""
+    from mimic.fit.kinds import proposed_kind
+    from mimic.fit.loop import confirm_group, staged_horizons
+
+    kind = proposed_kind()
+    groups = [c for c in rnd.significant() if c.group and c.problem is not None and any(m.spec is kind for m in c.members)]
+    if not groups:
+        return []
+    n_eff = max(c.n_eff for c in groups)
+    groups.sort(key=lambda c: c.criterion(n_eff))
+    screened = {c.effect.slot: c for c in rnd.tried if not c.group}
+    out = []
+    tried = set()
+    for best, m in [(g, m) for g in groups[:SWAP_GROUPS] for m in g.members if m.spec is kind]:
+        for friction in state.effects:
+            if friction.kind != "coulomb_friction" or friction in state.accepted or friction.target != m.target or friction.info.get("declared"):
+                continue
+            v = friction.info.get("velocity")
+            if m.info.get("text") not in (v, f"{v}*ABS({v})", f"{v}*{v}*{v}"):
+                continue
+            (n,) = friction.param_names
+            run = best.problem.simulate([best.solution.values], extra=[v])[0]
+            if run is None:
+                continue
+            # the friction that dissipates as much a cycle as the term at the run's swing
+            # (a damping c: F = (pi/4) c V_peak), the term's coefficient a force per unit mass
+            old = state.struct.expressions[friction.target]
+            inside = isinstance(old, ir.Binary) and old.op == "/" and friction.info.get("mass")
+            mass = float(state.known.get(friction.info["mass"], 1.0)) if inside else 1.0
+            peak = float(np.max(np.abs(run[v])))
+            power = {v: 1, f"{v}*ABS({v})": 2, f"{v}*{v}*{v}": 3}[m.info.get("text")]
+            equivalent = -best.solution.values[m.param_names[0]] * mass * (math.pi / 4) * peak**power
+            # ... and the friction's own refit of the round (alone, beside the terms' part)
+            own = screened.get(friction.slot)
+            alone = (own.solution.values if own is not None and own.solution is not None else {}).get(n)
+            rest = [x for x in best.members if x is not m]
+            for start in (equivalent, alone):
+                key = (tuple(sorted(x.info.get("text", "") for x in rest)), start)
+                if start is None or not start > 0 or key in tried:
+                    continue
+                tried.add(key)
+                group = [(x, best.solution.values[x.param_names[0]]) for x in rest] + [(friction, float(start))]
+                stage = f"round {rnd.number}: {friction.label()} in place of {m.info.get('text')}"
+                cand = confirm_group(state, rnd, best.problem, group, stage, horizons=staged_horizons(state, rnd))
+                cand.margin = best.margin
+                out.append(cand)
+    return out
