@@ -420,7 +420,7 @@ def bench_cost(repeat, cold=False) -> list[Row]:
     import polynomial_numba as pn
 
     from mimic.integrate import engine
-    from mimic.integrate.kernel import batch as kb, units
+    from mimic.integrate.kernel import batch as kb, jit
     from mimic.integrate.settings import Settings
 
     print("6. The compiled engine's own costs")
@@ -440,14 +440,14 @@ def bench_cost(repeat, cold=False) -> list[Row]:
     settings = Settings.make(1, rtol=RTOL, atol=ATOL, t_end=0.4, dt_out=run.settings["dt"])
     p = [run.params[name] for name in system.param_names]
     fns, _ = engine._functions(system.kernel, False)
-    l0, l1 = units.level0(), units.level1()
+    functions = kb.kernel_functions(fns)
     template = engine.Batch(system, np.array([p]), np.array([system.initial_state(p)]), settings, [()])
 
     def kernel_only():
         b = template.fresh(np.array([p]), np.array([system.initial_state(p)]))
         shares, states = np.zeros(1, dtype=np.int64), np.zeros(1, dtype=np.int64)
-        engine._entry(kb.advance_many, (fns, l0, l1, b.runs, shares, 1, states))(
-            fns, l0, l1, b.runs, shares, engine.UNWATCHED_BUDGET, states)
+        jit.entry(kb.advance_many, (functions, b.runs, shares, 1, states))(
+            functions, b.runs, shares, engine.UNWATCHED_BUDGET, states)
 
     parts = {"Model.simulate": lambda: model.simulate(**kw),
              "the engine's driver (engine.run)": lambda: engine.run(system, p, settings),

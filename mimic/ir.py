@@ -335,11 +335,11 @@ class Deck:
             groups.setdefault(type(s), []).append(s)
         return {t: tuple(group) for t, group in groups.items()}
 
-    @property
+    @cached_property
     def parameter_names(self) -> tuple[str, ...]:
         return tuple(n for s in self.of_type(Par) for n in s.names)
 
-    @property
+    @cached_property
     def constant_names(self) -> tuple[str, ...]:
         return tuple(n for s in self.of_type(Con) for n in s.names)
 

@@ -167,6 +167,12 @@ class Run:
             system = self.model.system
             k = self.t.shape[0]
             p = [self.params[n] for n in system.param_names]
+            if system.kernel.outputs is not None:  # compiled, as the output check computes them
+                _, out = system.output_check(self.t[None], self.states[:, None], p, self.modes[:, None],
+                                             self.lam[:, None], True)
+                self._values = {name: v[0] for name, v in out.items()}
+                self._values["T"] = self.t.copy()
+                return self._values
             with np.errstate(all="ignore"):
                 out = system.outputs(self.t, self.states, p, self.modes, self.lam, self.context)
             self._values = {name: np.broadcast_to(np.asarray(v, dtype=float), (k,)).copy() for name, v in out.items()}
@@ -282,7 +288,7 @@ class Model:
     # ----------------------------------------------------------------- runs
     def check_overrides(self, names: Iterable[str]) -> None:
         """Raise :class:`UsageError` for a name that is neither a CON nor a PAR of the deck."""
-        known = list(self.constant_names) + list(self.parameter_names)
+        known = self.deck.constant_names + self.deck.parameter_names
         for name in names:
             if name.upper() not in known:
                 hint = meant(name.upper(), known)
@@ -364,7 +370,8 @@ class Model:
         n = len(runs_params)
         # A value shared by every run stays one float, not an array of R equal values: the
         # batch right-hand side reads it as a 0-d array (system.rhs_parameters).
-        p = [_shared_or_array([rp[name] for rp in runs_params]) for name in system.param_names]
+        p = ([float(runs_params[0][name]) for name in system.param_names] if n == 1 else
+             [_shared_or_array([rp[name] for rp in runs_params]) for name in system.param_names])
         specials = [system.specials([rp[name] for name in system.param_names]) for rp in runs_params]
 
         def deck_values(key, default):

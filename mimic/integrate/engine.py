@@ -46,6 +46,8 @@ LOG = logging.getLogger("mimic.compile")
 def threads_for(n_runs: int) -> int:
     """Threads a batch of ``n_runs`` runs is spread over: one per core (``MIMIC_THREADS``
     caps it)."""
+    if n_runs <= 1:
+        return 1
     try:
         cores = len(os.sched_getaffinity(0))
     except (AttributeError, OSError):
@@ -353,23 +355,23 @@ def _first_run(system, p, settings, progress, on_lock=None) -> list[RunResult]:
 
 
 def _run(system, p, settings, progress) -> list[RunResult]:
-    from mimic.integrate.kernel import batch as kb
+    from mimic.integrate.kernel import batch as kb, jit
 
     R = settings.n_runs
     N = int(system.n_states)
-    P = np.empty((R, len(p)))
-    for k, v in enumerate(p):
-        P[:, k] = v  # a float, or one value a run
+    if any(isinstance(v, np.ndarray) and v.ndim for v in p):
+        P = np.empty((R, len(p)))
+        for k, v in enumerate(p):
+            P[:, k] = v  # a float, or one value a run
+    else:
+        P = np.repeat(np.array(p, dtype=float).reshape(1, -1), R, axis=0)
     # every run's initial state in one evaluation: (N,) shared by the runs, or (N, R)
     y0 = np.asarray(system.initial_state(p), dtype=float)
     y0 = np.ascontiguousarray(np.broadcast_to(y0.reshape(N, -1).T, (R, N))) if N else np.zeros((R, 0))
     delays = [tuple(float(v) for v in system.delay_times([float(v) for v in P[r]])) for r in range(R)] \
         if system.has_memory else [()] * R
-    from mimic.integrate.kernel import units
-
     kern = system.kernel
     fns, jac = _functions(kern, settings.method.implicit)
-    l0, l1 = units.level0(), units.level1()
     batch = batch_for(system, P, y0, settings, delays)
     batch.runs.ia[:, L.HAS_JAC] = 1 if jac is not None else 0
     n_threads = threads_for(R)
@@ -383,21 +385,23 @@ def _run(system, p, settings, progress) -> list[RunResult]:
     pool = ThreadPoolExecutor(n_threads) if n_threads > 1 else None
     # the kernel's entry is loaded (or compiled) once a process, before the clock starts: a
     # run's wall is its integration's, not the engine's start-up (said by its own notice)
-    _entry(kb.advance_many, (fns, l0, l1, batch.runs, shares[0], budget, states[0]))
+    functions = kb.kernel_functions(fns)
+    advance = jit.entry(kb.advance_many, (functions, batch.runs, shares[0], budget, states[0]))
     wall0 = time.perf_counter()
     try:
         while True:
             if any((st == L.WAITING).any() for st in states):
                 fns, jac = _serve(kern, fns, jac, batch, shares, states)
+                functions = kb.kernel_functions(fns)
+                advance = jit.entry(kb.advance_many, (functions, batch.runs, shares[0], budget, states[0]))
             live = [k for k in range(n_threads) if (states[k] == L.YIELD).any()]
             if not live:
                 break
-            advance = _entry(kb.advance_many, (fns, l0, l1, batch.runs, shares[0], budget, states[0]))
             if pool is None or len(live) == 1:
                 for k in live:
-                    advance(fns, l0, l1, batch.runs, shares[k], budget, states[k])
+                    advance(functions, batch.runs, shares[k], budget, states[k])
             else:
-                futures = [pool.submit(advance, fns, l0, l1, batch.runs, shares[k], budget, states[k]) for k in live]
+                futures = [pool.submit(advance, functions, batch.runs, shares[k], budget, states[k]) for k in live]
                 for f in futures:
                     f.result()
             if progress is not None:
@@ -412,24 +416,6 @@ def _run(system, p, settings, progress) -> list[RunResult]:
     wall = time.perf_counter() - wall0
     views = _Views.of(batch)
     return [_result(system, batch, views, r, P, stop, wall / R) for r in range(R)]
-
-
-def _entry(dispatcher, args):
-    """The compiled function itself (numba's entry point for ``args``' types), past the
-    dispatcher's typing of the arguments on every call (~2 ms for the tuples of function
-    pointers, as long as a small deck's whole run)."""
-    from mimic.integrate.kernel import jit
-
-    if jit.DISABLED:
-        return dispatcher
-    key = (id(dispatcher),) + tuple((a.dtype.str, a.ndim, a.flags.c_contiguous) for a in args[3])
-    entry = _ENTRIES.get(key)
-    if entry is None:
-        entry = _ENTRIES[key] = dispatcher.compile(tuple(dispatcher.typeof_pyval(a) for a in args))
-    return entry
-
-
-_ENTRIES: dict = {}
 
 
 def _serve(kern, fns, jac, batch, shares, states):
@@ -537,7 +523,7 @@ def failure_message(system, batch, r) -> str:
 
 class _Views(NamedTuple):
     """Every run's items that its result reads, as ``(R, ...)`` views of the batch (made
-    once for all the runs)."""
+    once for all the runs; a failed run's fault items are read where it is)."""
 
     out_t: np.ndarray
     out_y: np.ndarray
@@ -546,15 +532,11 @@ class _Views(NamedTuple):
     y: np.ndarray
     m: np.ndarray
     lam: np.ndarray
-    fault_y: np.ndarray
-    fault_m: np.ndarray
-    fault_lam: np.ndarray
 
     @classmethod
     def of(cls, batch) -> "_Views":
         return cls(batch.fv(L.F_OUT_T), batch.fm(L.F_OUT_Y), batch.im(L.I_OUT_M), batch.fm(L.F_OUT_LAM),
-                   batch.fv(L.F_Y), batch.iv(L.I_M), batch.fv(L.F_LAM), batch.fv(L.F_FAULT_Y),
-                   batch.iv(L.I_FAULT_M), batch.fv(L.F_FAULT_LAM))
+                   batch.fv(L.F_Y), batch.iv(L.I_M), batch.fv(L.F_LAM))
 
 
 def _result(system, batch, views, r, P, stop, wall) -> RunResult:
@@ -574,8 +556,8 @@ def _result(system, batch, views, r, P, stop, wall) -> RunResult:
     if iv[L.STATUS] == L.FAILED:
         status = "failed"
         message = failure_message(system, batch, r)
-        fault = (float(fs[L.FAULT_T]), views.fault_y[r].tolist(), P[r].tolist(), views.fault_m[r].tolist(),
-                 views.fault_lam[r].tolist())
+        fault = (float(fs[L.FAULT_T]), batch.fv(L.F_FAULT_Y)[r].tolist(), P[r].tolist(),
+                 batch.iv(L.I_FAULT_M)[r].tolist(), batch.fv(L.F_FAULT_LAM)[r].tolist())
     elif iv[L.STATUS] == L.RUNNING:
         status = "failed"
         message = f"{stop} (at T={fs[L.T]:.9g})" if stop is not None else f"stopped at T={fs[L.T]:.9g}"

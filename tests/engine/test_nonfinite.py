@@ -60,14 +60,21 @@ def test_the_command_line_exits_3_and_names_the_statement(tmp_path):
 
 
 def test_the_values_the_output_check_computed_are_the_runs_values():
+    """Each run's row of the check's values (two runs at once) is what that run computes
+    alone, and numpy's evaluation of the deck agrees to its rounding (the compiled check is
+    the right-hand side's own arithmetic, numpy's association of products may differ)."""
     model = mimic.load(POLY)
     checked = model.simulate(KMC=[5000.0, 20000.0])
     for run in checked:
         p = [run.params[n] for n in model.system.param_names]
-        fresh = model.system.outputs(run.t, run.states, p, run.modes, run.lam)
-        assert set(fresh) <= set(run.values())
-        for name, v in fresh.items():
-            assert np.array_equal(run[name], v, equal_nan=True), name
+        _, alone = model.system.output_check(run.t[None], run.states[:, None], p, run.modes[:, None],
+                                             run.lam[:, None], True)
+        numpy = model.system.outputs(run.t, run.states, p, run.modes, run.lam)
+        assert list(alone) == list(run.values()) and set(numpy) == set(alone)
+        for name, v in alone.items():
+            assert np.array_equal(run[name], v[0], equal_nan=True), name
+            scale = np.max(np.abs(numpy[name])) + 1e-300
+            assert np.max(np.abs(run[name] - numpy[name])) <= 1e-9 * scale, name
 
 
 def test_a_repeated_call_reuses_its_settings_record():

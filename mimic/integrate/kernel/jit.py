@@ -22,6 +22,7 @@ import warnings
 from pathlib import Path
 
 import numba
+import numpy as np
 from numba.core import caching, config, types
 from numba.core.errors import NumbaExperimentalFeatureWarning
 
@@ -150,3 +151,28 @@ def kernel_inline(fn):
     if DISABLED:
         return numba.njit(fn)
     return numba.njit(inline="always", nogil=True, error_model="numpy")(fn)
+
+
+def entry(dispatcher, args):
+    """The compiled function itself (numba's entry point for ``args``' types), past the
+    dispatcher's typing of the arguments on every call; the dispatcher under
+    NUMBA_DISABLE_JIT. Compiled (or loaded from the cache) once a process for each kind of
+    arguments (arrays by dtype, dimensions and layout)."""
+    if DISABLED:
+        return dispatcher
+    key = (id(dispatcher),) + tuple(_kind(a) for a in args)
+    found = _ENTRIES.get(key)
+    if found is None:
+        found = _ENTRIES[key] = dispatcher.compile(tuple(dispatcher.typeof_pyval(a) for a in args))
+    return found
+
+
+def _kind(a):
+    if isinstance(a, np.ndarray):
+        return a.dtype.str, a.ndim, a.flags.c_contiguous
+    if isinstance(a, tuple):
+        return tuple(_kind(v) for v in a)
+    return type(a)
+
+
+_ENTRIES: dict = {}

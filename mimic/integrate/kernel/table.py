@@ -13,19 +13,26 @@ from __future__ import annotations
 
 import numpy as np
 
-from mimic.integrate.kernel.jit import DISABLED, kernel
+from numba import types
+
+from mimic.integrate.kernel.functions import addresses, function_at
+from mimic.integrate.kernel.jit import entry, kernel
 from mimic.integrate.kernel.pointers import ptr
 from mimic.integrate.kernel.signatures import OUTPUTS, deck_function
 
+F_OUTPUTS = types.FunctionType(OUTPUTS)
+
 
 @kernel
-def output_check(fn, t, y, p, m, lam, out, keep):
-    """First output index of each run where a variable is not finite (``K``: none).
+def output_check(functions, t, y, p, m, lam, out, keep):
+    """First output index of each run where a variable is not finite (``K``: none), by
+    the deck's ``outputs`` function (``functions``: its :func:`~.functions.addresses`).
 
     ``t (R, K)``, ``y (N, R, K)``, ``p (R, n_p)``, ``m``/``lam (M, R, K)``, ``out (V, R', K')``
     with ``V`` the deck's variables after T: with ``keep`` (``R' = R``, ``K' = K``) every
     value goes there, else a run's check stops at its first bad output (``out`` unused
     past its first axis)."""
+    fn = function_at(functions[0, 0], functions[1, 0], F_OUTPUTS)
     R, K = t.shape
     N, M, V = y.shape[0], m.shape[0], out.shape[0]
     ys = np.empty(max(N, 1))
@@ -64,23 +71,16 @@ def _no_outputs(t, y, p, m, lam, hist, hi, out):
     return 0
 
 
+def check(fn, t, y, p, m, lam, out, keep: bool):
+    """:func:`output_check` of the deck function ``fn`` through its compiled entry
+    (:func:`~.jit.entry`). The callers' types are always the same: C-contiguous float64
+    (``m``: int64) arrays."""
+    args = (addresses((fn,)), t, y, p, m, lam, out, bool(keep))
+    return entry(output_check, args)(*args)
+
+
 def warm() -> None:
     """Compile :func:`output_check` for the types every deck's check calls it with (the
     engine's first run does this, so that it is part of "compiling (once)")."""
-    output_check(_no_outputs, np.zeros((1, 1)), np.zeros((0, 1, 1)), np.zeros((1, 0)), np.zeros((0, 1, 1), dtype=np.int64),
-                 np.zeros((0, 1, 1)), np.zeros((0, 1, 1)), True)
-
-
-def check(fn, t, y, p, m, lam, out, keep: bool):
-    """:func:`output_check` through its compiled entry, past the dispatcher's typing of the
-    arguments on every call (~0.1 ms with a first-class function, as long as the check).
-    The callers' types are always the same: C-contiguous float64 (``m``: int64) arrays."""
-    args = (fn, t, y, p, m, lam, out, bool(keep))
-    if DISABLED:
-        return output_check(*args)
-    if not _ENTRY:
-        _ENTRY.append(output_check.compile(tuple(output_check.typeof_pyval(a) for a in args)))
-    return _ENTRY[0](*args)
-
-
-_ENTRY: list = []
+    check(_no_outputs, np.zeros((1, 1)), np.zeros((0, 1, 1)), np.zeros((1, 0)), np.zeros((0, 1, 1), dtype=np.int64),
+          np.zeros((0, 1, 1)), np.zeros((0, 1, 1)), True)
