@@ -484,7 +484,7 @@ class Model:
             # A few runs keep the values for Run.values(); a sweep's are only tested (no copies).
             keep = t.size * (1 + len(self.sorted.states) + len(self.sorted.order)) <= SHARED_VALUES
             if system.kernel.outputs is not None:  # compiled (a deck without memory)
-                first, values = system.output_check(t, y, p, m, lam, keep)
+                first, values = _compiled_check(system, t, y, p, m, lam, keep)
                 if keep:
                     for i, run in enumerate(group):
                         run._computed = (values, i)
@@ -577,7 +577,7 @@ class Model:
         runs: what labels a run."""
         names = list(self.parameter_names)
         names += [k.upper() for k in given if k.upper() not in names]
-        if runs_params:
+        if len(runs_params) > 1:
             for k in runs_params[0]:
                 if k not in names and len({rp[k] for rp in runs_params}) > 1:
                     names.append(k)
@@ -634,6 +634,32 @@ def _settings_key(value):
         arr = np.asarray(value, dtype=float)
         return (arr.shape, arr.tobytes())
     return str(value)
+
+
+#: Runs from which the compiled output check is spread over the engine's threads.
+CHECK_SPREAD = 64
+
+
+def _compiled_check(system, t, y, p, m, lam, keep: bool):
+    """:meth:`~mimic.compile.system.CompiledSystem.output_check` of many runs, their
+    shares checked on the engine's threads at once (the check releases the GIL)."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    from mimic.integrate.engine import threads_for
+
+    R = t.shape[0]
+    n = threads_for(R) if R >= CHECK_SPREAD else 1
+    if keep or n == 1:
+        return system.output_check(t, y, p, m, lam, keep)
+    cuts = np.linspace(0, R, n + 1).astype(int)
+    parts = [slice(a, b) for a, b in zip(cuts[:-1], cuts[1:])]
+
+    def share(s):
+        ps = [v[s] if isinstance(v, np.ndarray) and v.ndim else v for v in p]
+        return system.output_check(t[s], y[:, s], ps, m[:, s], lam[:, s], False)[0]
+
+    with ThreadPoolExecutor(n) as pool:
+        return np.concatenate(list(pool.map(share, parts))), None
 
 
 def _shared_or_array(values: list[float]):

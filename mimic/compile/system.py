@@ -18,7 +18,7 @@ from mimic.irwalk import reads
 
 
 def _is_batch(p) -> bool:
-    return any(isinstance(v, np.ndarray) and v.ndim > 0 for v in p)
+    return np.ndarray in set(map(type, p)) and any(isinstance(v, np.ndarray) and v.ndim > 0 for v in p)
 
 
 def _batch_size(p) -> int:
@@ -70,12 +70,26 @@ class CompiledSystem:
         self.rhs_modes = namespace["rhs_modes"]  # rhs_batch for the stages of a step (runtime.Modes)
         self.rhs_parameters = namespace["rhs_parameters"]  # the p of rhs_modes
         self._outputs = namespace["outputs"]
-        self._static = namespace["static_values"]
+        self._static_values = namespace["static_values"]
+        self._last_static = None  # (t0, p), its static values: a run's three readers evaluate them once
         self._memory = namespace.get("memory_values")
         self.event_info = plan.event_info  # the WHEN events (mimic.compile.plan.EventInfo)
         self._resets = tuple(namespace[f"reset_{e.index}"] for e in plan.events)
         self.max_step = self._deck_max_step()
         self._kernel = None
+
+    def _static(self, t0, p):
+        """The initial values, the special names' values and the DLY delays (the
+        generated ``static_values``), for scalar ``p`` kept for the same ``(t0, p)`` again."""
+        if _is_batch(p):
+            return self._static_values(t0, p)
+        key = (t0, *p)
+        last = self._last_static
+        if last is not None and last[0] == key:
+            return last[1]
+        found = self._static_values(t0, p)
+        self._last_static = (key, found)
+        return found
 
     # ----------------------------------------------------------------- the compiled engine's functions
     @property
@@ -214,12 +228,12 @@ class CompiledSystem:
 
         t = np.ascontiguousarray(t, dtype=float)
         R, K = t.shape
+        P = np.empty((R, len(p)))
         if _is_batch(p):
-            P = np.empty((R, len(p)))
             for k, v in enumerate(p):
                 P[:, k] = v  # a float, or one value a run
         else:
-            P = np.repeat(np.array(p, dtype=float).reshape(1, -1), R, axis=0)
+            P[:] = p
         V = len(self.variable_names) - 1
         out = np.empty((V, R, K) if keep else (V, 1, 1))
         first = check(self.kernel.outputs, t, np.ascontiguousarray(y, dtype=float), P,

@@ -359,12 +359,12 @@ def _run(system, p, settings, progress) -> list[RunResult]:
 
     R = settings.n_runs
     N = int(system.n_states)
+    P = np.empty((R, len(p)))
     if any(isinstance(v, np.ndarray) and v.ndim for v in p):
-        P = np.empty((R, len(p)))
         for k, v in enumerate(p):
             P[:, k] = v  # a float, or one value a run
     else:
-        P = np.repeat(np.array(p, dtype=float).reshape(1, -1), R, axis=0)
+        P[:] = p
     # every run's initial state in one evaluation: (N,) shared by the runs, or (N, R)
     y0 = np.asarray(system.initial_state(p), dtype=float)
     y0 = np.ascontiguousarray(np.broadcast_to(y0.reshape(N, -1).T, (R, N))) if N else np.zeros((R, 0))

@@ -168,10 +168,12 @@ def entry(dispatcher, args):
 
 
 def _kind(a):
+    """What the entry's types depend on; a tuple's arrays (a batch's, made C-contiguous by
+    the driver) by dtype and dimensions only."""
     if isinstance(a, np.ndarray):
-        return a.dtype.str, a.ndim, a.flags.c_contiguous
+        return a.dtype.num, a.ndim, a.flags.c_contiguous
     if isinstance(a, tuple):
-        return tuple(_kind(v) for v in a)
+        return tuple((v.dtype.num, v.ndim) if isinstance(v, np.ndarray) else type(v) for v in a)
     return type(a)
 
 
