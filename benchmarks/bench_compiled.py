@@ -181,6 +181,8 @@ def bench_poly(repeat, cfs=(0.0, 1.0)) -> list[Row]:
                         t_mimic / t_floor <= 3.0 and ok_error))
         if not ok_error:  # the target's "at equal or smaller error": mimic's tolerance tightened until it is
             rows += _at_floor_error(model, cf, ref, e_floor, t_floor, repeat)
+        elif cf == 0.0 and e_floor > max(e_mimic, 1.0):  # the other side of the same comparison (no target)
+            rows += _floor_at_mimic_error(cf, ref, e_mimic, t_mimic, repeat)
         note = "" if hand_rtol == RTOL else f" (by hand at rtol {hand_rtol:g})"
         rows.append(Row(f"poly CF {cf:g}: Model.simulate / solve_ivp RK45{note}",
                         f"{t_mimic * 1e3:.3f} / {t_ivp * 1e3:.1f} ms CPU, error {e_mimic:.2g} vs {e_ivp:.2g}",
@@ -209,6 +211,27 @@ def _at_floor_error(model, cf, ref, e_floor, t_floor, repeat) -> list[Row]:
 
 
 TIGHTER = (10.0, 100.0, 1000.0)  # the tolerance factors _at_floor_error tries
+
+
+def _floor_at_mimic_error(cf, ref, e_mimic, t_mimic, repeat) -> list[Row]:
+    """The floor at tolerances 2, 4, 8, ... times tighter until its final error is no larger
+    than mimic's (whose located switches make it the more accurate at one tolerance): the
+    work-precision comparison at mimic's error, for the record (the target's row is the one
+    at the same tolerance, where mimic's error is the smaller)."""
+    import polynomial_numba as pn
+
+    for tighter in (2.0, 4.0, 8.0, 16.0, 32.0):
+        out = pn.dopri5(10000.0, cf, 0.4, RTOL / tighter, ATOL / tighter, 1e-5)
+        error = final_error(out[0], ref)
+        if error <= max(e_mimic, 1.0):
+            t = cpu_medians({"floor": lambda: pn.dopri5(10000.0, cf, 0.4, RTOL / tighter, ATOL / tighter, 1e-5)},
+                            20 * repeat)["floor"]
+            print(f"   CF={cf:g} at mimic's error: the floor at rtol {RTOL / tighter:g} {t * 1e3:6.3f} ms "
+                  f"({out[3]} f-evals, error {error:.2g} <= mimic's {e_mimic:.2g})")
+            return [Row(f"poly CF {cf:g} at mimic's error: Model.simulate / floor (rtol {RTOL / tighter:g})",
+                        f"{t_mimic * 1e3:.3f} / {t * 1e3:.3f} ms CPU, error {e_mimic:.2g} vs {error:.2g}",
+                        t_mimic / t, None, None)]
+    return []
 
 
 # ----------------------------------------------------------------------------- 2. first run, mimic run

@@ -167,12 +167,6 @@ class Run:
             system = self.model.system
             k = self.t.shape[0]
             p = [self.params[n] for n in system.param_names]
-            if system.kernel.outputs is not None:  # compiled, as the output check computes them
-                _, out = system.output_check(self.t[None], self.states[:, None], p, self.modes[:, None],
-                                             self.lam[:, None], True)
-                self._values = {name: v[0] for name, v in out.items()}
-                self._values["T"] = self.t.copy()
-                return self._values
             with np.errstate(all="ignore"):
                 out = system.outputs(self.t, self.states, p, self.modes, self.lam, self.context)
             self._values = {name: np.broadcast_to(np.asarray(v, dtype=float), (k,)).copy() for name, v in out.items()}
@@ -203,6 +197,7 @@ class Model:
     listing: object = None  # a CSMP deck's output requests (mimic.parse.csmp.Listing), else None
     _settings: dict = field(default_factory=dict, repr=False, compare=False)  # made records (_settings_for)
     _parameter_calls: list | None = field(default=None, repr=False, compare=False)  # sort.values.parameter_calls
+    _simulations: int = field(default=0, repr=False, compare=False)  # calls of simulate (the output check's choice)
 
     # ----------------------------------------------------------------- deck views
     @property
@@ -455,16 +450,21 @@ class Model:
 
         The engine checks the states, derivatives and crossings at every stage; the other
         statements (printed or not) are checked here, at the output times, from the
-        outputs the dense output gave: by the deck's compiled ``outputs`` function
-        (:meth:`~mimic.compile.system.CompiledSystem.output_check`), or for a deck with
-        memory by one numpy evaluation of every variable over all runs at once, with the
-        runs' context. A run with such a value fails
+        outputs the dense output gave: by one numpy evaluation of every variable over all
+        runs at once (with the runs' context; kept for :meth:`Run.values`), or, for a deck
+        without memory run again, by its compiled ``outputs`` function
+        (:meth:`~mimic.compile.system.CompiledSystem.output_check`; ~0.04 against
+        ~0.25 ms a run of the polynomial deck). A run with such a value fails
         at the first output time that holds one, keeps its output before it, and names
         the statement where the value arose from finite inputs.
         """
         system = self.system
         if not runs:
             return
+        self._simulations += 1
+        # Compiled when the model is run again (a fit's, a sweep's or a study's calls) or its
+        # function is cached: compiling it costs more than the numpy check of a run or a sweep.
+        compiled = system.kernel.has_outputs and (self._simulations > 1 or system.kernel.outputs_cached())
         lengths = {r.t.shape[0] for r in runs}
         groups = [runs] if len(lengths) == 1 and not system.has_memory else [[r] for r in runs]
         for group in groups:
@@ -481,16 +481,13 @@ class Model:
                 m = np.stack([r.modes for r in group], axis=1)
                 lam = np.stack([r.lam for r in group], axis=1)
                 p = [_shared_or_array([r.params[n] for r in group]) for n in system.param_names]
-            # A few runs keep the values for Run.values(); a sweep's are only tested (no copies).
-            keep = t.size * (1 + len(self.sorted.states) + len(self.sorted.order)) <= SHARED_VALUES
-            if system.kernel.outputs is not None:  # compiled (a deck without memory)
-                first, values = _compiled_check(system, t, y, p, m, lam, keep)
-                if keep:
-                    for i, run in enumerate(group):
-                        run._computed = (values, i)
+            if compiled:  # the values are computed where they are read (Run.values)
+                first = _compiled_check(system, t, y, p, m, lam)
                 for i in np.flatnonzero(first < k):
                     self._fail_at_output(group[i], int(first[i]))
                 continue
+            # A few runs keep the values for Run.values(); a sweep's are only tested (no copies).
+            keep = t.size * (1 + len(self.sorted.states) + len(self.sorted.order)) <= SHARED_VALUES
             with np.errstate(all="ignore"):
                 values = system.outputs(t, y, p, m, lam, group[0].context if len(group) == 1 else None, copy=keep)
             if keep and values:  # one test of them all
@@ -640,7 +637,7 @@ def _settings_key(value):
 CHECK_SPREAD = 64
 
 
-def _compiled_check(system, t, y, p, m, lam, keep: bool):
+def _compiled_check(system, t, y, p, m, lam) -> np.ndarray:
     """:meth:`~mimic.compile.system.CompiledSystem.output_check` of many runs, their
     shares checked on the engine's threads at once (the check releases the GIL)."""
     from concurrent.futures import ThreadPoolExecutor
@@ -649,17 +646,17 @@ def _compiled_check(system, t, y, p, m, lam, keep: bool):
 
     R = t.shape[0]
     n = threads_for(R) if R >= CHECK_SPREAD else 1
-    if keep or n == 1:
-        return system.output_check(t, y, p, m, lam, keep)
+    if n == 1:
+        return system.output_check(t, y, p, m, lam)
     cuts = np.linspace(0, R, n + 1).astype(int)
     parts = [slice(a, b) for a, b in zip(cuts[:-1], cuts[1:])]
 
     def share(s):
         ps = [v[s] if isinstance(v, np.ndarray) and v.ndim else v for v in p]
-        return system.output_check(t[s], y[:, s], ps, m[:, s], lam[:, s], False)[0]
+        return system.output_check(t[s], y[:, s], ps, m[:, s], lam[:, s])
 
     with ThreadPoolExecutor(n) as pool:
-        return np.concatenate(list(pool.map(share, parts))), None
+        return np.concatenate(list(pool.map(share, parts)))
 
 
 def _shared_or_array(values: list[float]):

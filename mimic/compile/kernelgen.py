@@ -3,8 +3,9 @@ signatures (:mod:`mimic.integrate.kernel.signatures`).
 
 One generated module per deck holds ``rhs`` (derivatives and crossing values under held
 modes), ``reset`` (the states after WHEN event ``k``), ``memory`` (the memory slots' values
-at a point) or, for a deck without memory, ``outputs`` (every variable at a point: the
-output check, :mod:`mimic.integrate.kernel.table`) and its CFN tables as constant arrays; the Jacobian ``jac`` is a module of its
+at a point) and its CFN tables as constant arrays; a deck without memory has an
+``outputs`` module too (every variable at a point: the output check,
+:mod:`mimic.integrate.kernel.table`), compiled when a model is run again; the Jacobian ``jac`` is a module of its
 own, generated and compiled when a run first needs it (the implicit method). The code is
 the scalar flavour of :class:`~mimic.compile.codegen.ExprWriter` (the same walker, the same
 rules) with the kernel's helpers (:mod:`mimic.compile.kernelrt`): raw pointers indexed as
@@ -251,16 +252,24 @@ def _tables(plan: Plan, used) -> list[str]:
 
 
 def module_source(plan: Plan) -> str:
-    """The deck's module: rhs, reset, and memory or (a deck without memory) outputs; the
-    Jacobian is :func:`jacobian_source`."""
+    """The deck's module: rhs, reset and memory (the Jacobian is :func:`jacobian_source`,
+    the output check's function :func:`outputs_source`)."""
     w = KernelWriter(plan)
     parts = [rhs_function(plan, w)]
     if plan.events:
         parts.append(reset_function(plan, KernelWriter(plan)))
-    more = KernelWriter(plan)
-    parts.append(memory_function(plan, more) if plan.slots else outputs_function(plan, more))
-    w.tables_used |= more.tables_used
+    if plan.slots:
+        mw = KernelWriter(plan)
+        parts.append(memory_function(plan, mw))
+        w.tables_used |= mw.tables_used
     return _module(plan, parts, w.tables_used)
+
+
+def outputs_source(plan: Plan) -> str:
+    """The module of a deck's ``outputs`` (a deck without memory; compiled when a model is
+    run again, :meth:`KernelFunctions.outputs`)."""
+    w = KernelWriter(plan)
+    return _module(plan, [outputs_function(plan, w)], w.tables_used)
 
 
 def jacobian_source(plan: Plan) -> str:
@@ -283,14 +292,26 @@ _LOCK = threading.Lock()
 LOG = logging.getLogger("mimic.compile")
 
 
-def load(source: str, kind: str, title: str = "the deck"):
-    """The module of ``source`` (its functions compiled), written to this version's cache
-    folder under the hash of its text and imported from there: ``(module, seconds)``, the
-    seconds spent compiling (0.0 when numba's cache had it)."""
+def _module_name(source: str, kind: str) -> str:
+    return f"mimic_{kind}_{hashlib.sha256(source.encode()).hexdigest()[:24]}"
+
+
+def is_cached(source: str, kind: str) -> bool:
+    """Has the module of ``source`` been compiled (in this process or this version's cache)?"""
     from mimic.integrate.kernel.jit import cache_dir
 
-    digest = hashlib.sha256(source.encode()).hexdigest()[:24]
-    name = f"mimic_{kind}_{digest}"
+    name = _module_name(source, kind)
+    return name in sys.modules or (cache_dir() / "decks" / f"{name}.ok").exists()
+
+
+def load(source: str, kind: str, title: str = "the deck", quiet: bool = False):
+    """The module of ``source`` (its functions compiled), written to this version's cache
+    folder under the hash of its text and imported from there: ``(module, seconds)``, the
+    seconds spent compiling (0.0 when numba's cache had it). ``quiet``: no notice of the
+    compile (a part the user did not wait for)."""
+    from mimic.integrate.kernel.jit import cache_dir
+
+    name = _module_name(source, kind)
     with _LOCK:
         module = sys.modules.get(name)
         if module is not None:
@@ -316,14 +337,15 @@ def load(source: str, kind: str, title: str = "the deck"):
         seconds = time.perf_counter() - began
         if not cached:
             done.write_text(f"{seconds:.3f}\n")
+        if not cached and not quiet:
             LOG.info("compiling (once) %s%s: %.2f s", "the Jacobian of " if kind == "jac" else "", title, seconds)
         return module, (0.0 if cached else seconds)
 
 
 class KernelFunctions:
     """A deck's compiled functions as the engine takes them (``System.kernel``): ``rhs``,
-    ``reset``, ``memory`` (None without WHEN events or memory), ``outputs`` (None with
-    memory: the output check is then numpy's, with the run's context), ``n_slots``,
+    ``reset``, ``memory`` (None without WHEN events or memory), :meth:`outputs` (a deck
+    without memory, ``has_outputs``: the compiled output check), ``n_slots``,
     :meth:`jacobian` (compiled on first use) and :meth:`context` (the history of a run as
     the memory the deck's ``outputs`` reads). ``compile_seconds``: what compiling cost in
     this process (0.0 when cached)."""
@@ -337,10 +359,11 @@ class KernelFunctions:
         self.rhs = module.rhs
         self.reset = getattr(module, "reset", None) if plan.events else None
         self.memory = getattr(module, "memory", None) if plan.slots else None
-        self.outputs = None if plan.slots else module.outputs
+        self.has_outputs = not plan.slots
         self.n_slots = len(plan.slots)
         self.compile_seconds = seconds
         self._jac = None
+        self._outputs = None
         self._context_of = context_of
 
     def jacobian(self):
@@ -350,8 +373,22 @@ class KernelFunctions:
             self._jac = module.jac
         return self._jac
 
+    def outputs(self):
+        """The deck's ``outputs`` function (``has_outputs``: a deck without memory), compiled
+        on first use (~0.5-1 s: more than the numpy check it replaces costs a run or a
+        small sweep, so a model compiles it when it is run again, or finds it cached)."""
+        if self._outputs is None:
+            module, seconds = load(outputs_source(self.plan), "out", self.title, quiet=True)
+            self.compile_seconds += seconds
+            self._outputs = module.outputs
+        return self._outputs
+
+    def outputs_cached(self) -> bool:
+        """Is the ``outputs`` function compiled already (here or in the disk cache)?"""
+        return self._outputs is not None or is_cached(outputs_source(self.plan), "out")
+
     def context(self, history):
         return self._context_of(history)
 
 
-__all__ = ["KernelWriter", "KernelFunctions", "module_source", "jacobian_source", "load"]
+__all__ = ["KernelWriter", "KernelFunctions", "module_source", "jacobian_source", "outputs_source", "load", "is_cached"]

@@ -217,12 +217,9 @@ class CompiledSystem:
         return {name: np.array(value if np.shape(value) == shape else np.broadcast_to(value, shape), dtype=float)
                 for name, value in raw.items()}
 
-    def output_check(self, t, y, p, m, lam, keep: bool):
-        """The compiled output check of a deck without memory (``kernel.outputs`` not None):
-        the first output index of each run where a variable is not finite (``K``: none),
-        and with ``keep`` every variable (as :meth:`outputs`: T first) as ``(R, K)`` values,
-        else None.
-
+    def output_check(self, t, y, p, m, lam) -> np.ndarray:
+        """The compiled output check of a deck without memory (``kernel.has_outputs``): the
+        first output index of each run where a variable is not finite (``K``: none).
         ``t (R, K)``, ``y (N, R, K)``, ``m``/``lam (M, R, K)``, ``p`` as for :meth:`outputs`."""
         from mimic.integrate.kernel.table import check
 
@@ -234,13 +231,8 @@ class CompiledSystem:
                 P[:, k] = v  # a float, or one value a run
         else:
             P[:] = p
-        V = len(self.variable_names) - 1
-        out = np.empty((V, R, K) if keep else (V, 1, 1))
-        first = check(self.kernel.outputs, t, np.ascontiguousarray(y, dtype=float), P,
-                      np.ascontiguousarray(m, dtype=np.int64), np.ascontiguousarray(lam, dtype=float), out, keep)
-        if not keep:
-            return first, None
-        return first, dict(zip(self.variable_names, (t, *out)))
+        return check(self.kernel.outputs(), len(self.variable_names) - 1, t, np.ascontiguousarray(y, dtype=float), P,
+                     np.ascontiguousarray(m, dtype=np.int64), np.ascontiguousarray(lam, dtype=float))
 
     def _per_crossing(self, values, dtype, shape):
         """Modes or lam as (M, *shape): an empty list is fine for a deck without crossings."""

@@ -16,6 +16,7 @@ import pytest
 
 from mimic.cli import main
 from mimic.report.atomic import verify_set
+from interrupt import ctrl_c_default
 
 ROOT = Path(__file__).resolve().parents[2]
 CAM = ROOT / "tests" / "fit" / "decks" / "camfollower.deck"
@@ -174,7 +175,8 @@ def test_ctrl_c_stops_cleanly_with_the_output_so_far_written_as_a_set(tmp_path):
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     process = subprocess.Popen([sys.executable, "-m", "mimic", "run", path, "--quiet", "--out", str(out), "--dt", "0.001",
                                 "--max-steps", "100000000"],
-                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
+                               preexec_fn=ctrl_c_default)
     deadline = time.monotonic() + 60
     while not out.exists() and time.monotonic() < deadline:  # the folder is made before the deck is compiled
         time.sleep(0.05)
@@ -201,7 +203,7 @@ def test_a_run_killed_at_a_random_moment_leaves_the_previous_set_or_the_new_one(
     before = json.loads((out / "k.json").read_text())["manifest"]
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     process = subprocess.Popen([sys.executable, "-m", "mimic", "run", path, "--quiet", "--out", str(out), "--dt", "0.0001"],
-                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env)
+                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env, preexec_fn=ctrl_c_default)
     time.sleep(random.Random(7).uniform(0.8, 2.5))
     process.send_signal(signal.SIGKILL)
     process.wait(timeout=30)

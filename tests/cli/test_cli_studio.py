@@ -10,6 +10,7 @@ import urllib.request
 from pathlib import Path
 
 import pytest
+from interrupt import ctrl_c_default
 
 ROOT = Path(__file__).resolve().parents[2]
 POLYNOMIAL = ROOT / "decks" / "polynomial.deck"
@@ -24,7 +25,8 @@ def test_the_studio_serves_a_deck_and_its_folder_until_ctrl_c(tmp_path):
     deck.write_text(POLYNOMIAL.read_text())
     env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
     process = subprocess.Popen([sys.executable, "-m", "mimic", "studio", str(deck), "--port", "0", "--no-browser"],
-                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
+                               preexec_fn=ctrl_c_default)
     try:
         line = process.stdout.readline()
         found = re.search(r"at (http://127\.0\.0\.1:(\d+)/\?token=(\S+))", line)

@@ -9,6 +9,7 @@ pytest.importorskip("distributed")
 pytest.importorskip("pyarrow")
 
 from mimic.cli import main  # noqa: E402
+from interrupt import ctrl_c_default  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
 DECK = str(ROOT / "decks" / "examples" / "spring_mass.deck")
@@ -113,7 +114,8 @@ def test_ctrl_c_keeps_the_chunks_done_and_names_resume(tmp_path):
     out = tmp_path / "s.parquet"
     command = [sys.executable, "-m", "mimic", "sweep", str(deck), "K=lin:10:50:2000", "--metric", "xmax=max:X",
                "--workers", "0", "--chunk", "2", "-o", str(out)]
-    process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                               preexec_fn=ctrl_c_default)
     deadline = time.monotonic() + 60
     while not list(out.glob("part-*.parquet")) and time.monotonic() < deadline:
         time.sleep(0.1)

@@ -35,6 +35,21 @@ def test_a_square_root_of_a_negative_number_fails_the_run_at_its_origin(out, slo
         assert np.all(np.isfinite(run["W"]))
 
 
+@pytest.mark.parametrize("slopes", [1.0, list(np.linspace(1.0, 2.0, 80))], ids=["alone", "batch on threads"])
+def test_the_compiled_check_of_a_model_run_again_fails_the_same_runs_at_the_same_output(slopes):
+    """The first call checks with numpy, the next with the deck's compiled outputs function
+    (kernel.table): the same runs fail at the same output time, with the same message."""
+    model = mimic.loads(SQUARE_ROOT.format(out="X"), path="sqr.deck")
+    first = model.simulate(S=slopes)
+    again = model.simulate(S=slopes)
+    assert model.system.kernel.outputs_cached()
+    for a, b in zip(first, again):
+        assert not b.ok and b.message == a.message
+        assert np.array_equal(b.t, a.t) and np.array_equal(b["W"], a["W"])
+    finite = mimic.loads(SQUARE_ROOT.format(out="X").replace("SQR(1.0-T)", "SQR(3.0-T)"), path="sqr.deck")
+    assert all(r.ok for r in finite.simulate(S=slopes)) and all(r.ok for r in finite.simulate(S=slopes))
+
+
 BLOW_UP = """/ Y blows up at T = 1.5, where Z's argument turns negative
          Y        INT(Y*Y, 0.6666666666666666)
          Z        SQR(1.5-T)
@@ -60,21 +75,14 @@ def test_the_command_line_exits_3_and_names_the_statement(tmp_path):
 
 
 def test_the_values_the_output_check_computed_are_the_runs_values():
-    """Each run's row of the check's values (two runs at once) is what that run computes
-    alone, and numpy's evaluation of the deck agrees to its rounding (the compiled check is
-    the right-hand side's own arithmetic, numpy's association of products may differ)."""
     model = mimic.load(POLY)
     checked = model.simulate(KMC=[5000.0, 20000.0])
     for run in checked:
         p = [run.params[n] for n in model.system.param_names]
-        _, alone = model.system.output_check(run.t[None], run.states[:, None], p, run.modes[:, None],
-                                             run.lam[:, None], True)
-        numpy = model.system.outputs(run.t, run.states, p, run.modes, run.lam)
-        assert list(alone) == list(run.values()) and set(numpy) == set(alone)
-        for name, v in alone.items():
-            assert np.array_equal(run[name], v[0], equal_nan=True), name
-            scale = np.max(np.abs(numpy[name])) + 1e-300
-            assert np.max(np.abs(run[name] - numpy[name])) <= 1e-9 * scale, name
+        fresh = model.system.outputs(run.t, run.states, p, run.modes, run.lam)
+        assert set(fresh) <= set(run.values())
+        for name, v in fresh.items():
+            assert np.array_equal(run[name], v, equal_nan=True), name
 
 
 def test_a_repeated_call_reuses_its_settings_record():

@@ -5,8 +5,9 @@ statements (printed or not) are checked at the output times, after the run, from
 dense output's states there (:meth:`mimic.Model.simulate`). :func:`output_check` does
 that with the deck's generated ``outputs`` function (signature
 :data:`~mimic.integrate.kernel.signatures.OUTPUTS`, one point a call) instead of numpy
-over arrays: on the polynomial deck (47 variables, 401 output times) ~15 us against
-~250 us, about a tenth of a warm run.
+over arrays: on the polynomial deck (47 variables, 401 output times) ~0.04 ms against
+~0.25 ms, a sixth of a warm run. It only tests: the values a user reads are numpy's
+(:meth:`mimic.Run.values`), the same whichever check ran.
 """
 
 from __future__ import annotations
@@ -24,21 +25,18 @@ F_OUTPUTS = types.FunctionType(OUTPUTS)
 
 
 @kernel
-def output_check(functions, t, y, p, m, lam, out, keep):
+def output_check(functions, n_variables, t, y, p, m, lam):
     """First output index of each run where a variable is not finite (``K``: none), by
-    the deck's ``outputs`` function (``functions``: its :func:`~.functions.addresses`).
-
-    ``t (R, K)``, ``y (N, R, K)``, ``p (R, n_p)``, ``m``/``lam (M, R, K)``, ``out (V, R', K')``
-    with ``V`` the deck's variables after T: with ``keep`` (``R' = R``, ``K' = K``) every
-    value goes there, else a run's check stops at its first bad output (``out`` unused
-    past its first axis)."""
+    the deck's ``outputs`` function (``functions``: its :func:`~.functions.addresses`) of
+    ``n_variables`` values a point. ``t (R, K)``, ``y (N, R, K)``, ``p (R, n_p)``,
+    ``m``/``lam (M, R, K)``."""
     fn = function_at(functions[0, 0], functions[1, 0], F_OUTPUTS)
     R, K = t.shape
-    N, M, V = y.shape[0], m.shape[0], out.shape[0]
+    N, M = y.shape[0], m.shape[0]
     ys = np.empty(max(N, 1))
     ms = np.empty(max(M, 1), dtype=np.int64)
     ls = np.empty(max(M, 1))
-    o = np.empty(max(V, 1))
+    o = np.empty(max(n_variables, 1))
     hist = np.zeros(1)  # a deck with an outputs function keeps no memory
     hi = np.zeros(4, dtype=np.int64)
     first = np.full(R, K, dtype=np.int64)
@@ -52,16 +50,12 @@ def output_check(functions, t, y, p, m, lam, out, keep):
                 ls[j] = lam[j, r, k]
             fn(t[r, k], ptr(ys), ptr(pr), ptr(ms), ptr(ls), ptr(hist), ptr(hi), ptr(o))
             finite = True
-            for v in range(V):
+            for v in range(n_variables):
                 if not np.isfinite(o[v]):
                     finite = False
-            if keep:
-                for v in range(V):
-                    out[v, r, k] = o[v]
-            if not finite and first[r] == K:
+            if not finite:
                 first[r] = k
-                if not keep:
-                    break
+                break
     return first
 
 
@@ -71,16 +65,16 @@ def _no_outputs(t, y, p, m, lam, hist, hi, out):
     return 0
 
 
-def check(fn, t, y, p, m, lam, out, keep: bool):
+def check(fn, n_variables: int, t, y, p, m, lam):
     """:func:`output_check` of the deck function ``fn`` through its compiled entry
     (:func:`~.jit.entry`). The callers' types are always the same: C-contiguous float64
     (``m``: int64) arrays."""
-    args = (addresses((fn,)), t, y, p, m, lam, out, bool(keep))
+    args = (addresses((fn,)), int(n_variables), t, y, p, m, lam)
     return entry(output_check, args)(*args)
 
 
 def warm() -> None:
     """Compile :func:`output_check` for the types every deck's check calls it with (the
     engine's first run does this, so that it is part of "compiling (once)")."""
-    check(_no_outputs, np.zeros((1, 1)), np.zeros((0, 1, 1)), np.zeros((1, 0)), np.zeros((0, 1, 1), dtype=np.int64),
-          np.zeros((0, 1, 1)), np.zeros((0, 1, 1)), True)
+    check(_no_outputs, 0, np.zeros((1, 1)), np.zeros((0, 1, 1)), np.zeros((1, 0)), np.zeros((0, 1, 1), dtype=np.int64),
+          np.zeros((0, 1, 1)))
