@@ -433,6 +433,10 @@ def judge(cand: Candidate, state: FitState, rnd: Round) -> None:
     cand.note = "; ".join(reasons) or "significant"
 
 
+def _chain_only(cand: Candidate) -> bool:
+    return all(m.spec.measurement for m in cand.members)
+
+
 def choose(cands: list[Candidate]) -> Candidate | None:
     """The best of significant candidates: the least information criterion, all evaluated
     at one effective sample size, the largest of their residuals' (the whitest residual
@@ -446,8 +450,21 @@ def choose(cands: list[Candidate]) -> Candidate | None:
     again in a later round."""
     if not cands:
         return None
+    return min(cands, key=ranking(cands))
+
+
+def ranking(cands: list[Candidate]):
+    """The sort key of :func:`choose`: each candidate's criterion at the largest effective
+    size of ``cands``, with its margin only where a physical named effect is among them.
+
+    A term group's margin (:data:`TERM_MARGIN`) is what the library's many alternatives owe
+    a named physical effect; a measurement chain is owed none, since it never stands in for
+    physics: against it the terms meet on the plain criterion (a pendulum's wind torque
+    ``COS(TH)`` had lost to an offset, a gain and a delay by 7 units, 3 ahead without the
+    margin)."""
     n = max(c.n_eff for c in cands)
-    return min(cands, key=lambda c: c.criterion(n))
+    owed = any(not c.effect.spec.proposed and not _chain_only(c) for c in cands)
+    return lambda c: c.criterion(n) - (0.0 if owed else c.margin)
 
 
 # --------------------------------------------------------------------------- the loop
@@ -472,7 +489,9 @@ def fit(model, record: Record, overrides: dict[str, float] | None = None, option
         best = choose(rnd.significant())
         if rnd.leaves_more(best):
             _consider(rnd, _chain_group(state, rnd))
-        if state.options.terms and rnd.leaves_more(choose(rnd.significant())):
+        # a measurement chain that leaves only noise does not end the round: it never stands
+        # in for physics, so the record's terms are tried against it (the criterion decides)
+        if state.options.terms and rnd.leaves_more(choose([c for c in rnd.significant() if not _chain_only(c)])):
             from mimic.fit.terms import exchanges, group_candidate
 
             _consider(rnd, group_candidate(state, rnd))
@@ -632,8 +651,7 @@ def _steady_choice(state: FitState, rnd: Round) -> Candidate | None:
     order = rnd.significant()
     if not order:
         return None
-    n = max(c.n_eff for c in order)
-    order.sort(key=lambda c: c.criterion(n))
+    order.sort(key=ranking(order))
     for cand in order:
         names = [n for e in cand.members for n in e.param_names]
         bounds = {n: bd for e in cand.members for n, bd in zip(e.param_names, e.bounds)}

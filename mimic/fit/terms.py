@@ -60,6 +60,10 @@ GRID_POINTS = 1200
 #: explains is one of nearly collinear columns cancelling each other (``V*ABS(V)`` and
 #: ``V*V`` of a velocity of one sign): not proposed.
 COLLINEAR = 10.0
+#: Most moves (a member swapped or dropped) of the exchange refinement of a forward selection.
+EXCHANGE_PASSES = 4
+#: ... and a member replaced by two other columns, where at most this many are left to try.
+EXCHANGE_PAIRS = 30
 
 
 @dataclass(frozen=True)
@@ -240,10 +244,40 @@ def forward_select(theta: np.ndarray, y: np.ndarray, free: int = 0, max_terms: i
             break
         score, support, coef, rss = best[0], best[1], best[2], best[3]
         chosen += 1
+    support, coef = _exchange(scaled, ok, support, free, score, solve, bic, cond_max)
     out = np.zeros(p)
     for j, c in zip(support, coef):
         out[j] = c / norms[j]
     return out
+
+
+def _exchange(scaled, ok, support, free, score, solve, bic, cond_max):
+    """The forward selection's support refined by exchanges: a member swapped for another
+    column or for two (a small library), or dropped, wherever that lowers the criterion, until none does (at most
+    :data:`EXCHANGE_PASSES` moves). A greedy first pick can lead to a support of several terms that
+    together mimic one the library holds: a constant torque ``COS(TH)`` on a pendulum built
+    from ``1DTH**2`` and ``TH**2`` (the swing's energy is constant), beside ``SIN(TH)``."""
+    support = list(support)
+    coef, _ = solve(support)
+    for _ in range(EXCHANGE_PASSES):
+        best = None
+        members = [i for i in range(len(support)) if i >= free]
+        moves = [support[:i] + support[i + 1:] for i in members]
+        others = [int(j) for j in np.flatnonzero(ok) if j not in support]
+        moves += [support[:i] + [j] + support[i + 1:] for i in members for j in others]
+        if len(others) <= EXCHANGE_PAIRS and len(support) < free + MAX_TERMS:
+            moves += [support[:i] + [a, b] + support[i + 1:] for i in members for x, a in enumerate(others) for b in others[x + 1:]]
+        for cols in moves:
+            if cols and np.linalg.cond(scaled[:, cols]) > cond_max:
+                continue
+            c, rs = solve(cols)
+            b = bic(rs, len(cols) - free)
+            if b < score - 1e-9 and (best is None or b < best[0]):
+                best = (b, cols, c)
+        if best is None:
+            break
+        score, support, coef = best
+    return support, coef
 
 
 def _cumulative(y: np.ndarray, grid: np.ndarray) -> np.ndarray:
@@ -379,6 +413,10 @@ PURSUIT_GRID = (-2.0, -1.0, -0.5, 0.5, 1.0, 2.0)
 SCREEN_WORK = 3e5
 PURSUIT_WORK = 2e6
 PURSUIT_REFITS = 4  # directions of a pursuit step refitted (the best of the line search)
+#: The line search narrowed around its best grid value for this many directions, by these
+#: factors in turn (:meth:`_Screen.narrow`).
+PURSUIT_NARROW = 12
+PURSUIT_NARROWING = (2.0 ** 0.5, 2.0 ** 0.25)
 #: Decks of at most this many derivative statements are searched for fluxes too (a term
 #: on two derivatives with opposite signs and one coefficient).
 FLUX_TARGETS = 4
@@ -537,11 +575,14 @@ def sensitivity_proposals(state, rnd, limit: int, wanted=None, confirm=None) -> 
     for k in np.flatnonzero(xi):
         for n, w in directions[k][0].items():
             linear[n] = linear.get(n, 0.0) + float(xi[k]) * w
+    hidden = bool(hidden_states(state))
     if linear and len(linear) <= limit:
         out_sets.append(found(linear))
-        if confirm is not None and confirm(out_sets[-1]):
+        # a hidden state's terms are pursued whatever the linear proposal leaves: on a short
+        # record the noise estimate is loose (an SIR record of 24 samples: 13 times the true
+        # noise), and a wrong structure passes it
+        if confirm is not None and confirm(out_sets[-1]) and not hidden:
             return out_sets
-    hidden = [x for _, x in targets(struct) if x not in estimated(struct, set(state.problem.channels))]
     if hidden and len(directions) * len(PURSUIT_GRID) * limit * steps <= PURSUIT_WORK and (wanted is None or wanted()):
         pursued = found(screen.pursuit(cols, r0, limit))
         if pursued:
@@ -607,6 +648,7 @@ class _Screen:
                 k = id(direction)
                 if k not in best or cost < best[k][0]:
                     best[k] = (cost, value, direction)
+            best = self.narrow(best, chosen)
             ranked = sorted(best.values(), key=lambda b: b[0])[:PURSUIT_REFITS]
             new, new_rss = None, rss
             for cost, value, direction in ranked:
@@ -627,6 +669,30 @@ class _Screen:
                 if cols is None:
                     break
         return chosen
+
+
+    def narrow(self, best: dict, chosen: dict) -> dict:
+        """The line search narrowed around the best grid value of the :data:`PURSUIT_NARROW`
+        best directions (factors 2**(+-1/2), then 2**(+-1/4)), in one batch a stage: a flux
+        whose valley lies between two grid values had ranked sixth at either (an SIR
+        record's waning at 0.034, costs 9482 and 18210 at 0.025 and 0.050, 25 at its
+        value), behind stand-ins, and was not refitted."""
+        best = dict(best)
+        for factor in PURSUIT_NARROWING:
+            top = sorted(((k, b) for k, b in best.items() if math.isfinite(b[0]) and b[1] != 0.0), key=lambda kb: kb[1][0])[:PURSUIT_NARROW]
+            sets, keys = [], []
+            for k, (_, value, direction) in top:
+                for v in (value * factor, value / factor):
+                    sets.append(self.at({**self.base, **chosen}, direction, v))
+                    keys.append((k, v, direction))
+            if not sets:
+                break
+            outs = self.problem.simulate(sets, rtol=SCAN_RTOL, alike=True)
+            for (k, v, direction), o in zip(keys, outs):
+                cost = self.problem.rss(o) if o is not None else math.inf
+                if cost < best[k][0]:
+                    best[k] = (cost, v, direction)
+        return best
 
 
 def signal_rms(x) -> float:
@@ -670,13 +736,34 @@ def group_candidate(state, rnd) -> list:
         return cand.significant and rnd.at_noise(cand.solution.rss)
 
     # cheap first: the regression on the record's states, then the sensitivities (linear,
-    # then the pursuit on the true cost), each only while the earlier leave more than noise
-    if confirm(record_proposal(state)[:limit]):
+    # then the pursuit on the true cost), each only while the earlier leave more than noise;
+    # on a deck with a derivative whose state no channel estimates, the regression read that
+    # state from the deck's own run and its proposal is no reason to stop (an SIR record of
+    # the infected alone: a term R*R on 1DI left 4 noise sigmas where the waning flux on
+    # 1DS and 1DR, which only the sensitivities see, leaves the noise)
+    hidden = bool(hidden_states(state))
+    if confirm(record_proposal(state)[:limit]) and not hidden:
         return out
-    if _named_wins(rnd, out):
+    if _named_wins(rnd, out) or (not hidden and _chain_leaves_noise(rnd)):
         return out
-    sensitivity_proposals(state, rnd, limit, lambda: not any(c.significant and rnd.at_noise(c.solution.rss) for c in out), confirm)
+    wanted = None if hidden else (lambda: not any(c.significant and rnd.at_noise(c.solution.rss) for c in out))
+    sensitivity_proposals(state, rnd, limit, wanted, confirm)
     return out
+
+
+def hidden_states(state) -> list[str]:
+    """The states of derivative statements that the record does not estimate (:func:`estimated`)."""
+    seen = estimated(state.struct, set(state.problem.channels))
+    return [x for _, x in targets(state.struct) if x not in seen]
+
+
+def _chain_leaves_noise(rnd) -> bool:
+    """Whether a measurement-chain candidate of the round is significant and leaves only
+    noise: the record's own terms are then tried against it (a chain never stands in for
+    physics: a pendulum's wind torque COS(TH) shifts and scales its swing as an offset and a
+    gain do), the sensitivity search is not (on a deck whose states the record estimates,
+    the regression sees what they would)."""
+    return any(all(m.spec.measurement for m in c.members) and rnd.at_noise(c.solution.rss) for c in rnd.significant())
 
 
 def _named_wins(rnd, out) -> bool:
