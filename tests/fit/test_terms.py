@@ -147,3 +147,69 @@ def test_waning_immunity_is_found_on_the_unmeasured_states_of_an_epidemic():
     assert set(found) == {("1DS", "R"), ("1DR", "R")}, report["evidence"]
     assert found[("1DS", "R")] == pytest.approx(omega, rel=0.05) and found[("1DR", "R")] == pytest.approx(-omega, rel=0.05)
     assert not report["unexplained"]
+
+
+def _pendulum_deck(g, length, th0, tfin):
+    return mimic.loads("\n".join([
+        "/PENDULUM", f"{'':18}CON(G,L,TH0)", f"{'':9}2DTH     -G/L*SIN(TH)", f"{'':9}1DTH     INT(2DTH,0.)",
+        f"{'':9}TH       INT(1DTH,TH0)", f"{'':18}FIN(T,{tfin})", f"{'':18}END", f"{g},{length},{th0}", ""]))
+
+
+def _swing(g, length, th0, tfin, extra, t, level, seed):
+    from scipy.integrate import solve_ivp
+
+    sol = solve_ivp(lambda t, x: [x[1], -g / length * np.sin(x[0]) + extra(x[0])], (0, tfin), [th0, 0.0], t_eval=t, rtol=1e-10, atol=1e-12)
+    return sol.y[0] + np.random.default_rng(seed).normal(0, level * np.std(sol.y[0]), t.size)
+
+
+def test_the_record_regression_exchanges_a_greedy_stand_in_for_the_torque_it_mimics():
+    """A wind torque COS(TH) and a gravity change SIN(TH) on a pendulum: forward selection's
+    greedy first pick 1DTH**2 (the swing's energy is nearly constant, so with TH it mimics a
+    constant torque) is exchanged for the terms themselves."""
+    from mimic.fit.terms import propose
+
+    g, length, th0, tfin = 9.81, 0.8284, 1.2872, 10.964
+    deck = _pendulum_deck(g, length, th0, tfin)
+    rng = np.random.default_rng(2)
+    t = np.unique(np.concatenate(([0.0], np.sort(rng.uniform(0, tfin, 99)), [tfin])))
+    th = _swing(g, length, th0, tfin, lambda x: 2.723 * np.cos(x) + 1.287 * np.sin(x), t, 0.0377, 2)
+    found = propose(Structure(deck.sorted, dict(deck.constants)), deck.sorted, {"G": g, "L": length, "TH0": th0}, t,
+                    np.ones(t.size, dtype=bool), {"TH": th}, {})
+    got = {f.text: c for f, c in found}
+    assert {"COS(TH)", "SIN(TH)"} <= set(got) and "1DTH*1DTH" not in got, got
+    assert got["COS(TH)"] == pytest.approx(2.723, rel=0.1) and got["SIN(TH)"] == pytest.approx(1.287, rel=0.1)
+
+
+def test_a_measurement_chain_does_not_stand_in_for_a_torque_it_ties():
+    """A constant wind torque shifts a pendulum's swing and widens it as an offset and a gain
+    do (with a delay, 13 chi-square units better on 209 samples for two more parameters): the
+    chain is owed no margin over the terms, and the torque is named."""
+    g, length, th0, tfin = 9.81, 0.6386, 0.4019, 11.473
+    rng = np.random.default_rng(5)
+    t = np.unique(np.concatenate(([0.0], np.sort(rng.uniform(0, tfin, 207)), [tfin])))
+    th = _swing(g, length, th0, tfin, lambda x: -4.425 * np.cos(x), t, 0.0366, 5)
+    report = to_json(fit(_pendulum_deck(g, length, th0, tfin), Record("pendulum.csv", t, {"TH": th}), options=Options(max_effects=2)))
+    named = {(e["kind"], e["params"].get("term")) for e in report["effects"]}
+    assert named == {("missing_term", "COS(TH)")}, report["evidence"]
+    assert report["effects"][0]["params"]["coefficient"] == pytest.approx(-4.425, rel=0.1)
+
+
+def test_waning_immunity_is_found_on_a_short_record_whose_noise_estimate_is_loose():
+    """24 samples of the infected alone (issue 22): the smoothing estimate puts the noise at
+    about 13 times the truth, where a term R*R on I's derivative passes for noise; the
+    sensitivities are pursued on the unmeasured states all the same, and the flux wins."""
+    from scipy.integrate import solve_ivp
+
+    beta, gamma, s0, i0, omega, tfin = 0.45897, 0.080507, 0.942592, 0.0116729, 0.0086942, 141.0
+    deck = mimic.loads("\n".join([
+        "/SIR, WANING IMMUNITY LEFT OUT", f"{'':18}CON(BETA,GAMMA,S0,I0)",
+        f"{'':9}1DS      -BETA*S*I", f"{'':9}1DI      BETA*S*I-GAMMA*I", f"{'':9}1DR      GAMMA*I",
+        f"{'':9}S        INT(1DS,S0)", f"{'':9}I        INT(1DI,I0)", f"{'':9}R        INT(1DR,0.)",
+        f"{'':18}FIN(T,{tfin})", f"{'':18}END", f"{beta},{gamma},{s0},{i0}", ""]))
+    t = np.linspace(0, tfin, 24)
+    truth = solve_ivp(lambda t, x: [-beta * x[0] * x[1] + omega * x[2], beta * x[0] * x[1] - gamma * x[1], gamma * x[1] - omega * x[2]],
+                      (0, tfin), [s0, i0, 0.0], t_eval=t, rtol=1e-10, atol=1e-13)
+    infected = truth.y[1] + np.random.default_rng(4).normal(0, 0.0137 * np.std(truth.y[1]), t.size)
+    report = to_json(fit(deck, Record("sir.csv", t, {"I": infected}), options=Options(max_effects=1)))
+    targets_found = {e["target"] for e in report["effects"]}
+    assert targets_found == {"1DS", "1DR"}, report["evidence"]
