@@ -1020,16 +1020,26 @@ class MissingTerm(Single):
 
     def public(self, effect, values, cov):
         unc = {"coefficient": float(math.sqrt(max(cov[0, 0], 0.0)))} if cov is not None else {}
-        return {"term": effect.info["text"], "coefficient": values[effect.param_names[0]]}, unc
+        out = {"term": effect.info["text"], "coefficient": values[effect.param_names[0]]}
+        if effect.info.get("flux"):
+            out["flux"] = f"from {effect.info['flux']} to {effect.target}"
+        return out, unc
 
     def internal(self, effect, public):
         return {effect.param_names[0]: float(public["coefficient"])}
 
     def statements(self, effect, struct, working):
+        """``C*TERM`` added to the target; a flux (``info["flux"]``, the statement it is taken
+        from: a compartment's outflow into another, one coefficient) subtracted there too."""
         s = effect.slot
-        return [(s, mul(name(effect.param_names[0]), effect.info["term"]))], [(effect.target, add(struct.expressions[effect.target], name(s)))]
+        changed = [(effect.target, add(struct.expressions[effect.target], name(s)))]
+        if effect.info.get("flux"):
+            changed.append((effect.info["flux"], sub(struct.expressions[effect.info["flux"]], name(s))))
+        return [(s, mul(name(effect.param_names[0]), effect.info["term"]))], changed
 
     def evidence(self, effect, entry, params):
+        if effect.info.get("flux"):
+            return [f"the derivatives {effect.info['flux']} and {effect.target} lack a flux {params['term']} from one to the other"]
         return [f"the derivative {effect.target} lacks {params['term']}"]
 
 

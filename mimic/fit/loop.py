@@ -31,7 +31,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Callable
 
 import numpy as np
@@ -862,7 +862,7 @@ def _finish(state: FitState, record: Record, before: dict, noise: dict, first_tr
         sigma=dict(sigma),
         before=before,
         after=after,
-        effects=named,
+        effects=_flux_halves(named),
         parameters={n: values[n] for n in vary},
         parameter_uncertainty=par_unc,
         candidates=state.rows,
@@ -873,12 +873,25 @@ def _finish(state: FitState, record: Record, before: dict, noise: dict, first_tr
         runs=state.problem.runs,
         calls=state.problem.calls,
         noise=noise,
-        partial=partial,
+        partial=_flux_halves(partial),
         tried=tried,
         signature=signature,
         units={n: u for n, u in model.units.items() if n == "T" or n in channels},
         notes=tuple(record.notes),
     )
+
+
+def _flux_halves(rows: list) -> list:
+    """Report rows with each flux (one coefficient, a term taken from one derivative and added
+    to another) as its two terms: ``+C*TERM`` on the statement it flows into, ``-C*TERM`` on
+    the one it comes from, both marked with the flux (a reader of the report, or of its
+    JSON, finds a term on every derivative that changed)."""
+    out = []
+    for e, params, unc, stmts in rows:
+        out.append((e, params, unc, stmts))
+        if e.info.get("flux"):
+            out.append((replace(e, target=e.info["flux"]), {**params, "coefficient": -params["coefficient"]}, unc, stmts))
+    return out
 
 
 def _given(model, known: dict) -> dict:
@@ -971,6 +984,8 @@ def _row(c: Candidate, e: Effect, round_no: int) -> dict:
     }
     if "text" in e.info:
         row["term"] = e.info["text"]
+    if e.info.get("flux"):
+        row["flux"] = e.info["flux"]
     if c.group:
         row["group"] = len(c.members)
     return row
@@ -983,7 +998,7 @@ def _round_rows(rnd: Round) -> list[dict]:
     rows: dict[tuple, dict] = {}
     for c in rnd.tried:
         for e in c.members:
-            key = (e.kind, e.target, e.along, e.info.get("text"))
+            key = (e.kind, e.target, e.along, e.info.get("text"), e.info.get("flux"))
             if key in rows and not c.fitted:
                 continue
             rows[key] = _row(c, e, rnd.number)

@@ -68,11 +68,13 @@ EXCHANGE_PAIRS = 30
 
 @dataclass(frozen=True)
 class Term:
-    """A candidate term: the statement it is added to, its expression, and its deck text."""
+    """A candidate term: the statement it is added to, its expression, and its deck text;
+    ``source``: a flux, the statement the same term (one coefficient) is taken from."""
 
     target: str
     expr: ir.Expr
     text: str
+    source: str = ""
 
 
 def targets(struct) -> list[tuple[str, str]]:
@@ -416,7 +418,7 @@ PURSUIT_REFITS = 4  # directions of a pursuit step refitted (the best of the lin
 #: The line search narrowed around its best grid value for this many directions, by these
 #: factors in turn (:meth:`_Screen.narrow`).
 PURSUIT_NARROW = 12
-PURSUIT_NARROWING = (2.0 ** 0.5, 2.0 ** 0.25)
+PURSUIT_NARROWING = (2.0 ** 0.5, 2.0 ** 0.25, 2.0 ** 0.125, 2.0 ** 0.0625)
 #: Decks of at most this many derivative statements are searched for fluxes too (a term
 #: on two derivatives with opposite signs and one coefficient).
 FLUX_TARGETS = 4
@@ -433,7 +435,8 @@ def _term_effects(found: list[tuple[Term, float]], taken: set[str]) -> list[tupl
     for term, coefficient in found:
         slot = _free_slot(kind.code, taken, 1)
         taken.update({slot, slot + "C"})
-        out.append((Effect(kind.name, term.target, None, slot, {"term": term.expr, "text": term.text}), coefficient))
+        info = {"term": term.expr, "text": term.text, **({"flux": term.source} if term.source else {})}
+        out.append((Effect(kind.name, term.target, None, slot, info), coefficient))
     return out
 
 
@@ -566,39 +569,79 @@ def sensitivity_proposals(state, rnd, limit: int, wanted=None, confirm=None) -> 
     if cols is None:
         return []
 
-    def found(coef: dict[str, float]) -> list[tuple[Term, float]]:
-        return [(terms[index[n]], c) for n, c in coef.items() if c != 0.0]
+    def found(picks: list[tuple[dict, float]], tied: bool = True, values: dict | None = None) -> list[tuple[Term, float]]:
+        """Terms of the chosen directions: a flux direction (one coefficient on two
+        derivatives, opposite signs) as one flux term (``tied``) unless two directions share
+        a coefficient; otherwise each coefficient's own value (``values``, else the sum
+        along the directions), as separate terms."""
+        names = [n for d, _ in picks for n in d]
+        if not tied or len(names) != len(set(names)):
+            coef: dict[str, float] = {}
+            for d, c in picks:
+                for n, w in d.items():
+                    coef[n] = coef.get(n, 0.0) + c * w
+            coef = {n: values.get(n, 0.0) for n in coef} if values is not None else coef
+            return [(terms[index[n]], c) for n, c in coef.items() if c != 0.0]
+        out = []
+        for d, c in picks:
+            if c == 0.0:
+                continue
+            if len(d) == 1:
+                n, w = next(iter(d.items()))
+                out.append((terms[index[n]], c * w))
+            else:
+                (a, _), (b, _) = sorted(d.items(), key=lambda nw: -nw[1])
+                into, source = terms[index[a]], terms[index[b]]
+                out.append((Term(into.target, into.expr, into.text, source.target), c))
+        return out
 
-    out_sets = []
+    def proposals(picks, values=None) -> list[list[tuple[Term, float]]]:
+        """The picks with each flux tied, and where there is one, untied too (its halves
+        refitted apart, a weak one dropped): an SIR record's waning is one coefficient on
+        two compartments, a Lotka-Volterra predator's missing gain X*Y is not the prey's
+        loss the deck already has; the criterion decides."""
+        tied = found(picks)
+        return [tied] + ([found(picks, tied=False, values=values)] if any(t.source for t, _ in tied) else [])
+
+    def offer(sets) -> bool:
+        done = False
+        for one in sets:
+            out_sets.append(one)
+            done = confirm is not None and confirm(one) or done
+        return done
+
+    out_sets: list = []
     xi = forward_select(cols, -r0, max_terms=limit)
-    linear: dict[str, float] = {}
-    for k in np.flatnonzero(xi):
-        for n, w in directions[k][0].items():
-            linear[n] = linear.get(n, 0.0) + float(xi[k]) * w
+    linear = [(directions[k][0], float(xi[k])) for k in np.flatnonzero(xi)]
     hidden = bool(hidden_states(state))
-    if linear and len(linear) <= limit:
-        out_sets.append(found(linear))
-        # a hidden state's terms are pursued whatever the linear proposal leaves: on a short
-        # record the noise estimate is loose (an SIR record of 24 samples: 13 times the true
-        # noise), and a wrong structure passes it
-        if confirm is not None and confirm(out_sets[-1]) and not hidden:
-            return out_sets
+    # a hidden state's terms are pursued whatever the linear proposal leaves: on a short
+    # record the noise estimate is loose (an SIR record of 24 samples: 13 times the true
+    # noise), and a wrong structure passes it
+    if linear and len(linear) <= limit and offer(proposals(linear)) and not hidden:
+        return out_sets
     if hidden and len(directions) * len(PURSUIT_GRID) * limit * steps <= PURSUIT_WORK and (wanted is None or wanted()):
-        pursued = found(screen.pursuit(cols, r0, limit))
-        if pursued:
-            out_sets.append(pursued)
-            if confirm is not None:
-                confirm(pursued)
+        chosen = screen.pursuit(cols, r0, limit)
+        picks = [(d, _along(d, chosen)) for d in screen.picked]
+        if picks:
+            offer(proposals(picks, chosen))
     return out_sets
+
+
+def _along(direction: dict, values: dict) -> float:
+    """The coefficient along ``direction`` of fitted ``values`` (a flux's two halves, refitted
+    apart in the pursuit, averaged)."""
+    return sum(values.get(n, 0.0) * w for n, w in direction.items()) / sum(w * w for w in direction.values())
 
 
 class _Screen:
     """The sensitivity screen's batched runs on the deck of every candidate term (see
-    :func:`sensitivity_proposals`): ``directions`` are ({coefficient: weight}, probe size)."""
+    :func:`sensitivity_proposals`): ``directions`` are ({coefficient: weight}, probe size);
+    ``picked``, the directions the pursuit chose, in order."""
 
     def __init__(self, problem, directions, base, state, rnd, n_targets):
         self.problem, self.directions, self.base = problem, directions, base
         self.state, self.rnd, self.n_targets = state, rnd, n_targets
+        self.picked: list[dict] = []
 
     def at(self, point: dict, direction: dict, c: float) -> dict:
         return {**point, **{n: point.get(n, 0.0) + c * w for n, w in direction.items()}}
@@ -650,7 +693,7 @@ class _Screen:
                     best[k] = (cost, value, direction)
             best = self.narrow(best, chosen)
             ranked = sorted(best.values(), key=lambda b: b[0])[:PURSUIT_REFITS]
-            new, new_rss = None, rss
+            new, new_rss, new_dir = None, rss, None
             for cost, value, direction in ranked:
                 if not math.isfinite(cost):
                     continue
@@ -660,16 +703,16 @@ class _Screen:
                                     base=self.base, max_iterations=SPARSE_REFIT)
                 trial = ({m: float(sol.values[m]) for m in fitted}, sol.rss) if sol.outputs is not None and sol.rss <= cost else (start, cost)
                 if trial[1] < new_rss:
-                    new, new_rss = trial
+                    (new, new_rss), new_dir = trial, direction
             if new is None or not n * math.log(max(new_rss, 1e-300) / max(rss, 1e-300)) + math.log(n) < 0:
                 break
             chosen, rss = new, new_rss
+            self.picked.append(new_dir)
             if step + 1 < limit and len(chosen) < limit:
                 cols, r0 = self.columns(chosen)
                 if cols is None:
                     break
         return chosen
-
 
     def narrow(self, best: dict, chosen: dict) -> dict:
         """The line search narrowed around the best grid value of the :data:`PURSUIT_NARROW`
@@ -722,7 +765,7 @@ def group_candidate(state, rnd) -> list:
 
     def confirm(found) -> bool:
         """Confirm one proposal; True when its group leaves only noise (no costlier search)."""
-        key = sorted((t.target, t.text) for t, _ in found)
+        key = sorted((t.target, t.text, t.source) for t, _ in found)
         if not found or key in seen:
             return False
         seen.append(key)
@@ -826,8 +869,11 @@ def exchanges(state, rnd) -> list:
     seen = {_group_key(c.members) for c in rnd.tried if c.fitted}
     for number in range(SWAP_PASSES):
         terms = [m for m in best.members if m.spec is kind]
-        have = {(m.target, m.info.get("text")) for m in terms}
-        alts = [Term(t, e, render(e)) for t in sorted({m.target for m in terms}) for e in lib if (t, render(e)) not in have]
+        have = {(m.target, m.info.get("text"), m.info.get("flux", "")) for m in terms}
+        alts = [Term(t, e, render(e)) for t in sorted({m.target for m in terms}) for e in lib if (t, render(e), "") not in have]
+        # a flux is exchanged for another term's flux between the same two statements too
+        pairs_of = sorted({(m.target, m.info["flux"]) for m in terms if m.info.get("flux")})
+        alts += [Term(t, e, render(e), f) for t, f in pairs_of for e in lib if (t, render(e), f) not in have]
         fresh = [e for e, _ in _term_effects([(a, 0.0) for a in alts], _taken(best.problem.model))]
         tp = _trial(state, terms + fresh)
         if tp is None:
@@ -894,4 +940,4 @@ def exchanges(state, rnd) -> list:
 
 
 def _group_key(members) -> tuple:
-    return tuple(sorted((m.kind, m.target, m.info.get("text") or "") for m in members))
+    return tuple(sorted((m.kind, m.target, m.info.get("text") or "", m.info.get("flux", "")) for m in members))
