@@ -210,6 +210,15 @@ def test_waning_immunity_is_found_on_a_short_record_whose_noise_estimate_is_loos
     truth = solve_ivp(lambda t, x: [-beta * x[0] * x[1] + omega * x[2], beta * x[0] * x[1] - gamma * x[1], gamma * x[1] - omega * x[2]],
                       (0, tfin), [s0, i0, 0.0], t_eval=t, rtol=1e-10, atol=1e-13)
     infected = truth.y[1] + np.random.default_rng(4).normal(0, 0.0137 * np.std(truth.y[1]), t.size)
-    report = to_json(fit(deck, Record("sir.csv", t, {"I": infected}), options=Options(max_effects=1)))
-    targets_found = {e["target"] for e in report["effects"]}
-    assert targets_found == {"1DS", "1DR"}, report["evidence"]
+    result = fit(deck, Record("sir.csv", t, {"I": infected}), options=Options(max_effects=1))
+    report = to_json(result)
+    found = {e["target"]: e["params"] for e in report["effects"]}
+    assert set(found) == {"1DS", "1DR"}, report["evidence"]
+    # one flux, one coefficient: the two halves of one term, taken from R and given to S
+    assert found["1DS"]["flux"] == found["1DR"]["flux"] == "from 1DR to 1DS"
+    assert found["1DS"]["coefficient"] == -found["1DR"]["coefficient"] == pytest.approx(omega, rel=0.05)
+    import re
+
+    slot = re.search(r"^\s+1DS\s+-BETA\*S\*I\+(TRM\d+)$", result.deck_text, re.M)
+    assert slot and re.search(rf"^\s+1DR\s+GAMMA\*I-{slot.group(1)}$", result.deck_text, re.M), result.deck_text
+    mimic.loads(result.deck_text)  # the written deck reads back
