@@ -455,16 +455,23 @@ def choose(cands: list[Candidate]) -> Candidate | None:
 
 def ranking(cands: list[Candidate]):
     """The sort key of :func:`choose`: each candidate's criterion at the largest effective
-    size of ``cands``, with its margin only where a physical named effect is among them.
+    size of ``cands``, plus its margin where it is owed.
 
     A term group's margin (:data:`TERM_MARGIN`) is what the library's many alternatives owe
-    a named physical effect; a measurement chain is owed none, since it never stands in for
-    physics: against it the terms meet on the plain criterion (a pendulum's wind torque
-    ``COS(TH)`` had lost to an offset, a gain and a delay by 7 units, 3 ahead without the
-    margin)."""
+    a named physical effect, and a measurement chain of no more parameters (a term X*Y on a
+    prey's rate scales the prey as a sensor gain does, to 0.2 units); it is not owed to a
+    chain of more parameters than the group, which never stands in for physics the group
+    explains as well with fewer (a pendulum's wind torque ``COS(TH)`` had lost to an offset,
+    a gain and a delay together by 7 units, 3 ahead without the margin)."""
     n = max(c.n_eff for c in cands)
     owed = any(not c.effect.spec.proposed and not _chain_only(c) for c in cands)
-    return lambda c: c.criterion(n) - (0.0 if owed else c.margin)
+    chains = [c.k for c in cands if _chain_only(c)]
+    return lambda c: c.criterion(n) - (0.0 if owed or not chains or c.k >= min(chains) else c.margin)
+
+
+#: A rival of the other nature (a measurement chain against physics) whose criterion is
+#: within this many units of the choice is named in the evidence: the record cannot tell them.
+TIE = TERM_MARGIN
 
 
 # --------------------------------------------------------------------------- the loop
@@ -697,6 +704,32 @@ def _accept(state: FitState, rnd: Round, best: Candidate) -> None:
     rms_after = {c: signals.rms(_present((out[c] - state.problem.data[c])[fit_mask])) for c in state.channels}
     for e in added:
         state.evidence.append(_evidence(e, rnd.trace, state.values, state.channels[0], rms_before, rms_after))
+    tie = _tied_rival(rnd, best)
+    if tie:
+        state.evidence.append(tie)
+
+
+def _tied_rival(rnd: Round, best: Candidate) -> str:
+    """The evidence line for a significant rival of the other nature (measurement chain
+    against physics) within :data:`TIE` units of the choice on the plain criterion: the
+    record cannot tell the two apart (both leave what the criterion weighs alike), so the
+    report names both and says which rule chose."""
+    others = [c for c in rnd.significant() if c is not best and _chain_only(c) != _chain_only(best)]
+    if not others:
+        return ""
+    n = max(c.n_eff for c in others + [best])
+    rival = min(others, key=lambda c: c.criterion(n) - c.margin)
+    gap = (rival.criterion(n) - rival.margin) - (best.criterion(n) - best.margin)
+    if gap >= TIE:
+        return ""
+
+    def name(c):
+        return " + ".join(f"{m.kind} on {m.target}" + (f" ({m.info['text']})" if m.info.get("text") else "") for m in c.members)
+
+    return (f"the record cannot tell {name(best)} from {name(rival)}: information criterion {gap:+.1f} units apart "
+            f"(weighted RSS {best.solution.rss:.4g} and {rival.solution.rss:.4g}, {best.k} and {rival.k} parameters); "
+            + ("a measurement chain of more parameters does not stand in for physics" if not _chain_only(best)
+               else "physics owes a chain of no more parameters the terms' margin"))
 
 
 #: A missing term that is a named kind's function of a body's velocity on its acceleration
