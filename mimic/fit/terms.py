@@ -27,7 +27,11 @@ manner of SINDy (Brunton, Proctor & Kutz 2016, PNAS 113:3932):
    columns scaled to unit norm, stopped by the Bayesian information criterion of the
    regression, never two nearly collinear columns (:func:`stlsq`, SINDy's sequentially
    thresholded least squares, splits a term among such columns with huge cancelling
-   coefficients).
+   coefficients), its support then refined by exchanges (a member swapped for one or two
+   other columns, or dropped, while the criterion falls).
+5. **Fluxes.** On a small deck the sensitivity search also tries each term on two derivatives
+   with opposite signs and one coefficient (a compartment's outflow into another:
+   :attr:`Term.source`), tied and, where its halves refit apart, untied.
 
 The selected terms are only a proposal: the fit loop then *confirms them by simulation*
 (refits their coefficients by simulating the deck with the terms against the raw data,
