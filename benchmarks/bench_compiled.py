@@ -181,6 +181,8 @@ def bench_poly(repeat, cfs=(0.0, 1.0)) -> list[Row]:
                         t_mimic / t_floor <= 3.0 and ok_error))
         if not ok_error:  # the target's "at equal or smaller error": mimic's tolerance tightened until it is
             rows += _at_floor_error(model, cf, ref, e_floor, t_floor, repeat)
+        elif cf == 0.0 and e_floor > max(e_mimic, 1.0):  # the other side of the same comparison (no target)
+            rows += _floor_at_mimic_error(cf, ref, e_mimic, t_mimic, repeat)
         note = "" if hand_rtol == RTOL else f" (by hand at rtol {hand_rtol:g})"
         rows.append(Row(f"poly CF {cf:g}: Model.simulate / solve_ivp RK45{note}",
                         f"{t_mimic * 1e3:.3f} / {t_ivp * 1e3:.1f} ms CPU, error {e_mimic:.2g} vs {e_ivp:.2g}",
@@ -209,6 +211,27 @@ def _at_floor_error(model, cf, ref, e_floor, t_floor, repeat) -> list[Row]:
 
 
 TIGHTER = (10.0, 100.0, 1000.0)  # the tolerance factors _at_floor_error tries
+
+
+def _floor_at_mimic_error(cf, ref, e_mimic, t_mimic, repeat) -> list[Row]:
+    """The floor at tolerances 2, 4, 8, ... times tighter until its final error is no larger
+    than mimic's (whose located switches make it the more accurate at one tolerance): the
+    work-precision comparison at mimic's error, for the record (the target's row is the one
+    at the same tolerance, where mimic's error is the smaller)."""
+    import polynomial_numba as pn
+
+    for tighter in (2.0, 4.0, 8.0, 16.0, 32.0):
+        out = pn.dopri5(10000.0, cf, 0.4, RTOL / tighter, ATOL / tighter, 1e-5)
+        error = final_error(out[0], ref)
+        if error <= max(e_mimic, 1.0):
+            t = cpu_medians({"floor": lambda: pn.dopri5(10000.0, cf, 0.4, RTOL / tighter, ATOL / tighter, 1e-5)},
+                            20 * repeat)["floor"]
+            print(f"   CF={cf:g} at mimic's error: the floor at rtol {RTOL / tighter:g} {t * 1e3:6.3f} ms "
+                  f"({out[3]} f-evals, error {error:.2g} <= mimic's {e_mimic:.2g})")
+            return [Row(f"poly CF {cf:g} at mimic's error: Model.simulate / floor (rtol {RTOL / tighter:g})",
+                        f"{t_mimic * 1e3:.3f} / {t * 1e3:.3f} ms CPU, error {e_mimic:.2g} vs {error:.2g}",
+                        t_mimic / t, None, None)]
+    return []
 
 
 # ----------------------------------------------------------------------------- 2. first run, mimic run
@@ -420,7 +443,7 @@ def bench_cost(repeat, cold=False) -> list[Row]:
     import polynomial_numba as pn
 
     from mimic.integrate import engine
-    from mimic.integrate.kernel import batch as kb, units
+    from mimic.integrate.kernel import batch as kb, jit
     from mimic.integrate.settings import Settings
 
     print("6. The compiled engine's own costs")
@@ -440,14 +463,14 @@ def bench_cost(repeat, cold=False) -> list[Row]:
     settings = Settings.make(1, rtol=RTOL, atol=ATOL, t_end=0.4, dt_out=run.settings["dt"])
     p = [run.params[name] for name in system.param_names]
     fns, _ = engine._functions(system.kernel, False)
-    l0, l1 = units.level0(), units.level1()
+    functions = kb.kernel_functions(fns)
     template = engine.Batch(system, np.array([p]), np.array([system.initial_state(p)]), settings, [()])
 
     def kernel_only():
         b = template.fresh(np.array([p]), np.array([system.initial_state(p)]))
         shares, states = np.zeros(1, dtype=np.int64), np.zeros(1, dtype=np.int64)
-        engine._entry(kb.advance_many, (fns, l0, l1, b.runs, shares, 1, states))(
-            fns, l0, l1, b.runs, shares, engine.UNWATCHED_BUDGET, states)
+        jit.entry(kb.advance_many, (functions, b.runs, shares, 1, states))(
+            functions, b.runs, shares, engine.UNWATCHED_BUDGET, states)
 
     parts = {"Model.simulate": lambda: model.simulate(**kw),
              "the engine's driver (engine.run)": lambda: engine.run(system, p, settings),
