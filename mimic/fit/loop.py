@@ -31,7 +31,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Callable
 
 import numpy as np
@@ -433,6 +433,10 @@ def judge(cand: Candidate, state: FitState, rnd: Round) -> None:
     cand.note = "; ".join(reasons) or "significant"
 
 
+def _chain_only(cand: Candidate) -> bool:
+    return all(m.spec.measurement for m in cand.members)
+
+
 def choose(cands: list[Candidate]) -> Candidate | None:
     """The best of significant candidates: the least information criterion, all evaluated
     at one effective sample size, the largest of their residuals' (the whitest residual
@@ -446,8 +450,28 @@ def choose(cands: list[Candidate]) -> Candidate | None:
     again in a later round."""
     if not cands:
         return None
+    return min(cands, key=ranking(cands))
+
+
+def ranking(cands: list[Candidate]):
+    """The sort key of :func:`choose`: each candidate's criterion at the largest effective
+    size of ``cands``, plus its margin where it is owed.
+
+    A term group's margin (:data:`TERM_MARGIN`) is what the library's many alternatives owe
+    a named physical effect, and a measurement chain of no more parameters (a term X*Y on a
+    prey's rate scales the prey as a sensor gain does, to 0.2 units); it is not owed to a
+    chain of more parameters than the group, which never stands in for physics the group
+    explains as well with fewer (a pendulum's wind torque ``COS(TH)`` had lost to an offset,
+    a gain and a delay together by 7 units, 3 ahead without the margin)."""
     n = max(c.n_eff for c in cands)
-    return min(cands, key=lambda c: c.criterion(n))
+    owed = any(not c.effect.spec.proposed and not _chain_only(c) for c in cands)
+    chains = [c.k for c in cands if _chain_only(c)]
+    return lambda c: c.criterion(n) - (0.0 if owed or not chains or c.k >= min(chains) else c.margin)
+
+
+#: A rival of the other nature (a measurement chain against physics) whose criterion is
+#: within this many units of the choice is named in the evidence: the record cannot tell them.
+TIE = TERM_MARGIN
 
 
 # --------------------------------------------------------------------------- the loop
@@ -475,10 +499,11 @@ def fit(model, record: Record, overrides: dict[str, float] | None = None, option
 
             _consider(rnd, _chain_group(state, rnd))
             _consider(rnd, chain_pairs(state, rnd))
-        if state.options.terms and rnd.leaves_more(choose(rnd.significant())):
-            from mimic.fit.terms import exchanges, group_candidate
-
+        # a measurement chain that leaves only noise does not end the round: it never stands
+        # in for physics, so the record's terms are tried against it (the criterion decides)
+        if state.options.terms and rnd.leaves_more(choose([c for c in rnd.significant() if not _chain_only(c)])):
             from mimic.fit.pairs import named_swaps
+            from mimic.fit.terms import exchanges, group_candidate
 
             _consider(rnd, group_candidate(state, rnd))
             _consider(rnd, exchanges(state, rnd))
@@ -647,8 +672,7 @@ def _steady_choice(state: FitState, rnd: Round) -> Candidate | None:
     order = rnd.significant()
     if not order:
         return None
-    n = max(c.n_eff for c in order)
-    order.sort(key=lambda c: c.criterion(n))
+    order.sort(key=ranking(order))
     for cand in order:
         names = [n for e in cand.members for n in e.param_names]
         bounds = {n: bd for e in cand.members for n, bd in zip(e.param_names, e.bounds)}
@@ -694,6 +718,32 @@ def _accept(state: FitState, rnd: Round, best: Candidate) -> None:
     rms_after = {c: signals.rms(_present((out[c] - state.problem.data[c])[fit_mask])) for c in state.channels}
     for e in added:
         state.evidence.append(_evidence(e, rnd.trace, state.values, state.channels[0], rms_before, rms_after))
+    tie = _tied_rival(rnd, best)
+    if tie:
+        state.evidence.append(tie)
+
+
+def _tied_rival(rnd: Round, best: Candidate) -> str:
+    """The evidence line for a significant rival of the other nature (measurement chain
+    against physics) within :data:`TIE` units of the choice on the plain criterion: the
+    record cannot tell the two apart (both leave what the criterion weighs alike), so the
+    report names both and says which rule chose."""
+    others = [c for c in rnd.significant() if c is not best and _chain_only(c) != _chain_only(best)]
+    if not others:
+        return ""
+    n = max(c.n_eff for c in others + [best])
+    rival = min(others, key=lambda c: c.criterion(n) - c.margin)
+    gap = (rival.criterion(n) - rival.margin) - (best.criterion(n) - best.margin)
+    if gap >= TIE:
+        return ""
+
+    def name(c):
+        return " + ".join(f"{m.kind} on {m.target}" + (f" ({m.info['text']})" if m.info.get("text") else "") for m in c.members)
+
+    return (f"the record cannot tell {name(best)} from {name(rival)}: information criterion {gap:+.1f} units apart "
+            f"(weighted RSS {best.solution.rss:.4g} and {rival.solution.rss:.4g}, {best.k} and {rival.k} parameters); "
+            + ("a measurement chain of more parameters does not stand in for physics" if not _chain_only(best)
+               else "physics owes a chain of no more parameters the terms' margin"))
 
 
 #: A missing term that is a named kind's function of a body's velocity on its acceleration
@@ -867,7 +917,7 @@ def _finish(state: FitState, record: Record, before: dict, noise: dict, first_tr
         sigma=dict(sigma),
         before=before,
         after=after,
-        effects=named,
+        effects=_flux_halves(named),
         parameters={n: values[n] for n in vary},
         parameter_uncertainty=par_unc,
         candidates=state.rows,
@@ -878,12 +928,25 @@ def _finish(state: FitState, record: Record, before: dict, noise: dict, first_tr
         runs=state.problem.runs,
         calls=state.problem.calls,
         noise=noise,
-        partial=partial,
+        partial=_flux_halves(partial),
         tried=tried,
         signature=signature,
         units={n: u for n, u in model.units.items() if n == "T" or n in channels},
         notes=tuple(record.notes),
     )
+
+
+def _flux_halves(rows: list) -> list:
+    """Report rows with each flux (one coefficient, a term taken from one derivative and added
+    to another) as its two terms: ``+C*TERM`` on the statement it flows into, ``-C*TERM`` on
+    the one it comes from, both marked with the flux (a reader of the report, or of its
+    JSON, finds a term on every derivative that changed)."""
+    out = []
+    for e, params, unc, stmts in rows:
+        out.append((e, params, unc, stmts))
+        if e.info.get("flux"):
+            out.append((replace(e, target=e.info["flux"]), {**params, "coefficient": -params["coefficient"]}, unc, stmts))
+    return out
 
 
 def _given(model, known: dict) -> dict:
@@ -976,6 +1039,8 @@ def _row(c: Candidate, e: Effect, round_no: int) -> dict:
     }
     if "text" in e.info:
         row["term"] = e.info["text"]
+    if e.info.get("flux"):
+        row["flux"] = e.info["flux"]
     if c.group:
         row["group"] = len(c.members)
     return row
@@ -988,7 +1053,7 @@ def _round_rows(rnd: Round) -> list[dict]:
     rows: dict[tuple, dict] = {}
     for c in rnd.tried:
         for e in c.members:
-            key = (e.kind, e.target, e.along, e.info.get("text"))
+            key = (e.kind, e.target, e.along, e.info.get("text"), e.info.get("flux"))
             if key in rows and not c.fitted:
                 continue
             rows[key] = _row(c, e, rnd.number)

@@ -27,7 +27,11 @@ manner of SINDy (Brunton, Proctor & Kutz 2016, PNAS 113:3932):
    columns scaled to unit norm, stopped by the Bayesian information criterion of the
    regression, never two nearly collinear columns (:func:`stlsq`, SINDy's sequentially
    thresholded least squares, splits a term among such columns with huge cancelling
-   coefficients).
+   coefficients), its support then refined by exchanges (a member swapped for one or two
+   other columns, or dropped, while the criterion falls).
+5. **Fluxes.** On a small deck the sensitivity search also tries each term on two derivatives
+   with opposite signs and one coefficient (a compartment's outflow into another:
+   :attr:`Term.source`), tied and, where its halves refit apart, untied.
 
 The selected terms are only a proposal: the fit loop then *confirms them by simulation*
 (refits their coefficients by simulating the deck with the terms against the raw data,
@@ -60,15 +64,21 @@ GRID_POINTS = 1200
 #: explains is one of nearly collinear columns cancelling each other (``V*ABS(V)`` and
 #: ``V*V`` of a velocity of one sign): not proposed.
 COLLINEAR = 10.0
+#: Most moves (a member swapped or dropped) of the exchange refinement of a forward selection.
+EXCHANGE_PASSES = 4
+#: ... and a member replaced by two other columns, where at most this many are left to try.
+EXCHANGE_PAIRS = 30
 
 
 @dataclass(frozen=True)
 class Term:
-    """A candidate term: the statement it is added to, its expression, and its deck text."""
+    """A candidate term: the statement it is added to, its expression, and its deck text;
+    ``source``: a flux, the statement the same term (one coefficient) is taken from."""
 
     target: str
     expr: ir.Expr
     text: str
+    source: str = ""
 
 
 def targets(struct) -> list[tuple[str, str]]:
@@ -240,10 +250,40 @@ def forward_select(theta: np.ndarray, y: np.ndarray, free: int = 0, max_terms: i
             break
         score, support, coef, rss = best[0], best[1], best[2], best[3]
         chosen += 1
+    support, coef = _exchange(scaled, ok, support, free, score, solve, bic, cond_max)
     out = np.zeros(p)
     for j, c in zip(support, coef):
         out[j] = c / norms[j]
     return out
+
+
+def _exchange(scaled, ok, support, free, score, solve, bic, cond_max):
+    """The forward selection's support refined by exchanges: a member swapped for another
+    column or for two (a small library), or dropped, wherever that lowers the criterion, until none does (at most
+    :data:`EXCHANGE_PASSES` moves). A greedy first pick can lead to a support of several terms that
+    together mimic one the library holds: a constant torque ``COS(TH)`` on a pendulum built
+    from ``1DTH**2`` and ``TH**2`` (the swing's energy is constant), beside ``SIN(TH)``."""
+    support = list(support)
+    coef, _ = solve(support)
+    for _ in range(EXCHANGE_PASSES):
+        best = None
+        members = [i for i in range(len(support)) if i >= free]
+        moves = [support[:i] + support[i + 1:] for i in members]
+        others = [int(j) for j in np.flatnonzero(ok) if j not in support]
+        moves += [support[:i] + [j] + support[i + 1:] for i in members for j in others]
+        if len(others) <= EXCHANGE_PAIRS and len(support) < free + MAX_TERMS:
+            moves += [support[:i] + [a, b] + support[i + 1:] for i in members for x, a in enumerate(others) for b in others[x + 1:]]
+        for cols in moves:
+            if cols and np.linalg.cond(scaled[:, cols]) > cond_max:
+                continue
+            c, rs = solve(cols)
+            b = bic(rs, len(cols) - free)
+            if b < score - 1e-9 and (best is None or b < best[0]):
+                best = (b, cols, c)
+        if best is None:
+            break
+        score, support, coef = best
+    return support, coef
 
 
 def _cumulative(y: np.ndarray, grid: np.ndarray) -> np.ndarray:
@@ -379,6 +419,10 @@ PURSUIT_GRID = (-2.0, -1.0, -0.5, 0.5, 1.0, 2.0)
 SCREEN_WORK = 3e5
 PURSUIT_WORK = 2e6
 PURSUIT_REFITS = 4  # directions of a pursuit step refitted (the best of the line search)
+#: The line search narrowed around its best grid value for this many directions, by these
+#: factors in turn (:meth:`_Screen.narrow`).
+PURSUIT_NARROW = 12
+PURSUIT_NARROWING = (2.0 ** 0.5, 2.0 ** 0.25, 2.0 ** 0.125, 2.0 ** 0.0625)
 #: Decks of at most this many derivative statements are searched for fluxes too (a term
 #: on two derivatives with opposite signs and one coefficient).
 FLUX_TARGETS = 4
@@ -395,7 +439,8 @@ def _term_effects(found: list[tuple[Term, float]], taken: set[str]) -> list[tupl
     for term, coefficient in found:
         slot = _free_slot(kind.code, taken, 1)
         taken.update({slot, slot + "C"})
-        out.append((Effect(kind.name, term.target, None, slot, {"term": term.expr, "text": term.text}), coefficient))
+        info = {"term": term.expr, "text": term.text, **({"flux": term.source} if term.source else {})}
+        out.append((Effect(kind.name, term.target, None, slot, info), coefficient))
     return out
 
 
@@ -528,36 +573,79 @@ def sensitivity_proposals(state, rnd, limit: int, wanted=None, confirm=None) -> 
     if cols is None:
         return []
 
-    def found(coef: dict[str, float]) -> list[tuple[Term, float]]:
-        return [(terms[index[n]], c) for n, c in coef.items() if c != 0.0]
+    def found(picks: list[tuple[dict, float]], tied: bool = True, values: dict | None = None) -> list[tuple[Term, float]]:
+        """Terms of the chosen directions: a flux direction (one coefficient on two
+        derivatives, opposite signs) as one flux term (``tied``) unless two directions share
+        a coefficient; otherwise each coefficient's own value (``values``, else the sum
+        along the directions), as separate terms."""
+        names = [n for d, _ in picks for n in d]
+        if not tied or len(names) != len(set(names)):
+            coef: dict[str, float] = {}
+            for d, c in picks:
+                for n, w in d.items():
+                    coef[n] = coef.get(n, 0.0) + c * w
+            coef = {n: values.get(n, 0.0) for n in coef} if values is not None else coef
+            return [(terms[index[n]], c) for n, c in coef.items() if c != 0.0]
+        out = []
+        for d, c in picks:
+            if c == 0.0:
+                continue
+            if len(d) == 1:
+                n, w = next(iter(d.items()))
+                out.append((terms[index[n]], c * w))
+            else:
+                (a, _), (b, _) = sorted(d.items(), key=lambda nw: -nw[1])
+                into, source = terms[index[a]], terms[index[b]]
+                out.append((Term(into.target, into.expr, into.text, source.target), c))
+        return out
 
-    out_sets = []
+    def proposals(picks, values=None) -> list[list[tuple[Term, float]]]:
+        """The picks with each flux tied, and where there is one, untied too (its halves
+        refitted apart, a weak one dropped): an SIR record's waning is one coefficient on
+        two compartments, a Lotka-Volterra predator's missing gain X*Y is not the prey's
+        loss the deck already has; the criterion decides."""
+        tied = found(picks)
+        return [tied] + ([found(picks, tied=False, values=values)] if any(t.source for t, _ in tied) else [])
+
+    def offer(sets) -> bool:
+        done = False
+        for one in sets:
+            out_sets.append(one)
+            done = confirm is not None and confirm(one) or done
+        return done
+
+    out_sets: list = []
     xi = forward_select(cols, -r0, max_terms=limit)
-    linear: dict[str, float] = {}
-    for k in np.flatnonzero(xi):
-        for n, w in directions[k][0].items():
-            linear[n] = linear.get(n, 0.0) + float(xi[k]) * w
-    if linear and len(linear) <= limit:
-        out_sets.append(found(linear))
-        if confirm is not None and confirm(out_sets[-1]):
-            return out_sets
-    hidden = [x for _, x in targets(struct) if x not in estimated(struct, set(state.problem.channels))]
+    linear = [(directions[k][0], float(xi[k])) for k in np.flatnonzero(xi)]
+    hidden = bool(hidden_states(state))
+    # a hidden state's terms are pursued whatever the linear proposal leaves: on a short
+    # record the noise estimate is loose (an SIR record of 24 samples: 13 times the true
+    # noise), and a wrong structure passes it
+    if linear and len(linear) <= limit and offer(proposals(linear)) and not hidden:
+        return out_sets
     if hidden and len(directions) * len(PURSUIT_GRID) * limit * steps <= PURSUIT_WORK and (wanted is None or wanted()):
-        pursued = found(screen.pursuit(cols, r0, limit))
-        if pursued:
-            out_sets.append(pursued)
-            if confirm is not None:
-                confirm(pursued)
+        chosen = screen.pursuit(cols, r0, limit)
+        picks = [(d, _along(d, chosen)) for d in screen.picked]
+        if picks:
+            offer(proposals(picks, chosen))
     return out_sets
+
+
+def _along(direction: dict, values: dict) -> float:
+    """The coefficient along ``direction`` of fitted ``values`` (a flux's two halves, refitted
+    apart in the pursuit, averaged)."""
+    return sum(values.get(n, 0.0) * w for n, w in direction.items()) / sum(w * w for w in direction.values())
 
 
 class _Screen:
     """The sensitivity screen's batched runs on the deck of every candidate term (see
-    :func:`sensitivity_proposals`): ``directions`` are ({coefficient: weight}, probe size)."""
+    :func:`sensitivity_proposals`): ``directions`` are ({coefficient: weight}, probe size);
+    ``picked``, the directions the pursuit chose, in order."""
 
     def __init__(self, problem, directions, base, state, rnd, n_targets):
         self.problem, self.directions, self.base = problem, directions, base
         self.state, self.rnd, self.n_targets = state, rnd, n_targets
+        self.picked: list[dict] = []
 
     def at(self, point: dict, direction: dict, c: float) -> dict:
         return {**point, **{n: point.get(n, 0.0) + c * w for n, w in direction.items()}}
@@ -607,8 +695,9 @@ class _Screen:
                 k = id(direction)
                 if k not in best or cost < best[k][0]:
                     best[k] = (cost, value, direction)
+            best = self.narrow(best, chosen)
             ranked = sorted(best.values(), key=lambda b: b[0])[:PURSUIT_REFITS]
-            new, new_rss = None, rss
+            new, new_rss, new_dir = None, rss, None
             for cost, value, direction in ranked:
                 if not math.isfinite(cost):
                     continue
@@ -618,15 +707,39 @@ class _Screen:
                                     base=self.base, max_iterations=SPARSE_REFIT)
                 trial = ({m: float(sol.values[m]) for m in fitted}, sol.rss) if sol.outputs is not None and sol.rss <= cost else (start, cost)
                 if trial[1] < new_rss:
-                    new, new_rss = trial
+                    (new, new_rss), new_dir = trial, direction
             if new is None or not n * math.log(max(new_rss, 1e-300) / max(rss, 1e-300)) + math.log(n) < 0:
                 break
             chosen, rss = new, new_rss
+            self.picked.append(new_dir)
             if step + 1 < limit and len(chosen) < limit:
                 cols, r0 = self.columns(chosen)
                 if cols is None:
                     break
         return chosen
+
+    def narrow(self, best: dict, chosen: dict) -> dict:
+        """The line search narrowed around the best grid value of the :data:`PURSUIT_NARROW`
+        best directions (factors 2**(+-1/2), then 2**(+-1/4)), in one batch a stage: a flux
+        whose valley lies between two grid values had ranked sixth at either (an SIR
+        record's waning at 0.034, costs 9482 and 18210 at 0.025 and 0.050, 25 at its
+        value), behind stand-ins, and was not refitted."""
+        best = dict(best)
+        for factor in PURSUIT_NARROWING:
+            top = sorted(((k, b) for k, b in best.items() if math.isfinite(b[0]) and b[1] != 0.0), key=lambda kb: kb[1][0])[:PURSUIT_NARROW]
+            sets, keys = [], []
+            for k, (_, value, direction) in top:
+                for v in (value * factor, value / factor):
+                    sets.append(self.at({**self.base, **chosen}, direction, v))
+                    keys.append((k, v, direction))
+            if not sets:
+                break
+            outs = self.problem.simulate(sets, rtol=SCAN_RTOL, alike=True)
+            for (k, v, direction), o in zip(keys, outs):
+                cost = self.problem.rss(o) if o is not None else math.inf
+                if cost < best[k][0]:
+                    best[k] = (cost, v, direction)
+        return best
 
 
 def signal_rms(x) -> float:
@@ -656,7 +769,7 @@ def group_candidate(state, rnd) -> list:
 
     def confirm(found) -> bool:
         """Confirm one proposal; True when its group leaves only noise (no costlier search)."""
-        key = sorted((t.target, t.text) for t, _ in found)
+        key = sorted((t.target, t.text, t.source) for t, _ in found)
         if not found or key in seen:
             return False
         seen.append(key)
@@ -670,13 +783,34 @@ def group_candidate(state, rnd) -> list:
         return cand.significant and rnd.at_noise(cand.solution.rss)
 
     # cheap first: the regression on the record's states, then the sensitivities (linear,
-    # then the pursuit on the true cost), each only while the earlier leave more than noise
-    if confirm(record_proposal(state)[:limit]):
+    # then the pursuit on the true cost), each only while the earlier leave more than noise;
+    # on a deck with a derivative whose state no channel estimates, the regression read that
+    # state from the deck's own run and its proposal is no reason to stop (an SIR record of
+    # the infected alone: a term R*R on 1DI left 4 noise sigmas where the waning flux on
+    # 1DS and 1DR, which only the sensitivities see, leaves the noise)
+    hidden = bool(hidden_states(state))
+    if confirm(record_proposal(state)[:limit]) and not hidden:
         return out
-    if _named_wins(rnd, out):
+    if _named_wins(rnd, out) or (not hidden and _chain_leaves_noise(rnd)):
         return out
-    sensitivity_proposals(state, rnd, limit, lambda: not any(c.significant and rnd.at_noise(c.solution.rss) for c in out), confirm)
+    wanted = None if hidden else (lambda: not any(c.significant and rnd.at_noise(c.solution.rss) for c in out))
+    sensitivity_proposals(state, rnd, limit, wanted, confirm)
     return out
+
+
+def hidden_states(state) -> list[str]:
+    """The states of derivative statements that the record does not estimate (:func:`estimated`)."""
+    seen = estimated(state.struct, set(state.problem.channels))
+    return [x for _, x in targets(state.struct) if x not in seen]
+
+
+def _chain_leaves_noise(rnd) -> bool:
+    """Whether a measurement-chain candidate of the round is significant and leaves only
+    noise: the record's own terms are then tried against it (a chain never stands in for
+    physics: a pendulum's wind torque COS(TH) shifts and scales its swing as an offset and a
+    gain do), the sensitivity search is not (on a deck whose states the record estimates,
+    the regression sees what they would)."""
+    return any(all(m.spec.measurement for m in c.members) and rnd.at_noise(c.solution.rss) for c in rnd.significant())
 
 
 def _named_wins(rnd, out) -> bool:
@@ -739,8 +873,11 @@ def exchanges(state, rnd) -> list:
     seen = {_group_key(c.members) for c in rnd.tried if c.fitted}
     for number in range(SWAP_PASSES):
         terms = [m for m in best.members if m.spec is kind]
-        have = {(m.target, m.info.get("text")) for m in terms}
-        alts = [Term(t, e, render(e)) for t in sorted({m.target for m in terms}) for e in lib if (t, render(e)) not in have]
+        have = {(m.target, m.info.get("text"), m.info.get("flux", "")) for m in terms}
+        alts = [Term(t, e, render(e)) for t in sorted({m.target for m in terms}) for e in lib if (t, render(e), "") not in have]
+        # a flux is exchanged for another term's flux between the same two statements too
+        pairs_of = sorted({(m.target, m.info["flux"]) for m in terms if m.info.get("flux")})
+        alts += [Term(t, e, render(e), f) for t, f in pairs_of for e in lib if (t, render(e), f) not in have]
         fresh = [e for e, _ in _term_effects([(a, 0.0) for a in alts], _taken(best.problem.model))]
         tp = _trial(state, terms + fresh)
         if tp is None:
@@ -807,4 +944,4 @@ def exchanges(state, rnd) -> list:
 
 
 def _group_key(members) -> tuple:
-    return tuple(sorted((m.kind, m.target, m.info.get("text") or "") for m in members))
+    return tuple(sorted((m.kind, m.target, m.info.get("text") or "", m.info.get("flux", "")) for m in members))
