@@ -40,7 +40,8 @@ def test_a_sign_term_found_beside_an_accepted_dry_friction_is_folded_into_its_fo
     inst, report, verdict = _fitted("two_effects", 20, 901)
     assert inst.system == "oscillator"
     assert verdict["ok"], verdict
-    kinds = sorted(e["kind"] for e in report["effects"])
-    assert kinds == ["coulomb_friction", "missing_term"]
-    assert [e["params"]["term"] for e in report["effects"] if e["kind"] == "missing_term"] == ["X*X*X"]
+    (friction,) = [e for e in report["effects"] if e["kind"] == "coulomb_friction"]
+    assert abs(friction["params"]["force"] / inst.draw.expects[1].params["force"] - 1.0) < 0.05  # one force, not 0.179 + a term
+    terms = [e["params"]["term"] for e in report["effects"] if e["kind"] == "missing_term"]
+    assert "X*X*X" in terms and not any("FSW" in t for t in terms)
     assert any("a part of its size" in line for line in report["evidence"])
