@@ -357,7 +357,7 @@ class Model:
         ``strict``: a run with a warning (``Run.warnings``: a fixed step past its tolerance)
         fails instead, its output kept.
         """
-        from mimic.integrate.settings import DEFAULT_MAX_STEPS, method_named
+        from mimic.integrate.settings import method_named
 
         method = method_named(method)
         runs_params = self.run_parameters(**overrides)
@@ -368,32 +368,16 @@ class Model:
         p = ([float(runs_params[0][name]) for name in system.param_names] if n == 1 else
              [_shared_or_array([rp[name] for rp in runs_params]) for name in system.param_names])
         specials = [system.specials([rp[name] for name in system.param_names]) for rp in runs_params]
-
-        def deck_values(key, default):
-            """The deck's value of a special name per run (``default`` where it sets none)."""
-            return np.array([default if s.get(key) is None else float(s.get(key)) for s in specials])
-
-        t_end = deck_values("TFIN", math.nan)
-        if np.isnan(t_end).any():
-            raise DeckError([Diagnostic("error", "no-fin", "the deck has no FIN(T, TMAX) card: nothing tells the run when to end", path=self.path)])
-        if until is not None:
-            t_end = np.minimum(t_end, float(until))
-        dt_deck = deck_values("DT", math.nan)
-        dt_deck = np.where(np.isnan(dt_deck), t_end / DEFAULT_OUTPUT_POINTS, dt_deck)
-        if dt is None and times is None and (dt_deck <= 0).any():
-            raise DeckError([Diagnostic("error", "bad-dt", f"DT must be positive (DT = {dt_deck.min():g})", path=self.path)])
-        # The one record of the runs' settings: every value checked there, once.
-        settings = self._settings_for(
-            n, method=method,
-            rtol=rtol if rtol is not None else deck_values("RTOL", DEFAULT_RTOL),
-            atol=atol if atol is not None else deck_values("ATOL", DEFAULT_ATOL),
-            t_end=t_end, dt_out=dt if dt is not None else dt_deck, times=times,
-            step=h if method.fixed_step else None,
-            dtmax=deck_values("DTMAX", math.inf), dtmin=deck_values("DTMIN", 0.0),
-            max_steps=DEFAULT_MAX_STEPS if max_steps is None else max_steps,
-            labels=lambda: [_label(rp) for rp in runs_params])
+        # The one record of the runs' settings: every value checked there, once; found again by
+        # what it is made from (a fit's or a sweep's calls differ in parameter values only).
+        asked = (n, method.name, _settings_key(rtol), _settings_key(atol), _settings_key(dt),
+                 _settings_key(h if method.fixed_step else None), _settings_key(times), max_steps,
+                 _settings_key(until), tuple(tuple(sp.values()) for sp in specials))
+        settings = self._settings_for(asked, lambda: self._new_settings(
+            n, method, specials, runs_params, rtol=rtol, atol=atol, dt=dt, h=h, times=times, max_steps=max_steps,
+            until=until))
         self._check_initial_values(runs_params, p)
-        self._check_history(p, t_end, n, settings.max_steps)
+        self._check_history(p, settings.t_end, n, settings.max_steps)
         results = integrate(system, p, settings=settings, progress=progress, engine=engine)
         settings = [settings.of_run(i) for i in range(n)]
         varying = self._varying_names(runs_params, overrides)
@@ -428,22 +412,47 @@ class Model:
         self._stop_at_nonfinite(runs)
         return Runs(runs)
 
-    def _settings_for(self, n_runs: int, *, labels, **settings):
-        """The :class:`~mimic.integrate.settings.Settings` record of ``n_runs`` runs: made
-        and checked once for the same settings, then the same record again (a fit's or a
-        sweep's calls differ in parameter values only: neither the record nor the engine's
-        arrays made from it, :func:`mimic.integrate.engine.batch_for`, are made again).
-        ``labels()`` names the runs in a message of a setting that fails its check."""
-        from mimic.integrate.settings import Settings
-
-        key = (n_runs,) + tuple((name, _settings_key(value)) for name, value in sorted(settings.items()))
-        record = self._settings.get(key)
+    def _settings_for(self, asked: tuple, make):
+        """The :class:`~mimic.integrate.settings.Settings` record of the runs ``asked`` for
+        (what :meth:`simulate` makes it from: the settings given and the deck's special
+        values per run), ``make()`` the first time, then the same record again (neither the
+        record nor the engine's arrays made from it, :func:`mimic.integrate.engine.batch_for`,
+        are made again)."""
+        record = self._settings.get(asked)
         if record is None:
-            record = Settings.make(n_runs, labels=labels(), **settings)
+            record = make()
             while len(self._settings) >= SETTINGS_KEPT:
                 self._settings.pop(next(iter(self._settings)))
-            self._settings[key] = record
+            self._settings[asked] = record
         return record
+
+    def _new_settings(self, n, method, specials, runs_params, *, rtol, atol, dt, h, times, max_steps, until):
+        """The settings record of ``n`` runs: the deck's special values (``specials`` per run)
+        where no setting is given, every value checked (:meth:`Settings.make`)."""
+        from mimic.integrate.settings import DEFAULT_MAX_STEPS, Settings
+
+        def deck_values(key, default):
+            """The deck's value of a special name per run (``default`` where it sets none)."""
+            return np.array([default if s.get(key) is None else float(s.get(key)) for s in specials])
+
+        t_end = deck_values("TFIN", math.nan)
+        if np.isnan(t_end).any():
+            raise DeckError([Diagnostic("error", "no-fin", "the deck has no FIN(T, TMAX) card: nothing tells the run when to end", path=self.path)])
+        if until is not None:
+            t_end = np.minimum(t_end, float(until))
+        dt_deck = deck_values("DT", math.nan)
+        dt_deck = np.where(np.isnan(dt_deck), t_end / DEFAULT_OUTPUT_POINTS, dt_deck)
+        if dt is None and times is None and (dt_deck <= 0).any():
+            raise DeckError([Diagnostic("error", "bad-dt", f"DT must be positive (DT = {dt_deck.min():g})", path=self.path)])
+        return Settings.make(
+            n, method=method,
+            rtol=rtol if rtol is not None else deck_values("RTOL", DEFAULT_RTOL),
+            atol=atol if atol is not None else deck_values("ATOL", DEFAULT_ATOL),
+            t_end=t_end, dt_out=dt if dt is not None else dt_deck, times=times,
+            step=h if method.fixed_step else None,
+            dtmax=deck_values("DTMAX", math.inf), dtmin=deck_values("DTMIN", 0.0),
+            max_steps=DEFAULT_MAX_STEPS if max_steps is None else max_steps,
+            labels=[_label(rp) for rp in runs_params])
 
     def _stop_at_nonfinite(self, runs: list[Run]) -> None:
         """Fail every run whose computed variables turn NaN or infinite at an output time.
@@ -465,6 +474,11 @@ class Model:
         # Compiled when the model is run again (a fit's, a sweep's or a study's calls) or its
         # function is cached: compiling it costs more than the numpy check of a run or a sweep.
         compiled = system.kernel.has_outputs and (self._simulations > 1 or system.kernel.outputs_cached())
+        if compiled:  # run by run (no copies of the runs' arrays); the values are computed where read
+            for run, first in zip(runs, _compiled_check(system, runs)):
+                if first < run.t.shape[0]:
+                    self._fail_at_output(run, int(first))
+            return
         lengths = {r.t.shape[0] for r in runs}
         groups = [runs] if len(lengths) == 1 and not system.has_memory else [[r] for r in runs]
         for group in groups:
@@ -481,11 +495,6 @@ class Model:
                 m = np.stack([r.modes for r in group], axis=1)
                 lam = np.stack([r.lam for r in group], axis=1)
                 p = [_shared_or_array([r.params[n] for r in group]) for n in system.param_names]
-            if compiled:  # the values are computed where they are read (Run.values)
-                first = _compiled_check(system, t, y, p, m, lam)
-                for i in np.flatnonzero(first < k):
-                    self._fail_at_output(group[i], int(first[i]))
-                continue
             # A few runs keep the values for Run.values(); a sweep's are only tested (no copies).
             keep = t.size * (1 + len(self.sorted.states) + len(self.sorted.order)) <= SHARED_VALUES
             with np.errstate(all="ignore"):
@@ -637,26 +646,38 @@ def _settings_key(value):
 CHECK_SPREAD = 64
 
 
-def _compiled_check(system, t, y, p, m, lam) -> np.ndarray:
-    """:meth:`~mimic.compile.system.CompiledSystem.output_check` of many runs, their
-    shares checked on the engine's threads at once (the check releases the GIL)."""
+def _compiled_check(system, runs: list[Run]) -> list[int]:
+    """Each run's first output index with a value that is not finite (its length: none) by
+    :meth:`~mimic.compile.system.CompiledSystem.output_check`, run by run (its own arrays, no
+    copies of a sweep's: stacking 1000 runs' outputs took ~70 ms), a sweep's shares on the
+    engine's threads at once (the check releases the GIL)."""
     from concurrent.futures import ThreadPoolExecutor
 
     from mimic.integrate.engine import threads_for
 
-    R = t.shape[0]
-    n = threads_for(R) if R >= CHECK_SPREAD else 1
+    names = system.param_names
+
+    def check(share: list[Run]) -> list[int]:
+        found = []
+        for r in share:
+            if r.t.shape[0] == 0:
+                found.append(0)
+                continue
+            first = system.output_check(r.t[None], r.states[:, None], [r.params[n] for n in names],
+                                        r.modes[:, None], r.lam[:, None])
+            found.append(int(first[0]))
+        return found
+
+    n = threads_for(len(runs)) if len(runs) >= CHECK_SPREAD else 1
     if n == 1:
-        return system.output_check(t, y, p, m, lam)
-    cuts = np.linspace(0, R, n + 1).astype(int)
-    parts = [slice(a, b) for a, b in zip(cuts[:-1], cuts[1:])]
-
-    def share(s):
-        ps = [v[s] if isinstance(v, np.ndarray) and v.ndim else v for v in p]
-        return system.output_check(t[s], y[:, s], ps, m[:, s], lam[:, s])
-
+        return check(runs)
+    shares = [runs[k::n] for k in range(n)]
     with ThreadPoolExecutor(n) as pool:
-        return np.concatenate(list(pool.map(share, parts)))
+        found = list(pool.map(check, shares))
+    order = [0] * len(runs)
+    for k, share_found in enumerate(found):
+        order[k::n] = share_found
+    return order
 
 
 def _shared_or_array(values: list[float]):
