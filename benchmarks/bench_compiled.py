@@ -305,7 +305,7 @@ def bench_sweep(repeat, n_runs=1000) -> list[Row]:
     R = kmc.size
     model.simulate(KMC=list(kmc[:4]), KCD=list(kcd[:4]), CF=0.05)  # warm
     walls, cpus = [], []
-    for _ in range(max(1, repeat // 3)):
+    for _ in range(max(1, repeat)):  # a second's call on a shared machine: its wall varies by a third
         w, c = time.perf_counter(), time.process_time()
         runs = model.simulate(KMC=list(kmc), KCD=list(kcd), CF=0.05)
         walls.append(time.perf_counter() - w)

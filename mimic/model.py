@@ -471,9 +471,9 @@ class Model:
         if not runs:
             return
         self._simulations += 1
-        # Compiled when the model is run again (a fit's, a sweep's or a study's calls) or its
-        # function is cached: compiling it costs more than the numpy check of a run or a sweep.
-        compiled = system.kernel.has_outputs and (self._simulations > 1 or system.kernel.outputs_cached())
+        # Compiled when the model is run again (a fit's, a sweep's or a study's calls): compiling
+        # it (~0.5-1 s), or loading it from the cache, costs more than the numpy check of a run.
+        compiled = system.kernel.has_outputs and self._simulations > 1
         if compiled:  # run by run (no copies of the runs' arrays); the values are computed where read
             for run, first in zip(runs, _compiled_check(system, runs)):
                 if first < run.t.shape[0]:

@@ -296,14 +296,6 @@ def _module_name(source: str, kind: str) -> str:
     return f"mimic_{kind}_{hashlib.sha256(source.encode()).hexdigest()[:24]}"
 
 
-def is_cached(source: str, kind: str) -> bool:
-    """Has the module of ``source`` been compiled (in this process or this version's cache)?"""
-    from mimic.integrate.kernel.jit import cache_dir
-
-    name = _module_name(source, kind)
-    return name in sys.modules or (cache_dir() / "decks" / f"{name}.ok").exists()
-
-
 def load(source: str, kind: str, title: str = "the deck", quiet: bool = False):
     """The module of ``source`` (its functions compiled), written to this version's cache
     folder under the hash of its text and imported from there: ``(module, seconds)``, the
@@ -376,19 +368,20 @@ class KernelFunctions:
     def outputs(self):
         """The deck's ``outputs`` function (``has_outputs``: a deck without memory), compiled
         on first use (~0.5-1 s: more than the numpy check it replaces costs a run or a
-        small sweep, so a model compiles it when it is run again, or finds it cached)."""
+        small sweep, so a model compiles it when it is run again)."""
         if self._outputs is None:
             module, seconds = load(outputs_source(self.plan), "out", self.title, quiet=True)
             self.compile_seconds += seconds
             self._outputs = module.outputs
         return self._outputs
 
-    def outputs_cached(self) -> bool:
-        """Is the ``outputs`` function compiled already (here or in the disk cache)?"""
-        return self._outputs is not None or is_cached(outputs_source(self.plan), "out")
+    @property
+    def outputs_compiled(self) -> bool:
+        """Has this process compiled (or loaded) the ``outputs`` function?"""
+        return self._outputs is not None
 
     def context(self, history):
         return self._context_of(history)
 
 
-__all__ = ["KernelWriter", "KernelFunctions", "module_source", "jacobian_source", "outputs_source", "load", "is_cached"]
+__all__ = ["KernelWriter", "KernelFunctions", "module_source", "jacobian_source", "outputs_source", "load"]

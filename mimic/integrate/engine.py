@@ -191,15 +191,32 @@ class Batch:
 
     def fresh(self, P, y0) -> "Batch":
         """A batch of the same runs, not yet started, with parameters ``P (R, n_p)`` and
-        initial states ``y0 (R, N)``: this one's arrays copied (the logs made afresh)."""
+        initial states ``y0 (R, N)``: this one's arrays copied (the logs made afresh), but for
+        the outputs, which the kernel writes before anything reads them (of a 1000-run sweep's
+        arrays, most of the bytes: their copy took ~60 of ~75 ms)."""
         new = copy.copy(self)
         B = self.runs
-        new.runs = L.Rows(fa=B.fa.copy(), ia=B.ia.copy(), ca=np.zeros(B.ca.shape, dtype=B.ca.dtype),
+        new.runs = L.Rows(fa=self._copied(B.fa, (L.F_OUT_Y, L.F_OUT_LAM)),
+                          ia=self._copied(B.ia, (L.NF_ITEMS + L.I_OUT_M,)),
+                          ca=np.zeros(B.ca.shape, dtype=B.ca.dtype),
                           ev=np.zeros(B.ev.shape), sw=np.zeros(B.sw.shape), bk=np.zeros(B.bk.shape),
                           hist=np.zeros(B.hist.shape), hi=B.hi.copy())
         new.fv(L.F_P)[:] = P
         new.fv(L.F_Y)[:] = y0
         return new
+
+    def _copied(self, arr, left_out) -> np.ndarray:
+        """A copy of ``arr (R, n)`` but for the columns of the items ``left_out`` (table
+        indices), left as they come (``np.empty``)."""
+        holes = sorted((self.table[3 * k], self.table[3 * k] + self.table[3 * k + 1] * self.table[3 * k + 2])
+                       for k in left_out)
+        out = np.empty_like(arr)
+        start = 0
+        for a, b in holes:
+            out[:, start:a] = arr[:, start:a]
+            start = max(start, b)
+        out[:, start:] = arr[:, start:]
+        return out
 
     # views of every run's item k: (R, n) or (R, a, b)
     def _item(self, arr, k):

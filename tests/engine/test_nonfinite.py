@@ -42,7 +42,7 @@ def test_the_compiled_check_of_a_model_run_again_fails_the_same_runs_at_the_same
     model = mimic.loads(SQUARE_ROOT.format(out="X"), path="sqr.deck")
     first = model.simulate(S=slopes)
     again = model.simulate(S=slopes)
-    assert model.system.kernel.outputs_cached()
+    assert model.system.kernel.outputs_compiled
     for a, b in zip(first, again):
         assert not b.ok and b.message == a.message
         assert np.array_equal(b.t, a.t) and np.array_equal(b["W"], a["W"])
