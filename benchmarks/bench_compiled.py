@@ -304,22 +304,24 @@ def bench_sweep(repeat, n_runs=1000) -> list[Row]:
     kcd = np.tile(np.geomspace(1000.0, 4000.0, n_kcd), n_runs // n_kcd)
     R = kmc.size
     model.simulate(KMC=list(kmc[:4]), KCD=list(kcd[:4]), CF=0.05)  # warm
-    walls, cpus = [], []
-    for _ in range(max(1, repeat)):  # a second's call on a shared machine: its wall varies by a third
-        w, c = time.perf_counter(), time.process_time()
+    # The machine's speed drifts over seconds (a shared host): mimic's calls and the timed
+    # by-hand runs are interleaved, so that both see the same stretch of time.
+    n_calls = max(1, repeat)
+    sample = np.linspace(0, R - 1, 2 * n_calls).astype(int)
+    c = dict(CONSTANTS)
+    walls, cpus, t_one = [], [], []
+    for call in range(n_calls):
+        w, t = time.perf_counter(), time.process_time()
         runs = model.simulate(KMC=list(kmc), KCD=list(kcd), CF=0.05)
         walls.append(time.perf_counter() - w)
-        cpus.append(time.process_time() - c)
+        cpus.append(time.process_time() - t)
+        for k in sample[2 * call:2 * call + 2]:
+            c["KCD"] = float(kcd[k])
+            f = make_rhs(float(kmc[k]), CF=0.05, c=c)
+            t = time.process_time()
+            solve_ivp(f, (0.0, 0.4), initial_state(c), method="RK45", rtol=RTOL, atol=ATOL)
+            t_one.append(time.process_time() - t)
     t_mimic, busy = statistics.median(walls), statistics.median(c / w for c, w in zip(cpus, walls))
-    sample = np.linspace(0, R - 1, 16).astype(int)
-    c = dict(CONSTANTS)
-    t_one = []
-    for k in sample:
-        c["KCD"] = float(kcd[k])
-        f = make_rhs(float(kmc[k]), CF=0.05, c=c)
-        t = time.process_time()
-        solve_ivp(f, (0.0, 0.4), initial_state(c), method="RK45", rtol=RTOL, atol=ATOL)
-        t_one.append(time.process_time() - t)
     t_ivp = float(np.mean(t_one)) * R
     ok = sum(r.ok for r in runs)
     print(f"3. A {R}-run KMC x KCD sweep in one process ({threads_for(R)} threads): mimic {t_mimic:.2f} s wall "

@@ -35,8 +35,13 @@ from mimic.integrate.result import RunResult
 WATCHED_BUDGET = 2000
 #: ... and when no one does (fewer calls, each of which unpacks the run's arrays).
 UNWATCHED_BUDGET = 1 << 40
-#: Iterations each thread spends in one round of a batch (~0.1 s): progress moves every round.
+#: Iterations a share of a batch's runs is given in one round (~10 ms of a small deck);
+#: progress moves every round.
 ROUND_BUDGET = 20000
+#: Shares of a batch's runs per thread: the threads take them as they come free, so that a
+#: round's end waits for one share's work at most, not for the slower thread's half (the
+#: 1000-run sweep's threads had idled ~13 % of the time with one share each).
+SHARES_PER_THREAD = 8
 #: The chattering guard's span, as a fraction of the run's time span.
 CHATTER_SPAN = 1e-6
 STIFF_HINT = 0.9  # an explicit run "looks stiff" above this fraction of the stability boundary
@@ -392,7 +397,8 @@ def _run(system, p, settings, progress) -> list[RunResult]:
     batch = batch_for(system, P, y0, settings, delays)
     batch.runs.ia[:, L.HAS_JAC] = 1 if jac is not None else 0
     n_threads = threads_for(R)
-    shares = [np.arange(k, R, n_threads, dtype=np.int64) for k in range(n_threads)]
+    n_shares = min(R, n_threads * SHARES_PER_THREAD) if n_threads > 1 else 1
+    shares = [np.arange(k, R, n_shares, dtype=np.int64) for k in range(n_shares)]
     states = [np.zeros(s.size, dtype=np.int64) for s in shares]
     if R == 1:
         budget = WATCHED_BUDGET if progress is not None else UNWATCHED_BUDGET
@@ -411,7 +417,7 @@ def _run(system, p, settings, progress) -> list[RunResult]:
                 fns, jac = _serve(kern, fns, jac, batch, shares, states)
                 functions = kb.kernel_functions(fns)
                 advance = jit.entry(kb.advance_many, (functions, batch.runs, shares[0], budget, states[0]))
-            live = [k for k in range(n_threads) if (states[k] == L.YIELD).any()]
+            live = [k for k in range(n_shares) if (states[k] == L.YIELD).any()]
             if not live:
                 break
             if pool is None or len(live) == 1:
