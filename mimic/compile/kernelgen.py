@@ -5,8 +5,9 @@ One generated module per deck holds ``rhs`` (derivatives and crossing values und
 modes), ``reset`` (the states after WHEN event ``k``), ``memory`` (the memory slots' values
 at a point) and its CFN tables as constant arrays; a deck without memory has an
 ``outputs`` module too (every variable at a point: the output check,
-:mod:`mimic.integrate.kernel.table`), compiled when a model is run again; the Jacobian ``jac`` is a module of its
-own, generated and compiled when a run first needs it (the implicit method). The code is
+:mod:`mimic.integrate.kernel.table`), compiled when a model is run again; the Jacobian
+``jac`` is a module of its own, generated and compiled when a run first needs it (the
+implicit method). The code is
 the scalar flavour of :class:`~mimic.compile.codegen.ExprWriter` (the same walker, the same
 rules) with the kernel's helpers (:mod:`mimic.compile.kernelrt`): raw pointers indexed as
 flat arrays, the memory read from the run's history, an implicit loop that does not
@@ -292,10 +293,6 @@ _LOCK = threading.Lock()
 LOG = logging.getLogger("mimic.compile")
 
 
-def _module_name(source: str, kind: str) -> str:
-    return f"mimic_{kind}_{hashlib.sha256(source.encode()).hexdigest()[:24]}"
-
-
 def load(source: str, kind: str, title: str = "the deck", quiet: bool = False):
     """The module of ``source`` (its functions compiled), written to this version's cache
     folder under the hash of its text and imported from there: ``(module, seconds)``, the
@@ -303,7 +300,8 @@ def load(source: str, kind: str, title: str = "the deck", quiet: bool = False):
     compile (a part the user did not wait for)."""
     from mimic.integrate.kernel.jit import cache_dir
 
-    name = _module_name(source, kind)
+    digest = hashlib.sha256(source.encode()).hexdigest()[:24]
+    name = f"mimic_{kind}_{digest}"
     with _LOCK:
         module = sys.modules.get(name)
         if module is not None:

@@ -18,7 +18,7 @@ from mimic.irwalk import reads
 
 
 def _is_batch(p) -> bool:
-    return np.ndarray in set(map(type, p)) and any(isinstance(v, np.ndarray) and v.ndim > 0 for v in p)
+    return any(isinstance(v, np.ndarray) and v.ndim > 0 for v in p)
 
 
 def _batch_size(p) -> int:
