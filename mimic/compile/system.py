@@ -221,16 +221,11 @@ class CompiledSystem:
         """The compiled output check of a deck without memory (``kernel.has_outputs``): the
         first output index of each run where a variable is not finite (``K``: none).
         ``t (R, K)``, ``y (N, R, K)``, ``m``/``lam (M, R, K)``, ``p`` as for :meth:`outputs`."""
+        from mimic.integrate.engine import parameter_rows
         from mimic.integrate.kernel.table import check
 
         t = np.ascontiguousarray(t, dtype=float)
-        R, K = t.shape
-        P = np.empty((R, len(p)))
-        if _is_batch(p):
-            for k, v in enumerate(p):
-                P[:, k] = v  # a float, or one value a run
-        else:
-            P[:] = p
+        P = parameter_rows(p, t.shape[0])
         return check(self.kernel.outputs(), len(self.variable_names) - 1, t, np.ascontiguousarray(y, dtype=float), P,
                      np.ascontiguousarray(m, dtype=np.int64), np.ascontiguousarray(lam, dtype=float))
 

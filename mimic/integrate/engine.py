@@ -376,17 +376,24 @@ def _first_run(system, p, settings, progress, on_lock=None) -> list[RunResult]:
             lock.close()  # releases the flock
 
 
+def parameter_rows(p, R: int) -> np.ndarray:
+    """The parameters of ``R`` runs as ``(R, n_p)``: ``p`` in ``system.param_names`` order,
+    each a float or an ``(R,)`` array (one value a run)."""
+    P = np.empty((R, len(p)))
+    if any(isinstance(v, np.ndarray) and v.ndim for v in p):
+        for k, v in enumerate(p):
+            P[:, k] = v
+    else:
+        P[:] = p
+    return P
+
+
 def _run(system, p, settings, progress) -> list[RunResult]:
     from mimic.integrate.kernel import batch as kb, jit
 
     R = settings.n_runs
     N = int(system.n_states)
-    P = np.empty((R, len(p)))
-    if any(isinstance(v, np.ndarray) and v.ndim for v in p):
-        for k, v in enumerate(p):
-            P[:, k] = v  # a float, or one value a run
-    else:
-        P[:] = p
+    P = parameter_rows(p, R)
     # every run's initial state in one evaluation: (N,) shared by the runs, or (N, R)
     y0 = np.asarray(system.initial_state(p), dtype=float)
     y0 = np.ascontiguousarray(np.broadcast_to(y0.reshape(N, -1).T, (R, N))) if N else np.zeros((R, 0))
