@@ -247,9 +247,9 @@ def _fresh_deck(folder: Path) -> Path:
     return path
 
 
-def _wall(argv, env=None) -> float:
+def _wall(argv, env=None, cwd=None) -> float:
     t = time.perf_counter()
-    done = subprocess.run(argv, capture_output=True, text=True, env=env)
+    done = subprocess.run(argv, capture_output=True, text=True, env=env, cwd=cwd)
     if done.returncode not in (0,):
         raise RuntimeError(f"{' '.join(map(str, argv))} failed:\n{done.stderr[-2000:]}")
     return time.perf_counter() - t
@@ -268,19 +268,27 @@ def bench_first(repeat, baseline=None) -> list[Row]:
         print(f"   first run of a deck not seen before (import, parse and compile included): {wall:.2f} s")
         rows.append(Row("first run of a new deck (aim <= 3 s)", f"{wall:.2f} s", None, None, wall <= 3.0))
         command = ["-m", "mimic", "run", str(POLY), "--out"]
-        _wall([python, *command, str(folder / "warm")])
+        _wall([python, *command, str(folder / "warm")], cwd=folder)
         if baseline is None:
-            walls = [_wall([python, *command, str(folder / f"n{k}")]) for k in range(repeat)]
+            walls = [_wall([python, *command, str(folder / f"n{k}")], cwd=folder) for k in range(repeat)]
             print(f"   mimic run polynomial.deck: {statistics.median(walls):.2f} s (--baseline PYTHON for the ratio)")
             rows.append(Row("mimic run polynomial --out, warm / before the engine", f"{statistics.median(walls):.2f} s "
                             "(no --baseline)", None, 1.0, None))
         else:
+            # Both in a folder of their own: run from the checkout, `python -m mimic` would
+            # import the checkout's mimic (the current directory comes first on sys.path)
+            # whatever the baseline interpreter has installed.
             env = dict(os.environ, PYTHONPATH="")
-            _wall([baseline, *command, str(folder / "old-warm")], env)
+            where = subprocess.run([baseline, "-c", "import mimic; print(mimic.__file__)"], capture_output=True,
+                                   text=True, env=env, cwd=folder).stdout.strip()
+            if Path(where).resolve().is_relative_to(ROOT):
+                raise SystemExit(f"--baseline {baseline} imports this checkout's mimic ({where}), not the one before the engine")
+            print(f"   the baseline's mimic: {where}")
+            _wall([baseline, *command, str(folder / "old-warm")], env, cwd=folder)
             pairs = []
             for k in range(repeat):  # in turn: the machine's drift weighs on both alike
-                new = _wall([python, *command, str(folder / f"n{k}")])
-                old = _wall([baseline, *command, str(folder / f"o{k}")], env)
+                new = _wall([python, *command, str(folder / f"n{k}")], cwd=folder)
+                old = _wall([baseline, *command, str(folder / f"o{k}")], env, cwd=folder)
                 pairs.append((new, old))
             ratio = statistics.median(n / o for n, o in pairs)
             new_m, old_m = statistics.median(n for n, _ in pairs), statistics.median(o for _, o in pairs)
