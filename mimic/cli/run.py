@@ -276,26 +276,30 @@ def dense_plot_data(model, runs, overrides, args, needed):
     return [from_run(run, needed) for run in dense]
 
 
-def write_outputs(folder: Path, model, data, csv_columns, settings, plot_data=None) -> list[Path]:
-    """The CSV, one PNG per PLO statement (drawn from ``plot_data`` when given), and the
-    JSON (listing the others with their sizes and SHA-256), written as one set
-    (:class:`mimic.report.atomic.OutputSet`)."""
-    from mimic.report import csvout, jsonout, plots
+def write_outputs(folder: Path, model, data, csv_columns, settings, plot_data=None, plot_workers: int = 0) -> list[Path]:
+    """The CSV, one PNG per PLO statement (drawn from ``plot_data`` when given; in
+    ``plot_workers`` processes, :mod:`mimic.report.plot_workers`, while the CSV is
+    written), and the JSON (listing the others with their sizes and SHA-256), written as
+    one set (:class:`mimic.report.atomic.OutputSet`)."""
+    from mimic.report import csvout, jsonout, plot_workers as workers
     from mimic.report.atomic import OutputSet
+    from mimic.report.plots import plot_file_name
 
     stem = Path(model.path).stem
-    window = model.plot_window
     taken: set[str] = set()
     title = model.deck.title
+    label = f"{title} ({stem})" if title else stem
     with OutputSet(folder, stem) as files:
         names = [f"{stem}.csv"]
-        csvout.write_csv(files.path(names[0]), data, csv_columns)
+        jobs = []
         for plot in model.plots:
-            name = plots.plot_file_name(stem, plot, taken)
-            label = f"{title} ({stem})" if title else stem
-            plots.write_plot(files.path(name), plot_data or data, plot, window,
-                             title=f"{label}: PLO({', '.join(plot)})", units=model.units)
+            name = plot_file_name(stem, plot, taken)
+            jobs.append(workers.PlotJob(str(files.path(name)), plot_data or data, tuple(plot), model.plot_window,
+                                        f"{label}: PLO({', '.join(plot)})", dict(model.units)))
             names.append(name)
+        drawing = workers.draw(jobs, plot_workers)
+        csvout.write_csv(files.path(names[0]), data, csv_columns)
+        drawing.wait()
         document = jsonout.stats_document(data, deck=model.path, constants=model.constants, settings=settings,
                                           values=names[0])
         document["files"] = list(names)
@@ -386,6 +390,12 @@ def run_command(args) -> int:
             return EXIT_INTERRUPTED if watchdog.interrupted else EXIT_RUN_FAILED
         model.check_overrides(overrides)
         options.solver_keywords(args, model)  # checked before the run, in words
+        if folder is not None:  # matplotlib imported beside the engine's loading and the runs
+            from mimic.report import plot_workers
+
+            workers = plot_workers.start(len(model.plots))
+        else:
+            workers = 0
         for warning in model.sorted.warnings:
             if warning.code in RUN_WARNINGS:
                 print(warning.format(), file=sys.stderr)
@@ -393,10 +403,10 @@ def run_command(args) -> int:
             runs = simulate(model, overrides, args, watchdog)
         finally:
             progress.close()
-        return report_runs(args, model, runs, overrides, folder, watchdog)
+        return report_runs(args, model, runs, overrides, folder, watchdog, workers)
 
 
-def report_runs(args, model, runs, overrides, folder, watchdog) -> int:
+def report_runs(args, model, runs, overrides, folder, watchdog, plot_workers: int = 0) -> int:
     """Print the listing, write the files of ``--out`` as one set, report the failures."""
     from mimic.report.series import from_run, table_names, unique
     from mimic.report.table import summary_line
@@ -428,7 +438,7 @@ def report_runs(args, model, runs, overrides, folder, watchdog) -> int:
         write_json_report(args.json, model, data, settings, out)
     if folder is not None:
         plot_data = dense_plot_data(model, runs, overrides, args, needed)
-        written = write_outputs(folder, model, data, csv_columns, settings, plot_data)
+        written = write_outputs(folder, model, data, csv_columns, settings, plot_data, plot_workers)
         if not to_stdout and not args.quiet:
             out.write(written_summary(folder, written, data) + "\n")
 
