@@ -367,7 +367,7 @@ class Model:
         # batch right-hand side reads it as a 0-d array (system.rhs_parameters).
         p = ([float(runs_params[0][name]) for name in system.param_names] if n == 1 else
              [_shared_or_array([rp[name] for rp in runs_params]) for name in system.param_names])
-        specials = [system.specials([rp[name] for name in system.param_names]) for rp in runs_params]
+        specials = _specials_of_runs(system, runs_params)
         # The one record of the runs' settings: every value checked there, once; found again by
         # what it is made from (a fit's or a sweep's calls differ in parameter values only).
         asked = (n, method.name, _settings_key(rtol), _settings_key(atol), _settings_key(dt),
@@ -378,7 +378,11 @@ class Model:
             until=until))
         self._check_initial_values(runs_params, p)
         self._check_history(p, settings.t_end, n, settings.max_steps)
-        results = integrate(system, p, settings=settings, progress=progress, engine=engine)
+        # From a model's second call (a fit's, a sweep's, a study's) the engine checks every
+        # variable at the output times with the deck's compiled outputs (compiling or loading
+        # it, ~0.5-1 s, costs more than the numpy check of one call's runs).
+        check = system.kernel.has_outputs and self._simulations >= 1
+        results = integrate(system, p, settings=settings, progress=progress, engine=engine, check_outputs=check)
         settings = [settings.of_run(i) for i in range(n)]
         varying = self._varying_names(runs_params, overrides)
         runs = []
@@ -409,7 +413,7 @@ class Model:
             elif strict and run.warnings:
                 run.status, run.message = "failed", f"{run.warnings[0]} (an error with --strict)"
             runs.append(run)
-        self._stop_at_nonfinite(runs)
+        self._stop_at_nonfinite(runs, [res.first_nonfinite for res in results])
         return Runs(runs)
 
     def _settings_for(self, asked: tuple, make):
@@ -454,7 +458,7 @@ class Model:
             max_steps=DEFAULT_MAX_STEPS if max_steps is None else max_steps,
             labels=[_label(rp) for rp in runs_params])
 
-    def _stop_at_nonfinite(self, runs: list[Run]) -> None:
+    def _stop_at_nonfinite(self, runs: list[Run], checked=None) -> None:
         """Fail every run whose computed variables turn NaN or infinite at an output time.
 
         The engine checks the states, derivatives and crossings at every stage; the other
@@ -465,17 +469,20 @@ class Model:
         (:meth:`~mimic.compile.system.CompiledSystem.output_check`; ~0.04 against
         ~0.25 ms a run of the polynomial deck). A run with such a value fails
         at the first output time that holds one, keeps its output before it, and names
-        the statement where the value arose from finite inputs.
+        the statement where the value arose from finite inputs. ``checked``: each run's
+        first such output index as the engine found it (``RunResult.first_nonfinite``; None:
+        not checked there).
         """
         system = self.system
         if not runs:
             return
         self._simulations += 1
-        # Compiled when the model is run again (a fit's, a sweep's or a study's calls): compiling
-        # it (~0.5-1 s), or loading it from the cache, costs more than the numpy check of a run.
-        compiled = system.kernel.has_outputs and self._simulations > 1
-        if compiled:  # run by run (no copies of the runs' arrays); the values are computed where read
-            for run, first in zip(runs, _compiled_check(system, runs)):
+        checked = list(checked) if checked is not None else [None] * len(runs)
+        if any(first is not None for first in checked):  # the engine's compiled check (Model.simulate)
+            left = [run for run, first in zip(runs, checked) if first is None]  # a FIN point added after it
+            found = dict(zip(map(id, left), _compiled_check(system, left))) if left else {}
+            for run, first in zip(runs, checked):
+                first = found[id(run)] if first is None else first
                 if first < run.t.shape[0]:
                     self._fail_at_output(run, int(first))
             return
@@ -640,6 +647,22 @@ def _settings_key(value):
         arr = np.asarray(value, dtype=float)
         return (arr.shape, arr.tobytes())
     return str(value)
+
+
+def _specials_of_runs(system, runs_params: list[dict[str, float]]) -> list[dict]:
+    """Each run's special values (:meth:`~mimic.compile.system.CompiledSystem.specials`),
+    evaluated once for each set of the parameters they are computed from."""
+    names, at = system.param_names, system.special_parameters
+    found: dict[tuple, dict] = {}
+    out = []
+    for rp in runs_params:
+        row = [rp[name] for name in names]
+        key = tuple(row[k] for k in at)
+        values = found.get(key)
+        if values is None:
+            values = found[key] = system.specials(row)
+        out.append(values)
+    return out
 
 
 #: Runs from which the compiled output check is spread over the engine's threads.

@@ -6,6 +6,7 @@
 from __future__ import annotations
 
 import math
+from functools import cached_property
 
 import numpy as np
 
@@ -14,7 +15,7 @@ from mimic.compile import runtime
 from mimic.compile.plan import SPECIAL_KEYS, CrossingInfo, Plan
 from mimic.compile.source import jacobian_source, module_source
 from mimic.errors import DeckError, Diagnostic, UsageError, checkpoint
-from mimic.irwalk import reads
+from mimic.irwalk import reads, statement_reads
 
 
 def _is_batch(p) -> bool:
@@ -242,6 +243,19 @@ class CompiledSystem:
             return np.array([float(v) for v in initial], dtype=float)
         r = _batch_size(p)
         return np.array([np.broadcast_to(v, (r,)) for v in initial], dtype=float).reshape(self.n_states, r)
+
+    @cached_property
+    def special_parameters(self) -> tuple[int, ...]:
+        """Where (in ``param_names``) the parameters are that the special values (DT, DTMAX,
+        DTMIN, RTOL, ATOL, TFIN) are computed from: runs that agree on these share their
+        specials (a sweep of other parameters evaluates them once)."""
+        plan = self.plan
+        wanted = [e for e in (plan.specials[k] for k in SPECIAL_KEYS if k != "TFIN") if e is not None]
+        wanted += list(plan.time_limits)
+        read = {name for e in wanted for name in reads(e)}
+        for stmt in plan.needed_for(wanted):
+            read.update(statement_reads(stmt))
+        return tuple(k for k, name in enumerate(self.param_names) if name in read)
 
     def specials(self, p, t0: float = 0.0) -> dict[str, float | np.ndarray | None]:
         """DT, DTMAX, DTMIN, RTOL, ATOL, TFIN per run (None when the deck does not set one)."""

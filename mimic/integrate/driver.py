@@ -42,7 +42,7 @@ def check_engine(engine) -> None:
 
 def integrate(system: System, p, *, t0=0.0, t_end=None, dt_out=None, rtol=1e-6, atol=1e-9, method="auto", h=None,
               dtmax=None, dtmin=None, times=None, max_steps=DEFAULT_MAX_STEPS, progress=None,
-              engine="auto", breaks=None, settings=None) -> list[RunResult]:
+              engine="auto", breaks=None, settings=None, check_outputs=False) -> list[RunResult]:
     """Integrate ``system`` for every run in ``p``.
 
     ``p``: the parameter list (``system.param_names`` order), each a float or an
@@ -57,7 +57,8 @@ def integrate(system: System, p, *, t0=0.0, t_end=None, dt_out=None, rtol=1e-6, 
     ``times``) plus the end time. ``progress(t, t_end)`` (one run) or ``progress(done,
     total, fraction)`` (several) is called now and then. ``settings``: one
     :class:`~mimic.integrate.settings.Settings` record made already (the keywords are then
-    not read). ``engine``: ``"auto"`` or ``"compiled"``, the same. Returns one
+    not read). ``engine``: ``"auto"`` or ``"compiled"``, the same. ``check_outputs``: every
+    variable checked at the output times too (:func:`mimic.integrate.engine.run`). Returns one
     :class:`RunResult` per run; a run that fails numerically has ``status == "failed"``
     and keeps its output up to the fault (the others go on).
     """
@@ -75,7 +76,7 @@ def integrate(system: System, p, *, t0=0.0, t_end=None, dt_out=None, rtol=1e-6, 
         settings = Settings.make(R, method=method, rtol=rtol, atol=atol, t0=t0, t_end=t_end, dt_out=dt_out,
                                  times=times, step=h if fixed else None, dtmax=dtmax, dtmin=dtmin,
                                  max_steps=max_steps, breaks=breaks)
-    results = compiled.run(system, p, settings, progress=progress)
+    results = compiled.run(system, p, settings, progress=progress, check_outputs=check_outputs)
     for res in results:
         res.stats["engine"] = "compiled"
     return results

@@ -293,21 +293,23 @@ def batch_for(system, P, y0, settings, delays) -> Batch:
 # ----------------------------------------------------------------------------- running
 
 
-def run(system, p, settings, progress=None) -> list[RunResult]:
+def run(system, p, settings, progress=None, check_outputs: bool = False) -> list[RunResult]:
     """Integrate ``system`` for every run: ``p`` the parameters (``system.param_names``
     order, each a float or an ``(R,)`` array), ``settings`` a
     :class:`~mimic.integrate.settings.Settings` of ``R`` runs. ``progress(t, t_end)`` (one
     run) or ``progress(done, total, fraction)`` (several) is called between rounds; a
     :class:`~mimic.errors.RunStopped` it raises stops every unfinished run, which keeps its
-    output so far."""
+    output so far. ``check_outputs`` (a deck without memory, ``system.kernel.has_outputs``):
+    every variable checked at the output times too, by the deck's compiled ``outputs``
+    (``RunResult.first_nonfinite``)."""
     from mimic.integrate.kernel import jit
 
     if jit.DISABLED:  # the kernel as Python: numpy scalars warn where IEEE arithmetic gives inf/NaN
         with np.errstate(all="ignore"):
-            return _run(system, p, settings, progress)
+            return _run(system, p, settings, progress, check_outputs)
     if not jit.compiled_before():
-        return _first_run(system, p, settings, progress)
-    return _run(system, p, settings, progress)
+        return _first_run(system, p, settings, progress, check_outputs=check_outputs)
+    return _run(system, p, settings, progress, check_outputs)
 
 
 def _compile_lock(folder):
@@ -345,7 +347,7 @@ def compile_engine(on_lock=None) -> float:
     return time.perf_counter() - began
 
 
-def _first_run(system, p, settings, progress, on_lock=None) -> list[RunResult]:
+def _first_run(system, p, settings, progress, on_lock=None, check_outputs=False) -> list[RunResult]:
     """A run of a process that finds no compiled engine in the cache: one process at a time
     compiles it (:func:`_compile_lock`); one that waited for another's loads its cache."""
     from mimic.integrate.kernel import jit
@@ -360,11 +362,11 @@ def _first_run(system, p, settings, progress, on_lock=None) -> list[RunResult]:
                 on_lock()
             jit._COMPILED.clear()
             if jit.compiled_before():  # another process compiled it while this one waited
-                return _run(system, p, settings, progress)
+                return _run(system, p, settings, progress, check_outputs)
         LOG.info("compiling (once) the engine for this mimic version: about two minutes of CPU; it is cached in %s",
                  jit.cache_dir())
         began = time.perf_counter()
-        results = _run(system, p, settings, progress)
+        results = _run(system, p, settings, progress, check_outputs)
         from mimic.integrate.kernel import table
 
         table.warm()
@@ -388,7 +390,7 @@ def parameter_rows(p, R: int) -> np.ndarray:
     return P
 
 
-def _run(system, p, settings, progress) -> list[RunResult]:
+def _run(system, p, settings, progress, check_outputs=False) -> list[RunResult]:
     from mimic.integrate.kernel import batch as kb, jit
 
     R = settings.n_runs
@@ -440,12 +442,33 @@ def _run(system, p, settings, progress) -> list[RunResult]:
                 except RunStopped as exc:
                     stop = exc
                     break
+        wall = time.perf_counter() - wall0
+        first = _check_outputs(system, batch, pool, n_threads) if check_outputs else None
     finally:
         if pool is not None:
             pool.shutdown(wait=True)
-    wall = time.perf_counter() - wall0
     views = _Views.of(batch)
-    return [_result(system, batch, views, r, P, stop, wall / R) for r in range(R)]
+    return [_result(system, batch, views, r, P, stop, wall / R, first) for r in range(R)]
+
+
+def _check_outputs(system, batch, pool, n_threads) -> np.ndarray:
+    """Each run's first output index where a variable is not finite (its output count:
+    none), by the deck's compiled ``outputs`` at every output time, read from the batch in
+    place (:func:`~mimic.integrate.kernel.table.output_check_rows`); the runs shared by the
+    engine's threads (the check releases the GIL)."""
+    from mimic.integrate.kernel import table
+
+    fn = system.kernel.outputs()
+    n_variables = len(system.variable_names) - 1
+    R = batch.runs.fa.shape[0]
+    first = np.zeros(R, dtype=np.int64)
+    rows = [np.arange(k, R, n_threads, dtype=np.int64) for k in range(n_threads)]
+    if pool is None:
+        table.check_rows(fn, n_variables, batch.runs, rows[0], first)
+    else:
+        for done in [pool.submit(table.check_rows, fn, n_variables, batch.runs, share, first) for share in rows]:
+            done.result()
+    return first
 
 
 def _serve(kern, fns, jac, batch, shares, states):
@@ -569,13 +592,15 @@ class _Views(NamedTuple):
                    batch.fv(L.F_Y), batch.iv(L.I_M), batch.fv(L.F_LAM))
 
 
-def _result(system, batch, views, r, P, stop, wall) -> RunResult:
+def _result(system, batch, views, r, P, stop, wall, first=None) -> RunResult:
     """Run ``r`` of the batch as a :class:`RunResult`: its outputs are views of the batch's
-    arrays (no copies; a batch's arrays are its runs' own, made for each call)."""
+    arrays (no copies; a batch's arrays are its runs' own, made for each call); ``first``:
+    the runs' output check (:func:`_check_outputs`), None when not asked for."""
     B = batch.runs
     iv, fs = B.ia[r], B.fa[r]
     status, message, fault = "ok", "", None
     keep = int(iv[L.OUT_K])
+    checked = None if first is None else int(first[r])
     out_t = views.out_t[r, :keep]
     out_y = views.out_y[r, :, :keep]
     out_m = views.out_m[r, :, :keep]
@@ -597,6 +622,7 @@ def _result(system, batch, views, r, P, stop, wall) -> RunResult:
         message = f"FIN reached: {_describe(system.crossing_info[j], j)} at T={fs[L.T]:.9g}"
         if keep == 0 or out_t[keep - 1] < fs[L.T]:  # the run ended at its FIN crossing: that time is the last output
             out_t = np.append(out_t, fs[L.T])
+            checked = None if checked == keep else checked  # the point added here is not checked
             out_y = np.column_stack([out_y, y_now])
             out_m = np.column_stack([out_m, m_now])
             out_lam = np.column_stack([out_lam, lam_now])
@@ -625,4 +651,4 @@ def _result(system, batch, views, r, P, stop, wall) -> RunResult:
                                              L.METHOD_NAMES[int(iv[L.METHOD])])
         warnings = [warning] if warning else []
     return RunResult(t=out_t, y=out_y, m=out_m, lam=out_lam, stats=stats, events=events, status=status,
-                     message=message, fault=fault, context=context, warnings=warnings)
+                     message=message, fault=fault, context=context, warnings=warnings, first_nonfinite=checked)

@@ -50,6 +50,19 @@ def test_the_compiled_check_of_a_model_run_again_fails_the_same_runs_at_the_same
     assert all(r.ok for r in finite.simulate(S=slopes)) and all(r.ok for r in finite.simulate(S=slopes))
 
 
+def test_a_model_run_again_has_the_engine_check_every_variable_in_place(monkeypatch):
+    """From a model's second call the engine checks the batch's outputs where they lie
+    (kernel.table.output_check_rows): no run is checked again run by run."""
+    import mimic.model as model_module
+
+    model = mimic.loads(SQUARE_ROOT.format(out="X"), path="sqr.deck")
+    first = model.simulate(S=[1.0, 1.5, 2.0])
+    monkeypatch.setattr(model_module, "_compiled_check", lambda system, runs: pytest.fail("checked run by run"))
+    again = model.simulate(S=[1.0, 1.5, 2.0])
+    for a, b in zip(first, again):
+        assert not b.ok and b.message == a.message and np.array_equal(b.t, a.t)
+
+
 BLOW_UP = """/ Y blows up at T = 1.5, where Z's argument turns negative
          Y        INT(Y*Y, 0.6666666666666666)
          Z        SQR(1.5-T)
