@@ -212,10 +212,9 @@ def jacobian_function(plan: Plan, w: KernelWriter) -> str:
     return "\n".join(lines)
 
 
-_PRELUDE = '''import math
+_PRELUDE = '''import numpy as np
 
-import numpy as np
-
+from mimic.compile.kernelrt import ieee_math as math
 from mimic.compile.kernelrt import delayed as _delayed, held as _held, noise as _noise, sgn as _sgn
 from mimic.compile.kernelrt import solve as _solve, table_slope as _table_slope, table_value as _table_value
 from mimic.integrate.kernel.jit import kernel as _kernel

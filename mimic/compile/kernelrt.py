@@ -13,8 +13,39 @@ import math
 
 import numpy as np
 
-from mimic.integrate.kernel.jit import kernel
+from mimic.integrate.kernel.jit import DISABLED, kernel
 from mimic.integrate.kernel.memory import delayed, held, last_value  # noqa: F401 - the generated code's readers
+
+
+class _IEEEMath:
+    """``math`` for the generated code run as Python (NUMBA_DISABLE_JIT): each function
+    math's own value where it has one, numpy's NaN or infinity where math raises
+    (``sqrt(-1.0)``, ``log(0.0)``, ``exp(1000.0)``), as the compiled code gives."""
+
+    _NUMPY = {"sqrt": np.sqrt, "log": np.log, "exp": np.exp, "sin": np.sin, "cos": np.cos, "atan": np.arctan,
+              "pow": np.power, "fmod": np.fmod}
+
+    def __getattr__(self, name):
+        plain = getattr(math, name)
+        ieee = self._NUMPY.get(name)
+        if ieee is None:
+            return plain
+
+        def call(*args):
+            try:
+                return plain(*args)
+            except (ValueError, OverflowError, ZeroDivisionError):
+                with np.errstate(all="ignore"):
+                    return float(ieee(*(float(a) for a in args)))
+
+        call.__name__ = name
+        setattr(self, name, call)
+        return call
+
+
+#: The ``math`` of the generated code: the module itself when compiled, :class:`_IEEEMath`
+#: under NUMBA_DISABLE_JIT.
+ieee_math = _IEEEMath() if DISABLED else math
 
 
 @kernel

@@ -112,3 +112,29 @@ def test_the_kernel_run_as_plain_python_takes_the_compiled_kernels_steps():
         compiled = summary(mimic.load(ROOT / deck).simulate(engine="compiled"))
         assert [(r["steps"], r["nfev"]) for r in plain[deck]] == [(r["steps"], r["nfev"]) for r in compiled]
         assert_alike(compiled, plain[deck])
+
+
+DOMAIN_ERRORS = """/ LOG of a negative number after T = 0.5, SQR after T = 1: NaN, as IEEE arithmetic gives
+         X        INT(SQR(1.0-T), 0.0)
+         Z        LOG(0.5-T)
+                  FIN(T, 2.0)
+                  OUT(X, Z)
+                  END
+"""
+
+
+def test_the_kernel_run_as_plain_python_fails_at_a_domain_error_as_the_compiled_kernel_does():
+    """Python's math raises where the compiled code gives NaN (math.sqrt(-1.0)): under
+    NUMBA_DISABLE_JIT the deck's functions give NaN too, and the run fails with the compiled
+    engine's message, in the output check of a second call as in the first."""
+    code = ("import json, sys, mimic\n"
+            "model = mimic.loads(sys.argv[1], path='domain.deck')\n"
+            "print(json.dumps([model.simulate()[0].message, model.simulate()[0].message]))\n")
+    env = {**os.environ, "NUMBA_DISABLE_JIT": "1", "PYTHONPATH": str(ROOT)}
+    done = subprocess.run([sys.executable, "-c", code, DOMAIN_ERRORS], capture_output=True, text=True, env=env,
+                          cwd=ROOT, timeout=300)
+    assert done.returncode == 0, done.stderr[-2000:]
+    plain = json.loads(done.stdout.splitlines()[-1])
+    model = mimic.loads(DOMAIN_ERRORS, path="domain.deck")
+    assert plain == [model.simulate()[0].message, model.simulate()[0].message]
+    assert "Z = LOG(0.5-T) produced -inf at T=0.5" in plain[0]
