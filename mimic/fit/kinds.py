@@ -140,6 +140,13 @@ class Kind:
     #: Proposed by the term search from the record (:mod:`mimic.fit.terms`), not placed by
     #: the deck's structure: one kind, the missing term.
     proposed: bool = False
+    #: A dry friction on a body: what a velocity term the term search puts on the body's
+    #: acceleration (``V``, ``V*ABS(V)``, ``V*V*V``) may stand for (:func:`mimic.fit.pairs.named_swaps`).
+    takes_velocity_terms: bool = False
+    #: The missing term (its text for the body's velocity ``{v}``) this kind is, as a force
+    #: per unit mass on a body's acceleration: an accepted term of that text is reported as
+    #: this kind (``mimic.fit.loop``'s named terms). None: no term is this kind.
+    velocity_term: str | None = None
     #: One line for ``mimic fit --help`` (default: the reported parameters).
     summary: str = ""
 
@@ -735,6 +742,8 @@ class CoulombFriction(BodyForce):
     name = "coulomb_friction"
     code = "FRC"
     public_names = ("force",)
+    takes_velocity_terms = True
+    velocity_term = "FSW({v},-1.,0.,1.)"
 
     def places(self, struct):
         by_velocity: dict[str, list] = {}
@@ -796,6 +805,7 @@ class ViscousDamping(BodyForce):
     code = "DMP"
     public_names = ("damping",)
     smooth = True
+    velocity_term = "{v}"
     op = "-"
 
     def places(self, struct):

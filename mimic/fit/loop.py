@@ -43,7 +43,7 @@ from mimic.fit.constancy import constancy
 from mimic.fit.data import Record, check_span
 from mimic.fit.effects import Effect, discover, written_deck
 from mimic.fit.exprs import render
-from mimic.fit.kinds import Scene, proposed_kind
+from mimic.fit.kinds import REGISTRY, Scene, proposed_kind
 from mimic.fit.solve import Problem, Solution, least_squares
 from mimic.fit.structure import Structure
 
@@ -746,15 +746,11 @@ def _tied_rival(rnd: Round, best: Candidate) -> str:
                else "physics owes a chain of no more parameters the terms' margin"))
 
 
-#: A missing term that is a named kind's function of a body's velocity on its acceleration
-#: (kind, the term's text for velocity V): the coefficient k of the term is -size/mass.
-NAMED_TERMS = (("coulomb_friction", "FSW({v},-1.,0.,1.)"), ("viscous_damping", "{v}"))
-
-
 def _named_terms(state: FitState, added: list[Effect]) -> list[Effect]:
     """``added`` with each accepted missing term that is a named kind's function replaced by
     that kind (a term ``k*FSW(V,-1.,0.,1.)`` on a body's acceleration is a Coulomb friction of
-    force ``-k*M``, a term ``k*V`` a viscous damping ``-k*M``), refitted with the others.
+    force ``-k*M``, a term ``k*V`` a viscous damping ``-k*M``: each kind's
+    :attr:`~mimic.fit.kinds.Kind.velocity_term`), refitted with the others.
 
     A term group can explain two effects in one round (a cubic stiffness and a dry friction)
     where a named kind explains only its part, and wins the round; the report must still name
@@ -765,9 +761,9 @@ def _named_terms(state: FitState, added: list[Effect]) -> list[Effect]:
     for e in list(added):
         if e.spec is not proposed_kind():
             continue
-        for kind, text in NAMED_TERMS:
-            named = next((n for n in state.effects if n.kind == kind and n.target == e.target and not n.info.get("declared")
-                          and e.info.get("text") == text.format(v=n.info.get("velocity"))), None)
+        for kind in [k for k in REGISTRY.values() if k.velocity_term]:  # the coefficient k of the term is -size/mass
+            named = next((n for n in state.effects if n.spec is kind and n.target == e.target and not n.info.get("declared")
+                          and e.info.get("text") == kind.velocity_term.format(v=n.info.get("velocity"))), None)
             if named is None:
                 continue
             old = state.struct.expressions[named.target]

@@ -128,7 +128,7 @@ def named_swaps(state, rnd) -> list:
     tried = set()
     for best, m in [(g, m) for g in groups[:SWAP_GROUPS] for m in g.members if m.spec is kind]:
         for friction in state.effects:
-            if friction.kind != "coulomb_friction" or friction in state.accepted or friction.target != m.target or friction.info.get("declared"):
+            if not friction.spec.takes_velocity_terms or friction in state.accepted or friction.target != m.target or friction.info.get("declared"):
                 continue
             v = friction.info.get("velocity")
             if m.info.get("text") not in (v, f"{v}*ABS({v})", f"{v}*{v}*{v}"):
