@@ -6,9 +6,10 @@ dense output's states there (:meth:`mimic.Model.simulate`). :func:`output_check`
 that with the deck's generated ``outputs`` function (signature
 :data:`~mimic.integrate.kernel.signatures.OUTPUTS`, one point a call) instead of numpy
 over arrays: on the polynomial deck (47 variables, 401 output times) ~0.04 ms against
-~0.25 ms, a sixth of a warm run; :func:`output_check_rows` reads a batch's outputs in place
-(the engine checks a sweep's runs on its threads, no Python a run). It only tests: the values a user reads are numpy's
-(:meth:`mimic.Run.values`), the same whichever check ran.
+~0.25 ms, a sixth of a warm run. :func:`output_check_rows` reads a batch's outputs where
+they lie: the engine checks a sweep's runs on its threads with no Python a run. It only
+tests: the values a user reads are numpy's (:meth:`mimic.Run.values`), the same whichever
+check ran.
 """
 
 from __future__ import annotations
