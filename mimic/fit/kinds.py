@@ -859,17 +859,63 @@ class Backlash(Single):
         return (drop, {c: size}) if drop is not None and drop > gain else (gain, start)
 
     def refine(self, problem, r0, effect, values, scales, start, scene, say):
-        """Scan the clearance on a ratio-2**(1/4) grid around the start (true cost, one batch):
-        a dead zone's cost is not convex in its clearance (a shaker's refit from a finite
-        trial stopped at 0.037 for 0.027, leaving 150 times the noise)."""
+        """Scan the clearance on a ratio-2**(1/4) grid around the start (true cost, one batch),
+        then on grids four times finer around its lowest points (:data:`SCAN_LEVELS` more batches): a dead
+        zone's cost is not convex in its clearance (a shaker's refit from a finite trial stopped
+        at 0.037 for 0.027, leaving 150 times the noise), and near a clearance as large as the
+        stretch its minimum is narrower than the coarse grid's step.
+
+        A clearance the stretch never reaches cuts the coupling: every larger one gives the same
+        run, a plateau of equal cost with no gradient. Of equal costs the smallest clearance is
+        kept, the plateau's edge, beside which the dead zone's true minimum lies (a shaker driven
+        near resonance with a clearance of 95 % of the drive's amplitude: the plateau's cost was
+        below the coarse grid's points either side of the minimum, and the refit stopped there).
+        The finite-difference step becomes a thousandth of the clearance found: the probe's 1 %
+        of the stretch of a run far from the record stepped across the whole basin."""
         (c,) = effect.param_names
         if not start or not start.get(c, 0.0) > 0:
             return None, start, scales
         say(f"scanning the clearance of {effect.label()}")
         base = {**values, **effect.absent()}
-        sizes = [start[c] * 2 ** (j / 4) for j in range(-8, 5)]
-        drop, size = _best_drop(problem, r0, problem.simulate([{**base, c: h} for h in sizes]), sizes)
-        return drop, (start if drop is None else {c: size}), scales
+        total = float(r0 @ r0) or 1e-300
+        costs: dict[float, float] = {}
+
+        def run(sizes):
+            sizes = [h for h in sizes if h not in costs]
+            for h, o in zip(sizes, problem.simulate([{**base, c: h} for h in sizes])):
+                if o is not None:
+                    rest = problem.weighted(o)
+                    costs[h] = float(rest @ rest)
+
+        ratio = 2 ** 0.25
+        run([start[c] * ratio**j for j in range(-8, 5)])
+        for _ in range(self.SCAN_LEVELS):
+            run([h * ratio ** (j / 4) for h in _lowest(costs, self.SCAN_KEEP) for j in range(-4, 5)])
+            ratio **= 0.25
+        if not costs:
+            return None, start, scales
+        (size,) = _lowest(costs, 1)
+        return 1.0 - costs[size] / total, {c: size}, {**scales, c: min(scales[c], 1e-3 * size)}
+
+    #: Finer grids of the clearance's scan, each four times finer than the last (2**(1/16),
+    #: 2**(1/64), 2**(1/256): the last a quarter of a percent), around each of the last
+    #: grid's :data:`SCAN_KEEP` lowest points: a minimum narrower than the grid's step hides
+    #: behind a neighbour of higher cost than the plateau (a shaker's 0.0199, 97 % of the
+    #: drive's amplitude, between points of 1.8e6 and 4.7e4 against a plateau of 3.3e4).
+    SCAN_LEVELS = 3
+    SCAN_KEEP = 3
+
+
+def _lowest(costs: dict[float, float], k: int) -> list[float]:
+    """The ``k`` sizes of least cost in ``costs`` (size -> cost), a plateau of equal costs
+    counted once, by its smallest size (its edge)."""
+    out: list[float] = []
+    for h in sorted(costs, key=lambda h: (costs[h], h)):
+        if len(out) == k:
+            break
+        if not any(abs(costs[h] - costs[g]) <= 1e-9 * costs[g] for g in out):
+            out.append(h)
+    return out
 
 
 def _best_drop(problem, r0, outs, sizes):

@@ -174,3 +174,32 @@ def test_a_written_deck_carries_the_con_values_given_for_the_run():
     # the fit's written deck too: the run it was fitted on, read alone
     result = fit(model, Record("m.csv", t, data), {"K2": 260.0}, Options(max_effects=0))
     assert mimic.loads(result.deck_text).constants["K2"] == 260.0
+
+
+SHAKER = """/BASE-EXCITED MASS, DRIVEN NEAR ITS RESONANCE
+                  CON(M,K,C,AB,WB)
+         XB       AB*SIN(WB*T)
+         VB       AB*WB*COS(WB*T)
+         FK       K*(XB-X)+C*(VB-V)
+         A        FK/M
+         V        INT(A,0.)
+         X        INT(V,0.)
+                  FIN(T,4.424)
+                  END
+1.4832,927.40,1.4953,0.031627,25.915
+"""
+
+
+@pytest.mark.parametrize("share", [0.948, 0.97])
+def test_backlash_almost_as_wide_as_the_drive_is_found_past_the_cut_couplings_plateau(share):
+    """A clearance of 95-97 % of the drive's amplitude, near resonance: every clearance the
+    stretch never reaches gives one run (the coupling cut), a plateau of cost below the
+    coarse scan's points either side of the dead zone's narrow minimum; the scan's finer
+    grids find it and the refit lands within 1 %."""
+    model = mimic.loads(SHAKER, path="shaker.deck")
+    clearance = share * 0.031627
+    record = measured(model, [f"backlash:target=FK,clearance={clearance}"], ["X"], 40, 2e-5, seed=3)
+    report = to_json(fit(model, record, options=Options(max_effects=1)))
+    check_found(report, ("backlash", "FK"), {"clearance": clearance})
+    assert report["effects"][0]["params"]["clearance"] == pytest.approx(clearance, rel=0.01)
+    assert not report["unexplained"]
