@@ -20,6 +20,11 @@ from mimic.errors import MimicError
 FAILED_RESIDUAL = 1e6
 #: Output times a sample interval when a trigger delay reads the model between samples.
 DELAY_REFINE = 4
+#: A delayed run reports the model this many mean sample intervals beyond the record's last
+#: sample (and before its first), up to the run's end: the delay's spline reads the model
+#: there instead of extrapolating (a pendulum's last sample, read 2 intervals past the
+#: record's end, was 10 noise sigmas off and left the fit 1.7 sigmas RMS).
+DELAY_MARGIN = 8
 #: A fit run may take this many times the steps of the problem's first run (the plain deck),
 #: and at least STEP_FLOOR: a trial value that makes the deck blow up or chatter then fails
 #: in bounded time instead of grinding to the engine's own limit.
@@ -58,6 +63,7 @@ class Problem:
     parent: "Problem | None" = field(default=None, repr=False)  # a prefix's whole problem (counts its runs)
     fine_delay: bool | None = None  # the delay's runs report a finer grid (:meth:`delay_grid`)
     _mask_cache: dict = field(default_factory=dict, repr=False)
+    _end: list = field(default_factory=list, repr=False)  # the runs' FIN time, once read (:meth:`_run_end`)
 
     @property
     def channels(self) -> list[str]:
@@ -96,41 +102,44 @@ class Problem:
             delayed[j] = delayed[j] or any(e.spec.shifts_time and float(ps.get(n, e.spec.neutral)) != e.spec.neutral for n, e in chain.items())
         settings = dict(rtol=rtol if loose else self.rtol, atol=self.atol * (rtol / self.rtol if loose else 1.0), method=self.method_at(loose),
                         engine=self.engine_for(alike))
-        fine = self.delay_grid() if any(delayed) else False
-        groups = [[j for j in range(len(distinct)) if delayed[j] == flag] for flag in (False, True)] if fine else [list(range(len(distinct)))]
-        grids = [(self.t, None), self._fine_times()] if fine else [(self.t, None)]
+        # a delayed row runs on its own grid: the record's times, finer where the record needs
+        # it, and the margins the delay reads beyond its ends
+        grids = [(self.t, None), self._delay_times(bool(self.delay_grid()))]
+        groups = [[j for j in range(len(distinct)) if delayed[j] == flag] for flag in (False, True)]
         runs: list = [None] * len(distinct)
-        for rows, (times, _) in zip(groups, grids):
-            if rows and not self._run_rows(times, rows, kwargs, settings, runs):
+        for rows, grid in zip(groups, grids):
+            if rows and not self._run_rows(grid, rows, kwargs, settings, runs):
                 return [None] * len(param_sets)
         if self.delay_grid() is None and any(e.spec.shifts_time for e in chain.values()):
             # the first call (the plain deck's run) decides whether the record's own grid is
             # fine enough for a delay's spline; a first call that reads a delay already runs
             # those rows again on the finer grid
-            self._decide_delay_grid([run for run, _ in runs])
+            self._decide_delay_grid(runs)
             again = [j for j in range(len(distinct)) if delayed[j]] if self.fine_delay else []
-            if again and not self._run_rows(self._fine_times()[0], again, kwargs, settings, runs):
+            if again and not self._run_rows(self._delay_times(True), again, kwargs, settings, runs):
                 return [None] * len(param_sets)
         out: list[dict[str, np.ndarray] | None] = []
-        for (run, times), ps in zip((runs[j] for j in which), param_sets):
+        for (run, (times, at)), ps in zip((runs[j] for j in which), param_sets):
             if not run.ok or run.t.shape != times.shape:
                 out.append(None)
                 continue
             values = {c: np.array(run[c], dtype=float) for c in list(self.channels) + list(extra)}
             for n, e in sorted(chain.items(), key=lambda ne: ne[1].spec.stage):  # the sensor reads the model through the chain
                 e.spec.measure(e, float(ps.get(n, e.spec.neutral)), times, values)
-            if times.size != self.t.size:
-                values = {c: v[::DELAY_REFINE] for c, v in values.items()}
+            if at is not None:
+                values = {c: v[at] for c, v in values.items()}
             if not all(np.all(np.isfinite(v)) for v in values.values()):
                 out.append(None)
                 continue
             out.append(values)
         return out
 
-    def _run_rows(self, times: np.ndarray, rows: list[int], kwargs: dict, settings: dict, runs: list) -> bool:
+    def _run_rows(self, grid: tuple, rows: list[int], kwargs: dict, settings: dict, runs: list) -> bool:
         """One ``Model.simulate`` call of the distinct value sets ``rows`` (their values in
-        ``kwargs``, one list entry per distinct set) at ``times``: ``runs[j] = (run, times)``
+        ``kwargs``, one list entry per distinct set) at the ``grid``'s times (``(times,
+        indices of the record's samples among them or None)``): ``runs[j] = (run, grid)``
         for each row ``j``. False if the call fails."""
+        times = grid[0]
         picked = {k: [v[j] for j in rows] if isinstance(v, list) else v for k, v in kwargs.items()}
         try:
             with np.errstate(all="ignore"):  # a trial value may blow the deck up: that run fails, no warning
@@ -144,11 +153,11 @@ class Problem:
         if len(got) == 1 and len(rows) > 1:
             got = list(got) * len(rows)  # a deck whose parameters are all fixed runs once
         for j, run in zip(rows, got):
-            runs[j] = (run, times)
+            runs[j] = (run, grid)
         return True
 
     def delay_grid(self) -> bool | None:
-        """Whether the runs a trigger delay reads report the finer grid (:meth:`_fine_times`):
+        """Whether the runs a trigger delay reads report the finer grid (:meth:`_delay_times`):
         None until the first call with a delay in the chain decides from its runs
         (:meth:`_decide_delay_grid`; a prefix asks its whole problem)."""
         return self.parent.delay_grid() if self.parent is not None and self.fine_delay is None else self.fine_delay
@@ -161,16 +170,18 @@ class Problem:
         record's samples suffice (a dense record: no finer grid, whose output times cost
         up to twice a run's time); else the runs report :data:`DELAY_REFINE` times as many
         (a sparse record: a pendulum at 8 samples a period left 52 noise sigmas after a
-        delay fitted to 0.2 % on its own samples)."""
+        delay fitted to 0.2 % on its own samples). ``runs``: the first call's ``(run, grid)``,
+        a delayed row's read at the record's samples among its grid's times."""
         from scipy.interpolate import CubicSpline
 
         fine = True if self.t.size < 8 else None
-        for run in runs:
-            if fine is not None or run is None or not run.ok or run.t.shape != self.t.shape:
+        for run, (times, at) in (r for r in runs if r is not None):
+            if fine is not None or not run.ok or run.t.shape != times.shape:
                 continue
             fine = False
             for c in self.channels:
                 v = np.asarray(run[c], dtype=float)
+                v = v if at is None else v[at]  # a delayed row's run: the record's samples among its times
                 if not np.all(np.isfinite(v)):
                     continue
                 half = CubicSpline(self.t[::2], v[::2])(self.t[1::2])
@@ -184,12 +195,41 @@ class Problem:
             target = target.parent
         return fine
 
-    def _fine_times(self) -> tuple[np.ndarray, np.ndarray]:
-        """The record's times with :data:`DELAY_REFINE` - 1 more between each two samples
-        (and the indices of the record's among them)."""
-        k = DELAY_REFINE
-        fine = (self.t[:-1, None] + np.diff(self.t)[:, None] * (np.arange(k) / k)[None, :]).ravel()
-        return np.append(fine, self.t[-1]), np.arange(0, k * (self.t.size - 1) + 1, k)
+    def _delay_times(self, fine: bool) -> tuple[np.ndarray, np.ndarray]:
+        """The times a delayed run reports, and the indices of the record's among them: the
+        record's times (``fine``: with :data:`DELAY_REFINE` - 1 more between each two
+        samples), and :data:`DELAY_MARGIN` mean intervals beyond the first and the last
+        sample, within the run (from T = 0 to its end), at the grid's mean spacing. A record
+        read late ends where the run goes on: its last samples read the model past the
+        record's end, which a spline through the record's times only extrapolates."""
+        k = DELAY_REFINE if fine else 1
+        t = self.t
+        at = np.arange(0, k * (t.size - 1) + 1, k)
+        grid = np.append((t[:-1, None] + np.diff(t)[:, None] * (np.arange(k) / k)[None, :]).ravel(), t[-1])
+        step = float(t[-1] - t[0]) / max(k * (t.size - 1), 1)
+        end = self._run_end()
+        if not step > 0 or end is None:
+            return grid, at
+        reach = DELAY_MARGIN * k * step
+        before, after = min(reach, max(float(t[0]), 0.0)), min(reach, max(end - float(t[-1]), 0.0))
+        n_before, n_after = int(math.ceil(before / step)), int(math.ceil(after / step))
+        head = t[0] - before * np.arange(n_before, 0, -1) / max(n_before, 1)
+        tail = t[-1] + after * np.arange(1, n_after + 1) / max(n_after, 1)
+        return np.concatenate([head, grid, tail]), n_before + at
+
+    def _run_end(self) -> float | None:
+        """The time the runs end: :attr:`until`, or the deck's FIN time at the fixed values
+        (None where the model says none)."""
+        if self.until is not None:
+            return float(self.until)
+        if not self._end:
+            try:
+                values = self.model.run_parameters(**self.fixed)[0]
+                end = self.model.system.specials([values[n] for n in self.model.system.param_names]).get("TFIN")
+            except (AttributeError, KeyError, TypeError, IndexError, MimicError):
+                end = None
+            self._end.append(None if end is None else float(end))
+        return self._end[0]
 
     def engine_for(self, alike: bool) -> str:
         """The engine of a call: the compiled engine (``"auto"``), whatever the runs. Every run

@@ -33,6 +33,24 @@ def test_trigger_delay_and_probe_offset_are_the_chain_not_physics(models):
     assert not report["unexplained"]
 
 
+def test_a_record_read_late_fits_to_the_noise_up_to_its_last_sample(models):
+    """A sparse record (13 samples a period) triggered 2.3 sample intervals late, ending where
+    the deck's run does: its last samples are the system past the record's last time, read
+    from the run there (a spline through the record's times had extrapolated them: 75 noise
+    sigmas at the last sample, 13 RMS, after a delay fitted 0.3 % off)."""
+    model = models("pendulum.deck")
+    delay = 0.4
+    t = np.linspace(0.0, 8.0 - delay, 45)
+    run = model.simulate(times=t + delay, rtol=1e-10, atol=1e-12)[0]
+    data = {"TH": run["TH"] + np.random.default_rng(4).normal(0.0, 1e-3, t.size)}
+    result = fit(model, Record("p.csv", t, data), options=Options(max_effects=1))
+    report = to_json(result)
+    assert [(e["kind"], e["target"]) for e in report["effects"]] == [("time_offset", "T")], report["evidence"]
+    assert report["effects"][0]["params"]["delay"] == pytest.approx(delay, rel=0.01)
+    assert np.max(np.abs(result.after["TH"][-3:])) < 4e-3  # the last samples as well as the rest
+    assert report["after"]["rms"]["TH"] < 1.3e-3
+
+
 def test_chain_maps_the_model_channels_as_a_sensor_reads_them():
     t = np.linspace(0.0, 1.0, 201)
     out = {"X": np.sin(2 * np.pi * t)}

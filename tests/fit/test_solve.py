@@ -47,8 +47,19 @@ def test_a_trigger_delay_reads_a_finer_grid_only_where_the_records_own_samples_a
         plain = problem.simulate([delay.absent()])[0]  # the first run decides
         assert problem.fine_delay is fine
         late = problem.simulate([{"TMO1D": 0.05}, delay.absent()])
-        inside = t + 0.05 <= t[-1]  # the samples the delay reads within the run
-        assert np.max(np.abs(late[0]["TH"] - truth)[inside]) < 1e-5  # a tenth of the noise
+        # every sample, the last ones read past the record's end too (the run goes on to FIN)
+        assert np.max(np.abs(late[0]["TH"] - truth)) < 1e-5  # a tenth of the noise
         assert np.array_equal(late[1]["TH"], plain["TH"])
         first = Problem(deck, t, {"TH": truth}, {"TH": 1e-4}, np.ones(n, bool), {}, 1e-10, 1e-12, chain=[delay])
         assert np.array_equal(first.simulate([{"TMO1D": 0.05}])[0]["TH"], late[0]["TH"])  # a first call that reads the delay
+
+
+def test_a_delayed_run_reads_the_model_past_the_records_ends_within_the_run_only():
+    p = Problem(None, np.linspace(1.0, 3.0, 5), {}, {}, np.ones(5, bool), {}, until=3.2)
+    times, at = p._delay_times(False)
+    assert np.array_equal(times[at], p.t)  # the record's samples among the grid's times
+    assert times[0] == 0.0 and times[-1] == 3.2  # from T = 0 (1 s before), to the run's end
+    assert np.all(np.diff(times) > 0) and np.max(np.diff(times)) <= 0.5 + 1e-12
+    fine, at = p._delay_times(True)
+    assert np.array_equal(fine[at], p.t) and fine[0] == 0.0 and fine[-1] == 3.2
+    assert np.max(np.diff(fine)) <= 0.125 + 1e-12
