@@ -890,6 +890,9 @@ class Backlash(Single):
         ratio = 2 ** 0.25
         run([start[c] * ratio**j for j in range(-8, 5)])
         for _ in range(self.SCAN_LEVELS):
+            least = min(costs.values(), default=math.inf)
+            if least <= 2.0 * r0.size:  # down to twice the noise: the refit's own basin
+                break
             run([h * ratio ** (j / 4) for h in _lowest(costs, self.SCAN_KEEP) for j in range(-4, 5)])
             ratio **= 0.25
         if not costs:
@@ -899,9 +902,11 @@ class Backlash(Single):
 
     #: Finer grids of the clearance's scan, each four times finer than the last (2**(1/16),
     #: 2**(1/64), 2**(1/256): the last a quarter of a percent), around each of the last
-    #: grid's :data:`SCAN_KEEP` lowest points: a minimum narrower than the grid's step hides
-    #: behind a neighbour of higher cost than the plateau (a shaker's 0.0199, 97 % of the
-    #: drive's amplitude, between points of 1.8e6 and 4.7e4 against a plateau of 3.3e4).
+    #: grid's :data:`SCAN_KEEP` lowest points, while the least cost is above twice the noise's
+    #: (a finer grid may find nothing lower and the next the minimum): a minimum narrower
+    #: than the grid's step hides behind a neighbour of higher cost than the plateau (a
+    #: shaker's 0.0199, 97 % of the drive's amplitude, between points of 1.8e6 and 4.7e4
+    #: against a plateau of 3.3e4).
     SCAN_LEVELS = 3
     SCAN_KEEP = 3
 
