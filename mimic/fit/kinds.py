@@ -461,7 +461,7 @@ class Sinusoid(Kind):
         the shaft's angle: at the true K the small-amplitude response explains 0.17 of the
         residual, a K nearly four times too high 0.58), while the true K refitted from its
         own local maximum of the scan leaves only the noise."""
-        from mimic.fit.loop import HORIZONS, staged_fit
+        from mimic.fit.solve import HORIZONS, staged_fit
 
         kname = effect.param_names[2]
         cell = math.pi / (3.0 * length)

@@ -44,7 +44,7 @@ from mimic.fit.data import Record, check_span
 from mimic.fit.effects import Effect, discover, written_deck
 from mimic.fit.exprs import render
 from mimic.fit.kinds import REGISTRY, Scene, proposed_kind
-from mimic.fit.solve import Problem, Solution, least_squares
+from mimic.fit.solve import HORIZONS, Problem, Solution, least_squares, staged_fit
 from mimic.fit.structure import Structure
 
 STRENGTH_MIN = 4.0  # standard deviations from "absent"
@@ -1141,7 +1141,6 @@ def _group_step(e: Effect, start: dict, relative: bool, scales: dict) -> float:
 #: Records with at least this many fit samples are refitted on a horizon lengthened in
 #: stages (the first quarter, the first half, the whole record) ...
 STAGED_SAMPLES = 60
-HORIZONS = (0.25, 0.5, 1.0)
 #: ... where the deck's run is off by more than this share of the record's standard
 #: deviation on some channel (:func:`_far`).
 FAR_SHARE = 0.2
@@ -1166,51 +1165,6 @@ def _far(state, rnd) -> bool:
         if present.sum() > 1 and signals.rms(r[present]) > FAR_SHARE * float(np.std(data[present])):
             return True
     return False
-
-
-def staged_fit(problem: Problem, names, start, bounds, steps, base, max_iterations, horizons=(1.0,), say=None) -> Solution:
-    """Least squares of ``names`` on ``problem``, the horizon lengthened in stages: fitted
-    first on the record's first ``horizons[0]`` share of fit samples, then on longer shares
-    from the values found, the last on the whole record (its figures are those reported).
-
-    A deck far from a long record (a missing stiffness that drifts the phase) has a narrow
-    basin in the whole record's cost; a short horizon sees the same parameters in a wide
-    one (the horizon lengthened in stages of multiple shooting's simplest form)."""
-    values = dict(start)
-    for share in horizons[:-1]:
-        part = problem.prefix(share)
-        if part is None:
-            continue
-        if say:
-            say(f"the first {share:.0%} of the record")
-        sol = _runnable_fit(part, names, values, bounds, steps, base, max_iterations)
-        if sol.outputs is not None:
-            values = dict(sol.values)
-    return _runnable_fit(problem, names, values, bounds, steps, base, max_iterations)
-
-
-#: Shares of the way from the values without the change (``base``) to a start whose run
-#: fails, tried in one batched call when it does (:func:`_runnable_fit`).
-PULLBACK = tuple(2.0 ** -k for k in range(1, 11))
-
-
-def _runnable_fit(problem: Problem, names, start, bounds, steps, base, max_iterations) -> Solution:
-    """Least squares of ``names`` from ``start``; where the start's run fails (five terms
-    estimated one by one from the record blow the deck up together, a stiffness of the
-    wrong sign grows without bound), every trial fails alike, the gradient is zero and the
-    optimiser stops where it began: the candidate could not be judged. The start is then
-    pulled back toward ``base`` (the values without the change) along the segment between
-    them, the best-cost point of :data:`PULLBACK` that runs is refitted from."""
-    sol = least_squares(problem, names, start, bounds, steps, base=base, max_iterations=max_iterations)
-    if sol.outputs is not None:
-        return sol
-    origin = {n: float(base.get(n, 0.0)) for n in names}
-    trials = [{**base, **{n: origin[n] + s * (start[n] - origin[n]) for n in names}} for s in PULLBACK]
-    costs = [problem.rss(o) if o is not None else math.inf for o in problem.simulate(trials)]
-    j = int(np.argmin(costs))
-    if not math.isfinite(costs[j]):
-        return sol
-    return least_squares(problem, names, {n: trials[j][n] for n in names}, bounds, steps, base=base, max_iterations=max_iterations)
 
 
 # --------------------------------------------------------------------------- evidence

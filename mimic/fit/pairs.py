@@ -43,7 +43,8 @@ def chain_pairs(state, rnd) -> list:
     """The round's strongest physical candidates, each refitted with a measurement-chain
     effect whose shape the residual it leaves has; the significant pairs (candidates of
     two members) join the round."""
-    from mimic.fit.loop import Candidate, choose, judge, staged_fit
+    from mimic.fit.loop import Candidate, choose, judge
+    from mimic.fit.solve import staged_fit
 
     problem = state.problem
     physical = [c for c in rnd.significant() if not c.group and not c.effect.spec.measurement and c.problem is None]
