@@ -92,9 +92,11 @@ class Instance:
 
 
 #: Systems whose fits take seconds, and the most samples of a record, for the suite's sample
-#: of the families (tests/fit/test_families.py).
+#: of the families (tests/fit/test_families.py): every class has one (the squeeze film the
+#: follower on a lifting table, the drive motor the drive turning a cyclic load); a record
+#: that must resolve a faster motion (the follower's pad) has more samples.
 CHEAP = ("oscillator", "pendulum", "lotka", "lotka_prey", "sir_waning", "sir_births", "kinetics_second_order",
-         "kinetics_bimolecular", "rlc", "shaker")
+         "kinetics_bimolecular", "rlc", "shaker", "follower", "motordrive")
 CHEAP_SAMPLES = 240
 
 
@@ -130,9 +132,9 @@ def instance(cls: str, index: int, seed: int, cheap: bool = False) -> Instance:
     the class's systems of :data:`CHEAP` only, at most :data:`CHEAP_SAMPLES` samples."""
     makers = CLASSES[cls]
     if cheap:
-        # a class without a quick system (the cam decks' squeeze film, drive motor) keeps its
-        # systems and their record lengths: capped at CHEAP_SAMPLES, no draw of theirs is
-        # identifiable (all 40 rejected, a minute of by-hand truths an instance)
+        # a class without a quick system keeps its systems and their record lengths (the cam
+        # decks' squeeze film capped at CHEAP_SAMPLES had no identifiable draw: all 40
+        # rejected, a minute of by-hand truths an instance; the surface error keeps the cam decks)
         quick = [m for m in makers if m.system in CHEAP]
         makers, cheap = quick or makers, bool(quick)
     rng = np.random.default_rng([seed, zlib.crc32(cls.encode()), index])

@@ -149,6 +149,17 @@ def motor(rng, s, p, plain):
                 [Expect("drive_motor", "XM", {"compliance": q, "slip_time": tau}, source="motor")])
 
 
+def load_motor(rng, s, p, plain):
+    """A motor of 1-8 times the machine's inertia, its slip time constant 0.3-3 over the load's
+    cycling rate (both then shape the speed's response: a slip time far below it leaves only
+    the slip stiffness, far above only the inertia), at the operating point of the mean load
+    (the deck's speed W is the loaded motor's)."""
+    q = 1.0 / (logu(rng, 1.0, 8.0) * p["JL"])
+    tau = logu(rng, 0.3, 3.0) / (p["NL"] * p["W"])
+    return Draw({"motor": {"compliance": q, "slip_time": tau, "torque": p["TL"]}},
+                [Expect("drive_motor", "XM", {"compliance": q, "slip_time": tau}, source="motor")])
+
+
 def chain_delay(rng, s, p, plain):
     return {"delay": None}  # sized by the record's sampling (see families.instance)
 
@@ -413,13 +424,20 @@ def _kinds():
         Maker("camrigid", surge("FD5", lambda p: (150.0, 400.0))),
     ]
     out["squeeze_film"] = [
+        Maker("follower", squeeze("F4", lambda p: (0.5 * p["DC"], 2.0 * p["DC"]), lambda p, pl: film_share(pl, lambda pl: pl["X"] - pl["XB"], 0.05, 0.4))),
         Maker("camjump", squeeze("F4", lambda p: (0.5, 2.0), lambda p, pl: film_range(pl, lambda pl: pl["XD"] - pl["DCF"]))),
         Maker("gearplay", squeeze("FM", lambda p: (0.1, 0.4), lambda p, pl: (0.15 * p["C"], 0.5 * p["C"]))),
     ]
-    out["drive_motor"] = [Maker("cam", motor), Maker("camjump", motor)]
+    out["drive_motor"] = [Maker("motordrive", load_motor), Maker("cam", motor), Maker("camjump", motor)]
     for kind in ("time_offset", "sensor_offset", "sensor_gain"):
         out[kind] = [Maker(s, chain_kind(kind)) for s in ("oscillator", "drivetrain", "cam", "pendulum", "rlc", "lotka")]
     return out
+
+
+def film_share(plain, gap, lo, hi):
+    """Film thicknesses ``lo``-``hi`` of the plain record's widest opening."""
+    widest = float(np.max(gap(plain)))
+    return (lo * widest, hi * widest) if widest > 0 else (1e-4, 3e-4)
 
 
 def film_range(plain, gap):

@@ -766,6 +766,131 @@ class GearPlay(System):
         return [V2, (FM + knock(t, fx)) / p["M"]]
 
 
+class Follower(System):
+    """A follower held by its return spring on a lifting table (SI units), the contact a stiff
+    pad that opens: ``F4 = FSW(XB-X, 0., 0., FC)``, ``FC = KC*(XB-X)+DC*(VB-V)``. The table
+    rises and falls as ``AB*(1-COS(WB*T))``; over the top its deceleration exceeds what the
+    spring (KR, PL) can give the mass, so the follower flies off, lands and bounces on the
+    pad: the quick system of a contact that opens (the squeeze film's), a few states and
+    no cam."""
+
+    name = "follower"
+    title = "FOLLOWER ON A LIFTING TABLE"
+    states = ("X", "V")
+    measured = ("XG",)
+    samples = (120, 1500)
+    bodies = {"A": Body("V", "M")}
+
+    def fastest(self, p):
+        return math.sqrt((p["KC"] + p["KR"]) / p["M"]) / TWO_PI
+
+    def draw(self, rng):
+        m = rng.uniform(0.1, 0.5)
+        wb = TWO_PI * rng.uniform(1.0, 3.0)
+        ab = rng.uniform(0.005, 0.02)
+        kc = m * (wb * rng.uniform(8.0, 15.0)) ** 2
+        kr = m * (wb * rng.uniform(0.2, 0.4)) ** 2
+        # the spring holds the mass to a share of the table's peak deceleration AB*WB**2 at
+        # the top (XB = 2*AB): the follower flies over each top (the preload stays positive)
+        pl = rng.uniform(0.7, 0.9) * m * ab * wb**2 - kr * 2 * ab
+        return {"M": m, "KC": kc, "DC": 2 * rng.uniform(0.3, 0.6) * math.sqrt(kc * m), "KR": kr, "PL": pl, "AB": ab, "WB": wb,
+                "TFIN": round(rng.uniform(5.0, 10.0) * TWO_PI / wb, 3)}
+
+    def cons(self):
+        return [("M", "KC", "DC"), ("KR", "PL", "AB", "WB")]
+
+    def cards(self, p):
+        return [("XB", "AB*(1.-COS(WB*T))"), ("VB", "AB*WB*SIN(WB*T)"), ("FC", "KC*(XB-X)+DC*(VB-V)"), ("F4", "FSW(XB-X,0.,0.,FC)"),
+                ("FR", "KR*X+PL"), ("A", "(F4-FR)/M"), ("X0", "-PL/(KC+KR)"), ("V", "INT(A,0.)"), ("X", "INT(V,X0)"), ("XG", "X-XB")]
+
+    def table(self, t, p):
+        ab, wb = p["AB"], p["WB"]
+        return ab * (1 - math.cos(wb * t)), ab * wb * math.sin(wb * t)
+
+    def variables(self, t, X, p, fx):
+        out = super().variables(t, X, p, fx)
+        out["XB"] = np.array([self.table(tt, p)[0] for tt in t])
+        out["XG"] = out["X"] - out["XB"]
+        return out
+
+    def x0(self, p, fx):
+        return [-p["PL"] / (p["KC"] + p["KR"]), 0.0]
+
+    def switches(self, p, fx):
+        return [Switch(lambda t, x: self.table(t, p)[0] - x[0])] + extra_switches(fx)
+
+    def rhs(self, t, x, modes, p, fx):
+        X, V = x
+        xb, vb = self.table(t, p)
+        F4 = p["KC"] * (xb - X) + p["DC"] * (vb - V) if modes[0] > 0 else 0.0
+        if "squeeze" in fx:  # Reynolds' film: C*(VB-V)*(T/(T+gap))**3 on the contact, open or closed
+            sq = fx["squeeze"]
+            r = sq["film"] / (sq["film"] + max(X - xb, 0.0))
+            F4 += sq["damping"] * (vb - V) * r**3
+        return [V, (F4 - p["KR"] * X - p["PL"] + knock(t, fx)) / p["M"]]
+
+
+class MotorDrive(System):
+    """A shaft driven at constant speed ``W`` (rad/s) through a torsional coupling (K, D) turning
+    a machine of inertia JL whose load torque cycles ``NL`` times a revolution about its mean TL
+    (a compressor, a press): ``FL = TL+TA*SIN(NL*TH)``. The record is the machine's speed OM (a
+    tachometer). A finite motor is Kloss's linear motor about the operating point (the drive
+    motor kind's physics): ``U' = (M0-FK)/JM - U/TAU`` (``TAU = JM/S``), its speed ``W+U``."""
+
+    name = "motordrive"
+    title = "CONSTANT-SPEED DRIVE WITH A CYCLIC LOAD"
+    states = ("TH", "OM")
+    measured = ("OM",)
+    samples = (100, 1500)
+    bodies = {"A": Body("OM", "JL")}
+
+    def fastest(self, p):
+        return max(math.sqrt(p["K"] / p["JL"]), p["NL"] * p["W"]) / TWO_PI
+
+    def draw(self, rng):
+        jl = logu(rng, 0.01, 0.1)
+        w = rng.uniform(10.0, 40.0)
+        nl = float(rng.integers(1, 4))
+        wt = nl * w * rng.uniform(2.0, 4.0)  # the torsional mode above the load's cycling
+        k = jl * wt**2
+        tl = jl * w**2 * rng.uniform(0.05, 0.2)
+        return {"JL": jl, "K": k, "D": 2 * logu(rng, 0.02, 0.1) * math.sqrt(k * jl), "W": w, "TL": tl,
+                "TA": tl * rng.uniform(0.3, 1.0), "NL": nl, "TFIN": round(rng.uniform(6.0, 12.0) * TWO_PI / (nl * w), 4)}
+
+    def cons(self):
+        return [("JL", "K", "D", "W"), ("TL", "TA", "NL")]
+
+    def cards(self, p):
+        return [("1DXM", "W"), ("XM", "W*T"), ("FK", "K*(XM-TH)+D*(1DXM-OM)"), ("FL", "TL+TA*SIN(NL*TH)"), ("A", "(FK-FL)/JL"),
+                ("TH0", "-TL/K"), ("OM", "INT(A,W)"), ("TH", "INT(OM,TH0)")]
+
+    def extra(self, fx):
+        return {"U": 2, "E": 3} if "motor" in fx else {}
+
+    def x0(self, p, fx):
+        return [-p["TL"] / p["K"], p["W"]] + ([0.0, 0.0] if "motor" in fx else [])
+
+    def switches(self, p, fx):
+        return extra_switches(fx)
+
+    def rhs(self, t, x, modes, p, fx):
+        TH, OM = x[:2]
+        xm, vm = p["W"] * t, p["W"]
+        if "drive" in fx:
+            dx, dv = sinusoid(t, fx["drive"])
+            xm, vm = xm + dx, vm + dv
+        if "motor" in fx:
+            xm, vm = xm + x[3], vm + x[2]
+        FK = p["K"] * (xm - TH) + p["D"] * (vm - OM)
+        FL = p["TL"] + p["TA"] * math.sin(p["NL"] * TH)
+        out = [OM, (FK - FL + knock(t, fx)) / p["JL"]]
+        if "motor" in fx:
+            m = fx["motor"]
+            q, tau = m["compliance"], m["slip_time"]
+            out += [q * m["torque"] - q * FK - x[2] / tau, x[2]]
+        return out
+
+
 class Valve(System):
     """A valve on its spring lifted by a prescribed cam motion through a tappet
     (tests/fit/decks/valvespring.deck, numbers drawn)."""
@@ -1099,4 +1224,4 @@ class RLC(System):
 
 SYSTEMS = {s.name: s for s in (Oscillator(), Shaker(), DriveTrain(), Cam(), CamJump(), CamRigid(), GearPlay(), Valve(),
                                Pendulum(), Lotka(), Lotka(True), SIR("births"), SIR("waning"), Kinetics("second_order"),
-                               Kinetics("bimolecular"), RLC())}
+                               Kinetics("bimolecular"), RLC(), Follower(), MotorDrive())}

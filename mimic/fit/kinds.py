@@ -149,6 +149,9 @@ class Kind:
     velocity_term: str | None = None
     #: One line for ``mimic fit --help`` (default: the reported parameters).
     summary: str = ""
+    #: Multiple of the fit's iterations its own refit may take (a kind whose parameters lie
+    #: on a narrow curved ridge walks it in short steps).
+    refit_budget: int = 1
 
     # -------------------------------------------------------- where it applies
     def places(self, struct: "Structure") -> Iterable[tuple[str, str | None, dict]]:
@@ -1409,6 +1412,10 @@ class SqueezeFilm(Kind):
     public_names = ("damping", "film")
     smooth = True  # no switch: the opening is written with ABS
     suffixes = ("C", "T", "G", "R", "F")
+    #: The damping and the film lie on a curved ridge (see :meth:`refine`): from the refine's
+    #: best the refit's 12 iterations had stopped 0.6 % short of a follower's truth (two
+    #: standard errors, a cubic term and a delay then accepted on what it left); 36 reach it.
+    refit_budget = 3
 
     def places(self, struct):
         for cl in struct.clearances:
@@ -1547,18 +1554,39 @@ class SqueezeFilm(Kind):
         finite = [(ps[effect.param_names[1]], ps[effect.param_names[0]], ()) for ps in sets]
         return self._gains(problem, r0, effect, problem.simulate(sets), scales, finite) if sets else (gain, found)
 
+    #: The refine's grid about the screen's start: film thicknesses ``2**(j/2)`` times the
+    #: start's for j in FILM_STEPS, dampings ``2**(j/2)`` times for j in DAMPING_STEPS.
+    FILM_STEPS = range(-4, 5)
+    DAMPING_STEPS = range(-2, 3)
+    NEAR_STEPS = range(-3, 4)  # ... then both 2**(j/8) times the best's
+
     def refine(self, problem, r0, effect, values, scales, start, scene, say):
-        """Scan the film thickness on a ratio-sqrt(2) grid around the start (linear in C)."""
+        """Scan the film thickness and the damping on a ratio-sqrt(2) grid around the start
+        by their true cost (one batched call), beside the linear step in C at each thickness;
+        then a ratio-2**(1/8) grid around the best. The two lie on a ridge (a closing contact's
+        film impulse is about C*T/2 whatever the speed, the closed contact's damping is C): a
+        thickness 4 times the start's screened and its damping linearised from zero (the film's
+        cushioning of a flight is far beyond linear) had stopped the refit on the ridge at half
+        the film (issue 22's families: a follower's 7 noise sigmas left, a drive variation
+        accepted beside it)."""
         c, t = effect.param_names
         gap = self._gap(effect, scene)
         if gap is None or not float(np.max(gap)) > 0:
             return None, start, scales  # a contact that never opens: the film does not show
         say(f"scanning the film thickness of {effect.label()}")
-        hs = [start[t] * 2 ** (j / 2) for j in range(-2, 3)]
-        sets, plan = self.probes(effect, values, scales, hs)
-        sets += [{**values, **effect.absent(), c: start[c], t: h} for h in hs]  # the start's size, true cost
-        plan += [(h, start[c], ()) for h in hs]
-        gain, found = self._gains(problem, r0, effect, problem.simulate(sets), scales, plan)
+        c0 = start[c] if start.get(c, 0.0) > 0 else 1e3 * scales[c] * self.FINITE[1]
+
+        def grid(hs, cs):
+            sets, plan = self.probes(effect, values, scales, hs)
+            sets += [{**values, **effect.absent(), c: cc, t: h} for h in hs for cc in cs]
+            plan += [(h, cc, ()) for h in hs for cc in cs]
+            return self._gains(problem, r0, effect, problem.simulate(sets), scales, plan)
+
+        gain, found = grid([start[t] * 2 ** (j / 2) for j in self.FILM_STEPS], [c0 * 2 ** (j / 2) for j in self.DAMPING_STEPS])
+        if found:
+            near = grid([found[t] * 2 ** (j / 8) for j in self.NEAR_STEPS], [max(found[c], 1e-300) * 2 ** (j / 8) for j in self.NEAR_STEPS])
+            if near[0] > gain:
+                gain, found = near
         start = found or start
         return (gain if found else None), start, {**scales, t: 1e-3 * start[t]}
 
@@ -1660,24 +1688,41 @@ class DriveMotor(Kind):
         qs = PROBE * travel / (l_rms * span**2)
         return {q: qs, p: qs * l_rms, c: 1e-3 * span}
 
+    #: Slip times of the first batch, shares of the record's span (a ratio-4 grid).
+    SCREEN_SLIP = (1 / 8, 1 / 32, 1 / 128, 1 / 512)
+    #: Finite compliances of the screen, multiples of the probe's (a ratio-sqrt(10) grid),
+    #: run where the linear screen explains less than :data:`FINITE_BELOW` of the residual.
+    FINITE = tuple(10.0 ** (k / 2) for k in range(2, 11))
+    FINITE_BELOW = 0.5
+
     def trials(self, effect, scene):
-        """One slip time constant, an eighth of the record's span, for the first batch: the
-        screen only ranks the candidate (its signature's shape changes slowly with the slip
-        time); :meth:`refine` scans the slip time of a candidate in contention."""
-        return [scene.span / 8.0]
+        """Slip time constants for the first batch, 1/8 to 1/512 of the record's span
+        (:data:`SCREEN_SLIP`), each with the mean load of the deck's run (a finite motor's
+        operating torque, so that it does not drift off): the signature's shape changes with
+        the slip time over a decade (a slow motor's speed follows the load's integral, a fast
+        one's the load itself), and one slip time far from the truth's screened a motor under
+        the refit's threshold (issue 22's families: 6 % for the 74 % of the right slip time);
+        :meth:`refine` scans the slip time of a candidate in contention."""
+        load = self._load(effect, scene)
+        mean = float(np.mean(load)) if load is not None else 0.0
+        return [(scene.span * share, mean) for share in self.SCREEN_SLIP]
 
     def probes(self, effect, values, scales, trials):
+        """At each slip time a probe of Q and one of P (the linear screen); each entry of the
+        plan also holds finite motors at that slip time (:data:`FINITE`, torque at the mean
+        load), run by :meth:`screen` only where the linear screen finds little."""
         base = {**values, **effect.absent()}
         q, p, c = effect.param_names
-        sets = []
-        for tau in trials:
+        sets, plan = [], []
+        for tau, mean in trials:
             sets += [{**base, c: tau, q: scales[q]}, {**base, c: tau, p: scales[p]}]
-        return sets, list(trials)
+            plan.append((tau, [{**base, c: tau, q: k * scales[q], p: k * scales[q] * mean} for k in self.FINITE]))
+        return sets, plan
 
     def _gains(self, problem, r0, effect, outs, scales, plan) -> tuple[float, dict]:
         q, p, c = effect.param_names
         best: tuple[float, dict] = (0.0, {})
-        for i, tau in enumerate(plan):
+        for i, (tau, _) in enumerate(plan):
             oq, op = outs[2 * i], outs[2 * i + 1]
             if oq is None or op is None:
                 continue
@@ -1687,17 +1732,43 @@ class DriveMotor(Kind):
                 best = (gain, {q: float(d[0]), p: float(d[1]), c: tau})
         return best
 
+    def _true_gains(self, problem, r0, effect, sets) -> tuple[float, dict]:
+        """The best of finite motors ``sets`` by the true cost's drop."""
+        best: tuple[float, dict] = (0.0, {})
+        total = float(r0 @ r0) or 1e-300
+        for ps, o in zip(sets, problem.simulate(sets) if sets else []):
+            if o is None:
+                continue
+            rest = problem.weighted(o)
+            gain = max(0.0, 1.0 - float(rest @ rest) / total)
+            if gain > best[0]:
+                best = (gain, {n: ps[n] for n in effect.param_names})
+        return best
+
     def screen(self, problem, r0, effect, outs, scales, plan):
-        return self._gains(problem, r0, effect, outs, scales, plan)
+        """The linear gain of the probes at each slip time; where it explains little, the true
+        cost of finite motors too (one more batched call): a motor of a few times the driven
+        inertia shifts the coupling's mode, and over many periods the record drifts out of
+        phase with the deck's run, beyond the linear signature from no motor at all (issue 22's
+        families: 1 % screened for a motor that explains all but the noise)."""
+        gain, found = self._gains(problem, r0, effect, outs, scales, plan)
+        if gain >= self.FINITE_BELOW:
+            return gain, found
+        finite = self._true_gains(problem, r0, effect, [ps for _, fin in plan for ps in fin])
+        return finite if finite[0] > gain else (gain, found)
 
     def refine(self, problem, r0, effect, values, scales, start, scene, say):
         """Scan the slip time constant from four times the record's span down to 1/256 of it
-        on a ratio-4 grid, then on a ratio-sqrt(2) grid around the best (linear in Q and P)."""
+        on a ratio-4 grid, then on a ratio-sqrt(2) grid around the best (linear in Q and P);
+        and finite motors by their true cost on a ratio-sqrt(2) grid of compliance and slip
+        time about the start (the torque at the mean load)."""
         q, p, c = effect.param_names
         say(f"scanning the slip time of {effect.label()}")
+        load = self._load(effect, scene)
+        mean = float(np.mean(load)) if load is not None else 0.0
 
         def scan(taus):
-            sets, plan = self.probes(effect, values, scales, taus)
+            sets, plan = self.probes(effect, values, scales, [(tau, mean) for tau in taus])
             return self._gains(problem, r0, effect, problem.simulate(sets), scales, plan)
 
         best = scan([scene.span * 4.0 ** (1 - j) for j in range(6)])
@@ -1705,6 +1776,13 @@ class DriveMotor(Kind):
             fine = scan([max(best[1][c] * 2 ** (j / 2), SLIP_MIN) for j in (-1, 1)])
             if fine[0] > best[0]:
                 best = fine
+        if start.get(q, 0.0) > 0 and start.get(c, 0.0) > 0:
+            base = {**values, **effect.absent()}
+            grid = [{**base, q: start[q] * 2 ** (i / 2), p: start[q] * 2 ** (i / 2) * mean, c: max(start[c] * 2 ** (j / 2), SLIP_MIN)}
+                    for i in range(-3, 4) for j in range(-3, 4)]
+            finite = self._true_gains(problem, r0, effect, grid)
+            if finite[0] > best[0]:
+                best = finite
         start = best[1] or start
         return (best[0] if best[1] else None), start, {**scales, c: 1e-3 * start[c]}
 

@@ -648,7 +648,8 @@ def _refit_named(state: FitState, rnd: Round) -> None:
         # times the noise), a short horizon's is smooth around the same values
         horizons = staged_horizons(state, rnd) if not e.spec.smooth else (1.0,)
         cand.solution = staged_fit(problem, names, {**state.values, **on, **cand.start}, state.bounds([e]),
-                                   {**state.scales, **cand.scales}, {**state.values, **on}, state.options.max_iterations, horizons)
+                                   {**state.scales, **cand.scales}, {**state.values, **on}, state.options.max_iterations * e.spec.refit_budget,
+                                   horizons)
         problem.progress = None
         cand.fitted = True
         if cand.solution.outputs is None:

@@ -3,11 +3,11 @@
 The benchmark judges the fit over at least 30 drawn instances per class, with truths from
 equations written out by hand and integrated by ``scipy.integrate.solve_ivp`` (never by
 mimic's engine); its run takes hours. Here one instance per class of those whose fit takes
-seconds (the systems of ``fit_families.CHEAP``, at most 240 samples) is drawn with a fixed
-seed and judged by the benchmark's own rule, so that a regression of the loop on any of
-these families shows in CI. The classes whose decks take minutes a fit (the cam decks:
-surface error, squeeze film, drive motor) are left to the benchmark; their instances'
-generation is still checked here on the cheap systems where a class has one.
+seconds (the systems of ``fit_families.CHEAP``, at most 240 samples where the record need
+not resolve a faster motion) is drawn with a fixed seed and judged by the benchmark's own
+rule, so that a regression of the loop on any of these families shows in CI. The squeeze
+film and the drive motor are drawn on their quick systems (a follower on a lifting table,
+a constant-speed drive turning a cyclic load), not the cam decks whose fits take minutes.
 """
 
 import sys
@@ -28,10 +28,11 @@ from mimic.fit.loop import Options, fit  # noqa: E402
 from mimic.fit.report import to_json  # noqa: E402
 
 #: (class, index, seed) of the suite's sample: each fits in seconds on the quick systems (the
-#: out-of-library, two-effect and partial-observation classes take tens of seconds, the cam
-#: classes minutes: they are the benchmark's).
+#: out-of-library, two-effect and partial-observation classes take tens of seconds: they are
+#: the benchmark's).
 SAMPLE = [(cls, 0, 71) for cls in ("null", "coulomb_friction", "viscous_damping", "time_offset", "sensor_offset",
-                                    "chain", "term_power", "term_product", "term_vabsv", "term_sign", "term_trig")]
+                                    "chain", "term_power", "term_product", "term_vabsv", "term_sign", "term_trig",
+                                    "squeeze_film", "drive_motor")]
 
 
 def _fitted(cls, index, seed):
@@ -53,7 +54,7 @@ def test_the_by_hand_truth_of_a_quick_system_matches_mimics_own_run_of_its_deck(
     # fit must still be the same systems (else every verdict would judge a different deck)
     from family_systems import SYSTEMS
 
-    for name in ("oscillator", "pendulum", "lotka", "shaker"):
+    for name in ("oscillator", "pendulum", "lotka", "shaker", "follower", "motordrive"):
         system = SYSTEMS[name]
         p = system.draw(np.random.default_rng(0))
         t = np.linspace(0.0, p["TFIN"], 201)
