@@ -382,6 +382,7 @@ class Model:
         # variable at the output times with the deck's compiled outputs (compiling or loading
         # it, ~0.5-1 s, costs more than the numpy check of one call's runs).
         check = system.kernel.has_outputs and self._simulations >= 1
+        self._simulations += 1
         results = integrate(system, p, settings=settings, progress=progress, engine=engine, check_outputs=check)
         settings = [settings.of_run(i) for i in range(n)]
         varying = self._varying_names(runs_params, overrides)
@@ -413,7 +414,7 @@ class Model:
             elif strict and run.warnings:
                 run.status, run.message = "failed", f"{run.warnings[0]} (an error with --strict)"
             runs.append(run)
-        self._stop_at_nonfinite(runs, [res.first_nonfinite for res in results])
+        self._stop_at_nonfinite(runs, [res.first_nonfinite for res in results] if check else None)
         return Runs(runs)
 
     def _settings_for(self, asked: tuple, make):
@@ -470,15 +471,14 @@ class Model:
         ~0.25 ms a run of the polynomial deck). A run with such a value fails
         at the first output time that holds one, keeps its output before it, and names
         the statement where the value arose from finite inputs. ``checked``: each run's
-        first such output index as the engine found it (``RunResult.first_nonfinite``; None:
-        not checked there).
+        first such output index as the engine's compiled check found it
+        (``RunResult.first_nonfinite``, None for a run it could not check whole); None: the
+        engine did not check.
         """
         system = self.system
         if not runs:
             return
-        self._simulations += 1
-        checked = list(checked) if checked is not None else [None] * len(runs)
-        if any(first is not None for first in checked):  # the engine's compiled check (Model.simulate)
+        if checked is not None:  # the engine's compiled check (Model.simulate)
             left = [run for run, first in zip(runs, checked) if first is None]  # a FIN point added after it
             found = dict(zip(map(id, left), _compiled_check(system, left))) if left else {}
             for run, first in zip(runs, checked):
