@@ -159,8 +159,11 @@ def test_moving_a_par_slider_re_runs_the_deck_and_the_plot_changes(page):
     (after,) = plotted(page)
     assert after["label"] == f"KMC={kmc:g}" and after["first"] not in [b["first"] for b in before]
     assert after["points"] == window_points("polynomial.deck", KMC=kmc)[0]
-    steps = page.find_element("css selector", "#stats tr:nth-child(2) td:nth-child(3)").text
-    assert int(steps) == mimic.load(DECKS / "polynomial.deck").simulate(KMC=kmc)[0].stats["steps"]
+    # The statistics table is drawn anew after the plot: read in the page (an element found
+    # from here can be replaced before its text is read), until it shows the run's steps.
+    steps = mimic.load(DECKS / "polynomial.deck").simulate(KMC=kmc)[0].stats["steps"]
+    wait_for(page, "const cell = document.querySelector('#stats tr:nth-child(2) td:nth-child(3)');"
+                   "return cell !== null && Number(cell.textContent) === arguments[0]", steps)
 
 
 def test_a_csmp_example_opens_and_translates_to_mimic_side_by_side(page):
