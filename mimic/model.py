@@ -466,23 +466,17 @@ class Model:
         statements (printed or not) are checked here, at the output times, from the
         outputs the dense output gave: by one numpy evaluation of every variable over all
         runs at once (with the runs' context; kept for :meth:`Run.values`), or, for a deck
-        without memory run again, by its compiled ``outputs`` function
-        (:meth:`~mimic.compile.system.CompiledSystem.output_check`; ~0.04 against
-        ~0.25 ms a run of the polynomial deck). A run with such a value fails
+        without memory run again, by the engine with its compiled ``outputs`` function
+        (``checked``: each run's first such output index, ``RunResult.first_nonfinite``;
+        ~0.015 against ~0.25 ms a run of the polynomial deck). A run with such a value fails
         at the first output time that holds one, keeps its output before it, and names
-        the statement where the value arose from finite inputs. ``checked``: each run's
-        first such output index as the engine's compiled check found it
-        (``RunResult.first_nonfinite``, None for a run it could not check whole); None: the
-        engine did not check.
+        the statement where the value arose from finite inputs.
         """
         system = self.system
         if not runs:
             return
         if checked is not None:  # the engine's compiled check (Model.simulate)
-            left = [run for run, first in zip(runs, checked) if first is None]  # a FIN point added after it
-            found = dict(zip(map(id, left), _compiled_check(system, left))) if left else {}
             for run, first in zip(runs, checked):
-                first = found[id(run)] if first is None else first
                 if first < run.t.shape[0]:
                     self._fail_at_output(run, int(first))
             return
@@ -663,44 +657,6 @@ def _specials_of_runs(system, runs_params: list[dict[str, float]]) -> list[dict]
             values = found[key] = system.specials(row)
         out.append(values)
     return out
-
-
-#: Runs from which the compiled output check is spread over the engine's threads.
-CHECK_SPREAD = 64
-
-
-def _compiled_check(system, runs: list[Run]) -> list[int]:
-    """Each run's first output index with a value that is not finite (its length: none) by
-    :meth:`~mimic.compile.system.CompiledSystem.output_check`, run by run (its own arrays, no
-    copies of a sweep's: stacking 1000 runs' outputs took ~70 ms), a sweep's shares on the
-    engine's threads at once (the check releases the GIL)."""
-    from concurrent.futures import ThreadPoolExecutor
-
-    from mimic.integrate.engine import threads_for
-
-    names = system.param_names
-
-    def check(share: list[Run]) -> list[int]:
-        found = []
-        for r in share:
-            if r.t.shape[0] == 0:
-                found.append(0)
-                continue
-            first = system.output_check(r.t[None], r.states[:, None], [r.params[n] for n in names],
-                                        r.modes[:, None], r.lam[:, None])
-            found.append(int(first[0]))
-        return found
-
-    n = threads_for(len(runs)) if len(runs) >= CHECK_SPREAD else 1
-    if n == 1:
-        return check(runs)
-    shares = [runs[k::n] for k in range(n)]
-    with ThreadPoolExecutor(n) as pool:
-        found = list(pool.map(check, shares))
-    order = [0] * len(runs)
-    for k, share_found in enumerate(found):
-        order[k::n] = share_found
-    return order
 
 
 def _shared_or_array(values: list[float]):

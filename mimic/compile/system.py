@@ -218,18 +218,6 @@ class CompiledSystem:
         return {name: np.array(value if np.shape(value) == shape else np.broadcast_to(value, shape), dtype=float)
                 for name, value in raw.items()}
 
-    def output_check(self, t, y, p, m, lam) -> np.ndarray:
-        """The compiled output check of a deck without memory (``kernel.has_outputs``): the
-        first output index of each run where a variable is not finite (``K``: none).
-        ``t (R, K)``, ``y (N, R, K)``, ``m``/``lam (M, R, K)``, ``p`` as for :meth:`outputs`."""
-        from mimic.integrate.engine import parameter_rows
-        from mimic.integrate.kernel.table import check
-
-        t = np.ascontiguousarray(t, dtype=float)
-        P = parameter_rows(p, t.shape[0])
-        return check(self.kernel.outputs(), len(self.variable_names) - 1, t, np.ascontiguousarray(y, dtype=float), P,
-                     np.ascontiguousarray(m, dtype=np.int64), np.ascontiguousarray(lam, dtype=float))
-
     def _per_crossing(self, values, dtype, shape):
         """Modes or lam as (M, *shape): an empty list is fine for a deck without crossings."""
         if self.n_crossings == 0:

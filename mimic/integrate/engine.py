@@ -452,23 +452,34 @@ def _run(system, p, settings, progress, check_outputs=False) -> list[RunResult]:
 
 
 def _check_outputs(system, batch, pool, n_threads) -> np.ndarray:
-    """Each run's first output index where a variable is not finite (its output count:
-    none), by the deck's compiled ``outputs`` at every output time, read from the batch in
-    place (:func:`~mimic.integrate.kernel.table.output_check_rows`); the runs shared by the
+    """Each run's first output index where a variable is not finite (its output count, the
+    FIN point of :func:`_ends_after_outputs` included: none), by the deck's compiled
+    ``outputs`` at every output, read from the batch in place
+    (:func:`~mimic.integrate.kernel.table.output_check_rows`); the runs shared by the
     engine's threads (the check releases the GIL)."""
     from mimic.integrate.kernel import table
 
     fn = system.kernel.outputs()
     n_variables = len(system.variable_names) - 1
-    R = batch.runs.fa.shape[0]
+    B = batch.runs
+    R = B.fa.shape[0]
+    out_t = batch.fv(L.F_OUT_T)
+    fin_point = np.array([_ends_after_outputs(B.ia[r], B.fa[r], out_t[r]) for r in range(R)], dtype=np.int64)
     first = np.zeros(R, dtype=np.int64)
     rows = [np.arange(k, R, n_threads, dtype=np.int64) for k in range(n_threads)]
     if pool is None:
-        table.check_rows(fn, n_variables, batch.runs, rows[0], first)
+        table.check_rows(fn, n_variables, B, rows[0], fin_point, first)
     else:
-        for done in [pool.submit(table.check_rows, fn, n_variables, batch.runs, share, first) for share in rows]:
+        for done in [pool.submit(table.check_rows, fn, n_variables, B, share, fin_point, first) for share in rows]:
             done.result()
     return first
+
+
+def _ends_after_outputs(iv, fs, out_t) -> bool:
+    """A run (its rows ``iv``, ``fs``; its output times ``out_t``) that ended at its FIN
+    crossing after its last output: the time it ended is one output more (:func:`_result`)."""
+    keep = int(iv[L.OUT_K])
+    return bool(iv[L.STATUS] == L.FINISHED and (keep == 0 or out_t[keep - 1] < fs[L.T]))
 
 
 def _serve(kern, fns, jac, batch, shares, states):
@@ -620,9 +631,8 @@ def _result(system, batch, views, r, P, stop, wall, first=None) -> RunResult:
     elif iv[L.STATUS] == L.FINISHED:
         j = int(iv[L.FIN_J])
         message = f"FIN reached: {_describe(system.crossing_info[j], j)} at T={fs[L.T]:.9g}"
-        if keep == 0 or out_t[keep - 1] < fs[L.T]:  # the run ended at its FIN crossing: that time is the last output
+        if _ends_after_outputs(iv, fs, views.out_t[r]):
             out_t = np.append(out_t, fs[L.T])
-            checked = None if checked == keep else checked  # the point added here is not checked
             out_y = np.column_stack([out_y, y_now])
             out_m = np.column_stack([out_m, m_now])
             out_lam = np.column_stack([out_lam, lam_now])

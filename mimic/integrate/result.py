@@ -40,7 +40,7 @@ class RunResult:
     fault: tuple | None = None
     context: object = None  # the run's memory (DLY history, held values), for outputs()
     warnings: list = field(default_factory=list)
-    #: The first output index where a variable is not finite (``len(t)``: none), when the
+    #: The first output index where a variable is not finite (``len(t)``: none) when the
     #: engine checked every variable (``engine.run(check_outputs=True)``); None: not checked.
     first_nonfinite: int | None = None
 

@@ -52,15 +52,37 @@ def test_the_compiled_check_of_a_model_run_again_fails_the_same_runs_at_the_same
 
 def test_a_model_run_again_has_the_engine_check_every_variable_in_place(monkeypatch):
     """From a model's second call the engine checks the batch's outputs where they lie
-    (kernel.table.output_check_rows): no run is checked again run by run."""
-    import mimic.model as model_module
-
+    (kernel.table.output_check_rows): numpy's evaluation of the runs' variables is not needed."""
     model = mimic.loads(SQUARE_ROOT.format(out="X"), path="sqr.deck")
     first = model.simulate(S=[1.0, 1.5, 2.0])
-    monkeypatch.setattr(model_module, "_compiled_check", lambda system, runs: pytest.fail("checked run by run"))
+    monkeypatch.setattr(model.system, "outputs", lambda *a, **k: pytest.fail("checked with numpy"))
     again = model.simulate(S=[1.0, 1.5, 2.0])
     for a, b in zip(first, again):
         assert not b.ok and b.message == a.message and np.array_equal(b.t, a.t)
+
+
+FIN_POINT = """/ X = T ends the run at X = 1.05, after the last DT output (1.0); Z is NaN after T = 1.02
+         X        INT(1.0, 0.0)
+         Z        SQR(1.02-T)
+                  FIN(X, 1.05)
+                  FIN(T, 2.0)
+                  OUT(X)
+                  END
+"""
+
+
+def test_the_point_where_a_fin_crossing_ends_the_run_is_checked_too():
+    """The state at a FIN crossing after the last output is the run's last output: the
+    engine's compiled check reads it as the first call's numpy check does."""
+    model = mimic.loads(FIN_POINT, path="fin.deck")
+    first, again = model.simulate(dt=0.1), model.simulate(dt=0.1)
+    for run in (first[0], again[0]):
+        assert not run.ok and "Z = SQR(1.02-T) produced nan" in run.message
+        assert run.t[-1] == pytest.approx(1.0)
+    assert again[0].message == first[0].message
+    finite = mimic.loads(FIN_POINT.replace("1.02-T", "1.08-T"), path="fin.deck")
+    runs = [finite.simulate(dt=0.1)[0], finite.simulate(dt=0.1)[0]]
+    assert all(r.ok and r.t[-1] == pytest.approx(1.05) for r in runs)
 
 
 BLOW_UP = """/ Y blows up at T = 1.5, where Z's argument turns negative
