@@ -496,7 +496,8 @@ def estimated(struct, channels) -> set[str]:
     return out
 
 
-def sensitivity_proposals(state, rnd, limit: int, wanted=None, confirm=None) -> list[list[tuple[Term, float]]]:
+def sensitivity_proposals(state, rnd, limit: int, wanted=None, confirm=None, horizon: float = 1.0,
+                          pursuit_only: bool = False) -> list[list[tuple[Term, float]]]:
     """Terms selected on the measured channels' response to every candidate term on every
     derivative statement, measured or not, so that a term on a state no channel measures
     (the waning immunity of an epidemic of which only the infected are counted) is seen
@@ -519,8 +520,16 @@ def sensitivity_proposals(state, rnd, limit: int, wanted=None, confirm=None) -> 
       batch; the best joins and the support is refitted; it stops when the criterion
       ``n*log(RSS/n) + k*log(n)`` no longer falls.
 
+    The pursuit is made on the record's first ``horizon`` share: where the deck's run drifts
+    from a long record (the refit's horizon is then lengthened in stages), its line search
+    on the true cost has a narrow basin over the whole record (a drive train's hidden mass,
+    its spring's cubic stiffening: pursued over the whole record, a linear stiffness and a
+    drag on both bodies; over its first quarter, the cube on the right one). Its
+    proposals are confirmed on the whole record.
+
     ``confirm(found)`` is called on each proposal as it is made (True: it leaves only noise,
-    the pursuit is not run); ``wanted()`` says whether the pursuit is still needed.
+    the pursuit is not run); ``wanted()`` says whether the pursuit is still needed;
+    ``pursuit_only``: nothing is done unless the pursuit fits its work budget.
     """
     struct = state.struct
     variables = list(struct.state_names)
@@ -567,6 +576,10 @@ def sensitivity_proposals(state, rnd, limit: int, wanted=None, confirm=None) -> 
     singles = len(names)
     if len(directions) * steps > SCREEN_WORK:  # the fluxes first, then the screen itself
         directions = directions[:max(singles, int(SCREEN_WORK // steps))] if singles * steps <= SCREEN_WORK else directions[:max(1, int(SCREEN_WORK // steps))]
+    hidden = bool(hidden_states(state))
+    pursued = hidden and len(directions) * len(PURSUIT_GRID) * limit * steps <= PURSUIT_WORK
+    if pursuit_only and not pursued:
+        return []
     base = {**state.values, **on, **{n: 0.0 for n in names}}
     screen = _Screen(tp, directions, base, state, rnd, len(goals))
     cols, r0 = screen.columns({})
@@ -617,13 +630,18 @@ def sensitivity_proposals(state, rnd, limit: int, wanted=None, confirm=None) -> 
     out_sets: list = []
     xi = forward_select(cols, -r0, max_terms=limit)
     linear = [(directions[k][0], float(xi[k])) for k in np.flatnonzero(xi)]
-    hidden = bool(hidden_states(state))
     # a hidden state's terms are pursued whatever the linear proposal leaves: on a short
     # record the noise estimate is loose (an SIR record of 24 samples: 13 times the true
     # noise), and a wrong structure passes it
     if linear and len(linear) <= limit and offer(proposals(linear)) and not hidden:
         return out_sets
-    if hidden and len(directions) * len(PURSUIT_GRID) * limit * steps <= PURSUIT_WORK and (wanted is None or wanted()):
+    if pursued and (wanted is None or wanted()):
+        short = tp.prefix(horizon) if horizon < 1.0 else None
+        if short is not None:
+            screen = _Screen(short, directions, base, state, rnd, len(goals))
+            cols, r0 = screen.columns({})
+            if cols is None:
+                return out_sets
         chosen = screen.pursuit(cols, r0, limit)
         picks = [(d, _along(d, chosen)) for d in screen.picked]
         if picks:
@@ -791,10 +809,14 @@ def group_candidate(state, rnd) -> list:
     hidden = bool(hidden_states(state))
     if confirm(record_proposal(state)[:limit]) and not hidden:
         return out
-    if _named_wins(rnd, out) or (not hidden and _chain_leaves_noise(rnd)):
+    named = _named_wins(rnd, out)
+    if (named and not hidden) or (not hidden and _chain_leaves_noise(rnd)):
         return out
     wanted = None if hidden else (lambda: not any(c.significant and rnd.at_noise(c.solution.rss) for c in out))
-    sensitivity_proposals(state, rnd, limit, wanted, confirm)
+    # a named effect ahead of the record's terms may stand in for a hidden state's term, which
+    # only the sensitivities see (a drive variation for the cubic spring of a drive train's
+    # unmeasured mass): the search is made where its pursuit is affordable
+    sensitivity_proposals(state, rnd, limit, wanted, confirm, horizon=horizons[0], pursuit_only=named)
     return out
 
 
@@ -818,7 +840,8 @@ def _named_wins(rnd, out) -> bool:
     group confirmed so far (information criterion with the groups' margin): the record's
     own states' terms lost to it, so the sensitivity search (one batched run a direction
     and a pursuit on the true cost, the costliest stage of a round: 270 of a cam record's
-    400 s) is left to the next round, which looks at what that effect leaves. A
+    400 s) is left to the next round, which looks at what that effect leaves (on a deck with
+    a hidden state, only where the pursuit would exceed its work budget). A
     measurement-chain effect never stands in for physics, so it does not stop the search
     (a partial record's offset beside an unmeasured compartment's flux)."""
     from mimic.fit.loop import choose

@@ -222,3 +222,36 @@ def test_waning_immunity_is_found_on_a_short_record_whose_noise_estimate_is_loos
     slot = re.search(r"^\s+1DS\s+-BETA\*S\*I\+(TRM\d+)$", result.deck_text, re.M)
     assert slot and re.search(rf"^\s+1DR\s+GAMMA\*I-{slot.group(1)}$", result.deck_text, re.M), result.deck_text
     mimic.loads(result.deck_text)  # the written deck reads back
+
+
+def test_a_hidden_masss_cubic_spring_is_found_where_a_drive_variation_stands_in_for_it():
+    """A drive train of two masses, the second unmeasured (issue 22's partial observation on
+    a long record): its ground spring stiffens as X2**3. A drive variation explains 94 % of
+    the residual and wins the round against the record's own terms (which see only X1), and
+    the deck's run drifts out of phase within the record: the sensitivities are pursued all
+    the same, on the record's first quarter, and find the cube on the hidden mass's
+    acceleration, not on the measured one's (before: the cube on 2DX1 beside a drive variation)."""
+    from scipy.integrate import solve_ivp
+
+    m1, m2, k1, d1, k2, d2, k3, am, wm, c = 0.006484, 0.014763, 128.744, 0.0562, 183.947, 0.0630, 59.994, 0.14109, 40.24, -6.724e4
+    deck = mimic.loads("\n".join([
+        "/DRIVE TRAIN", f"{'':18}CON(M1,M2,K1,D1)", f"{'':18}CON(K2,D2,K3)", f"{'':18}CON(AM,WM)",
+        f"{'':9}XM       AM*SIN(WM*T)", f"{'':9}1DXM     AM*WM*COS(WM*T)", f"{'':9}2DX1     (F1-F2)/M1",
+        f"{'':9}1DX1     INT(2DX1,0.)", f"{'':9}X1       INT(1DX1,0.)", f"{'':9}2DX2     (F2-F3)/M2",
+        f"{'':9}1DX2     INT(2DX2,0.)", f"{'':9}X2       INT(1DX2,0.)", f"{'':9}F1       K1*(XM-X1)+D1*(1DXM-1DX1)",
+        f"{'':9}F2       K2*(X1-X2)+D2*(1DX1-1DX2)", f"{'':9}F3       K3*X2", f"{'':18}FIN(T,1.0)", f"{'':18}END",
+        f"{m1},{m2},{k1},{d1}", f"{k2},{d2},{k3}", f"{am},{wm}", ""]))
+
+    def rhs(t, x):
+        xm, vm = am * np.sin(wm * t), am * wm * np.cos(wm * t)
+        f1, f2 = k1 * (xm - x[0]) + d1 * (vm - x[1]), k2 * (x[0] - x[2]) + d2 * (x[1] - x[3])
+        return [x[1], (f1 - f2) / m1, x[3], (f2 - k3 * x[2]) / m2 + c * x[2] ** 3]
+
+    t = np.linspace(0.0, 1.0, 501)
+    truth = solve_ivp(rhs, (0.0, 1.0), [0.0] * 4, t_eval=t, rtol=1e-10, atol=1e-13, method="DOP853")
+    x1 = truth.y[0] + np.random.default_rng(9).normal(0.0, 0.0257 * np.std(truth.y[0]), t.size)
+    report = to_json(fit(deck, Record("drivetrain.csv", t, {"X1": x1}), options=Options(max_effects=2)))
+    found = {(e["kind"], e["target"], e["params"].get("term")): e["params"] for e in report["effects"]}
+    assert list(found) == [("missing_term", "2DX2", "X2*X2*X2")], report["evidence"]
+    assert found[("missing_term", "2DX2", "X2*X2*X2")]["coefficient"] == pytest.approx(c, rel=0.1)
+    assert not report["unexplained"]
