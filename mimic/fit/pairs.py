@@ -10,7 +10,7 @@ the gain then repairs the phase the wrong damping left.
 :func:`chain_pairs` refits each of the round's strongest significant physical candidates
 with each chain effect whose linear response at that candidate's solution (both refitted
 linearly at once) removes most of what the candidate leaves above the noise. A pair is
-judged by the loop's one rule (:func:`mimic.fit.loop.judge`) and, since its chain member
+judged by the loop's one rule (:func:`mimic.fit.rounds.judge`) and, since its chain member
 must not stand in for physics, kept only where the pair leaves only the noise: the residual
 the physical effect leaves then has the chain effect's shape, all of it (a delay that took
 80 % of what a cam's surface error left, the part of a dry friction found in the next round,
@@ -24,14 +24,16 @@ import math
 import numpy as np
 
 from mimic import ir
-from mimic.fit.kinds import linear_gain
+from mimic.fit.kinds import linear_gain, proposed_kind
+from mimic.fit.rounds import Candidate, choose, confirm_group, judge, staged_horizons
+from mimic.fit.solve import staged_fit
 
 #: Physical candidates of a round paired with the chain: the strongest significant ones
 #: by the information criterion.
 PAIR_PHYSICAL = 6
 #: A chain effect is refitted with a physical candidate where their joint linear step at the
 #: candidate's solution removes at least this share of what it leaves above the noise (the
-#: refit then decides by :data:`mimic.fit.loop.CHAIN_SHARE`; the linear step underestimates
+#: refit then decides by :data:`mimic.fit.rounds.CHAIN_SHARE`; the linear step underestimates
 #: a gain traded against a loss factor).
 PAIR_SCREEN = 0.5
 #: The round's best term groups (by the criterion) whose velocity terms :func:`named_swaps`
@@ -43,8 +45,6 @@ def chain_pairs(state, rnd) -> list:
     """The round's strongest physical candidates, each refitted with a measurement-chain
     effect whose shape the residual it leaves has; the significant pairs (candidates of
     two members) join the round."""
-    from mimic.fit.loop import Candidate, choose, judge
-    from mimic.fit.solve import staged_fit
 
     problem = state.problem
     physical = [c for c in rnd.significant() if not c.group and not c.effect.spec.measurement and c.problem is None]
@@ -115,8 +115,6 @@ def named_swaps(state, rnd) -> list:
     (:func:`mimic.fit.terms.exchanges`) refits the most alike swaps, and the friction's sign is
     less alike to ``V`` than ``V*ABS(V)`` and ``V*V*V`` are; the friction, screened on its own
     against a residual the stiffness dominates, explains only a part of it."""
-    from mimic.fit.kinds import proposed_kind
-    from mimic.fit.loop import confirm_group, staged_horizons
 
     kind = proposed_kind()
     groups = [c for c in rnd.significant() if c.group and c.problem is not None and any(m.spec is kind for m in c.members)]

@@ -409,7 +409,7 @@ def covariance(J: np.ndarray, r: np.ndarray, p: int) -> np.ndarray | None:
 # --------------------------------------------------------------------------- the horizon in stages
 
 #: The shares of the record :func:`staged_fit` fits on in turn where a deck is far from a long
-#: record (``mimic.fit.loop.staged_horizons`` decides where).
+#: record (``mimic.fit.rounds.staged_horizons`` decides where).
 HORIZONS = (0.25, 0.5, 1.0)
 
 

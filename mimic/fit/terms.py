@@ -35,7 +35,7 @@ manner of SINDy (Brunton, Proctor & Kutz 2016, PNAS 113:3932):
 
 The selected terms are only a proposal: the fit loop then *confirms them by simulation*
 (refits their coefficients by simulating the deck with the terms against the raw data,
-drops every term less than :data:`mimic.fit.loop.STRENGTH_MIN` standard errors from zero,
+drops every term less than :data:`mimic.fit.rounds.STRENGTH_MIN` standard errors from zero,
 and accepts the rest only when the held-out error falls; see :mod:`mimic.fit.loop`).
 """
 
@@ -49,6 +49,7 @@ import numpy as np
 from mimic import ir
 from mimic.fit.exprs import call, mul, name, num, render
 from mimic.fit.kinds import SCAN_RTOL
+from mimic.fit.rounds import POINTS_PER_PARAMETER, TERM_MARGIN, choose, confirm_group, staged_horizons
 from mimic.irwalk import reads
 
 #: Relative thresholds tried by STLSQ (share of the largest scaled coefficient).
@@ -772,9 +773,8 @@ def group_candidate(state, rnd) -> list:
     on the output sensitivities (:func:`sensitivity_proposals`), each refitted with the
     accepted effects by least squares on the raw record (on a horizon lengthened in stages
     for a long record, so that a deck whose phase drifts from the record is not trapped),
-    members under :data:`mimic.fit.loop.STRENGTH_MIN` standard errors dropped, and judged
-    as one candidate that must beat a named effect by :data:`mimic.fit.loop.TERM_MARGIN`."""
-    from mimic.fit.loop import POINTS_PER_PARAMETER, TERM_MARGIN, confirm_group, staged_horizons
+    members under :data:`mimic.fit.rounds.STRENGTH_MIN` standard errors dropped, and judged
+    as one candidate that must beat a named effect by :data:`mimic.fit.rounds.TERM_MARGIN`."""
 
     fixed = sum(len(e.param_names) for e in state.accepted) + len(state.vary)
     limit = min(MAX_TERMS, state.n_points // POINTS_PER_PARAMETER - fixed)
@@ -844,8 +844,6 @@ def _named_wins(rnd, out) -> bool:
     a hidden state, only where the pursuit would exceed its work budget). A
     measurement-chain effect never stands in for physics, so it does not stop the search
     (a partial record's offset beside an unmeasured compartment's flux)."""
-    from mimic.fit.loop import choose
-
     named = [c for c in rnd.significant() if not c.group and not any(m.spec.measurement for m in c.members)]
     best = choose(named)
     if best is None:
@@ -882,7 +880,6 @@ def exchanges(state, rnd) -> list:
     and judged; a pass that finds a better group starts another from it (at most
     :data:`SWAP_PASSES`). The candidates join the round's: the criterion decides."""
     from mimic.fit.kinds import proposed_kind
-    from mimic.fit.loop import choose, confirm_group
 
     kind = proposed_kind()
     groups = [c for c in rnd.significant() if c.group and c.problem is not None and any(m.spec is kind for m in c.members)]

@@ -64,9 +64,10 @@ def test_chain_maps_the_model_channels_as_a_sensor_reads_them():
 
 
 def _judged_gain(model, record):
-    """The record's sensor gain refitted on the plain pendulum deck and judged (loop.judge)."""
+    """The record's sensor gain refitted on the plain pendulum deck and judged (rounds.judge)."""
     from mimic.fit.effects import discover, find, working_model
-    from mimic.fit.loop import Candidate, FitState, Round, judge, noise_scales
+    from mimic.fit.loop import noise_scales
+    from mimic.fit.rounds import Candidate, FitState, Round, judge
     from mimic.fit.signals import blocks_mask
     from mimic.fit.solve import Problem, least_squares
     from mimic.fit.structure import Structure

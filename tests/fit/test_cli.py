@@ -173,7 +173,7 @@ def test_a_long_fit_prints_progress_lines_with_the_stage_the_count_and_the_time(
     import io
 
     from mimic.cli.fit import ProgressLines
-    from mimic.fit.loop import Step
+    from mimic.fit.rounds import Step
 
     stream = io.StringIO()
     clock = iter([1.0, 4.0, 5.0, 6.0, 20.0])

@@ -134,7 +134,7 @@ def test_declared_parameter_is_refitted_with_the_effect(models):
 
 def test_a_screen_that_cannot_pass_the_information_criterion_is_told_apart():
     """may_pass: 3 parameters on 640 points need about 3 % of the residual (3 ln 640 / 640)."""
-    from mimic.fit.loop import may_pass
+    from mimic.fit.rounds import may_pass
 
     assert may_pass(0.035, 3, 640)
     assert not may_pass(0.02, 3, 640)
@@ -148,7 +148,7 @@ def test_candidates_are_compared_at_one_effective_sample_size():
     (effective size 80), as it does at any common size; at their own sizes it would not
     (20 ln 0.07 + 3 ln 20 = -44 against 80 ln 0.42 + 3 ln 80 = -56)."""
     from mimic.fit.effects import Effect
-    from mimic.fit.loop import Candidate, choose
+    from mimic.fit.rounds import Candidate, choose
 
     def cand(kind, kept, n_eff, k=3, margin=0.0):
         c = Candidate(Effect(kind, "T", None, kind[:3].upper() + "1", {}), margin=margin)
@@ -170,7 +170,8 @@ def test_backward_elimination_drops_an_earlier_effect_the_later_one_makes_redund
     """A damper accepted on the first mass stood in for the record's damper on the second:
     refitted together, it stands near zero and is dropped, its report row saying so."""
     from mimic.fit.effects import discover, find, rewrite
-    from mimic.fit.loop import FitState, _drop_faded, _run_values, noise_scales
+    from mimic.fit.loop import _drop_faded, _run_values, noise_scales
+    from mimic.fit.rounds import FitState
     from mimic.fit.solve import Problem, least_squares
     from mimic.fit.structure import Structure
 

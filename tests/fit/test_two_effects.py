@@ -6,7 +6,7 @@ thesis decks declare the lens friction (``FD6 = FSW(1DXD, FDD, 0., -FDD)``, ``FD
 (MD*G)*CF``); the record is that deck at its own ``CF = 0.25`` (0.483 lbf) plus a surface
 error (1e-3 in at 60 rad/in), fitted with ``CF = 0`` (the frictionless deck). The
 friction's place is the deck's own switch. Candidates compared at one effective sample
-size (``loop.choose``), the surface error is the first round's choice; the second adds the
+size (``rounds.choose``), the surface error is the first round's choice; the second adds the
 friction, reported as its force and as the deck's ``CF``, and written on the CF card by
 ``--write-deck``. Both come back within 2 %, no stand-in is left accepted, and the residual
 is at the noise. (Backward elimination, which drops a stand-in the later effects make
