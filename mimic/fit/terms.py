@@ -521,12 +521,14 @@ def sensitivity_proposals(state, rnd, limit: int, wanted=None, confirm=None, hor
       batch; the best joins and the support is refitted; it stops when the criterion
       ``n*log(RSS/n) + k*log(n)`` no longer falls.
 
-    The pursuit is made on the record's first ``horizon`` share: where the deck's run drifts
-    from a long record (the refit's horizon is then lengthened in stages), its line search
-    on the true cost has a narrow basin over the whole record (a drive train's hidden mass,
-    its spring's cubic stiffening: pursued over the whole record, a linear stiffness and a
-    drag on both bodies; over its first quarter, the cube on the right one). Its
-    proposals are confirmed on the whole record.
+    Where no proposal of the pursuit over the whole record leaves only noise and the horizon
+    is lengthened in stages (a deck whose run drifts from a long record), it is pursued again
+    on the record's first ``horizon`` share, where its line search on the true cost has a
+    wide basin: a drive train's hidden mass, its spring's cubic stiffening, pursued over the
+    whole record gave a linear stiffness and a drag on both bodies, over its first quarter
+    the cube on the right one. Not first: an effect that acts late (an epidemic's waning
+    immunity, once many have recovered) does not show on the first quarter. Every proposal
+    is confirmed on the whole record.
 
     ``confirm(found)`` is called on each proposal as it is made (True: it leaves only noise,
     the pursuit is not run); ``wanted()`` says whether the pursuit is still needed;
@@ -636,14 +638,17 @@ def sensitivity_proposals(state, rnd, limit: int, wanted=None, confirm=None, hor
     # noise), and a wrong structure passes it
     if linear and len(linear) <= limit and offer(proposals(linear)) and not hidden:
         return out_sets
-    if pursued and (wanted is None or wanted()):
-        short = tp.prefix(horizon) if horizon < 1.0 else None
-        if short is not None:
-            screen = _Screen(short, directions, base, state, rnd, len(goals))
-            cols, r0 = screen.columns({})
-            if cols is None:
-                return out_sets
-        chosen = screen.pursuit(cols, r0, limit)
+    if not (pursued and (wanted is None or wanted())):
+        return out_sets
+    chosen = screen.pursuit(cols, r0, limit)
+    picks = [(d, _along(d, chosen)) for d in screen.picked]
+    if picks and offer(proposals(picks, chosen)):
+        return out_sets
+    short = tp.prefix(horizon) if horizon < 1.0 else None
+    if short is not None:
+        screen = _Screen(short, directions, base, state, rnd, len(goals))
+        cols, r0 = screen.columns({})
+        chosen = screen.pursuit(cols, r0, limit) if cols is not None else {}
         picks = [(d, _along(d, chosen)) for d in screen.picked]
         if picks:
             offer(proposals(picks, chosen))
