@@ -640,18 +640,17 @@ def sensitivity_proposals(state, rnd, limit: int, wanted=None, confirm=None, hor
         return out_sets
     if not (pursued and (wanted is None or wanted())):
         return out_sets
-    chosen = screen.pursuit(cols, r0, limit)
-    picks = [(d, _along(d, chosen)) for d in screen.picked]
-    if picks and offer(proposals(picks, chosen)):
-        return out_sets
     short = tp.prefix(horizon) if horizon < 1.0 else None
-    if short is not None:
-        screen = _Screen(short, directions, base, state, rnd, len(goals))
-        cols, r0 = screen.columns({})
-        chosen = screen.pursuit(cols, r0, limit) if cols is not None else {}
+    for problem in [tp] + ([short] if short is not None else []):
+        if problem is not tp:
+            screen = _Screen(problem, directions, base, state, rnd, len(goals))
+            cols, r0 = screen.columns({})
+            if cols is None:
+                break
+        chosen = screen.pursuit(cols, r0, limit)
         picks = [(d, _along(d, chosen)) for d in screen.picked]
-        if picks:
-            offer(proposals(picks, chosen))
+        if picks and offer(proposals(picks, chosen)):
+            break
     return out_sets
 
 
