@@ -211,6 +211,11 @@ class Kind:
         """Model signals its probes and trials read (besides the structure's own)."""
         return ()
 
+    def implausible(self, effect: "Placed", values: dict, scene: Scene) -> str:
+        """Why refitted ``values`` lie outside the kind's physical range, read against the
+        run it was screened on (``scene``); '' where they do not (every kind but a few)."""
+        return ""
+
     def scales(self, effect: "Placed", scene: Scene) -> dict[str, float]:
         """Natural size of each internal parameter (probe size and finite-difference floor)."""
         return {}
@@ -655,6 +660,29 @@ class DriveVariation(Sinusoid):
     def trials(self, effect, scene):
         found = [(p["prominence"], 2 * math.pi * p["where"]) for e in scene.trace["channels"].values() for p in e["time_peaks_hz"]]
         return self.spectral_trials(effect, scene, found)
+
+    #: Largest amplitude of a variation, a share of the drive's own swing (half its range
+    #: over the record): Koster's drive speed variations are a few per cent of the motion.
+    VARIATION_MAX = 0.5
+
+    def watch(self, effect):
+        return (effect.target,)
+
+    def implausible(self, effect, values, scene):
+        """A sinusoid comparable to the drive's own motion is another drive, not a variation
+        of it: on a shaker whose base swings at 3.8 Hz, a "variation" of 93 % of that swing at
+        its frequency rewrites the base's amplitude and phase (and stood in for a backlash
+        of three quarters of the swing)."""
+        motion = scene.signals.get(effect.target)
+        if motion is None or not np.all(np.isfinite(motion)):
+            return ""
+        swing = 0.5 * float(np.ptp(motion))
+        a, b, _ = effect.param_names
+        amplitude = math.hypot(values[a], values[b])
+        if swing > 0 and amplitude > self.VARIATION_MAX * swing:
+            return (f"its amplitude is {amplitude / swing:.0%} of the drive's own swing: another drive, not a variation of it "
+                    f"(at most {self.VARIATION_MAX:.0%})")
+        return ""
 
     def evidence(self, effect, entry, params):
         peaks_hz = [p["where"] for p in entry["time_peaks_hz"][:2]]

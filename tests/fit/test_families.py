@@ -106,3 +106,18 @@ def test_the_by_hand_truth_passes_a_grazing_contact_without_ping_ponging_at_one_
     finally:
         family_truth.DWELL = dwell
     assert np.max(np.abs(xd - finer)) < 1e-9 * np.ptp(xd)
+
+
+def test_a_drive_variation_as_large_as_the_drive_is_another_drive_and_a_rival_is_refitted():
+    """A shaker's backlash of three quarters of the base's swing (seed 3201's backlash #28):
+    a "drive variation" of 93 % of that swing at the base's frequency (rewriting the base's
+    amplitude and phase) had left only noise and kept the backlash, screened 0.96, from its
+    refit. A variation is at most half the drive's swing (``DriveVariation.VARIATION_MAX``):
+    beyond that it is refused, the backlash refitted and named."""
+    inst = ff.instance("backlash", 28, 3201, cheap=True)
+    assert inst.system == "shaker"
+    model = mimic.loads(inst.deck, path="shaker.deck")
+    report = to_json(fit(model, Record("shaker.csv", inst.t, inst.data), options=Options(max_effects=inst.draw.max_effects)))
+    assert ff.judge(inst, report)["ok"], report["evidence"]
+    drive = next(c for c in report["candidates"] if c["kind"] == "drive_variation" and c["round"] == 1)
+    assert "of the drive's own swing: another drive, not a variation of it" in drive["note"], drive
