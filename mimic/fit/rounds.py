@@ -241,7 +241,6 @@ def judge(cand: Candidate, state: FitState, rnd: Round) -> None:
         sub_cov = sol.cov[np.ix_(own, own)] if sol.cov is not None else None
         strengths.append(e.strength(sol.values, sub_cov))
     cand.strength = min(strengths)
-    implausible = [why for e in cand.members if e.slot in rnd.scenes for why in [e.spec.implausible(e, sol.values, rnd.scenes[e.slot])] if why]
     cand.score = max(0.0, 1.0 - rss1 / rnd.rss0) if rnd.rss0 > 0 else 0.0
     reasons = []
     if not cand.delta_ic < 0:
@@ -256,7 +255,11 @@ def judge(cand: Candidate, state: FitState, rnd: Round) -> None:
         if share < CHAIN_SHARE:
             reasons.append(f"the residual does not have its shape: it removes {max(share, 0.0):.0%} of the residual "
                            f"above the noise (a measurement-chain effect must remove {CHAIN_SHARE:.0%})")
-    reasons += implausible
+    for e in cand.members:
+        scene = rnd.scenes.get(e.slot)  # the run it was screened on (a proposed term has none)
+        why = e.spec.implausible(e, sol.values, scene) if scene is not None else ""
+        if why:
+            reasons.append(why)
     cand.note = "; ".join(reasons) or "significant"
 
 
