@@ -662,7 +662,8 @@ class DriveVariation(Sinusoid):
         return self.spectral_trials(effect, scene, found)
 
     #: Largest amplitude of a variation, a share of the drive's own swing (half its range
-    #: over the record): Koster's drive speed variations are a few per cent of the motion.
+    #: over the record; a drive turning at a speed has a swing far beyond any variation). The
+    #: families draw variations of 0.5-4 % of a drive train's swing and 3-30 % of a shaker's.
     VARIATION_MAX = 0.5
 
     def watch(self, effect):
