@@ -1732,8 +1732,7 @@ class DriveMotor(Kind):
         one's the load itself), and one slip time far from the truth's screened a motor under
         the refit's threshold (issue 22's families: 6 % for the 74 % of the right slip time);
         :meth:`refine` scans the slip time of a candidate in contention."""
-        load = self._load(effect, scene)
-        mean = float(np.mean(load)) if load is not None else 0.0
+        mean = self._mean_load(effect, scene)
         return [(scene.span * share, mean) for share in self.SCREEN_SLIP]
 
     def probes(self, effect, values, scales, trials):
@@ -1762,17 +1761,14 @@ class DriveMotor(Kind):
         return best
 
     def _true_gains(self, problem, r0, effect, sets) -> tuple[float, dict]:
-        """The best of finite motors ``sets`` by the true cost's drop."""
-        best: tuple[float, dict] = (0.0, {})
-        total = float(r0 @ r0) or 1e-300
-        for ps, o in zip(sets, problem.simulate(sets) if sets else []):
-            if o is None:
-                continue
-            rest = problem.weighted(o)
-            gain = max(0.0, 1.0 - float(rest @ rest) / total)
-            if gain > best[0]:
-                best = (gain, {n: ps[n] for n in effect.param_names})
-        return best
+        """The best of finite motors ``sets`` by the true cost's drop ((0, {}): none drops it)."""
+        drop, ps = _best_drop(problem, r0, problem.simulate(sets), sets) if sets else (None, None)
+        return (drop, {n: ps[n] for n in effect.param_names}) if drop is not None and drop > 0 else (0.0, {})
+
+    def _mean_load(self, effect, scene) -> float:
+        """The mean load of the deck's run: a finite motor's operating torque (so that it does not drift off)."""
+        load = self._load(effect, scene)
+        return float(np.mean(load)) if load is not None else 0.0
 
     def screen(self, problem, r0, effect, outs, scales, plan):
         """The linear gain of the probes at each slip time; where it explains little, the true
@@ -1793,8 +1789,7 @@ class DriveMotor(Kind):
         time about the start (the torque at the mean load)."""
         q, p, c = effect.param_names
         say(f"scanning the slip time of {effect.label()}")
-        load = self._load(effect, scene)
-        mean = float(np.mean(load)) if load is not None else 0.0
+        mean = self._mean_load(effect, scene)
 
         def scan(taus):
             sets, plan = self.probes(effect, values, scales, [(tau, mean) for tau in taus])
