@@ -110,6 +110,11 @@ def test_ctrl_c_keeps_the_chunks_done_and_names_resume(tmp_path):
     import subprocess
     import time
 
+    from mimic.integrate import engine
+
+    # the chunks' Ctrl-C, not a cold cache's: on a clean machine the subprocess would wait for
+    # the suite's one compile of the engine (two to three minutes) before its first chunk
+    engine.compile_engine()
     deck = Path(__file__).resolve().parents[2] / "decks" / "examples" / "spring_mass.deck"
     out = tmp_path / "s.parquet"
     command = [sys.executable, "-m", "mimic", "sweep", str(deck), "K=lin:10:50:2000", "--metric", "xmax=max:X",
