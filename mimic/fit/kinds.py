@@ -152,6 +152,10 @@ class Kind:
     #: Multiple of the fit's iterations its own refit may take (a kind whose parameters lie
     #: on a narrow curved ridge walks it in short steps).
     refit_budget: int = 1
+    #: Its screen tries a few values of a nonlinear parameter (the spectrum's peaks) and its
+    #: :meth:`refine` scans the whole axis: a low screen does not rule it out, and it is
+    #: refitted in a round where no stronger candidate's refit leaves only the noise.
+    screens_at_peaks: bool = False
 
     # -------------------------------------------------------- where it applies
     def places(self, struct: "Structure") -> Iterable[tuple[str, str | None, dict]]:
@@ -257,6 +261,7 @@ class Sinusoid(Kind):
 
     roles = ("A", "B", "K")
     smooth = True
+    screens_at_peaks = True
     rate_name = "wavenumber"  # reported name of K
     rate_scale = 1.0  # reported value = K * rate_scale
 

@@ -42,7 +42,7 @@ from mimic.fit.data import Record, check_span
 from mimic.fit.effects import Effect, discover, written_deck
 from mimic.fit.exprs import render
 from mimic.fit.kinds import REGISTRY, Scene, proposed_kind
-from mimic.fit.pairs import chain_pairs, named_swaps
+from mimic.fit.pairs import chain_pairs, drag_laws, named_swaps
 from mimic.fit.rounds import (AT_NOISE, POINTS_PER_PARAMETER, STRENGTH_MIN, TERM_MARGIN, Candidate, FitState, Options,
                               Round, chain_only, choose, confirm_group, judge, may_pass, ranking, staged_horizons)
 from mimic.fit.solve import Problem, least_squares, staged_fit
@@ -240,6 +240,9 @@ def fit(model, record: Record, overrides: dict[str, float] | None = None, option
             _consider(rnd, group_candidate(state, rnd))
             _consider(rnd, exchanges(state, rnd))
             _consider(rnd, named_swaps(state, rnd))
+        if state.options.terms:
+            # ... and a linear damping's law against a drag's, whatever it leaves
+            _consider(rnd, drag_laws(state, rnd))
         best = _steady_choice(state, rnd)
         if best is not None:
             best.accepted = True
@@ -340,13 +343,22 @@ def _refit_named(state: FitState, rnd: Round) -> None:
     # response at a compliant shaft's resonance hides its own peak screened 0.12, ninth,
     # and explained all but the noise from its scan's best)
     more = physical[n_full + EXTRA_RIVALS : n_full + 2 * EXTRA_RIVALS]
+    # and last, while no refit leaves only noise, every sinusoid not refitted yet, whatever
+    # its screen: a large cam surface error that kicks a compliant shaft screened 0.07 at its
+    # spectrum's peaks, behind eight others that each explained only a part
+    late: set[int] = set()
     for i, cand in enumerate(chosen):
         if i == len(chosen) - 1 and more and not any(c.significant for c in chosen):
             chosen += more
             more = []
+        if i == len(chosen) - 1 and not late and not at_noise:
+            taken = {id(c) for c in chosen}
+            extra = [c for c in physical if c.effect.spec.screens_at_peaks and id(c) not in taken and c.screen >= SCREEN_MIN]
+            late = {id(c) for c in extra} or {0}
+            chosen += extra
         e = cand.effect
         stage = f"round {rnd.number}: refitting {e.label()}"
-        if cand.screen < max(SCREEN_MIN, RIVAL_SHARE * leader):
+        if cand.screen < max(SCREEN_MIN, RIVAL_SHARE * leader) and id(cand) not in late:
             cand.note = "explains too little of the residual to refit"
             continue
         # a close measurement-chain rival is refitted whatever its screen leaves: its screen is

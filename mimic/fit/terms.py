@@ -430,7 +430,7 @@ FLUX_TARGETS = 4
 SPARSE_REFIT = 6
 
 
-def _term_effects(found: list[tuple[Term, float]], taken: set[str]) -> list[tuple[object, float]]:
+def term_effects(found: list[tuple[Term, float]], taken: set[str]) -> list[tuple[object, float]]:
     """``found`` (term, coefficient) pairs as missing-term effects in fresh slots."""
     from mimic.fit.effects import Effect, _free_slot
     from mimic.fit.kinds import proposed_kind
@@ -445,12 +445,12 @@ def _term_effects(found: list[tuple[Term, float]], taken: set[str]) -> list[tupl
     return out
 
 
-def _taken(model) -> set[str]:
+def taken_names(model) -> set[str]:
     deck = model.sorted.deck
     return set(deck.constants) | {s.target for s in deck.assigns()}
 
 
-def _trial(state, terms: list) -> tuple[object, object] | None:
+def trial_problem(state, terms: list) -> tuple[object, object] | None:
     """The working deck with ``terms`` (missing-term effects, at zero) added, as a Problem."""
     from mimic.errors import MimicError
     from mimic.fit.effects import working_model
@@ -559,8 +559,8 @@ def sensitivity_proposals(state, rnd, limit: int, wanted=None, confirm=None, hor
     live = [j for j, p in enumerate(probes) if p > 0 and np.all(np.isfinite(values[:, j]))]
     if not live:
         return []
-    effects = [e for e, _ in _term_effects([(terms[j], 0.0) for j in live], _taken(state.problem.model))]
-    tp = _trial(state, effects)
+    effects = [e for e, _ in term_effects([(terms[j], 0.0) for j in live], taken_names(state.problem.model))]
+    tp = trial_problem(state, effects)
     if tp is None:
         return []
     on = {n: v for e in state.accepted for n, v in e.present().items()}
@@ -795,8 +795,8 @@ def group_candidate(state, rnd) -> list:
         if not found or key in seen:
             return False
         seen.append(key)
-        group = _term_effects(found, _taken(state.problem.model))
-        tp = _trial(state, [e for e, _ in group])
+        group = term_effects(found, taken_names(state.problem.model))
+        tp = trial_problem(state, [e for e, _ in group])
         if tp is None:
             return False
         cand = confirm_group(state, rnd, tp, group, f"round {rnd.number}: fitting missing terms", horizons=horizons)
@@ -890,11 +890,28 @@ def exchanges(state, rnd) -> list:
     best = choose(groups)
     if best is None:
         return []
+    # ... and the best group of fluxes alone, where another group is best: a flux keeps the
+    # sum of two compartments, and one member exchanged at a time never turns an untied
+    # group into a flux (an SIR record of the infected alone: R*R on 1DS and on 1DR with
+    # I*I beside them beat the flux R*R, whose exchange for the flux R leaves the noise)
+    fluxes = choose([c for c in groups if all(m.spec is kind and m.info.get("flux") for m in c.members)])
+    seen = {_group_key(c.members) for c in rnd.tried if c.fitted}
+    out: list = []
+    for start in [best] + ([fluxes] if fluxes is not None and fluxes is not best else []):
+        out += _exchanges_from(state, rnd, start, seen)
+    return out
+
+
+def _exchanges_from(state, rnd, best, seen: set) -> list:
+    """The exchange passes of :func:`exchanges` started from the term group ``best``
+    (``seen``: the groups refitted so far, updated)."""
+    from mimic.fit.kinds import proposed_kind
+
+    kind = proposed_kind()
     screened = {c.effect.slot: c for c in rnd.tried if not c.group and c.effect.spec.measurement and c.scales}
     chain = [e for e in state.effects if e.spec.measurement and e not in state.accepted and e.slot in screened]
     lib = library(state.struct, list(state.struct.state_names))
     out: list = []
-    seen = {_group_key(c.members) for c in rnd.tried if c.fitted}
     for number in range(SWAP_PASSES):
         terms = [m for m in best.members if m.spec is kind]
         have = {(m.target, m.info.get("text"), m.info.get("flux", "")) for m in terms}
@@ -902,8 +919,8 @@ def exchanges(state, rnd) -> list:
         # a flux is exchanged for another term's flux between the same two statements too
         pairs_of = sorted({(m.target, m.info["flux"]) for m in terms if m.info.get("flux")})
         alts += [Term(t, e, render(e), f) for t, f in pairs_of for e in lib if (t, render(e), f) not in have]
-        fresh = [e for e, _ in _term_effects([(a, 0.0) for a in alts], _taken(best.problem.model))]
-        tp = _trial(state, terms + fresh)
+        fresh = [e for e, _ in term_effects([(a, 0.0) for a in alts], taken_names(best.problem.model))]
+        tp = trial_problem(state, terms + fresh)
         if tp is None:
             break
         # the group's values on the trial deck (not those of members dropped in its refit,

@@ -121,3 +121,49 @@ def test_a_drive_variation_as_large_as_the_drive_is_another_drive_and_a_rival_is
     assert ff.judge(inst, report)["ok"], report["evidence"]
     drive = next(c for c in report["candidates"] if c["kind"] == "drive_variation" and c["round"] == 1)
     assert "of the drive's own swing: another drive, not a variation of it" in drive["note"], drive
+
+
+def test_a_large_surface_error_screened_low_is_refitted_while_no_refit_leaves_only_noise():
+    """A cam's surface error of 5 % of the lift on a compliant shaft (seed 3401's
+    surface_error #21, by-hand truth) kicks the shaft: screened at its spectrum's peaks it
+    explained 0.20 of the residual, behind eight candidates that each explained only a
+    part, and was never refitted (the record was left unexplained). A sinusoid's refit
+    scans its whole axis, so it is refitted whatever its screen while no refit leaves only
+    the noise (``Kind.screens_at_peaks``)."""
+    inst = ff.instance("surface_error", 21, 3401, cheap=True)
+    assert inst.system == "cam"
+    model = mimic.loads(inst.deck, path="cam.deck")
+    report = to_json(fit(model, Record("cam.csv", inst.t, inst.data), options=Options(max_effects=inst.draw.max_effects)))
+    assert ff.judge(inst, report)["ok"], report["evidence"]
+    first = next(c for c in report["candidates"] if c["kind"] == "surface_error" and c["round"] == 1)
+    assert first["fitted"], first
+
+
+def test_a_quadratic_drag_is_told_from_the_linear_damping_that_nearly_leaves_the_noise():
+    """A shaker's drag ``-c*V*ABS(V)`` (seed 3301's term_vabsv #13, 1628 samples): a linear
+    damping of equal dissipation left the residual 8 % above the noise, under the term
+    search's threshold, and was named with a delay beside it, its size 40 % off. The drag
+    law is refitted in its place (``mimic.fit.pairs.drag_laws``) and wins by the criterion."""
+    inst = ff.instance("term_vabsv", 13, 3301)
+    assert inst.system == "shaker"
+    model = mimic.loads(inst.deck, path="shaker.deck")
+    report = to_json(fit(model, Record("shaker.csv", inst.t, inst.data), options=Options(max_effects=inst.draw.max_effects)))
+    assert ff.judge(inst, report)["ok"], report["evidence"]
+    assert [e["kind"] for e in report["effects"]] == ["missing_term"], report["effects"]
+    damping = next(c for c in report["candidates"] if c["kind"] == "viscous_damping" and c["round"] == 1)
+    assert damping["note"] == "significant" and not damping["accepted"], damping
+
+
+def test_a_waning_immunity_seen_through_the_infected_alone_is_one_flux():
+    """An SIR record of the infected alone whose immunity wanes (seed 3201's partial #2,
+    97 samples, by-hand truth ``+W*R`` on 1DS and ``-W*R`` on 1DR): the exchange step,
+    started from the round's best group alone, reached an untied ``R`` on 1DR beside other
+    terms (23 % off). Started from the best group of fluxes too, it exchanges the flux
+    ``R*R`` for the flux ``R``: one coefficient, the noise left."""
+    inst = ff.instance("partial", 2, 3201, cheap=True)
+    assert inst.system == "sir_waning"
+    model = mimic.loads(inst.deck, path="sir.deck")
+    report = to_json(fit(model, Record("sir.csv", inst.t, inst.data), options=Options(max_effects=inst.draw.max_effects)))
+    assert ff.judge(inst, report)["ok"], report["evidence"]
+    assert [(e["target"], e["params"]["term"], e["params"].get("flux")) for e in report["effects"]] == [
+        ("1DS", "R", "from 1DR to 1DS"), ("1DR", "R", "from 1DR to 1DS")]
