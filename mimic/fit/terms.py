@@ -748,8 +748,14 @@ class _Screen:
         record's waning at 0.034, costs 9482 and 18210 at 0.025 and 0.050, 25 at its
         value), behind stand-ins, and was not refitted."""
         best = dict(best)
-        for factor in PURSUIT_NARROWING:
-            top = sorted(((k, b) for k, b in best.items() if math.isfinite(b[0]) and b[1] != 0.0), key=lambda kb: kb[1][0])[:PURSUIT_NARROW]
+        for stage, factor in enumerate(PURSUIT_NARROWING):
+            # the first stage for every direction: a valley narrower than the grid's step can
+            # rank a direction far down at both its neighbouring grid values (a
+            # Lotka-Volterra predator's missing gain X*Y, the prey alone measured: 19th of
+            # 24 at 0.62 and 1.23 of its linear estimate, the truth 0.76, its cost 20 times
+            # the noise's 10 % either side)
+            top = sorted(((k, b) for k, b in best.items() if math.isfinite(b[0]) and b[1] != 0.0),
+                         key=lambda kb: kb[1][0])[: PURSUIT_NARROW if stage else None]
             sets, keys = [], []
             for k, (_, value, direction) in top:
                 for v in (value * factor, value / factor):

@@ -167,3 +167,18 @@ def test_a_waning_immunity_seen_through_the_infected_alone_is_one_flux():
     assert ff.judge(inst, report)["ok"], report["evidence"]
     assert [(e["target"], e["params"]["term"], e["params"].get("flux")) for e in report["effects"]] == [
         ("1DS", "R", "from 1DR to 1DS"), ("1DR", "R", "from 1DR to 1DS")]
+
+
+def test_a_predators_missing_gain_in_a_narrow_valley_is_found_through_the_prey_alone():
+    """A Lotka-Volterra deck without the predator's gain ``X*Y``, the prey alone measured
+    (seed 3401's partial #3, 124 samples, by-hand truth): along that term the cost falls
+    steadily from 0 to the truth, 0.76, in a valley 10 % wide, which the pursuit's grid
+    (0.62 and 1.23) straddled, ranking it 19th of 24 directions, below the narrowing's
+    twelve; the record was left unexplained. The narrowing's first stage now takes every
+    direction."""
+    inst = ff.instance("partial", 3, 3401, cheap=True)
+    assert inst.system == "lotka_prey"
+    model = mimic.loads(inst.deck, path="lotka.deck")
+    report = to_json(fit(model, Record("lotka.csv", inst.t, inst.data), options=Options(max_effects=inst.draw.max_effects)))
+    assert ff.judge(inst, report)["ok"], report["evidence"]
+    assert [(e["target"], e["params"]["term"]) for e in report["effects"]] == [("1DY", "X*Y")]
