@@ -244,12 +244,16 @@ def fit(model, record: Record, overrides: dict[str, float] | None = None, option
             # ... and a linear damping's law against a drag's, whatever it leaves
             _consider(rnd, drag_laws(state, rnd))
         best = _steady_choice(state, rnd)
-        if best is not None:
+        earlier = _earlier_suffice(state, best) if best is not None and state.accepted else None
+        if best is not None and earlier is None:
             best.accepted = True
+        elif earlier is not None:
+            best.note = _refitted_instead(state, best, earlier)
         state.rows += _round_rows(rnd)
         if best is None:
             break
-        _accept(state, rnd, best)
+        if earlier is None:
+            _accept(state, rnd, best)
     return _finish(state, record, before, noise, first_trace or {})
 
 
@@ -547,6 +551,44 @@ def _named_terms(state: FitState, added: list[Effect]) -> list[Effect]:
             if row["accepted"] and row["kind"] == e.kind and row["target"] == e.target and row.get("term") == e.info.get("text"):
                 row["note"] = f"accepted as {named.label()} (the same function of {named.info['velocity']})"
     return out
+
+
+def _earlier_suffice(state: FitState, best: Candidate):
+    """The effects accepted before ``best`` refitted alone from its joint solution, where
+    they leave about as much as it does (``best``'s parameters do not pass the information
+    criterion against them at its effective sample size); else None.
+
+    A round's choice is judged against the accepted effects at their earlier values, but its
+    joint refit moves them too: where it only led an earlier effect out of a local minimum,
+    that effect refitted from the joint values needs no help (a cam's surface error refitted
+    to 0.68 of the residual in round 1, a spring surge beside it in round 2 and both named,
+    the error 7 % short)."""
+    names = [n for e in state.accepted for n in e.param_names] + list(state.vary)
+    joint = best.solution.values
+    if any(n not in joint for n in names):
+        return None
+    start = {**state.values, **{n: joint[n] for n in names}}
+    bounds = state.bounds([])
+    sol = least_squares(state.problem, names, start, bounds, state.scales, base=start, max_iterations=state.options.max_iterations)
+    if sol.outputs is None:
+        return None
+    n = max(best.n_eff, 2.0)
+    needed = n * math.log(max(best.solution.rss, 1e-300) / max(sol.rss, 1e-300)) + best.k * math.log(n) < 0
+    return None if needed else sol
+
+
+def _refitted_instead(state: FitState, best: Candidate, sol) -> str:
+    """``best`` not taken: the accepted effects' refit from its joint solution (``sol``,
+    :func:`_earlier_suffice`) becomes the state; why, for its row."""
+    state.values = {**state.values, **sol.values}
+    state.cov, state.cov_names = sol.cov, list(sol.names)
+    state.outputs = state.problem.simulate([state.values], extra=state.watch)[0] or {**state.outputs, **sol.outputs}
+    labels = " + ".join(e.label() for e in best.members)
+    earlier = ", ".join(e.label() for e in state.accepted)
+    why = (f"not needed: {earlier}, refitted from the joint solution, leave{'s' if len(state.accepted) == 1 else ''} about as little "
+           f"without it (weighted RSS {sol.rss:.4g}, against {best.solution.rss:.4g} with it: the criterion does not pass)")
+    state.evidence.append(f"{labels} {why}")
+    return why
 
 
 def _drop_faded(state: FitState, added: list[Effect], round_no: int) -> dict | None:
