@@ -182,3 +182,4 @@ def test_a_predators_missing_gain_in_a_narrow_valley_is_found_through_the_prey_a
     report = to_json(fit(model, Record("lotka.csv", inst.t, inst.data), options=Options(max_effects=inst.draw.max_effects)))
     assert ff.judge(inst, report)["ok"], report["evidence"]
     assert [(e["target"], e["params"]["term"]) for e in report["effects"]] == [("1DY", "X*Y")]
+

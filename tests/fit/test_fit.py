@@ -197,3 +197,34 @@ def test_backward_elimination_drops_an_earlier_effect_the_later_one_makes_redund
     assert state.values[real.param_names[0]] == pytest.approx(0.05, rel=0.05)
     assert not rows[0]["accepted"] and rows[0]["note"].startswith("dropped in round 2") and rows[1]["accepted"]
     assert len(state.evidence) == 1 and "dropped in round 2" in state.evidence[0]
+
+
+@pytest.mark.parametrize("truth, needed", [("-0.3*1DTH", False), ("-0.3*1DTH-0.4*FSW(1DTH,-1.,0.,1.)", True)])
+def test_a_second_effect_must_beat_the_first_refitted_alone_from_their_joint_solution(models, truth, needed):
+    """A round's choice is judged against the accepted effects at their earlier values, but
+    its joint refit moves them too (``loop._earlier_suffice``). A pendulum's viscous damping
+    accepted at half its size, a dry friction refitted with it: where the record has no
+    friction the damping refitted alone from the joint values leaves as little (the friction
+    is not taken, that refit becomes the state); where it has one, the friction is needed."""
+    from mimic.fit.data import Record
+    from mimic.fit.loop import _earlier_suffice, _start
+    from mimic.fit.rounds import Candidate
+    from mimic.fit.solve import least_squares
+
+    model = models("pendulum.deck")
+    deck = mimic.loads("\n".join(model.deck.lines).replace("-G/L*SIN(TH)\n", f"-G/L*SIN(TH){truth}\n"))
+    t = np.linspace(0.0, 7.9, 240)
+    th = deck.simulate(times=t, rtol=1e-10, atol=1e-12)[0]["TH"] + np.random.default_rng(3).normal(0.0, 2e-3, t.size)
+    state, _, _ = _start(model, Record("p.csv", t, {"TH": th}), {}, Options())
+    damping = next(e for e in state.effects if e.kind == "viscous_damping")
+    friction = next(e for e in state.effects if e.kind == "coulomb_friction")
+    (c,), (f,) = damping.param_names, friction.param_names
+    state.accepted, state.values = [damping], {**state.values, c: 0.15}
+    problem = state.problem
+    joint = least_squares(problem, [f, c], {**state.values, c: 0.3, f: 0.05}, state.bounds([friction]), {f: 1e-3, c: 1e-3}, max_iterations=30)
+    cand = Candidate(friction, solution=joint, fitted=True)
+    cand.measure(problem.rss(problem.simulate([state.values])[0]), joint.rss, max(problem.effective_size(joint.outputs), 2.0), 1)
+    alone = _earlier_suffice(state, cand)
+    assert (alone is None) == needed
+    if not needed:
+        assert alone.values[c] == pytest.approx(0.3, rel=0.01) and alone.rss <= joint.rss * 1.01
