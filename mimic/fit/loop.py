@@ -34,7 +34,6 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from mimic import ir
 from mimic.errors import DeckError, Diagnostic, RunError, UsageError
 from mimic.fit import signals
 from mimic.fit.constancy import constancy
@@ -42,12 +41,12 @@ from mimic.fit.data import Record, check_span
 from mimic.fit.effects import Effect, discover, written_deck
 from mimic.fit.exprs import render
 from mimic.fit.kinds import REGISTRY, Scene, proposed_kind
-from mimic.fit.pairs import chain_pairs, drag_laws, named_swaps
+from mimic.fit.pairs import chain_pairs, named_swaps
 from mimic.fit.rounds import (AT_NOISE, POINTS_PER_PARAMETER, STRENGTH_MIN, TERM_MARGIN, Candidate, FitState, Options,
                               Round, chain_only, choose, confirm_group, judge, may_pass, ranking, staged_horizons)
 from mimic.fit.solve import Problem, least_squares, staged_fit
 from mimic.fit.structure import Structure
-from mimic.fit.terms import exchanges, group_candidate
+from mimic.fit.terms import drag_laws, exchanges, group_candidate
 
 SCREEN_MIN = 0.01  # least share of the residual power a candidate must explain to be refitted
 RIVAL_SHARE = 0.2  # ... and at least this share of what the best-screened candidate explains
@@ -515,9 +514,7 @@ def _named_terms(state: FitState, added: list[Effect]) -> list[Effect]:
                           and e.info.get("text") == kind.velocity_term.format(v=n.info.get("velocity"))), None)
             if named is None:
                 continue
-            old = state.struct.expressions[named.target]
-            inside = isinstance(old, ir.Binary) and old.op == "/" and named.info.get("mass")  # as BodyForce places it
-            mass = float(state.known.get(named.info["mass"], 1.0)) if inside else 1.0
+            mass = state.mass_of(named)
             # a term beside its kind accepted in an earlier round is a part of that kind's
             # size (a friction's force split between the named kind and a sign term: 0.179
             # and 0.033*M for 0.141)

@@ -23,12 +23,9 @@ import math
 
 import numpy as np
 
-from mimic import ir
-from mimic.fit.exprs import call, mul, name
 from mimic.fit.kinds import linear_gain, proposed_kind
-from mimic.fit.rounds import TERM_MARGIN, Candidate, choose, confirm_group, judge, staged_horizons
+from mimic.fit.rounds import Candidate, choose, confirm_group, judge, staged_horizons
 from mimic.fit.solve import staged_fit
-from mimic.fit.terms import Term, taken_names, term_effects, trial_problem
 
 #: Physical candidates of a round paired with the chain: the strongest significant ones
 #: by the information criterion.
@@ -41,11 +38,6 @@ PAIR_SCREEN = 0.5
 #: The round's best term groups (by the criterion) whose velocity terms :func:`named_swaps`
 #: exchanges for the body's dry friction.
 SWAP_GROUPS = 4
-#: The laws of a drag a linear damping is refitted against (:func:`drag_laws`): the term's
-#: text for the body's velocity ``{v}`` and the coefficient of equal dissipation a cycle at a
-#: peak velocity ``Vp``, as a multiple of the damping's ``c`` (Den Hartog's equivalent
-#: damping: ``c2 = 3*pi*c/(8*Vp)`` for a quadratic drag, ``c3 = 4*c/(3*Vp**2)`` for a cubic).
-DRAG_LAWS = (("{v}*ABS({v})", lambda peak: 3 * math.pi / (8 * peak)), ("{v}*{v}*{v}", lambda peak: 4 / (3 * peak**2)))
 
 
 def chain_pairs(state, rnd) -> list:
@@ -145,9 +137,7 @@ def named_swaps(state, rnd) -> list:
                 continue
             # the friction that dissipates as much a cycle as the term at the run's swing
             # (a damping c: F = (pi/4) c V_peak), the term's coefficient a force per unit mass
-            old = state.struct.expressions[friction.target]
-            inside = isinstance(old, ir.Binary) and old.op == "/" and friction.info.get("mass")
-            mass = float(state.known.get(friction.info["mass"], 1.0)) if inside else 1.0
+            mass = state.mass_of(friction)
             peak = float(np.max(np.abs(run[v])))
             power = {v: 1, f"{v}*ABS({v})": 2, f"{v}*{v}*{v}": 3}[m.info.get("text")]
             equivalent = -best.solution.values[m.param_names[0]] * mass * (math.pi / 4) * peak**power
@@ -165,46 +155,4 @@ def named_swaps(state, rnd) -> list:
                 cand = confirm_group(state, rnd, best.problem, group, stage, horizons=staged_horizons(state, rnd))
                 cand.margin = best.margin
                 out.append(cand)
-    return out
-
-
-def drag_laws(state, rnd) -> list:
-    """The round's significant linear dampings, each with its law exchanged for a drag of the
-    velocity's square (``V*ABS(V)``) or cube: one missing term on the body's acceleration,
-    started where it dissipates as much a cycle at the run's peak velocity, refitted with the
-    accepted effects and judged with the terms' margin.
-
-    At one forcing amplitude a drag and the linear damping of equal dissipation differ only
-    in the harmonics they excite: the damping can leave a residual near the noise (a shaker's
-    quadratic drag, 1628 samples: 8 % above the noise), which does not start the term search,
-    and its size is then 35-48 % off the drag's. Only the refit of the drag itself, by the
-    criterion, tells them apart."""
-
-    dampings = [c for c in rnd.significant() if not c.group and c.problem is None and c.effect.spec.velocity_term == "{v}"
-                and not c.effect.info.get("declared")]
-    out = []
-    for lead in dampings:
-        e = lead.effect
-        v = e.info.get("velocity")
-        run = state.problem.simulate([lead.solution.values], extra=[v])[0]
-        if not v or run is None:
-            continue
-        peak = float(np.max(np.abs(run[v])))
-        old = state.struct.expressions[e.target]
-        inside = isinstance(old, ir.Binary) and old.op == "/" and e.info.get("mass")  # as BodyForce places it
-        mass = float(state.known.get(e.info["mass"], 1.0)) if inside else 1.0
-        damping = lead.solution.values[e.param_names[0]]
-        if not (peak > 0 and damping > 0):
-            continue
-        exprs = {f"{v}*ABS({v})": mul(name(v), call("ABS", name(v))), f"{v}*{v}*{v}": mul(mul(name(v), name(v)), name(v))}
-        for law, equal in DRAG_LAWS:
-            text = law.format(v=v)
-            group = term_effects([(Term(e.target, exprs[text], text), -damping * equal(peak) / mass)], taken_names(state.problem.model))
-            trial = trial_problem(state, [m for m, _ in group])
-            if trial is None:
-                continue
-            cand = confirm_group(state, rnd, trial, group, f"round {rnd.number}: a drag {text} in place of {e.label()}",
-                                 horizons=staged_horizons(state, rnd))
-            cand.margin = TERM_MARGIN
-            out.append(cand)
     return out

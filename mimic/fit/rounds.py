@@ -20,6 +20,7 @@ from typing import Callable
 
 import numpy as np
 
+from mimic import ir
 from mimic.fit import signals
 from mimic.fit.effects import Effect
 from mimic.fit.solve import HORIZONS, Problem, Solution, staged_fit
@@ -167,6 +168,14 @@ class FitState:
 
     def bounds(self, effects: list[Effect]) -> dict[str, tuple[float, float]]:
         return {n: bd for e in list(self.accepted) + list(effects) for n, bd in zip(e.param_names, e.bounds)}
+
+    def mass_of(self, effect: Effect) -> float:
+        """The mass a body force's term is divided by: the run's value of the effect's
+        ``mass`` where its target statement is a quotient (as ``BodyForce`` places it),
+        else 1 (a term on an acceleration is a force per unit mass)."""
+        old = self.struct.expressions[effect.target]
+        inside = isinstance(old, ir.Binary) and old.op == "/" and effect.info.get("mass")
+        return float(self.known.get(effect.info["mass"], 1.0)) if inside else 1.0
 
     def on(self) -> dict[str, float]:
         """The gates of the accepted effects (a spring surge's) switched on."""

@@ -430,7 +430,7 @@ FLUX_TARGETS = 4
 SPARSE_REFIT = 6
 
 
-def term_effects(found: list[tuple[Term, float]], taken: set[str]) -> list[tuple[object, float]]:
+def _term_effects(found: list[tuple[Term, float]], taken: set[str]) -> list[tuple[object, float]]:
     """``found`` (term, coefficient) pairs as missing-term effects in fresh slots."""
     from mimic.fit.effects import Effect, _free_slot
     from mimic.fit.kinds import proposed_kind
@@ -445,12 +445,12 @@ def term_effects(found: list[tuple[Term, float]], taken: set[str]) -> list[tuple
     return out
 
 
-def taken_names(model) -> set[str]:
+def _taken(model) -> set[str]:
     deck = model.sorted.deck
     return set(deck.constants) | {s.target for s in deck.assigns()}
 
 
-def trial_problem(state, terms: list) -> tuple[object, object] | None:
+def _trial(state, terms: list) -> tuple[object, object] | None:
     """The working deck with ``terms`` (missing-term effects, at zero) added, as a Problem."""
     from mimic.errors import MimicError
     from mimic.fit.effects import working_model
@@ -559,8 +559,8 @@ def sensitivity_proposals(state, rnd, limit: int, wanted=None, confirm=None, hor
     live = [j for j, p in enumerate(probes) if p > 0 and np.all(np.isfinite(values[:, j]))]
     if not live:
         return []
-    effects = [e for e, _ in term_effects([(terms[j], 0.0) for j in live], taken_names(state.problem.model))]
-    tp = trial_problem(state, effects)
+    effects = [e for e, _ in _term_effects([(terms[j], 0.0) for j in live], _taken(state.problem.model))]
+    tp = _trial(state, effects)
     if tp is None:
         return []
     on = {n: v for e in state.accepted for n, v in e.present().items()}
@@ -801,8 +801,8 @@ def group_candidate(state, rnd) -> list:
         if not found or key in seen:
             return False
         seen.append(key)
-        group = term_effects(found, taken_names(state.problem.model))
-        tp = trial_problem(state, [e for e, _ in group])
+        group = _term_effects(found, _taken(state.problem.model))
+        tp = _trial(state, [e for e, _ in group])
         if tp is None:
             return False
         cand = confirm_group(state, rnd, tp, group, f"round {rnd.number}: fitting missing terms", horizons=horizons)
@@ -872,6 +872,11 @@ def _named_wins(rnd, out) -> bool:
 SWAP_SIMILAR = 0.25
 SWAP_REFITS = 3  # ... the most alike pairs refitted in a pass
 SWAP_PASSES = 2  # ... passes, while a swap beats the group
+#: The laws of a drag a linear damping is refitted against (:func:`drag_laws`): the term's
+#: text for the body's velocity ``{v}`` and the coefficient of equal dissipation a cycle at a
+#: peak velocity ``Vp``, as a multiple of the damping's ``c`` (Den Hartog's equivalent
+#: damping: ``c2 = 3*pi*c/(8*Vp)`` for a quadratic drag, ``c3 = 4*c/(3*Vp**2)`` for a cubic).
+DRAG_LAWS = (("{v}*ABS({v})", lambda peak: 3 * math.pi / (8 * peak)), ("{v}*{v}*{v}", lambda peak: 4 / (3 * peak**2)))
 
 
 def exchanges(state, rnd) -> list:
@@ -925,8 +930,8 @@ def _exchanges_from(state, rnd, best, seen: set) -> list:
         # a flux is exchanged for another term's flux between the same two statements too
         pairs_of = sorted({(m.target, m.info["flux"]) for m in terms if m.info.get("flux")})
         alts += [Term(t, e, render(e), f) for t, f in pairs_of for e in lib if (t, render(e), f) not in have]
-        fresh = [e for e, _ in term_effects([(a, 0.0) for a in alts], taken_names(best.problem.model))]
-        tp = trial_problem(state, terms + fresh)
+        fresh = [e for e, _ in _term_effects([(a, 0.0) for a in alts], _taken(best.problem.model))]
+        tp = _trial(state, terms + fresh)
         if tp is None:
             break
         # the group's values on the trial deck (not those of members dropped in its refit,
@@ -992,3 +997,43 @@ def _exchanges_from(state, rnd, best, seen: set) -> list:
 
 def _group_key(members) -> tuple:
     return tuple(sorted((m.kind, m.target, m.info.get("text") or "", m.info.get("flux", "")) for m in members))
+
+
+def drag_laws(state, rnd) -> list:
+    """The round's significant linear dampings, each with its law exchanged for a drag of the
+    velocity's square (``V*ABS(V)``) or cube: one missing term on the body's acceleration,
+    started where it dissipates as much a cycle at the run's peak velocity, refitted with the
+    accepted effects and judged with the terms' margin.
+
+    At one forcing amplitude a drag and the linear damping of equal dissipation differ only
+    in the harmonics they excite: the damping can leave a residual near the noise (a shaker's
+    quadratic drag, 1628 samples: 8 % above the noise), which does not start the term search,
+    and its size is then 35-48 % off the drag's. Only the refit of the drag itself, by the
+    criterion, tells them apart."""
+
+    dampings = [c for c in rnd.significant() if not c.group and c.problem is None and c.effect.spec.velocity_term == "{v}"
+                and not c.effect.info.get("declared")]
+    out = []
+    for lead in dampings:
+        e = lead.effect
+        v = e.info.get("velocity")
+        run = state.problem.simulate([lead.solution.values], extra=[v])[0]
+        if not v or run is None:
+            continue
+        peak = float(np.max(np.abs(run[v])))
+        mass = state.mass_of(e)
+        damping = lead.solution.values[e.param_names[0]]
+        if not (peak > 0 and damping > 0):
+            continue
+        exprs = {f"{v}*ABS({v})": mul(name(v), call("ABS", name(v))), f"{v}*{v}*{v}": mul(mul(name(v), name(v)), name(v))}
+        for law, equal in DRAG_LAWS:
+            text = law.format(v=v)
+            group = _term_effects([(Term(e.target, exprs[text], text), -damping * equal(peak) / mass)], _taken(state.problem.model))
+            trial = _trial(state, [m for m, _ in group])
+            if trial is None:
+                continue
+            cand = confirm_group(state, rnd, trial, group, f"round {rnd.number}: a drag {text} in place of {e.label()}",
+                                 horizons=staged_horizons(state, rnd))
+            cand.margin = TERM_MARGIN
+            out.append(cand)
+    return out
