@@ -471,12 +471,20 @@ def _accept(state: FitState, rnd: Round, best: Candidate) -> None:
         state.evidence.append(tie)
 
 
+def _nature(c: Candidate) -> str:
+    """What a candidate is, for :func:`_tied_rival`: the measurement chain, the record's own
+    terms, or a named kind (with or without a chain effect beside it)."""
+    if chain_only(c):
+        return "chain"
+    return "terms" if any(m.spec.proposed for m in c.members) else "named"
+
+
 def _tied_rival(rnd: Round, best: Candidate) -> str:
-    """The evidence line for a significant rival of the other nature (measurement chain
-    against physics) within :data:`TIE` units of the choice on the plain criterion: the
-    record cannot tell the two apart (both leave what the criterion weighs alike), so the
-    report names both and says which rule chose."""
-    others = [c for c in rnd.significant() if c is not best and chain_only(c) != chain_only(best)]
+    """The evidence line for a significant rival of another nature (measurement chain
+    against physics, terms against a named kind) within :data:`TIE` units of the choice on
+    the plain criterion: the record cannot tell the two apart (both leave what the criterion
+    weighs alike), so the report names both and says which rule chose."""
+    others = [c for c in rnd.significant() if c is not best and _nature(c) != _nature(best)]
     if not others:
         return ""
     n = max(c.n_eff for c in others + [best])
@@ -490,8 +498,19 @@ def _tied_rival(rnd: Round, best: Candidate) -> str:
 
     return (f"the record cannot tell {name(best)} from {name(rival)}: information criterion {gap:+.1f} units apart "
             f"(weighted RSS {best.solution.rss:.4g} and {rival.solution.rss:.4g}, {best.k} and {rival.k} parameters); "
-            + ("a measurement chain of more parameters does not stand in for physics" if not chain_only(best)
-               else "physics owes a chain of no more parameters the terms' margin"))
+            + _TIE_RULE[_nature(best), _nature(rival)])
+
+
+#: Which rule chose between two candidates the record cannot tell apart (:func:`_tied_rival`),
+#: by the choice's nature and the rival's.
+_TIE_RULE = {
+    ("named", "chain"): "a measurement chain of more parameters does not stand in for physics",
+    ("terms", "chain"): "a measurement chain of more parameters does not stand in for physics",
+    ("chain", "named"): "physics owes a chain of no more parameters the terms' margin",
+    ("chain", "terms"): "physics owes a chain of no more parameters the terms' margin",
+    ("named", "terms"): "a named kind is preferred to the record's terms within the terms' margin",
+    ("terms", "named"): "the terms beat the named kind by more than their margin",
+}
 
 
 def _named_terms(state: FitState, added: list[Effect]) -> list[Effect]:

@@ -183,3 +183,17 @@ def test_a_predators_missing_gain_in_a_narrow_valley_is_found_through_the_prey_a
     assert ff.judge(inst, report)["ok"], report["evidence"]
     assert [(e["target"], e["params"]["term"]) for e in report["effects"]] == [("1DY", "X*Y")]
 
+
+
+def test_a_drag_the_record_cannot_tell_from_a_damping_is_reported_as_a_tie():
+    """A shaker's quadratic drag at one forcing amplitude (seed 3301's term_vabsv #23, 639
+    samples): the drag and a linear damping both leave the noise (the criterion 8 units
+    apart, within the terms' margin), so the damping is named, 36 % off the drag as a
+    function, and the report says that the record cannot tell them apart and which rule
+    chose."""
+    inst = ff.instance("term_vabsv", 23, 3301)
+    model = mimic.loads(inst.deck, path="shaker.deck")
+    report = to_json(fit(model, Record("shaker.csv", inst.t, inst.data), options=Options(max_effects=inst.draw.max_effects)))
+    assert [e["kind"] for e in report["effects"]] == ["viscous_damping"]
+    tie = [line for line in report["evidence"] if line.startswith("the record cannot tell viscous_damping on A from missing_term on A (V*ABS(V))")]
+    assert tie and tie[0].endswith("a named kind is preferred to the record's terms within the terms' margin"), report["evidence"]
