@@ -35,11 +35,17 @@ SAMPLE = [(cls, 0, 71) for cls in ("null", "coulomb_friction", "viscous_damping"
                                     "squeeze_film", "drive_motor")]
 
 
-def _fitted(cls, index, seed):
-    inst = ff.instance(cls, index, seed, cheap=True)
+def _report(cls, index, seed, cheap=True):
+    """The ``index``-th instance of ``cls`` for ``seed`` and its fit's JSON report."""
+    inst = ff.instance(cls, index, seed, cheap=cheap)
     model = mimic.loads(inst.deck, path=f"{inst.system}.deck")
     result = fit(model, Record(f"{inst.system}.csv", inst.t, inst.data), options=Options(max_effects=inst.draw.max_effects))
-    return inst, ff.judge(inst, to_json(result))
+    return inst, to_json(result)
+
+
+def _fitted(cls, index, seed):
+    inst, report = _report(cls, index, seed)
+    return inst, ff.judge(inst, report)
 
 
 @pytest.mark.parametrize("cls,index,seed", SAMPLE, ids=[s[0] for s in SAMPLE])
@@ -114,10 +120,8 @@ def test_a_drive_variation_as_large_as_the_drive_is_another_drive_and_a_rival_is
     amplitude and phase) had left only noise and kept the backlash, screened 0.96, from its
     refit. A variation is at most half the drive's swing (``DriveVariation.VARIATION_MAX``):
     beyond that it is refused, the backlash refitted and named."""
-    inst = ff.instance("backlash", 28, 3201, cheap=True)
+    inst, report = _report("backlash", 28, 3201)
     assert inst.system == "shaker"
-    model = mimic.loads(inst.deck, path="shaker.deck")
-    report = to_json(fit(model, Record("shaker.csv", inst.t, inst.data), options=Options(max_effects=inst.draw.max_effects)))
     assert ff.judge(inst, report)["ok"], report["evidence"]
     drive = next(c for c in report["candidates"] if c["kind"] == "drive_variation" and c["round"] == 1)
     assert "of the drive's own swing: another drive, not a variation of it" in drive["note"], drive
@@ -130,10 +134,8 @@ def test_a_large_surface_error_screened_low_is_refitted_while_no_refit_leaves_on
     part, and was never refitted (the record was left unexplained). A sinusoid's refit
     scans its whole axis, so it is refitted whatever its screen while no refit leaves only
     the noise (``Kind.screens_at_peaks``)."""
-    inst = ff.instance("surface_error", 21, 3401, cheap=True)
+    inst, report = _report("surface_error", 21, 3401)
     assert inst.system == "cam"
-    model = mimic.loads(inst.deck, path="cam.deck")
-    report = to_json(fit(model, Record("cam.csv", inst.t, inst.data), options=Options(max_effects=inst.draw.max_effects)))
     assert ff.judge(inst, report)["ok"], report["evidence"]
     first = next(c for c in report["candidates"] if c["kind"] == "surface_error" and c["round"] == 1)
     assert first["fitted"], first
@@ -144,10 +146,8 @@ def test_a_quadratic_drag_is_told_from_the_linear_damping_that_nearly_leaves_the
     damping of equal dissipation left the residual 8 % above the noise, under the term
     search's threshold, and was named with a delay beside it, its size 40 % off. The drag
     law is refitted in its place (``mimic.fit.pairs.drag_laws``) and wins by the criterion."""
-    inst = ff.instance("term_vabsv", 13, 3301)
+    inst, report = _report("term_vabsv", 13, 3301, cheap=False)
     assert inst.system == "shaker"
-    model = mimic.loads(inst.deck, path="shaker.deck")
-    report = to_json(fit(model, Record("shaker.csv", inst.t, inst.data), options=Options(max_effects=inst.draw.max_effects)))
     assert ff.judge(inst, report)["ok"], report["evidence"]
     assert [e["kind"] for e in report["effects"]] == ["missing_term"], report["effects"]
     damping = next(c for c in report["candidates"] if c["kind"] == "viscous_damping" and c["round"] == 1)
@@ -160,10 +160,8 @@ def test_a_waning_immunity_seen_through_the_infected_alone_is_one_flux():
     started from the round's best group alone, reached an untied ``R`` on 1DR beside other
     terms (23 % off). Started from the best group of fluxes too, it exchanges the flux
     ``R*R`` for the flux ``R``: one coefficient, the noise left."""
-    inst = ff.instance("partial", 2, 3201, cheap=True)
+    inst, report = _report("partial", 2, 3201)
     assert inst.system == "sir_waning"
-    model = mimic.loads(inst.deck, path="sir.deck")
-    report = to_json(fit(model, Record("sir.csv", inst.t, inst.data), options=Options(max_effects=inst.draw.max_effects)))
     assert ff.judge(inst, report)["ok"], report["evidence"]
     assert [(e["target"], e["params"]["term"], e["params"].get("flux")) for e in report["effects"]] == [
         ("1DS", "R", "from 1DR to 1DS"), ("1DR", "R", "from 1DR to 1DS")]
@@ -176,10 +174,8 @@ def test_a_predators_missing_gain_in_a_narrow_valley_is_found_through_the_prey_a
     (0.62 and 1.23) straddled, ranking it 19th of 24 directions, below the narrowing's
     twelve; the record was left unexplained. The narrowing's first stage now takes every
     direction."""
-    inst = ff.instance("partial", 3, 3401, cheap=True)
+    inst, report = _report("partial", 3, 3401)
     assert inst.system == "lotka_prey"
-    model = mimic.loads(inst.deck, path="lotka.deck")
-    report = to_json(fit(model, Record("lotka.csv", inst.t, inst.data), options=Options(max_effects=inst.draw.max_effects)))
     assert ff.judge(inst, report)["ok"], report["evidence"]
     assert [(e["target"], e["params"]["term"]) for e in report["effects"]] == [("1DY", "X*Y")]
 
@@ -191,9 +187,7 @@ def test_a_drag_the_record_cannot_tell_from_a_damping_is_reported_as_a_tie():
     apart, within the terms' margin), so the damping is named, 36 % off the drag as a
     function, and the report says that the record cannot tell them apart and which rule
     chose."""
-    inst = ff.instance("term_vabsv", 23, 3301)
-    model = mimic.loads(inst.deck, path="shaker.deck")
-    report = to_json(fit(model, Record("shaker.csv", inst.t, inst.data), options=Options(max_effects=inst.draw.max_effects)))
+    inst, report = _report("term_vabsv", 23, 3301, cheap=False)
     assert [e["kind"] for e in report["effects"]] == ["viscous_damping"]
     tie = [line for line in report["evidence"] if line.startswith("the record cannot tell viscous_damping on A from missing_term on A (V*ABS(V))")]
     assert tie and tie[0].endswith("a named kind is preferred to the record's terms within the terms' margin"), report["evidence"]
