@@ -44,7 +44,7 @@ from mimic.fit.kinds import REGISTRY, Scene, proposed_kind
 from mimic.fit.pairs import chain_pairs, named_swaps
 from mimic.fit.rounds import (AT_NOISE, POINTS_PER_PARAMETER, STRENGTH_MIN, TERM_MARGIN, Candidate, FitState, Options,
                               Round, chain_only, choose, confirm_group, judge, may_pass, ranking, staged_horizons)
-from mimic.fit.solve import Problem, least_squares, staged_fit
+from mimic.fit.solve import Problem, Solution, least_squares, staged_fit
 from mimic.fit.structure import Structure
 from mimic.fit.terms import drag_laws, exchanges, group_candidate
 
@@ -349,19 +349,19 @@ def _refit_named(state: FitState, rnd: Round) -> None:
     # and last, while no refit leaves only noise, every sinusoid not refitted yet, whatever
     # its screen: a large cam surface error that kicks a compliant shaft screened 0.07 at its
     # spectrum's peaks, behind eight others that each explained only a part
-    late: set[int] = set()
+    late: set[int] | None = None
     for i, cand in enumerate(chosen):
         if i == len(chosen) - 1 and more and not any(c.significant for c in chosen):
             chosen += more
             more = []
-        if i == len(chosen) - 1 and not late and not at_noise:
+        if i == len(chosen) - 1 and late is None and not at_noise:
             taken = {id(c) for c in chosen}
             extra = [c for c in physical if c.effect.spec.screens_at_peaks and id(c) not in taken and c.screen >= SCREEN_MIN]
-            late = {id(c) for c in extra} or {0}
+            late = {id(c) for c in extra}
             chosen += extra
         e = cand.effect
         stage = f"round {rnd.number}: refitting {e.label()}"
-        if cand.screen < max(SCREEN_MIN, RIVAL_SHARE * leader) and id(cand) not in late:
+        if cand.screen < max(SCREEN_MIN, RIVAL_SHARE * leader) and id(cand) not in (late or ()):
             cand.note = "explains too little of the residual to refit"
             continue
         # a close measurement-chain rival is refitted whatever its screen leaves: its screen is
@@ -479,6 +479,18 @@ def _nature(c: Candidate) -> str:
     return "terms" if any(m.spec.proposed for m in c.members) else "named"
 
 
+#: Which rule chose between two candidates the record cannot tell apart (:func:`_tied_rival`),
+#: by the choice's nature and the rival's.
+_TIE_RULE = {
+    ("named", "chain"): "a measurement chain of more parameters does not stand in for physics",
+    ("terms", "chain"): "a measurement chain of more parameters does not stand in for physics",
+    ("chain", "named"): "physics owes a chain of no more parameters the terms' margin",
+    ("chain", "terms"): "physics owes a chain of no more parameters the terms' margin",
+    ("named", "terms"): "a named kind is preferred to the record's terms within the terms' margin",
+    ("terms", "named"): "the terms beat the named kind by more than their margin",
+}
+
+
 def _tied_rival(rnd: Round, best: Candidate) -> str:
     """The evidence line for a significant rival of another nature (measurement chain
     against physics, terms against a named kind) within :data:`TIE` units of the choice on
@@ -499,18 +511,6 @@ def _tied_rival(rnd: Round, best: Candidate) -> str:
     return (f"the record cannot tell {name(best)} from {name(rival)}: information criterion {gap:+.1f} units apart "
             f"(weighted RSS {best.solution.rss:.4g} and {rival.solution.rss:.4g}, {best.k} and {rival.k} parameters); "
             + _TIE_RULE[_nature(best), _nature(rival)])
-
-
-#: Which rule chose between two candidates the record cannot tell apart (:func:`_tied_rival`),
-#: by the choice's nature and the rival's.
-_TIE_RULE = {
-    ("named", "chain"): "a measurement chain of more parameters does not stand in for physics",
-    ("terms", "chain"): "a measurement chain of more parameters does not stand in for physics",
-    ("chain", "named"): "physics owes a chain of no more parameters the terms' margin",
-    ("chain", "terms"): "physics owes a chain of no more parameters the terms' margin",
-    ("named", "terms"): "a named kind is preferred to the record's terms within the terms' margin",
-    ("terms", "named"): "the terms beat the named kind by more than their margin",
-}
 
 
 def _named_terms(state: FitState, added: list[Effect]) -> list[Effect]:
@@ -569,7 +569,7 @@ def _named_terms(state: FitState, added: list[Effect]) -> list[Effect]:
     return out
 
 
-def _earlier_suffice(state: FitState, best: Candidate):
+def _earlier_suffice(state: FitState, best: Candidate) -> Solution | None:
     """The effects accepted before ``best`` refitted alone from its joint solution, where
     they leave about as much as it does (``best``'s parameters do not pass the information
     criterion against them at its effective sample size); else None.
@@ -593,7 +593,7 @@ def _earlier_suffice(state: FitState, best: Candidate):
     return None if needed else sol
 
 
-def _refitted_instead(state: FitState, best: Candidate, sol) -> str:
+def _refitted_instead(state: FitState, best: Candidate, sol: Solution) -> str:
     """``best`` not taken: the accepted effects' refit from its joint solution (``sol``,
     :func:`_earlier_suffice`) becomes the state; why, for its row."""
     state.values = {**state.values, **sol.values}

@@ -48,7 +48,7 @@ import numpy as np
 
 from mimic import ir
 from mimic.fit.exprs import call, mul, name, num, render
-from mimic.fit.kinds import SCAN_RTOL
+from mimic.fit.kinds import SCAN_RTOL, proposed_kind
 from mimic.fit.rounds import POINTS_PER_PARAMETER, TERM_MARGIN, choose, confirm_group, staged_horizons
 from mimic.irwalk import reads
 
@@ -872,11 +872,15 @@ def _named_wins(rnd, out) -> bool:
 SWAP_SIMILAR = 0.25
 SWAP_REFITS = 3  # ... the most alike pairs refitted in a pass
 SWAP_PASSES = 2  # ... passes, while a swap beats the group
-#: The laws of a drag a linear damping is refitted against (:func:`drag_laws`): the term's
-#: text for the body's velocity ``{v}`` and the coefficient of equal dissipation a cycle at a
-#: peak velocity ``Vp``, as a multiple of the damping's ``c`` (Den Hartog's equivalent
-#: damping: ``c2 = 3*pi*c/(8*Vp)`` for a quadratic drag, ``c3 = 4*c/(3*Vp**2)`` for a cubic).
-DRAG_LAWS = (("{v}*ABS({v})", lambda peak: 3 * math.pi / (8 * peak)), ("{v}*{v}*{v}", lambda peak: 4 / (3 * peak**2)))
+#: The laws of a drag a linear damping (the kind whose term is the velocity itself,
+#: ``velocity_term`` ``{v}``) is refitted against (:func:`drag_laws`): the term of the body's
+#: velocity ``v`` and the coefficient of equal dissipation a cycle at a peak velocity ``Vp``,
+#: as a multiple of the damping's ``c`` (the equivalent viscous damping of Den Hartog's
+#: *Mechanical Vibrations*, read backwards: ``c2 = 3*pi*c/(8*Vp)`` for a quadratic drag,
+#: ``c3 = 4*c/(3*Vp**2)`` for a cubic).
+LINEAR_DAMPING = "{v}"
+DRAG_LAWS = ((lambda v: mul(name(v), call("ABS", name(v))), lambda peak: 3 * math.pi / (8 * peak)),
+             (lambda v: mul(mul(name(v), name(v)), name(v)), lambda peak: 4 / (3 * peak**2)))
 
 
 def exchanges(state, rnd) -> list:
@@ -894,8 +898,6 @@ def exchanges(state, rnd) -> list:
     refitted with the rest of the group (the member's part as the start of its replacement)
     and judged; a pass that finds a better group starts another from it (at most
     :data:`SWAP_PASSES`). The candidates join the round's: the criterion decides."""
-    from mimic.fit.kinds import proposed_kind
-
     kind = proposed_kind()
     groups = [c for c in rnd.significant() if c.group and c.problem is not None and any(m.spec is kind for m in c.members)]
     best = choose(groups)
@@ -916,8 +918,6 @@ def exchanges(state, rnd) -> list:
 def _exchanges_from(state, rnd, best, seen: set) -> list:
     """The exchange passes of :func:`exchanges` started from the term group ``best``
     (``seen``: the groups refitted so far, updated)."""
-    from mimic.fit.kinds import proposed_kind
-
     kind = proposed_kind()
     screened = {c.effect.slot: c for c in rnd.tried if not c.group and c.effect.spec.measurement and c.scales}
     chain = [e for e in state.effects if e.spec.measurement and e not in state.accepted and e.slot in screened]
@@ -1011,24 +1011,21 @@ def drag_laws(state, rnd) -> list:
     and its size is then 35-48 % off the drag's. Only the refit of the drag itself, by the
     criterion, tells them apart."""
 
-    dampings = [c for c in rnd.significant() if not c.group and c.problem is None and c.effect.spec.velocity_term == "{v}"
-                and not c.effect.info.get("declared")]
+    dampings = [c for c in rnd.significant() if not c.group and c.problem is None and c.effect.spec.velocity_term == LINEAR_DAMPING
+                and not c.effect.info.get("declared") and c.effect.info.get("velocity")]
     out = []
     for lead in dampings:
         e = lead.effect
-        v = e.info.get("velocity")
+        v = e.info["velocity"]
         run = state.problem.simulate([lead.solution.values], extra=[v])[0]
-        if not v or run is None:
-            continue
-        peak = float(np.max(np.abs(run[v])))
-        mass = state.mass_of(e)
         damping = lead.solution.values[e.param_names[0]]
+        peak = float(np.max(np.abs(run[v]))) if run is not None else 0.0
         if not (peak > 0 and damping > 0):
             continue
-        exprs = {f"{v}*ABS({v})": mul(name(v), call("ABS", name(v))), f"{v}*{v}*{v}": mul(mul(name(v), name(v)), name(v))}
         for law, equal in DRAG_LAWS:
-            text = law.format(v=v)
-            group = _term_effects([(Term(e.target, exprs[text], text), -damping * equal(peak) / mass)], _taken(state.problem.model))
+            expr = law(v)
+            text = render(expr)
+            group = _term_effects([(Term(e.target, expr, text), -damping * equal(peak) / state.mass_of(e))], _taken(state.problem.model))
             trial = _trial(state, [m for m, _ in group])
             if trial is None:
                 continue
