@@ -66,6 +66,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from mimic import ir
+from mimic.errors import DeckError, Diagnostic, UsageError
 from mimic.fit.exprs import call, card, number_text, render
 from mimic.fit.kinds import REGISTRY, SURGE_DAMPING, Kind  # noqa: F401  (SURGE_DAMPING: documented here)
 from mimic.fit.structure import Structure
@@ -150,6 +151,30 @@ class Effect:
         ``working``: the form of the fit's working deck (a spring surge behind its gate).
         """
         return self.spec.statements(self, struct, working)
+
+
+# --------------------------------------------------------------------------- the run of the record
+
+
+def run_values(model, overrides: dict[str, float]) -> dict[str, float]:
+    """The fixed CON/PAR values of the one run the data belong to."""
+    runs = model.run_parameters(**overrides)
+    if len(runs) > 1:
+        pars = ", ".join(model.parameter_names)
+        example = ", ".join(f"{n}={runs[0][n]:g}" for n in model.parameter_names)
+        raise UsageError(f"the deck has {len(runs)} PAR sets ({pars}); say which run the data belong to, e.g. {example}")
+    fixed = {n: runs[0][n] for n in model.parameter_names}
+    fixed.update({k.upper(): float(v) for k, v in overrides.items()})
+    return fixed
+
+
+def run_end(model, values: dict[str, float]) -> float:
+    """The run's end time (its FIN card's TMAX) at ``values``: where the record must end."""
+    p = [values[n] for n in model.system.param_names]
+    t_end = model.system.specials(p).get("TFIN")
+    if t_end is None:
+        raise DeckError([Diagnostic("error", "no-fin", "the deck has no FIN(T, TMAX) card: the record cannot be placed in a run", path=model.path)])
+    return float(t_end)
 
 
 # --------------------------------------------------------------------------- discovery

@@ -34,11 +34,11 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from mimic.errors import DeckError, Diagnostic, RunError, UsageError
+from mimic.errors import DeckError, Diagnostic, RunError
 from mimic.fit import signals
 from mimic.fit.constancy import constancy
 from mimic.fit.data import Record, check_span
-from mimic.fit.effects import Effect, discover, written_deck
+from mimic.fit.effects import Effect, discover, run_end, run_values, written_deck
 from mimic.fit.exprs import render
 from mimic.fit.kinds import REGISTRY, Scene, proposed_kind
 from mimic.fit.pairs import chain_pairs, named_swaps
@@ -103,26 +103,6 @@ class Result:
 
 
 # --------------------------------------------------------------------------- setup
-
-
-def _run_values(model, overrides: dict[str, float]) -> dict[str, float]:
-    """The fixed CON/PAR values of the one run the data belong to."""
-    runs = model.run_parameters(**overrides)
-    if len(runs) > 1:
-        pars = ", ".join(model.parameter_names)
-        example = ", ".join(f"{n}={runs[0][n]:g}" for n in model.parameter_names)
-        raise UsageError(f"the deck has {len(runs)} PAR sets ({pars}); say which run the data belong to, e.g. {example}")
-    fixed = {n: runs[0][n] for n in model.parameter_names}
-    fixed.update({k.upper(): float(v) for k, v in overrides.items()})
-    return fixed
-
-
-def _t_end(model, values: dict[str, float]) -> float:
-    p = [values[n] for n in model.system.param_names]
-    t_end = model.system.specials(p).get("TFIN")
-    if t_end is None:
-        raise DeckError([Diagnostic("error", "no-fin", "the deck has no FIN(T, TMAX) card: the record cannot be placed in a run", path=model.path)])
-    return float(t_end)
 
 
 def noise_estimates(record: Record) -> dict[str, signals.Noise]:
@@ -259,11 +239,11 @@ def fit(model, record: Record, overrides: dict[str, float] | None = None, option
 def _start(model, record: Record, overrides, options: Options) -> tuple[FitState, dict, dict]:
     """The working problem and its first run (and --vary refitted): the fit's first state."""
     overrides = {k.upper(): float(v) for k, v in (overrides or {}).items()}
-    fixed = _run_values(model, overrides)
+    fixed = run_values(model, overrides)
     vary = tuple(v.upper() for v in options.vary)
     model.check_overrides(vary)
     known = {**model.constants, **fixed}
-    check_span(record, 0.0, _t_end(model, known))
+    check_span(record, 0.0, run_end(model, known))
     channels = list(record.channels)
     noise = noise_estimates(record)
     sigma = noise_scales(record, noise)

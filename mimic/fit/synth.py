@@ -15,7 +15,7 @@ import numpy as np
 
 from mimic.errors import RunError, UsageError
 from mimic.numbers import NumberError, value_of
-from mimic.fit.effects import KINDS, Effect, discover, find, working_model, written_deck
+from mimic.fit.effects import KINDS, Effect, discover, find, run_end, run_values, working_model, written_deck
 from mimic.fit.kinds import REGISTRY
 from mimic.fit.structure import Structure
 
@@ -112,9 +112,8 @@ def synthesize(
     one per channel; ``quantum`` the sensor resolution (0: none); ``offset`` (s) a clock
     offset: sample k is the system at ``t_k + offset``.
     """
-    from mimic.fit.loop import _run_values, _t_end
 
-    fixed = _run_values(model, overrides or {})
+    fixed = run_values(model, overrides or {})
     names = [c.upper() for c in channels]
     unknown = [c for c in names if c not in model.variable_names or c == "T"]
     if unknown:
@@ -123,7 +122,7 @@ def synthesize(
     effects, values = place(model, specs, fixed)
     text = written_deck(model, effects, struct, values, given=fixed)
     injected = working_model(model, effects, struct, values, working=False)  # the IR, never the text re-read
-    t_end = _t_end(model, {**model.constants, **fixed})
+    t_end = run_end(model, {**model.constants, **fixed})
     if not (math.isfinite(offset) and abs(offset) < t_end):
         raise UsageError(f"--offset must be a number of seconds shorter than the run (FIN time {t_end:g}), got {offset:g}")
     if not all(math.isfinite(v) and v >= 0 for v in (noise.values() if isinstance(noise, dict) else (noise,))) \

@@ -170,7 +170,8 @@ def test_backward_elimination_drops_an_earlier_effect_the_later_one_makes_redund
     """A damper accepted on the first mass stood in for the record's damper on the second:
     refitted together, it stands near zero and is dropped, its report row saying so."""
     from mimic.fit.effects import discover, find, rewrite
-    from mimic.fit.loop import _drop_faded, _run_values, noise_scales
+    from mimic.fit.effects import run_values
+    from mimic.fit.loop import _drop_faded, noise_scales
     from mimic.fit.rounds import FitState
     from mimic.fit.solve import Problem, least_squares
     from mimic.fit.structure import Structure
@@ -183,7 +184,7 @@ def test_backward_elimination_drops_an_earlier_effect_the_later_one_makes_redund
     absent = {**stand_in.absent(), **real.absent()}
     working = mimic.loads(rewrite(model.deck, [stand_in, real], struct, absent, working=True))
     problem = Problem(working, record.t, record.channels, noise_scales(record), np.ones(record.t.size, bool),
-                      _run_values(model, {}))
+                      run_values(model, {}))
     names = [*stand_in.param_names, *real.param_names]
     scales = {n: 0.01 for n in names}
     start = {**absent, stand_in.param_names[0]: 0.02, real.param_names[0]: 0.02}
