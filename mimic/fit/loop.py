@@ -43,7 +43,8 @@ from mimic.fit.exprs import render
 from mimic.fit.kinds import REGISTRY, Scene, proposed_kind
 from mimic.fit.pairs import chain_pairs, named_swaps
 from mimic.fit.rounds import (AT_NOISE, POINTS_PER_PARAMETER, STRENGTH_MIN, TERM_MARGIN, Candidate, FitState, Options,
-                              Round, chain_only, choose, confirm_group, judge, may_pass, ranking, staged_horizons)
+                              Round, chain_only, choose, confirm_group, criterion_change, judge, may_pass, nature, ranking,
+                              staged_horizons)
 from mimic.fit.solve import Problem, Solution, least_squares, staged_fit
 from mimic.fit.structure import Structure
 from mimic.fit.terms import drag_laws, exchanges, group_candidate
@@ -451,16 +452,8 @@ def _accept(state: FitState, rnd: Round, best: Candidate) -> None:
         state.evidence.append(tie)
 
 
-def _nature(c: Candidate) -> str:
-    """What a candidate is, for :func:`_tied_rival`: the measurement chain, the record's own
-    terms, or a named kind (with or without a chain effect beside it)."""
-    if chain_only(c):
-        return "chain"
-    return "terms" if any(m.spec.proposed for m in c.members) else "named"
-
-
 #: Which rule chose between two candidates the record cannot tell apart (:func:`_tied_rival`),
-#: by the choice's nature and the rival's.
+#: by the choice's :func:`~mimic.fit.rounds.nature` and the rival's.
 _TIE_RULE = {
     ("named", "chain"): "a measurement chain of more parameters does not stand in for physics",
     ("terms", "chain"): "a measurement chain of more parameters does not stand in for physics",
@@ -476,7 +469,7 @@ def _tied_rival(rnd: Round, best: Candidate) -> str:
     against physics, terms against a named kind) within :data:`TIE` units of the choice on
     the plain criterion: the record cannot tell the two apart (both leave what the criterion
     weighs alike), so the report names both and says which rule chose."""
-    others = [c for c in rnd.significant() if c is not best and _nature(c) != _nature(best)]
+    others = [c for c in rnd.significant() if c is not best and nature(c) != nature(best)]
     if not others:
         return ""
     n = max(c.n_eff for c in others + [best])
@@ -490,7 +483,7 @@ def _tied_rival(rnd: Round, best: Candidate) -> str:
 
     return (f"the record cannot tell {name(best)} from {name(rival)}: information criterion {gap:+.1f} units apart "
             f"(weighted RSS {best.solution.rss:.4g} and {rival.solution.rss:.4g}, {best.k} and {rival.k} parameters); "
-            + _TIE_RULE[_nature(best), _nature(rival)])
+            + _TIE_RULE[nature(best), nature(rival)])
 
 
 def _named_terms(state: FitState, added: list[Effect]) -> list[Effect]:
@@ -569,7 +562,7 @@ def _earlier_suffice(state: FitState, best: Candidate) -> Solution | None:
     if sol.outputs is None:
         return None
     n = max(best.n_eff, 2.0)
-    needed = n * math.log(max(best.solution.rss, 1e-300) / max(sol.rss, 1e-300)) + best.k * math.log(n) < 0
+    needed = criterion_change(math.log(max(best.solution.rss, 1e-300) / max(sol.rss, 1e-300)), best.k, n) < 0
     return None if needed else sol
 
 

@@ -44,7 +44,6 @@ def chain_pairs(state, rnd) -> list:
     """The round's strongest physical candidates, each refitted with a measurement-chain
     effect whose shape the residual it leaves has; the significant pairs (candidates of
     two members) join the round."""
-
     problem = state.problem
     physical = [c for c in rnd.significant() if not c.group and not c.effect.spec.measurement and c.problem is None]
     chain = [c for c in rnd.tried if not c.group and c.effect.spec.measurement and c.scales]
@@ -114,7 +113,6 @@ def named_swaps(state, rnd) -> list:
     (:func:`mimic.fit.terms.exchanges`) refits the most alike swaps, and the friction's sign is
     less alike to ``V`` than ``V*ABS(V)`` and ``V*V*V`` are; the friction, screened on its own
     against a residual the stiffness dominates, explains only a part of it."""
-
     kind = proposed_kind()
     groups = [c for c in rnd.significant() if c.group and c.problem is not None and any(m.spec is kind for m in c.members)]
     if not groups:

@@ -106,7 +106,7 @@ class Candidate:
 
     def criterion(self, n: float) -> float:
         """Its information criterion's change at effective sample size ``n``, plus its margin."""
-        return n * self.gain + self.k * math.log(n) + self.margin
+        return criterion_change(self.gain, self.k, n) + self.margin
 
     def measure(self, rss0: float, rss1: float, n_eff: float, k: int) -> None:
         """Its refit's gain (RSS ``rss0`` -> ``rss1``), sizes and criterion at its own ``n_eff``."""
@@ -224,13 +224,20 @@ class Round:
 # --------------------------------------------------------------------------- judging
 
 
+def criterion_change(log_ratio: float, k: int, n: float) -> float:
+    """The information criterion's change (BIC, Schwarz 1978) where ``k`` added parameters
+    change the residual sum of squares by the factor ``exp(log_ratio)`` at effective sample
+    size ``n``: ``n*log(RSS1/RSS0) + k*log(n)``; below 0 they pass."""
+    return n * log_ratio + k * math.log(n)
+
+
 def may_pass(gain: float, k: int, n_points: int) -> bool:
     """Whether removing the share ``gain`` of the residual with ``k`` parameters can pass
     the information criterion of :func:`judge` for some effective sample size up to
     ``n_points`` (its value is concave in n_eff: the ends 2 and ``n_points`` bound it)."""
     if gain >= 1.0:
         return True
-    return any(n * math.log(1.0 - gain) + k * math.log(n) < 0 for n in (2.0, max(float(n_points), 2.0)))
+    return any(criterion_change(math.log(1.0 - gain), k, n) < 0 for n in (2.0, max(float(n_points), 2.0)))
 
 
 def judge(cand: Candidate, state: FitState, rnd: Round) -> None:
@@ -276,6 +283,14 @@ def chain_only(cand: Candidate) -> bool:
     return all(m.spec.measurement for m in cand.members)
 
 
+def nature(cand: Candidate) -> str:
+    """What a candidate is: the measurement chain (``chain``), the record's own terms
+    (``terms``), or a named kind, with or without a chain effect beside it (``named``)."""
+    if chain_only(cand):
+        return "chain"
+    return "terms" if any(m.spec.proposed for m in cand.members) else "named"
+
+
 def choose(cands: list[Candidate]) -> Candidate | None:
     """The best of significant candidates: the least information criterion, all evaluated
     at one effective sample size, the largest of their residuals' (the whitest residual
@@ -303,7 +318,7 @@ def ranking(cands: list[Candidate]):
     explains as well with fewer (a pendulum's wind torque ``COS(TH)`` had lost to an offset,
     a gain and a delay together by 7 units, 3 ahead without the margin)."""
     n = max(c.n_eff for c in cands)
-    owed = any(not c.effect.spec.proposed and not chain_only(c) for c in cands)
+    owed = any(nature(c) == "named" for c in cands)
     chains = [c.k for c in cands if chain_only(c)]
     return lambda c: c.criterion(n) - (0.0 if owed or not chains or c.k >= min(chains) else c.margin)
 

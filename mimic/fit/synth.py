@@ -112,7 +112,6 @@ def synthesize(
     one per channel; ``quantum`` the sensor resolution (0: none); ``offset`` (s) a clock
     offset: sample k is the system at ``t_k + offset``.
     """
-
     fixed = run_values(model, overrides or {})
     names = [c.upper() for c in channels]
     unknown = [c for c in names if c not in model.variable_names or c == "T"]

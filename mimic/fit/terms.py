@@ -49,7 +49,7 @@ import numpy as np
 from mimic import ir
 from mimic.fit.exprs import call, mul, name, num, render
 from mimic.fit.kinds import SCAN_RTOL, proposed_kind
-from mimic.fit.rounds import POINTS_PER_PARAMETER, TERM_MARGIN, choose, confirm_group, staged_horizons
+from mimic.fit.rounds import POINTS_PER_PARAMETER, TERM_MARGIN, choose, confirm_group, criterion_change, staged_horizons
 from mimic.irwalk import reads
 
 #: Relative thresholds tried by STLSQ (share of the largest scaled coefficient).
@@ -110,6 +110,16 @@ def angle_states(struct) -> list[str]:
     return [s for s in struct.state_names if s in found]
 
 
+def cube(v: str) -> ir.Expr:
+    """``V*V*V``: a hardening spring's, a cubic resistor's or a cubic drag's term."""
+    return mul(mul(name(v), name(v)), name(v))
+
+
+def drag(v: str) -> ir.Expr:
+    """``V*ABS(V)``: a quadratic drag's term of a velocity ``v``."""
+    return mul(name(v), call("ABS", name(v)))
+
+
 def library(struct, variables: list[str]) -> list[ir.Expr]:
     """The candidate terms over ``variables`` (states) of the deck (see module docstring)."""
     out: list[ir.Expr] = [name(v) for v in variables]
@@ -117,10 +127,10 @@ def library(struct, variables: list[str]) -> list[ir.Expr]:
         for b in variables[i:]:
             out.append(mul(name(a), name(b)))
     for v in variables:  # a hardening or softening spring, a cubic resistor
-        out.append(mul(mul(name(v), name(v)), name(v)))
+        out.append(cube(v))
     for v in velocity_states(struct):
         if v in variables:
-            out.append(mul(name(v), call("ABS", name(v))))
+            out.append(drag(v))
             out.append(call("FSW", name(v), num(-1.0), num(0.0), num(1.0)))
     for a in angle_states(struct):
         if a in variables:
@@ -731,7 +741,7 @@ class _Screen:
                 trial = ({m: float(sol.values[m]) for m in fitted}, sol.rss) if sol.outputs is not None and sol.rss <= cost else (start, cost)
                 if trial[1] < new_rss:
                     (new, new_rss), new_dir = trial, direction
-            if new is None or not n * math.log(max(new_rss, 1e-300) / max(rss, 1e-300)) + math.log(n) < 0:
+            if new is None or not criterion_change(math.log(max(new_rss, 1e-300) / max(rss, 1e-300)), 1, n) < 0:
                 break
             chosen, rss = new, new_rss
             self.picked.append(new_dir)
@@ -785,7 +795,6 @@ def group_candidate(state, rnd) -> list:
     for a long record, so that a deck whose phase drifts from the record is not trapped),
     members under :data:`mimic.fit.rounds.STRENGTH_MIN` standard errors dropped, and judged
     as one candidate that must beat a named effect by :data:`mimic.fit.rounds.TERM_MARGIN`."""
-
     fixed = sum(len(e.param_names) for e in state.accepted) + len(state.vary)
     limit = min(MAX_TERMS, state.n_points // POINTS_PER_PARAMETER - fixed)
     if limit < 1:
@@ -820,7 +829,7 @@ def group_candidate(state, rnd) -> list:
     if confirm(record_proposal(state)[:limit]) and not hidden:
         return out
     named = _named_wins(rnd, out)
-    if (named and not hidden) or (not hidden and _chain_leaves_noise(rnd)):
+    if not hidden and (named or _chain_leaves_noise(rnd)):
         return out
     wanted = None if hidden else (lambda: not any(c.significant and rnd.at_noise(c.solution.rss) for c in out))
     # a named effect ahead of the record's terms may stand in for a hidden state's term, which
@@ -879,8 +888,7 @@ SWAP_PASSES = 2  # ... passes, while a swap beats the group
 #: *Mechanical Vibrations*, read backwards: ``c2 = 3*pi*c/(8*Vp)`` for a quadratic drag,
 #: ``c3 = 4*c/(3*Vp**2)`` for a cubic).
 LINEAR_DAMPING = "{v}"
-DRAG_LAWS = ((lambda v: mul(name(v), call("ABS", name(v))), lambda peak: 3 * math.pi / (8 * peak)),
-             (lambda v: mul(mul(name(v), name(v)), name(v)), lambda peak: 4 / (3 * peak**2)))
+DRAG_LAWS = ((drag, lambda peak: 3 * math.pi / (8 * peak)), (cube, lambda peak: 4 / (3 * peak**2)))
 
 
 def exchanges(state, rnd) -> list:
@@ -911,14 +919,13 @@ def exchanges(state, rnd) -> list:
     seen = {_group_key(c.members) for c in rnd.tried if c.fitted}
     out: list = []
     for start in [best] + ([fluxes] if fluxes is not None and fluxes is not best else []):
-        out += _exchanges_from(state, rnd, start, seen)
+        out += _exchanges_from(state, rnd, start, seen, kind)
     return out
 
 
-def _exchanges_from(state, rnd, best, seen: set) -> list:
+def _exchanges_from(state, rnd, best, seen: set, kind) -> list:
     """The exchange passes of :func:`exchanges` started from the term group ``best``
-    (``seen``: the groups refitted so far, updated)."""
-    kind = proposed_kind()
+    (``seen``: the groups refitted so far, updated; ``kind``: the missing term's)."""
     screened = {c.effect.slot: c for c in rnd.tried if not c.group and c.effect.spec.measurement and c.scales}
     chain = [e for e in state.effects if e.spec.measurement and e not in state.accepted and e.slot in screened]
     lib = library(state.struct, list(state.struct.state_names))
@@ -1010,7 +1017,6 @@ def drag_laws(state, rnd) -> list:
     quadratic drag, 1628 samples: 8 % above the noise), which does not start the term search,
     and its size is then 35-48 % off the drag's. Only the refit of the drag itself, by the
     criterion, tells them apart."""
-
     dampings = [c for c in rnd.significant() if not c.group and c.problem is None and c.effect.spec.velocity_term == LINEAR_DAMPING
                 and not c.effect.info.get("declared") and c.effect.info.get("velocity")]
     out = []
